@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.22)
+project(hipode VERSION 0.1.0 LANGUAGES C CXX)
+
+# hipode: HIPODE data augmentation for offline RL as a DDS pipeline.
+# Every dependency comes from Debian's packages; see README.md and .ci/run.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# Debian's packages export only config NONE; map Release onto it.
+set(CMAKE_MAP_IMPORTED_CONFIG_RELEASE "NONE;Release;")
+set(CMAKE_MAP_IMPORTED_CONFIG_RELWITHDEBINFO "NONE;RelWithDebInfo;Release;")
+set(CMAKE_MAP_IMPORTED_CONFIG_DEBUG "NONE;Debug;")
+
+option(HIPODE_NATIVE "Compile for this machine's CPU (-march=native): the training code relies on AVX" ON)
+if(HIPODE_NATIVE)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+include(cmake/Dependencies.cmake)
+
+# Warnings for our own code only (generated code is compiled without them).
+set(HIPODE_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+
+enable_testing()
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(producers)
+add_subdirectory(augmenters)
+add_subdirectory(consumers)
+add_subdirectory(tests)

@@ -1,0 +1,1 @@
+# Executables of this stage; see README.md here.
