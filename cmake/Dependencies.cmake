@@ -35,3 +35,4 @@ set_target_properties(xxhash::xxhash PROPERTIES
   INTERFACE_INCLUDE_DIRECTORIES "${XXHASH_INCLUDE_DIR}")
 
 find_program(FASTDDSGEN fastddsgen REQUIRED)
+find_program(IDLC idlc REQUIRED)

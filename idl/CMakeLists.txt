@@ -25,7 +25,7 @@ set(CYC_OUT ${GEN}/cyclone)
 add_custom_command(
   OUTPUT ${CYC_OUT}/hipode.c ${CYC_OUT}/hipode.h
   COMMAND ${CMAKE_COMMAND} -E make_directory ${CYC_OUT}
-  COMMAND CycloneDDS::idlc -x final -o ${CYC_OUT} ${HIPODE_IDL}
+  COMMAND ${IDLC} -x final -o ${CYC_OUT} ${HIPODE_IDL}
   DEPENDS ${HIPODE_IDL}
   COMMENT "idlc hipode.idl"
   VERBATIM)

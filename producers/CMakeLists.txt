@@ -1,1 +1,4 @@
-# Executables of this stage; see README.md here.
+# Producers: executables that put transitions on the bus.
+add_executable(hipode-send-pattern send_pattern_main.cpp)
+target_link_libraries(hipode-send-pattern PRIVATE hipode_bus)
+target_compile_options(hipode-send-pattern PRIVATE ${HIPODE_WARNINGS})

@@ -1,0 +1,18 @@
+# hipode_bus: one pub/sub API (bus.hpp) over Fast DDS and Cyclone DDS, and the
+# stream accounting built on it (stream.hpp). Both vendors link into every user.
+add_library(hipode_bus STATIC
+  bus.cpp
+  qos.cpp
+  fastdds_backend.cpp
+  cyclone_backend.cpp
+  digest.cpp
+  validate.cpp
+  stream.cpp
+  cli.cpp
+  pattern.cpp)
+target_include_directories(hipode_bus PUBLIC ${PROJECT_SOURCE_DIR}/common)
+target_compile_definitions(hipode_bus PRIVATE HIPODE_DEFAULT_QOS_DIR="${PROJECT_SOURCE_DIR}/deploy/qos")
+target_link_libraries(hipode_bus
+  PUBLIC spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE hipode_idl_fastdds hipode_idl_cyclone yaml-cpp xxhash::xxhash)
+target_compile_options(hipode_bus PRIVATE ${HIPODE_WARNINGS})

@@ -1,0 +1,146 @@
+// One publish/subscribe API over two DDS vendors.
+//
+//   auto participant = hipode::bus::make_participant(config);   // Fast DDS or Cyclone DDS
+//   auto writer = participant->writer<msg::Heartbeat>("hipode/x/heartbeat", "heartbeat");
+//   writer.write(beat);
+//
+// Both backends are linked into every executable; BusConfig::vendor picks one
+// at run time. QoS comes from named profiles in data files (deploy/qos/), one
+// file per vendor, kept equivalent (tests/bus/qos_test.cpp checks it).
+// Writers and readers are thread-safe in both vendors; a Reader is meant to be
+// drained by one thread.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "bus/message_fields.hpp"
+#include "bus/messages.hpp"
+
+namespace hipode::bus {
+
+enum class Vendor { FastDDS, Cyclone };
+enum class Network {
+  Loopback,  // 127.0.0.1 only, unicast discovery: tests and single-host pipelines
+  Any        // every interface, multicast discovery: pipelines across machines
+};
+
+const char* to_string(Vendor vendor);
+const char* to_string(Network network);
+std::optional<Vendor> parse_vendor(std::string_view text);
+std::optional<Network> parse_network(std::string_view text);
+
+// Errors of the bus itself (bad configuration, a vendor call that failed).
+struct BusError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct BusConfig {
+  Vendor vendor = Vendor::FastDDS;    // HIPODE_DDS (fastdds|cyclone)
+  uint32_t domain_id = 0;             // HIPODE_DDS_DOMAIN
+  Network network = Network::Loopback;// HIPODE_DDS_NETWORK (loopback|any)
+  std::string qos_dir;                // HIPODE_QOS_DIR, else the source tree's deploy/qos
+  std::string participant_name = "hipode";
+
+  // Defaults from the environment variables above.
+  static BusConfig from_environment();
+  std::string describe() const;
+};
+
+enum class MessageType {
+#define HIPODE_ENUM_ENTRY(Name) Name,
+  HIPODE_MESSAGE_TYPES(HIPODE_ENUM_ENTRY)
+#undef HIPODE_ENUM_ENTRY
+};
+
+template <class T> struct MessageTypeOf;
+#define HIPODE_TYPE_ENTRY(Name) \
+  template <> struct MessageTypeOf<msg::Name> { static constexpr MessageType value = MessageType::Name; };
+HIPODE_MESSAGE_TYPES(HIPODE_TYPE_ENTRY)
+#undef HIPODE_TYPE_ENTRY
+
+// Type-erased endpoints; the typed Writer<T>/Reader<T> below are what stages use.
+class RawWriter {
+ public:
+  virtual ~RawWriter() = default;
+  // Blocks while the reliable history is full (flow control); throws BusError
+  // if the vendor refuses the sample.
+  virtual void write(const void* message) = 0;
+  virtual uint32_t matched_readers() const = 0;
+};
+
+class RawReader {
+ public:
+  virtual ~RawReader() = default;
+  // Appends up to `max` received samples to *(std::vector<T>*)out.
+  virtual size_t take(void* out, size_t max) = 0;
+  // Waits until data is available or the timeout passes.
+  virtual bool wait(std::chrono::milliseconds timeout) = 0;
+  virtual uint32_t matched_writers() const = 0;
+};
+
+template <class T>
+class Writer {
+ public:
+  Writer() = default;
+  explicit Writer(std::unique_ptr<RawWriter> raw) : raw_(std::move(raw)) {}
+  void write(const T& message) { raw_->write(&message); }
+  uint32_t matched_readers() const { return raw_->matched_readers(); }
+  explicit operator bool() const { return raw_ != nullptr; }
+
+ private:
+  std::unique_ptr<RawWriter> raw_;
+};
+
+template <class T>
+class Reader {
+ public:
+  Reader() = default;
+  explicit Reader(std::unique_ptr<RawReader> raw) : raw_(std::move(raw)) {}
+  size_t take(std::vector<T>& out, size_t max = SIZE_MAX) { return raw_->take(&out, max); }
+  bool wait(std::chrono::milliseconds timeout) { return raw_->wait(timeout); }
+  uint32_t matched_writers() const { return raw_->matched_writers(); }
+  explicit operator bool() const { return raw_ != nullptr; }
+
+ private:
+  std::unique_ptr<RawReader> raw_;
+};
+
+class Participant {
+ public:
+  virtual ~Participant() = default;
+  virtual Vendor vendor() const = 0;
+  const BusConfig& config() const { return config_; }
+
+  // `profile` names a QoS profile of deploy/qos (e.g. "stream_data").
+  template <class T>
+  Writer<T> writer(const std::string& topic, const std::string& profile) {
+    return Writer<T>(make_writer(MessageTypeOf<T>::value, topic, profile));
+  }
+  template <class T>
+  Reader<T> reader(const std::string& topic, const std::string& profile) {
+    return Reader<T>(make_reader(MessageTypeOf<T>::value, topic, profile));
+  }
+
+ protected:
+  explicit Participant(BusConfig config) : config_(std::move(config)) {}
+  virtual std::unique_ptr<RawWriter> make_writer(MessageType type, const std::string& topic,
+                                                 const std::string& profile) = 0;
+  virtual std::unique_ptr<RawReader> make_reader(MessageType type, const std::string& topic,
+                                                 const std::string& profile) = 0;
+  BusConfig config_;
+};
+
+std::unique_ptr<Participant> make_participant(const BusConfig& config);
+
+// Backend factories (fastdds_backend.cpp, cyclone_backend.cpp).
+std::unique_ptr<Participant> make_fastdds_participant(const BusConfig& config);
+std::unique_ptr<Participant> make_cyclone_participant(const BusConfig& config);
+
+}  // namespace hipode::bus

@@ -1,0 +1,53 @@
+#include "bus/cli.hpp"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+namespace hipode::bus {
+
+void BusOptions::add_to(CLI::App& app) {
+  BusConfig defaults;
+  try {
+    defaults = BusConfig::from_environment();
+  } catch (const BusError& e) {
+    spdlog::warn("{}; using built-in defaults", e.what());
+  }
+  vendor = to_string(defaults.vendor);
+  domain_id = defaults.domain_id;
+  network = to_string(defaults.network);
+  qos_dir = defaults.qos_dir;
+  app.add_option("--dds", vendor, "DDS vendor: fastdds or cyclone (env HIPODE_DDS)")
+      ->check(CLI::IsMember({"fastdds", "cyclone"}))
+      ->capture_default_str();
+  app.add_option("--domain", domain_id, "DDS domain id, 0..232 (env HIPODE_DDS_DOMAIN)")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  app.add_option("--network", network,
+                 "loopback: this host only; any: every interface, to reach other machines (env HIPODE_DDS_NETWORK)")
+      ->check(CLI::IsMember({"loopback", "any"}))
+      ->capture_default_str();
+  app.add_option("--qos-dir", qos_dir, "folder of the QoS files fastdds.xml, cyclone-*.xml/yaml (env HIPODE_QOS_DIR)")
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
+      ->capture_default_str();
+}
+
+BusConfig BusOptions::config(const std::string& participant_name) const {
+  BusConfig c;
+  c.vendor = *parse_vendor(vendor);
+  c.domain_id = domain_id;
+  c.network = *parse_network(network);
+  c.qos_dir = qos_dir;
+  c.participant_name = participant_name;
+  return c;
+}
+
+void BusOptions::apply_logging() const {
+  auto logger = spdlog::stderr_color_mt("hipode");
+  spdlog::set_default_logger(logger);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+}
+
+}  // namespace hipode::bus

@@ -1,0 +1,316 @@
+// Fast DDS 2.9 backend: hipode::msg types <-> fastddsgen's generated classes.
+#include <fastdds/dds/core/policy/QosPolicies.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <map>
+#include <mutex>
+#include <type_traits>
+
+#include "bus/bus.hpp"
+#include "bus/qos.hpp"
+#include "fastdds/hipodePubSubTypes.h"
+
+namespace hipode::bus {
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+// ---- conversion: hipode::msg (neutral) <-> ::hipode (Fast generated) ----------
+
+template <class D, class S>
+void put(D& dst, const S& src) {
+  if constexpr (std::is_enum_v<D> || std::is_enum_v<S>) {
+    dst = static_cast<D>(src);
+  } else {
+    dst = src;
+  }
+}
+template <class D, class S>
+void get(D& dst, S& src) {
+  if constexpr (std::is_enum_v<D> || std::is_enum_v<S>) {
+    dst = static_cast<D>(src);
+  } else {
+    dst = std::move(src);
+  }
+}
+void put(::hipode::SeqRange& dst, const msg::SeqRange& src);
+void get(msg::SeqRange& dst, ::hipode::SeqRange& src);
+template <class D, class S>
+void put(std::vector<D>& dst, const std::vector<S>& src) {
+  if constexpr (std::is_same_v<D, S>) {
+    dst = src;
+  } else {
+    dst.resize(src.size());
+    for (size_t i = 0; i < src.size(); ++i) put(dst[i], src[i]);
+  }
+}
+template <class D, class S>
+void get(std::vector<D>& dst, std::vector<S>& src) {
+  if constexpr (std::is_same_v<D, S>) {
+    dst = std::move(src);
+  } else {
+    dst.resize(src.size());
+    for (size_t i = 0; i < src.size(); ++i) get(dst[i], src[i]);
+  }
+}
+
+#define HIPODE_PUT_FIELD(f) put(dst.f(), src.f);
+#define HIPODE_GET_FIELD(f) get(dst.f, src.f());
+#define HIPODE_FAST_CONVERSIONS(Name)                                                     \
+  [[maybe_unused]] void to_fast(::hipode::Name& dst, const msg::Name& src) {              \
+    HIPODE_FIELDS_##Name(HIPODE_PUT_FIELD)                                                \
+  }                                                                                       \
+  [[maybe_unused]] void from_fast(msg::Name& dst, ::hipode::Name& src) {                  \
+    HIPODE_FIELDS_##Name(HIPODE_GET_FIELD)                                                \
+  }
+HIPODE_MESSAGE_TYPES(HIPODE_FAST_CONVERSIONS)
+HIPODE_FAST_CONVERSIONS(SeqRange)
+void put(::hipode::SeqRange& dst, const msg::SeqRange& src) { to_fast(dst, src); }
+void get(msg::SeqRange& dst, ::hipode::SeqRange& src) { from_fast(dst, src); }
+
+template <class Msg> struct FastTypes;
+#define HIPODE_FAST_TYPES(Name)                 \
+  template <> struct FastTypes<msg::Name> {     \
+    using Data = ::hipode::Name;                \
+    using PubSub = ::hipode::Name##PubSubType;  \
+  };
+HIPODE_MESSAGE_TYPES(HIPODE_FAST_TYPES)
+
+void check(ReturnCode_t rc, const std::string& what) {
+  if (rc != ReturnCode_t::RETCODE_OK) throw BusError("Fast DDS: " + what + " failed (code " + std::to_string(rc()) + ")");
+}
+
+// ---- endpoints ----------------------------------------------------------------
+
+template <class Msg>
+class FastWriter final : public RawWriter {
+ public:
+  FastWriter(fdds::Publisher* publisher, fdds::DataWriter* writer) : publisher_(publisher), writer_(writer) {}
+  ~FastWriter() override { publisher_->delete_datawriter(writer_); }
+
+  void write(const void* message) override {
+    std::lock_guard lock(mutex_);
+    to_fast(sample_, *static_cast<const Msg*>(message));
+    // A full KEEP_ALL history blocks for max_blocking_time and then times out:
+    // that is flow control from a slow reader, so wait again.
+    for (;;) {
+      const ReturnCode_t rc = writer_->write(&sample_, fdds::HANDLE_NIL);
+      if (rc == ReturnCode_t::RETCODE_OK) return;
+      if (rc != ReturnCode_t::RETCODE_TIMEOUT) {
+        throw BusError("Fast DDS: write on topic '" + writer_->get_topic()->get_name() + "' failed (code " +
+                       std::to_string(rc()) + ")");
+      }
+    }
+  }
+
+  uint32_t matched_readers() const override {
+    fdds::PublicationMatchedStatus status;
+    writer_->get_publication_matched_status(status);
+    return static_cast<uint32_t>(status.current_count);
+  }
+
+ private:
+  fdds::Publisher* publisher_;
+  fdds::DataWriter* writer_;
+  std::mutex mutex_;
+  typename FastTypes<Msg>::Data sample_;
+};
+
+template <class Msg>
+class FastReader final : public RawReader {
+ public:
+  FastReader(fdds::Subscriber* subscriber, fdds::DataReader* reader) : subscriber_(subscriber), reader_(reader) {}
+  ~FastReader() override { subscriber_->delete_datareader(reader_); }
+
+  size_t take(void* out, size_t max) override {
+    auto& messages = *static_cast<std::vector<Msg>*>(out);
+    size_t taken = 0;
+    fdds::SampleInfo info;
+    while (taken < max && reader_->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      from_fast(messages.emplace_back(), sample_);
+      ++taken;
+    }
+    return taken;
+  }
+
+  bool wait(std::chrono::milliseconds timeout) override {
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+    return reader_->wait_for_unread_message(
+        eprosima::fastrtps::Duration_t(static_cast<int32_t>(ns / 1000000000), static_cast<uint32_t>(ns % 1000000000)));
+  }
+
+  uint32_t matched_writers() const override {
+    fdds::SubscriptionMatchedStatus status;
+    reader_->get_subscription_matched_status(status);
+    return static_cast<uint32_t>(status.current_count);
+  }
+
+ private:
+  fdds::Subscriber* subscriber_;
+  fdds::DataReader* reader_;
+  typename FastTypes<Msg>::Data sample_;
+};
+
+// ---- participant ----------------------------------------------------------------
+
+std::string profiles_path(const BusConfig& config) { return config.qos_dir + "/fastdds.xml"; }
+
+void load_profiles_once(const BusConfig& config) {
+  static std::mutex mutex;
+  static std::map<std::string, bool> loaded;
+  std::lock_guard lock(mutex);
+  const std::string path = profiles_path(config);
+  if (loaded[path]) return;
+  if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path) != ReturnCode_t::RETCODE_OK) {
+    throw BusError("Fast DDS could not load QoS profiles from " + path +
+                   " (missing or invalid XML; set --qos-dir or HIPODE_QOS_DIR to hipode's deploy/qos)");
+  }
+  loaded[path] = true;
+}
+
+class FastParticipant final : public Participant {
+ public:
+  explicit FastParticipant(const BusConfig& config) : Participant(config) {
+    load_profiles_once(config);
+    auto* factory = fdds::DomainParticipantFactory::get_instance();
+    const std::string profile = config.network == Network::Loopback ? "hipode_loopback" : "hipode_any";
+    fdds::DomainParticipantQos qos;
+    if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
+      throw BusError("Fast DDS: participant profile '" + profile + "' not found in " + profiles_path(config));
+    qos.name(config.participant_name);
+    participant_ = factory->create_participant(config.domain_id, qos);
+    if (!participant_) throw BusError("Fast DDS: cannot create a participant on domain " + std::to_string(config.domain_id));
+    publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+    subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (!publisher_ || !subscriber_) throw BusError("Fast DDS: cannot create publisher/subscriber");
+  }
+
+  ~FastParticipant() override {
+    participant_->delete_contained_entities();
+    fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  }
+
+  Vendor vendor() const override { return Vendor::FastDDS; }
+
+  // The writer/reader policies of every profile, as Fast DDS parsed them.
+  QosProfiles profiles() {
+    QosProfiles result;
+    for (const char* name : kProfileNames) {
+      fdds::DataWriterQos wq;
+      fdds::DataReaderQos rq;
+      check(publisher_->get_datawriter_qos_from_profile(std::string(name) + "_writer", wq),
+            std::string("data_writer profile ") + name + "_writer");
+      check(subscriber_->get_datareader_qos_from_profile(std::string(name) + "_reader", rq),
+            std::string("data_reader profile ") + name + "_reader");
+      result[name] = QosProfile{to_policy(wq.reliability(), wq.durability(), wq.history(), wq.resource_limits()),
+                                to_policy(rq.reliability(), rq.durability(), rq.history(), rq.resource_limits())};
+    }
+    return result;
+  }
+
+ protected:
+  std::unique_ptr<RawWriter> make_writer(MessageType type, const std::string& topic_name,
+                                         const std::string& profile) override {
+    switch (type) {
+#define HIPODE_WRITER_CASE(Name) \
+  case MessageType::Name:        \
+    return make_typed_writer<msg::Name>(topic_name, profile);
+      HIPODE_MESSAGE_TYPES(HIPODE_WRITER_CASE)
+#undef HIPODE_WRITER_CASE
+    }
+    throw BusError("unknown message type");
+  }
+  std::unique_ptr<RawReader> make_reader(MessageType type, const std::string& topic_name,
+                                         const std::string& profile) override {
+    switch (type) {
+#define HIPODE_READER_CASE(Name) \
+  case MessageType::Name:        \
+    return make_typed_reader<msg::Name>(topic_name, profile);
+      HIPODE_MESSAGE_TYPES(HIPODE_READER_CASE)
+#undef HIPODE_READER_CASE
+    }
+    throw BusError("unknown message type");
+  }
+
+ private:
+  static QosPolicy to_policy(const fdds::ReliabilityQosPolicy& rel, const fdds::DurabilityQosPolicy& dur,
+                             const fdds::HistoryQosPolicy& hist, const fdds::ResourceLimitsQosPolicy& lim) {
+    QosPolicy p;
+    p.reliability = rel.kind == fdds::RELIABLE_RELIABILITY_QOS ? QosPolicy::Reliability::Reliable
+                                                               : QosPolicy::Reliability::BestEffort;
+    p.max_blocking_time = std::chrono::milliseconds(static_cast<int64_t>(rel.max_blocking_time.seconds) * 1000 +
+                                                    rel.max_blocking_time.nanosec / 1000000);
+    p.durability = dur.kind == fdds::TRANSIENT_LOCAL_DURABILITY_QOS ? QosPolicy::Durability::TransientLocal
+                                                                    : QosPolicy::Durability::Volatile;
+    p.history = hist.kind == fdds::KEEP_ALL_HISTORY_QOS ? QosPolicy::History::KeepAll : QosPolicy::History::KeepLast;
+    p.depth = hist.depth;
+    p.max_samples = lim.max_samples;
+    p.max_instances = lim.max_instances;
+    p.max_samples_per_instance = lim.max_samples_per_instance;
+    return p;
+  }
+
+  template <class Msg>
+  fdds::Topic* topic(const std::string& name) {
+    using PubSub = typename FastTypes<Msg>::PubSub;
+    std::lock_guard lock(mutex_);
+    auto it = topics_.find(name);
+    if (it != topics_.end()) return it->second;
+    fdds::TypeSupport type(new PubSub());
+    const std::string type_name = type.get_type_name();
+    if (!participant_->find_type(type_name).get()) {
+      check(type.register_type(participant_), "register_type " + type_name);
+    }
+    fdds::Topic* created = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+    if (!created) throw BusError("Fast DDS: cannot create topic '" + name + "' of type " + type_name);
+    topics_[name] = created;
+    return created;
+  }
+
+  template <class Msg>
+  std::unique_ptr<RawWriter> make_typed_writer(const std::string& topic_name, const std::string& profile) {
+    fdds::DataWriter* writer = publisher_->create_datawriter_with_profile(topic<Msg>(topic_name), profile + "_writer");
+    if (!writer)
+      throw BusError("Fast DDS: no writer for topic '" + topic_name + "' with profile '" + profile + "_writer' of " +
+                     profiles_path(config_) + " (missing profile, or resource limits that do not fit)");
+    return std::make_unique<FastWriter<Msg>>(publisher_, writer);
+  }
+
+  template <class Msg>
+  std::unique_ptr<RawReader> make_typed_reader(const std::string& topic_name, const std::string& profile) {
+    fdds::DataReader* reader = subscriber_->create_datareader_with_profile(topic<Msg>(topic_name), profile + "_reader");
+    if (!reader)
+      throw BusError("Fast DDS: no reader for topic '" + topic_name + "' with profile '" + profile + "_reader' of " +
+                     profiles_path(config_));
+    return std::make_unique<FastReader<Msg>>(subscriber_, reader);
+  }
+
+  fdds::DomainParticipant* participant_ = nullptr;
+  fdds::Publisher* publisher_ = nullptr;
+  fdds::Subscriber* subscriber_ = nullptr;
+  std::mutex mutex_;
+  std::map<std::string, fdds::Topic*> topics_;
+};
+
+}  // namespace
+
+std::unique_ptr<Participant> make_fastdds_participant(const BusConfig& config) {
+  return std::make_unique<FastParticipant>(config);
+}
+
+QosProfiles load_fastdds_profiles(const BusConfig& config) {
+  FastParticipant participant(config);
+  return participant.profiles();
+}
+
+}  // namespace hipode::bus

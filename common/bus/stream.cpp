@@ -1,0 +1,558 @@
+#include "bus/stream.hpp"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <random>
+#include <sstream>
+
+#include "bus/digest.hpp"
+
+namespace hipode::bus {
+
+using namespace std::chrono_literals;
+
+StreamTopics StreamTopics::of(const std::string& stream) {
+  const std::string base = "hipode/" + stream + "/";
+  return {base + "transitions", base + "end", base + "description", base + "heartbeat", base + "feedback"};
+}
+
+uint64_t random_id() {
+  static std::mutex mutex;
+  static std::mt19937_64 rng = [] {
+    std::random_device device;
+    std::seed_seq seed{device(), device(), static_cast<unsigned>(getpid()),
+                       static_cast<unsigned>(std::chrono::system_clock::now().time_since_epoch().count())};
+    return std::mt19937_64(seed);
+  }();
+  std::lock_guard lock(mutex);
+  uint64_t id = 0;
+  while (id == 0) id = rng();
+  return id;
+}
+
+uint64_t steady_ns() {
+  return static_cast<uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+}
+
+namespace {
+std::string hex(uint64_t v) {
+  std::ostringstream s;
+  s << std::hex << v;
+  return s.str();
+}
+uint64_t ms_to_ns(std::chrono::milliseconds ms) { return static_cast<uint64_t>(ms.count()) * 1000000ull; }
+}  // namespace
+
+// ================================ writer ==========================================
+
+StreamWriter::StreamWriter(Participant& participant, StreamWriterOptions options)
+    : options_(std::move(options)), topics_(StreamTopics::of(options_.stream)), writer_id_(random_id()) {
+  if (options_.obs_dim == 0 || options_.action_dim == 0)
+    throw BusError("stream '" + options_.stream + "': a writer needs obs_dim and action_dim");
+  data_ = participant.writer<msg::TransitionBatch>(topics_.data, "stream_data");
+  end_ = participant.writer<msg::EndOfStream>(topics_.end, "stream_control");
+  description_ = participant.writer<msg::DatasetDescription>(topics_.description, "stream_control");
+  heartbeat_ = participant.writer<msg::Heartbeat>(topics_.heartbeat, "heartbeat");
+  feedback_ = participant.reader<msg::ReaderFeedback>(topics_.feedback, "stream_feedback");
+  service_ = std::thread([this] { service_loop(); });
+}
+
+StreamWriter::~StreamWriter() {
+  try {
+    if (!finished_) finish(msg::StreamStatus::Aborted, "writer stopped before the end of its stream");
+  } catch (const std::exception& e) {
+    spdlog::error("stream '{}': could not publish the end record: {}", options_.stream, e.what());
+  }
+  stop_ = true;
+  if (service_.joinable()) service_.join();
+}
+
+void StreamWriter::describe(const msg::DatasetDescription& description) { description_.write(description); }
+
+void StreamWriter::publish(msg::TransitionBatch batch) {
+  if (finished_) throw BusError("stream '" + options_.stream + "': publish after finish");
+  if (batch.obs_dim != options_.obs_dim || batch.action_dim != options_.action_dim)
+    throw BusError("stream '" + options_.stream + "': batch dimensions " + std::to_string(batch.obs_dim) + "/" +
+                   std::to_string(batch.action_dim) + " differ from the writer's " + std::to_string(options_.obs_dim) +
+                   "/" + std::to_string(options_.action_dim));
+  batch.stream = options_.stream;
+  batch.writer_id = writer_id_;
+  batch.seq = batches_published_;
+  batch.first_index = transitions_published_;
+  batch.retransmission = false;
+  batch.origin = options_.origin;
+  batch.generator_id = options_.generator_id;
+  batch.digest = payload_digest(batch);
+  data_.write(batch);
+  const uint64_t count = batch.count;
+  {
+    std::lock_guard lock(mutex_);
+    stream_digest_ += batch.digest;
+    kept_.push_back(std::move(batch));
+    if (options_.replay_capacity && kept_.size() > options_.replay_capacity) {
+      kept_.pop_front();
+      ++replay_floor_;
+    }
+  }
+  transitions_published_ += count;
+  ++batches_published_;
+}
+
+void StreamWriter::finish(msg::StreamStatus status, const std::string& reason) {
+  msg::EndOfStream end;
+  {
+    std::lock_guard lock(mutex_);
+    if (finished_) return;
+    finished_ = true;
+    end.stream_digest = stream_digest_;
+  }
+  end.stream = options_.stream;
+  end.writer_id = writer_id_;
+  end.writer_name = options_.writer_name;
+  end.status = status;
+  end.reason = reason;
+  end.batch_count = batches_published_;
+  end.transition_count = transitions_published_;
+  end_.write(end);
+  publish_heartbeat();
+  if (status == msg::StreamStatus::Aborted)
+    spdlog::warn("stream '{}' writer '{}': ended as aborted after {} batches: {}", options_.stream,
+                 options_.writer_name, end.batch_count, reason);
+}
+
+size_t StreamWriter::wait_for_complete_readers(size_t count, std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mutex_);
+  readers_changed_.wait_for(lock, timeout, [&] { return complete_readers_.size() >= count; });
+  return complete_readers_.size();
+}
+
+bool StreamWriter::wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (data_.matched_readers() < count) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(10ms);
+  }
+  return true;
+}
+
+void StreamWriter::publish_heartbeat() {
+  msg::Heartbeat beat;
+  beat.stream = options_.stream;
+  beat.writer_id = writer_id_;
+  beat.writer_name = options_.writer_name;
+  beat.batches_published = batches_published_;
+  beat.transitions_published = transitions_published_;
+  {
+    std::lock_guard lock(mutex_);
+    beat.replay_floor = replay_floor_;
+  }
+  beat.time_ns = steady_ns();
+  heartbeat_.write(beat);
+}
+
+void StreamWriter::handle_feedback() {
+  std::vector<msg::ReaderFeedback> feedback;
+  feedback_.take(feedback);
+  for (const auto& f : feedback) {
+    if (f.writer_id != writer_id_) continue;  // another shard's reader traffic
+    std::lock_guard lock(mutex_);
+    if (f.complete) {
+      if (complete_readers_.emplace(f.reader_id, f.reader_name).second) {
+        spdlog::debug("stream '{}': reader '{}' has all {} batches", options_.stream, f.reader_name, f.batches_received);
+        readers_changed_.notify_all();
+      }
+      continue;
+    }
+    ++replay_requests_;
+    const uint64_t published = batches_published_;
+    for (const auto& range : f.missing) {
+      const uint64_t first = std::max(range.first, replay_floor_);
+      const uint64_t last = std::min(range.last, published ? published - 1 : 0);
+      for (uint64_t seq = first; published && seq <= last; ++seq) pending_resend_.insert(seq);
+    }
+  }
+}
+
+void StreamWriter::resend_pending() {
+  // A bounded share per round keeps heartbeats flowing during a large replay.
+  for (int i = 0; i < 64; ++i) {
+    msg::TransitionBatch copy;
+    {
+      std::lock_guard lock(mutex_);
+      if (pending_resend_.empty()) return;
+      const uint64_t seq = *pending_resend_.begin();
+      pending_resend_.erase(pending_resend_.begin());
+      if (seq < replay_floor_ || seq - replay_floor_ >= kept_.size()) continue;
+      copy = kept_[seq - replay_floor_];
+    }
+    copy.retransmission = true;
+    data_.write(copy);
+    ++batches_resent_;
+  }
+}
+
+void StreamWriter::service_loop() {
+  auto next_beat = std::chrono::steady_clock::now();
+  while (!stop_) {
+    try {
+      if (std::chrono::steady_clock::now() >= next_beat) {
+        publish_heartbeat();
+        next_beat = std::chrono::steady_clock::now() + options_.heartbeat_period;
+      }
+      feedback_.wait(10ms);
+      handle_feedback();
+      resend_pending();
+    } catch (const std::exception& e) {
+      spdlog::error("stream '{}' writer '{}': {}", options_.stream, options_.writer_name, e.what());
+      std::this_thread::sleep_for(100ms);
+    }
+  }
+}
+
+// ================================ reader ==========================================
+
+const char* to_string(WriterState state) {
+  switch (state) {
+    case WriterState::Receiving: return "receiving";
+    case WriterState::Complete: return "complete";
+    case WriterState::Aborted: return "aborted";
+    case WriterState::Lost: return "lost";
+  }
+  return "?";
+}
+
+StreamReader::StreamReader(Participant& participant, StreamReaderOptions options)
+    : options_(std::move(options)), topics_(StreamTopics::of(options_.stream)), reader_id_(random_id()) {
+  data_ = participant.reader<msg::TransitionBatch>(topics_.data, "stream_data");
+  end_ = participant.reader<msg::EndOfStream>(topics_.end, "stream_control");
+  description_reader_ = participant.reader<msg::DatasetDescription>(topics_.description, "stream_control");
+  heartbeat_ = participant.reader<msg::Heartbeat>(topics_.heartbeat, "heartbeat");
+  feedback_ = participant.writer<msg::ReaderFeedback>(topics_.feedback, "stream_feedback");
+}
+
+StreamReader::WriterTrack& StreamReader::track(uint64_t writer_id, const std::string& name) {
+  auto [it, inserted] = writers_.try_emplace(writer_id);
+  WriterTrack& w = it->second;
+  if (inserted) {
+    w.report.writer_id = writer_id;
+    w.last_heard_ns = steady_ns();
+    spdlog::debug("stream '{}': writer '{}' ({}) appeared", options_.stream, name, hex(writer_id));
+  }
+  if (w.report.writer_name.empty()) w.report.writer_name = name;
+  return w;
+}
+
+void StreamReader::note_error(const std::string& message) {
+  if (errors_.size() < options_.errors_kept) errors_.push_back(message);
+  // Every rejection is counted; the log names the first ones and then thins out.
+  ++rejections_logged_;
+  if (rejections_logged_ <= 20 || rejections_logged_ % 1000 == 0)
+    spdlog::error("{}{}", message, rejections_logged_ == 20 ? " (further rejections logged every 1000th)" : "");
+}
+
+BatchExpectation StreamReader::expectation() const {
+  BatchExpectation e;
+  e.stream = options_.stream;
+  e.obs_dim = options_.obs_dim ? options_.obs_dim : (description_ ? description_->obs_dim : 0);
+  e.action_dim = options_.action_dim ? options_.action_dim : (description_ ? description_->action_dim : 0);
+  e.check_digest = options_.check_digest;
+  e.check_finite = options_.check_finite;
+  return e;
+}
+
+uint32_t StreamReader::expected_writers() const {
+  if (options_.expected_writers) return options_.expected_writers;
+  return description_ ? description_->writer_count : 0;
+}
+
+void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out, size_t& accepted) {
+  if (batch.stream != options_.stream || batch.writer_id == 0) {
+    ++foreign_;
+    note_error("stream '" + options_.stream + "': dropped a batch of stream '" + batch.stream + "' (writer " +
+               hex(batch.writer_id) + ")");
+    return;
+  }
+  WriterTrack& w = track(batch.writer_id, "");
+  const uint64_t now = steady_ns();
+  w.last_heard_ns = w.last_data_ns = now;
+  const uint64_t seq = batch.seq;
+  if (seq < w.have.size() && w.have[seq]) {
+    ++w.report.duplicates;
+    return;
+  }
+  if (seq >= w.have.size()) w.have.resize(std::max<uint64_t>(seq + 1, w.have.size() * 2), 0);
+  w.have[seq] = 1;
+  while (w.prefix < w.have.size() && w.have[w.prefix]) ++w.prefix;
+  if (!batch.retransmission) w.next_live = std::max(w.next_live, seq + 1);
+  else ++w.report.retransmissions;
+  ++w.report.batches_received;
+  w.digest_sum += batch.digest;
+
+  const std::string problem = validate_batch(batch, expectation());
+  if (!problem.empty()) {
+    ++w.report.batches_rejected;
+    w.report.transitions_rejected += batch.count;
+    note_error("stream '" + options_.stream + "' writer '" + w.report.writer_name + "' (" + hex(batch.writer_id) +
+               ") batch " + std::to_string(seq) + " rejected: " + problem);
+    return;
+  }
+  ++w.report.batches_accepted;
+  w.report.transitions_accepted += batch.count;
+  out.push_back(std::move(batch));
+  ++accepted;
+}
+
+uint64_t StreamReader::known_end(const WriterTrack& w) const {
+  if (w.end) return w.end->batch_count;
+  return std::max<uint64_t>({w.next_live, w.published, w.have.empty() ? 0 : w.have.size()});
+}
+
+std::vector<msg::SeqRange> StreamReader::missing_ranges(const WriterTrack& w, uint64_t end) const {
+  std::vector<msg::SeqRange> ranges;
+  uint64_t seq = w.prefix;
+  while (seq < end) {
+    if (seq < w.have.size() && w.have[seq]) {
+      ++seq;
+      continue;
+    }
+    const uint64_t first = seq;
+    while (seq < end && !(seq < w.have.size() && w.have[seq])) ++seq;
+    ranges.push_back({first, seq - 1});
+  }
+  return ranges;
+}
+
+void StreamReader::send_feedback(WriterTrack& w, std::vector<msg::SeqRange> missing, bool complete) {
+  msg::ReaderFeedback f;
+  f.stream = options_.stream;
+  f.writer_id = w.report.writer_id;
+  f.reader_id = reader_id_;
+  f.reader_name = options_.reader_name;
+  constexpr size_t kMaxRanges = 256;  // the rest goes in the next request
+  if (missing.size() > kMaxRanges) missing.resize(kMaxRanges);
+  f.missing = std::move(missing);
+  f.complete = complete;
+  f.batches_received = w.report.batches_received;
+  feedback_.write(f);
+}
+
+void StreamReader::update_states(uint64_t now) {
+  for (auto& [id, w] : writers_) {
+    WriterReport& r = w.report;
+    if (r.state == WriterState::Complete) {
+      // Say it again now and then: the first notice may have gone out before
+      // the writer's feedback reader was matched.
+      if (now - w.last_complete_notice_ns > 1000000000ull && now - w.last_heard_ns < 1000000000ull) {
+        send_feedback(w, {}, true);
+        w.last_complete_notice_ns = now;
+      }
+      continue;
+    }
+    if (r.state == WriterState::Lost || r.state == WriterState::Aborted) continue;
+
+    const uint64_t end = known_end(w);
+    std::vector<msg::SeqRange> missing = missing_ranges(w, end);
+    // Split off what the writer no longer keeps.
+    r.unrecoverable.clear();
+    std::vector<msg::SeqRange> recoverable;
+    for (const auto& range : missing) {
+      if (range.first < w.replay_floor) r.unrecoverable.push_back({range.first, std::min(range.last, w.replay_floor - 1)});
+      if (range.last >= w.replay_floor) recoverable.push_back({std::max(range.first, w.replay_floor), range.last});
+    }
+    r.missing = missing;
+
+    if (w.end && recoverable.empty()) {
+      r.expected_batches = w.end->batch_count;
+      r.expected_transitions = w.end->transition_count;
+      r.end_reason = w.end->reason;
+      if (!r.unrecoverable.empty() || w.end->status == msg::StreamStatus::Aborted) {
+        r.state = WriterState::Aborted;
+        spdlog::warn("stream '{}' writer '{}': ended incomplete ({}): {} batches received of {}", options_.stream,
+                     r.writer_name, w.end->status == msg::StreamStatus::Aborted ? "writer aborted: " + w.end->reason
+                                                                                : "data no longer kept by the writer",
+                     r.batches_received, w.end->batch_count);
+        continue;
+      }
+      r.digest_ok = w.digest_sum == w.end->stream_digest &&
+                    r.transitions_accepted + r.transitions_rejected == w.end->transition_count;
+      if (!r.digest_ok)
+        note_error("stream '" + options_.stream + "' writer '" + r.writer_name +
+                   "': all batches received but the stream digest or transition count differs from the end record");
+      r.state = WriterState::Complete;
+      send_feedback(w, {}, true);
+      w.last_complete_notice_ns = now;
+      spdlog::debug("stream '{}' writer '{}': complete, {} batches ({} repaired)", options_.stream, r.writer_name,
+                    r.batches_received, r.retransmissions);
+      continue;
+    }
+
+    if (now - w.last_heard_ns > ms_to_ns(options_.writer_timeout)) {
+      r.state = WriterState::Lost;
+      spdlog::error("stream '{}' writer '{}': silent for {} ms, lost after {} batches; stream incomplete",
+                    options_.stream, r.writer_name, options_.writer_timeout.count(), r.batches_received);
+      continue;
+    }
+
+    // Gaps below the live edge are losses (DDS delivers a writer's samples in
+    // order); a tail beyond it may still be in flight, so give it a moment.
+    std::vector<msg::SeqRange> request;
+    for (const auto& range : recoverable) {
+      if (range.last < w.next_live || now - w.last_data_ns > ms_to_ns(options_.tail_grace)) request.push_back(range);
+    }
+    if (!request.empty() && now - w.last_request_ns > ms_to_ns(options_.repair_timeout)) {
+      uint64_t batches = 0;
+      for (const auto& range : request) batches += range.last - range.first + 1;
+      spdlog::info("stream '{}' writer '{}': asking again for {} batches in {} ranges (first {}..{})", options_.stream,
+                   r.writer_name, batches, request.size(), request.front().first, request.front().last);
+      send_feedback(w, std::move(request), false);
+      w.last_request_ns = now;
+      ++r.replay_requests;
+    }
+  }
+}
+
+size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::milliseconds timeout) {
+  size_t accepted = 0;
+  data_.wait(timeout);
+  incoming_.clear();
+  data_.take(incoming_);
+  for (auto& batch : incoming_) accept(batch, out, accepted);
+
+  std::vector<msg::DatasetDescription> descriptions;
+  description_reader_.take(descriptions);
+  for (auto& d : descriptions) {
+    if (d.stream == options_.stream) description_ = std::move(d);
+  }
+  std::vector<msg::Heartbeat> beats;
+  heartbeat_.take(beats);
+  for (const auto& b : beats) {
+    if (b.stream != options_.stream) continue;
+    WriterTrack& w = track(b.writer_id, b.writer_name);
+    w.last_heard_ns = steady_ns();
+    w.published = std::max(w.published, b.batches_published);
+    w.replay_floor = b.replay_floor;
+  }
+  std::vector<msg::EndOfStream> ends;
+  end_.take(ends);
+  for (auto& e : ends) {
+    if (e.stream != options_.stream) continue;
+    WriterTrack& w = track(e.writer_id, e.writer_name);
+    w.report.writer_name = e.writer_name;
+    w.last_heard_ns = steady_ns();
+    w.end = std::move(e);
+  }
+
+  const uint64_t now = steady_ns();
+  if (now - last_check_ns_ > 20000000ull) {  // accounting every 20 ms, not every sample
+    update_states(now);
+    last_check_ns_ = now;
+  }
+  return accepted;
+}
+
+bool StreamReader::complete() const {
+  const uint32_t expected = expected_writers();
+  if (writers_.empty() || writers_.size() < expected) return false;
+  for (const auto& [id, w] : writers_)
+    if (w.report.state != WriterState::Complete || !w.report.digest_ok) return false;
+  return true;
+}
+
+bool StreamReader::done() const {
+  if (writers_.empty()) return false;
+  for (const auto& [id, w] : writers_)
+    if (w.report.state == WriterState::Receiving) return false;
+  const uint32_t expected = expected_writers();
+  if (writers_.size() >= expected) return true;
+  // Fewer writers than expected: give the others writer_timeout to show up.
+  uint64_t last = 0;
+  for (const auto& [id, w] : writers_) last = std::max(last, w.last_heard_ns);
+  return steady_ns() - last > ms_to_ns(options_.writer_timeout);
+}
+
+StreamReport StreamReader::report() const {
+  StreamReport r;
+  r.stream = options_.stream;
+  r.complete = complete();
+  r.done = done();
+  r.expected_writers = expected_writers();
+  for (const auto& [id, w] : writers_) {
+    r.writers.push_back(w.report);
+    r.batches_accepted += w.report.batches_accepted;
+    r.batches_rejected += w.report.batches_rejected;
+    r.transitions_accepted += w.report.transitions_accepted;
+    r.transitions_rejected += w.report.transitions_rejected;
+  }
+  r.foreign = foreign_;
+  r.errors = errors_;
+  return r;
+}
+
+nlohmann::json StreamReport::to_json() const {
+  nlohmann::json j;
+  j["stream"] = stream;
+  j["complete"] = complete;
+  j["done"] = done;
+  j["expected_writers"] = expected_writers;
+  j["batches_accepted"] = batches_accepted;
+  j["batches_rejected"] = batches_rejected;
+  j["transitions_accepted"] = transitions_accepted;
+  j["transitions_rejected"] = transitions_rejected;
+  j["foreign"] = foreign;
+  j["errors"] = errors;
+  auto ranges = [](const std::vector<msg::SeqRange>& rs) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& x : rs) a.push_back({x.first, x.last});
+    return a;
+  };
+  nlohmann::json ws = nlohmann::json::array();
+  for (const auto& w : writers) {
+    nlohmann::json x;
+    x["writer_id"] = hex(w.writer_id);
+    x["writer_name"] = w.writer_name;
+    x["state"] = to_string(w.state);
+    x["batches_received"] = w.batches_received;
+    x["batches_accepted"] = w.batches_accepted;
+    x["batches_rejected"] = w.batches_rejected;
+    x["duplicates"] = w.duplicates;
+    x["retransmissions"] = w.retransmissions;
+    x["transitions_accepted"] = w.transitions_accepted;
+    x["transitions_rejected"] = w.transitions_rejected;
+    x["replay_requests"] = w.replay_requests;
+    x["expected_batches"] = w.expected_batches ? nlohmann::json(*w.expected_batches) : nlohmann::json();
+    x["expected_transitions"] = w.expected_transitions ? nlohmann::json(*w.expected_transitions) : nlohmann::json();
+    x["digest_ok"] = w.digest_ok;
+    x["end_reason"] = w.end_reason;
+    x["missing"] = ranges(w.missing);
+    x["unrecoverable"] = ranges(w.unrecoverable);
+    ws.push_back(x);
+  }
+  j["writers"] = ws;
+  return j;
+}
+
+std::string StreamReport::summary() const {
+  std::ostringstream s;
+  s << "stream '" << stream << "': " << (complete ? "complete" : done ? "INCOMPLETE" : "receiving") << ", "
+    << writers.size() << " writer(s), " << transitions_accepted << " transitions accepted in " << batches_accepted
+    << " batches, " << batches_rejected << " batches rejected";
+  uint64_t repaired = 0;
+  for (const auto& w : writers) repaired += w.retransmissions;
+  if (repaired) s << ", " << repaired << " batches repaired by replay";
+  for (const auto& w : writers) {
+    if (w.state == WriterState::Complete && w.digest_ok) continue;
+    s << "; writer '" << w.writer_name << "' " << to_string(w.state);
+    if (!w.missing.empty()) {
+      uint64_t n = 0;
+      for (const auto& m : w.missing) n += m.last - m.first + 1;
+      s << ", missing " << n << " batches from " << w.missing.front().first;
+    }
+    if (w.state == WriterState::Complete && !w.digest_ok) s << ", DIGEST MISMATCH";
+  }
+  return s.str();
+}
+
+}  // namespace hipode::bus

@@ -1,0 +1,236 @@
+// Accounted transition streams on top of the bus.
+//
+// A stream (e.g. "real", "synthetic") is published by one or more writers
+// (shards). Every writer numbers its batches 0, 1, 2, ..., digests them,
+// sends a heartbeat while it lives and ends with an EndOfStream record holding
+// its counts and the sum of its digests. A reader tracks each writer's
+// sequence numbers, names missing ranges, asks the writer to send them again
+// (ReaderFeedback), and knows when it has everything, bit-exact, or that it
+// never will (writer lost, aborted, data no longer kept).
+//
+// Topics of stream S:  hipode/S/transitions   TransitionBatch     stream_data
+//                      hipode/S/end           EndOfStream         stream_control
+//                      hipode/S/description   DatasetDescription  stream_control
+//                      hipode/S/heartbeat     Heartbeat           heartbeat
+//                      hipode/S/feedback      ReaderFeedback      stream_feedback
+// DDS reliability alone is not trusted: docs/bus.md describes a Fast DDS ->
+// Cyclone DDS case where a block of samples vanished with both sides content.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "bus/bus.hpp"
+#include "bus/validate.hpp"
+
+namespace hipode::bus {
+
+struct StreamTopics {
+  std::string data, end, description, heartbeat, feedback;
+  static StreamTopics of(const std::string& stream);
+};
+
+uint64_t random_id();   // 64 random bits for writer and reader incarnations
+uint64_t steady_ns();   // monotonic clock, nanoseconds
+
+struct StreamWriterOptions {
+  std::string stream = "real";
+  std::string writer_name = "writer";     // people's name for it, e.g. "produce/shard0"
+  msg::Origin origin = msg::Origin::Real;
+  std::string generator_id;                // for synthetic data: who made it
+  uint32_t obs_dim = 0;
+  uint32_t action_dim = 0;
+  std::chrono::milliseconds heartbeat_period{200};
+  size_t replay_capacity = 0;              // batches kept to send again; 0: all of them
+};
+
+class StreamWriter {
+ public:
+  StreamWriter(Participant& participant, StreamWriterOptions options);
+  ~StreamWriter();  // ends the stream as aborted if finish() was not called
+  StreamWriter(const StreamWriter&) = delete;
+  StreamWriter& operator=(const StreamWriter&) = delete;
+
+  // Publishes the stream's description (transient-local: late joiners get it).
+  void describe(const msg::DatasetDescription& description);
+
+  // Numbers, digests, keeps (for replay) and publishes a batch. Fills the
+  // header fields; the arrays must match count and the writer's dimensions.
+  void publish(msg::TransitionBatch batch);
+
+  // Publishes the end-of-stream record. The writer keeps answering replay
+  // requests until it is destroyed.
+  void finish(msg::StreamStatus status = msg::StreamStatus::Complete, const std::string& reason = "");
+
+  // Waits until `count` distinct readers said they have the whole stream.
+  // Returns how many had when it returned.
+  size_t wait_for_complete_readers(size_t count, std::chrono::milliseconds timeout);
+  // Waits until `count` readers matched the data topic. Matching is not
+  // readiness (see docs/bus.md); the accounting repairs what is lost anyway.
+  bool wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout);
+
+  uint64_t writer_id() const { return writer_id_; }
+  uint64_t batches_published() const { return batches_published_; }
+  uint64_t transitions_published() const { return transitions_published_; }
+  uint64_t batches_resent() const { return batches_resent_; }
+  uint64_t replay_requests() const { return replay_requests_; }
+  const StreamWriterOptions& options() const { return options_; }
+
+ private:
+  void service_loop();
+  void publish_heartbeat();
+  void handle_feedback();
+  void resend_pending();
+
+  StreamWriterOptions options_;
+  StreamTopics topics_;
+  uint64_t writer_id_;
+  Writer<msg::TransitionBatch> data_;
+  Writer<msg::EndOfStream> end_;
+  Writer<msg::DatasetDescription> description_;
+  Writer<msg::Heartbeat> heartbeat_;
+  Reader<msg::ReaderFeedback> feedback_;
+
+  mutable std::mutex mutex_;                 // guards everything below
+  std::condition_variable readers_changed_;
+  std::deque<msg::TransitionBatch> kept_;    // batches replay_floor_ .. published-1
+  uint64_t replay_floor_ = 0;
+  std::set<uint64_t> pending_resend_;
+  std::map<uint64_t, std::string> complete_readers_;  // reader_id -> name
+  bool finished_ = false;
+  uint64_t stream_digest_ = 0;
+
+  std::atomic<uint64_t> batches_published_{0};
+  std::atomic<uint64_t> transitions_published_{0};
+  std::atomic<uint64_t> batches_resent_{0};
+  std::atomic<uint64_t> replay_requests_{0};
+  std::atomic<bool> stop_{false};
+  std::thread service_;
+};
+
+struct StreamReaderOptions {
+  std::string stream = "real";
+  std::string reader_name = "reader";
+  uint32_t obs_dim = 0;                 // expected; 0: from the description, if any
+  uint32_t action_dim = 0;
+  uint32_t expected_writers = 0;        // 0: from the description, else every writer seen
+  std::chrono::milliseconds writer_timeout{10000};  // silence after which a writer is lost
+  std::chrono::milliseconds repair_timeout{1000};   // ask again for a range not yet repaired
+  std::chrono::milliseconds tail_grace{300};        // wait this long for a tail before asking
+  bool check_digest = true;
+  bool check_finite = true;
+  size_t errors_kept = 50;              // rejection messages kept in the report
+};
+
+enum class WriterState { Receiving, Complete, Aborted, Lost };
+const char* to_string(WriterState state);
+
+struct WriterReport {
+  uint64_t writer_id = 0;
+  std::string writer_name;
+  WriterState state = WriterState::Receiving;
+  uint64_t batches_received = 0;        // distinct seqs, accepted or rejected
+  uint64_t batches_accepted = 0;
+  uint64_t batches_rejected = 0;
+  uint64_t duplicates = 0;
+  uint64_t retransmissions = 0;         // distinct batches that came by replay
+  uint64_t transitions_accepted = 0;
+  uint64_t transitions_rejected = 0;
+  uint64_t replay_requests = 0;
+  std::optional<uint64_t> expected_batches;      // from the end record
+  std::optional<uint64_t> expected_transitions;
+  bool digest_ok = false;               // stream digest and counts match the end record
+  std::string end_reason;
+  std::vector<msg::SeqRange> missing;   // not received yet
+  std::vector<msg::SeqRange> unrecoverable;  // no longer kept by the writer
+};
+
+struct StreamReport {
+  std::string stream;
+  bool complete = false;                // everything of every expected writer, bit-exact
+  bool done = false;                    // complete, or can never be
+  uint32_t expected_writers = 0;
+  std::vector<WriterReport> writers;
+  uint64_t batches_accepted = 0;
+  uint64_t batches_rejected = 0;
+  uint64_t transitions_accepted = 0;
+  uint64_t transitions_rejected = 0;
+  uint64_t foreign = 0;                 // batches of other streams or unknown writers' garbage
+  std::vector<std::string> errors;
+  nlohmann::json to_json() const;
+  std::string summary() const;          // one line for people
+};
+
+class StreamReader {
+ public:
+  StreamReader(Participant& participant, StreamReaderOptions options);
+  StreamReader(const StreamReader&) = delete;
+  StreamReader& operator=(const StreamReader&) = delete;
+
+  // Receives for at most `timeout`, appends accepted batches to `out` and
+  // returns how many; also asks for repairs and tells writers when complete.
+  size_t poll(std::vector<msg::TransitionBatch>& out, std::chrono::milliseconds timeout);
+
+  bool complete() const;
+  bool done() const;
+  StreamReport report() const;
+  std::optional<msg::DatasetDescription> description() const { return description_; }
+  uint64_t reader_id() const { return reader_id_; }
+
+ private:
+  struct WriterTrack {
+    WriterReport report;
+    std::vector<uint8_t> have;          // (seq) 1 once received
+    uint64_t prefix = 0;                // every seq below is received
+    uint64_t next_live = 0;             // highest non-retransmitted seq seen + 1
+    uint64_t published = 0;             // per the latest heartbeat
+    uint64_t replay_floor = 0;
+    uint64_t digest_sum = 0;
+    uint64_t last_heard_ns = 0;
+    uint64_t last_data_ns = 0;
+    uint64_t last_request_ns = 0;
+    uint64_t last_complete_notice_ns = 0;
+    std::optional<msg::EndOfStream> end;
+  };
+
+  void accept(msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out, size_t& accepted);
+  WriterTrack& track(uint64_t writer_id, const std::string& name);
+  void note_error(const std::string& message);
+  void update_states(uint64_t now);
+  std::vector<msg::SeqRange> missing_ranges(const WriterTrack& w, uint64_t end) const;
+  uint64_t known_end(const WriterTrack& w) const;
+  void send_feedback(WriterTrack& w, std::vector<msg::SeqRange> missing, bool complete);
+  uint32_t expected_writers() const;
+  BatchExpectation expectation() const;
+
+  StreamReaderOptions options_;
+  StreamTopics topics_;
+  uint64_t reader_id_;
+  Reader<msg::TransitionBatch> data_;
+  Reader<msg::EndOfStream> end_;
+  Reader<msg::DatasetDescription> description_reader_;
+  Reader<msg::Heartbeat> heartbeat_;
+  Writer<msg::ReaderFeedback> feedback_;
+
+  std::map<uint64_t, WriterTrack> writers_;
+  std::optional<msg::DatasetDescription> description_;
+  uint64_t foreign_ = 0;
+  uint64_t rejections_logged_ = 0;
+  std::vector<std::string> errors_;
+  std::vector<msg::TransitionBatch> incoming_;
+  uint64_t last_check_ns_ = 0;
+};
+
+}  // namespace hipode::bus

@@ -1,0 +1,273 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  hipode QoS and transport profiles for Fast DDS 2.9.
+  Keep equivalent to cyclone-qos.yaml: tests/bus/qos_test.cpp compares them.
+  Each profile of cyclone-qos.yaml appears here as <name>_writer and <name>_reader.
+  Rules learnt on this stack (docs/bus.md):
+   - history_memory_policy PREALLOCATED_WITH_REALLOC: generated types size
+     unbounded sequences at 100 elements;
+   - max_samples >= max_instances * max_samples_per_instance, else no writer;
+   - heartbeat period 100 ms: the 3 s default paces repair towards Cyclone.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <!-- Loopback only; the initial-peer range covers as many participants as
+           Cyclone's MaxAutoParticipantIndex in cyclone-loopback.xml. -->
+      <transport_descriptor>
+        <transport_id>hipode_udp_loopback</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+        <maxInitialPeersRange>32</maxInitialPeersRange>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>hipode_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>16777216</segment_size>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>hipode_udp_any</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="hipode_loopback">
+      <rtps>
+        <builtin>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>hipode_shm</transport_id>
+          <transport_id>hipode_udp_loopback</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="hipode_any">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>hipode_shm</transport_id>
+          <transport_id>hipode_udp_any</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
+    <!-- stream_data: transition batches. Reliable KEEP_ALL gives flow control;
+         transient-local with a bounded window serves late joiners the recent
+         batches (the rest come by replay request). -->
+    <data_writer profile_name="stream_data_writer">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>512</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>512</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="stream_data_reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>4096</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- stream_control: descriptions and end-of-stream records, one per key,
+         kept for late joiners. -->
+    <data_writer profile_name="stream_control_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="stream_control_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- stream_feedback: replay requests and completion notices of readers. -->
+    <data_writer profile_name="stream_feedback_writer">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>1024</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>16</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="stream_feedback_reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>1024</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>16</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- heartbeat: periodic, the latest one per writer is all that matters. -->
+    <data_writer profile_name="heartbeat_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="heartbeat_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- status: component status and learner reports, latest per key, kept
+         for a launcher that starts late. -->
+    <data_writer profile_name="status_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="status_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,135 @@
+// hipode-send-pattern: publishes a deterministic test-pattern transition
+// stream with full accounting. For interoperability tests between vendors
+// (pair it with hipode-verify-stream), benchmarks and fault injection.
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include "bus/cli.hpp"
+#include "bus/pattern.hpp"
+#include "bus/stream.hpp"
+
+using namespace hipode;
+using namespace std::chrono_literals;
+
+int main(int argc, char** argv) {
+  CLI::App app{"Publish a deterministic test-pattern transition stream (see hipode-verify-stream)."};
+  bus::BusOptions bus_options;
+  bus_options.add_to(app);
+  std::string stream = "real", name = "send-pattern";
+  uint64_t transitions = 500000, seed = 1;
+  uint32_t batch = 256, obs_dim = 11, action_dim = 3, wait_readers = 0, expect_readers = 0;
+  double linger_s = 30, wait_readers_s = 30, rate = 0;
+  std::vector<uint64_t> nan_batches, inf_batches;
+  int64_t pause_after = -1;
+  bool cycle = false, json = false;
+  app.add_option("--stream", stream, "stream name")->capture_default_str();
+  app.add_option("--name", name, "this writer's name in reports")->capture_default_str();
+  app.add_option("--transitions", transitions, "transitions to publish")->capture_default_str();
+  app.add_option("--batch", batch, "transitions per batch")->check(CLI::Range(1u, 1u << 20))->capture_default_str();
+  app.add_option("--obs-dim", obs_dim, "observation dimension")->check(CLI::Range(1u, 4096u))->capture_default_str();
+  app.add_option("--action-dim", action_dim, "action dimension")->check(CLI::Range(1u, 4096u))->capture_default_str();
+  app.add_option("--seed", seed, "pattern seed (the reader's --pattern-seed)")->capture_default_str();
+  app.add_option("--wait-readers", wait_readers, "wait for this many matched readers before publishing")
+      ->capture_default_str();
+  app.add_option("--wait-readers-timeout", wait_readers_s, "seconds to wait for them")->capture_default_str();
+  app.add_option("--expect-readers", expect_readers,
+                 "after the end record, wait until this many readers have the whole stream")
+      ->capture_default_str();
+  app.add_option("--linger", linger_s, "seconds to wait for those readers (answering replay requests)")
+      ->capture_default_str();
+  app.add_option("--rate", rate, "batches per second, 0 for as fast as the bus takes them")->capture_default_str();
+  app.add_option("--nan-in-batch", nan_batches, "fault injection: put a NaN in these batches");
+  app.add_option("--inf-in-batch", inf_batches, "fault injection: put an Inf in these batches");
+  app.add_option("--pause-after", pause_after, "fault injection: stop after this many batches and hang (to be killed)");
+  app.add_flag("--cycle", cycle, "benchmark mode: reuse 64 pre-made batches instead of making each (readers: no pattern check)");
+  app.add_flag("--json", json, "print a JSON summary on stdout");
+  CLI11_PARSE(app, argc, argv);
+  bus_options.apply_logging();
+
+  try {
+    auto participant = bus::make_participant(bus_options.config(name));
+    bus::StreamWriterOptions options;
+    options.stream = stream;
+    options.writer_name = name;
+    options.obs_dim = obs_dim;
+    options.action_dim = action_dim;
+    bus::StreamWriter writer(*participant, options);
+
+    msg::DatasetDescription description;
+    description.stream = stream;
+    description.task = "pattern";
+    description.dataset = "pattern-seed" + std::to_string(seed);
+    description.source = "hipode-send-pattern";
+    description.obs_dim = obs_dim;
+    description.action_dim = action_dim;
+    description.transition_count = transitions;
+    description.writer_count = 1;
+    writer.describe(description);
+
+    if (wait_readers && !writer.wait_for_matched_readers(wait_readers, std::chrono::milliseconds(int64_t(wait_readers_s * 1000))))
+      spdlog::warn("only {} of {} readers matched after {} s; publishing anyway", 0, wait_readers, wait_readers_s);
+
+    std::vector<msg::TransitionBatch> premade;
+    if (cycle) {
+      for (uint64_t i = 0; i < 64; ++i) bus::fill_pattern(premade.emplace_back(), seed, i * batch, batch, obs_dim, action_dim);
+    }
+    const uint64_t batches = (transitions + batch - 1) / batch;
+    spdlog::info("publishing {} transitions in {} batches of {} on stream '{}' ({})", transitions, batches, batch,
+                 stream, participant->config().describe());
+    const auto start = std::chrono::steady_clock::now();
+    auto next_report = start + 2s;
+    for (uint64_t b = 0; b < batches; ++b) {
+      if (pause_after >= 0 && b == static_cast<uint64_t>(pause_after)) {
+        spdlog::warn("pausing after {} batches as asked (--pause-after); waiting to be killed", b);
+        std::cout << "paused " << b << std::endl;
+        for (;;) std::this_thread::sleep_for(1s);
+      }
+      const uint32_t count = static_cast<uint32_t>(std::min<uint64_t>(batch, transitions - b * batch));
+      msg::TransitionBatch out;
+      if (cycle && count == batch) {
+        out = premade[b % premade.size()];
+      } else {
+        bus::fill_pattern(out, seed, b * batch, count, obs_dim, action_dim);
+      }
+      if (std::find(nan_batches.begin(), nan_batches.end(), b) != nan_batches.end()) out.obs[out.obs.size() / 2] = NAN;
+      if (std::find(inf_batches.begin(), inf_batches.end(), b) != inf_batches.end()) out.rewards.back() = INFINITY;
+      writer.publish(std::move(out));
+      if (rate > 0) std::this_thread::sleep_until(start + std::chrono::microseconds(int64_t((b + 1) * 1e6 / rate)));
+      if (std::chrono::steady_clock::now() > next_report) {
+        spdlog::info("published {} of {} batches", b + 1, batches);
+        next_report += 2s;
+      }
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    writer.finish();
+    std::cout << "published " << writer.batches_published() << std::endl;
+    spdlog::info("published {} transitions in {:.2f} s ({:.0f} transitions/s)", writer.transitions_published(),
+                 seconds, writer.transitions_published() / std::max(seconds, 1e-9));
+
+    size_t complete = 0;
+    if (expect_readers) {
+      complete = writer.wait_for_complete_readers(expect_readers, std::chrono::milliseconds(int64_t(linger_s * 1000)));
+      if (complete < expect_readers)
+        spdlog::error("only {} of {} readers reported the whole stream within {} s", complete, expect_readers, linger_s);
+    }
+    if (json) {
+      nlohmann::json j{{"stream", stream},
+                       {"writer", name},
+                       {"vendor", bus_options.vendor},
+                       {"batches", writer.batches_published()},
+                       {"transitions", writer.transitions_published()},
+                       {"seconds", seconds},
+                       {"replay_requests", writer.replay_requests()},
+                       {"batches_resent", writer.batches_resent()},
+                       {"complete_readers", complete}};
+      std::cout << j.dump() << std::endl;
+    }
+    return complete < expect_readers ? 3 : 0;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+}
