@@ -7,6 +7,7 @@ add_library(hipode_nn STATIC
   losses.cpp
   malloc_tuning.cpp
   mlp.cpp
+  models.cpp
   params.cpp)
 target_include_directories(hipode_nn PUBLIC ${PROJECT_SOURCE_DIR}/common)
 target_link_libraries(hipode_nn PUBLIC Eigen3::Eigen PRIVATE xxhash::xxhash)
