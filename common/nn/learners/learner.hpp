@@ -1,0 +1,51 @@
+// The small interface every offline learner implements, and the helpers they share.
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "nn/adam.hpp"
+#include "nn/checkpoint.hpp"
+#include "nn/learners/replay.hpp"
+#include "nn/params.hpp"
+
+namespace hipode::nn {
+
+// Scalar training diagnostics of one step, by name (CORL's log_dict).
+using Metrics = std::map<std::string, double>;
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  virtual const char* name() const = 0;
+  // One gradient step on a batch sampled with sample_batch(..., normalizer(), ...).
+  virtual Metrics train_step(const Batch& batch) = 0;
+  // Evaluation action for RAW (unnormalized) observations, obs (obs_dim x B) -> (act_dim x B).
+  virtual void act(ConstMatrixRef raw_obs, Matrix& actions) = 0;
+  virtual const StateNormalizer& normalizer() const = 0;
+  virtual void save(const std::string& path) const = 0;
+  virtual void load(const std::string& path) = 0;
+};
+
+// Weights, gradients and optimizer of one trained network.
+struct TrainedNet {
+  Parameters params;
+  Adam adam;
+
+  TrainedNet() = default;
+  TrainedNet(const ParamLayout& layout, const AdamConfig& adam_config)
+      : params(layout), adam(adam_config, layout) {}
+  void save(CheckpointWriter& writer, const std::string& name) const {
+    writer.add_parameters(name, params);
+    writer.add_adam(name, params.layout(), adam);
+  }
+  void load(const CheckpointReader& reader, const std::string& name) {
+    reader.read_parameters(name, params);
+    reader.read_adam(name, params.layout(), adam);
+  }
+};
+
+// min(Q1, Q2) elementwise (1 x B) and, optionally, which critic was the smaller (0/1).
+inline void twin_min(RowVector& out, const Matrix& q1, const Matrix& q2) { out = q1.cwiseMin(q2); }
+
+}  // namespace hipode::nn
