@@ -55,6 +55,19 @@ class Rng {
     return static_cast<float>(radius * std::cos(angle));
   }
 
+  // Full generator state (for bit-exact resume from checkpoints).
+  struct State {
+    std::uint64_t words[4];
+    bool has_spare_normal;
+    float spare_normal;
+  };
+  State state() const { return {{state_[0], state_[1], state_[2], state_[3]}, has_spare_normal_, spare_normal_}; }
+  void set_state(const State& s) {
+    for (int i = 0; i < 4; ++i) state_[i] = s.words[i];
+    has_spare_normal_ = s.has_spare_normal;
+    spare_normal_ = s.spare_normal;
+  }
+
   void fill_normal(MatrixRef m) {
     for (Eigen::Index c = 0; c < m.cols(); ++c)
       for (Eigen::Index r = 0; r < m.rows(); ++r) m(r, c) = normal();

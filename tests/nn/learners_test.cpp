@@ -16,12 +16,17 @@ namespace {
 
 using testing::PointMassLqr;
 
-constexpr double kBehaviourGain = 0.4;   // behaviour uses 0.4 K: far from optimal
+constexpr double kBehaviourGain = 0.25;  // behaviour uses 0.25 K: far from optimal
 constexpr double kBehaviourNoise = 0.5;  // action noise std (covers the optimal actions)
+// Reward scale per learner, as each reference tunes it: CQL's alpha = 10 penalty assumes
+// per-step rewards of order 1 (D4RL locomotion); IQL's beta = 3 assumes advantages of order
+// 0.1-1 (CORL rescales its rewards for the same reason). The optimal policy is unchanged.
+constexpr double kRewardScaleCql = 10.0;
+constexpr double kRewardScaleDefault = 1.0;
 
 struct LqrOutcome {
   double optimal, behaviour, learned;
-  double behaviour_mean;  // return of the behaviour's noise-free controller -0.4 K s
+  double behaviour_mean;  // return of the behaviour's noise-free controller -0.25 K s
   double action_error;  // mean |a - a*| over evaluation states
   // Fraction of the behaviour -> optimal return gap the learner closed (1 = optimal).
   double gap_closed() const { return (learned - behaviour) / (optimal - behaviour); }
@@ -78,10 +83,13 @@ LqrOutcome train_and_evaluate(Learner& learner, const PointMassLqr& lqr, const T
 class LearnersOnLqr : public ::testing::Test {
  protected:
   PointMassLqr lqr;
-  TransitionDataset data;
+  TransitionDataset data;         // rewards x kRewardScaleDefault
+  TransitionDataset data_scaled;  // the same transitions, rewards x kRewardScaleCql
   void SetUp() override {
     Rng rng(2024);
-    data = lqr.make_dataset(rng, 100, 50, kBehaviourGain, kBehaviourNoise);
+    data = lqr.make_dataset(rng, 100, 50, kBehaviourGain, kBehaviourNoise, kRewardScaleDefault);
+    Rng same(2024);
+    data_scaled = lqr.make_dataset(same, 100, 50, kBehaviourGain, kBehaviourNoise, kRewardScaleCql);
   }
 };
 
@@ -124,10 +132,72 @@ TEST_F(LearnersOnLqr, CqlApproachesOptimalPolicy) {
   config.max_action = lqr.max_action;
   config.discount = static_cast<float>(lqr.gamma);
   config.actor_hidden = config.critic_hidden = {64, 64};
+  config.cql_n_actions = 5;  // fewer sampled actions and a smaller batch keep the test fast
   config.seed = 3;
-  Cql learner(config, 2, 1, StateNormalizer::fit(data));
-  const LqrOutcome out = train_and_evaluate(learner, lqr, data, 3000, 256, 13);
+  Cql learner(config, 2, 1, StateNormalizer::fit(data_scaled));
+  const LqrOutcome out = train_and_evaluate(learner, lqr, data_scaled, 6000, 128, 13);
   expect_near_optimal(out);
+}
+
+}  // namespace
+}  // namespace hipode::nn
+
+namespace hipode::nn {
+namespace {
+
+// A learner resumed from a checkpoint continues exactly as the uninterrupted one.
+template <typename LearnerT, typename ConfigT>
+void expect_bit_exact_resume(ConfigT config, const TransitionDataset& data, const std::string& tag) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("hipode_learner_" + tag + std::to_string(::getpid()) + ".ckpt"))
+          .string();
+  const StateNormalizer normalizer = StateNormalizer::fit(data);
+  LearnerT original(config, 2, 1, normalizer);
+  Rng rng(5);
+  Batch batch;
+  for (int i = 0; i < 5; ++i) {
+    sample_batch(data, normalizer, 64, rng, batch);
+    original.train_step(batch);
+  }
+  original.save(path);
+  config.seed += 100;  // different init: everything must come from the file
+  LearnerT resumed(config, 2, 1, StateNormalizer::identity(2));
+  resumed.load(path);
+  for (int i = 0; i < 3; ++i) {
+    sample_batch(data, normalizer, 64, rng, batch);
+    EXPECT_EQ(original.train_step(batch), resumed.train_step(batch)) << tag << " step " << i;
+  }
+  Matrix obs(2, 3), a, b;
+  obs << 0.1f, -0.2f, 0.3f, 0.0f, 0.05f, -0.1f;
+  original.act(obs, a);
+  resumed.act(obs, b);
+  EXPECT_EQ(a, b);
+
+  // A learner of another shape refuses the file, naming it and the tensor.
+  LearnerT other(config, 3, 1, StateNormalizer::identity(3));
+  try {
+    other.load(path);
+    ADD_FAILURE() << "loading a 2-D checkpoint into a 3-D learner succeeded";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("expected"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+}
+
+TEST(LearnerCheckpoint, ResumeIsBitExact) {
+  testing::PointMassLqr lqr;
+  Rng rng(3);
+  const TransitionDataset data = lqr.make_dataset(rng, 10, 20, 0.5, 0.3);
+  Td3BcConfig td3;
+  td3.actor_hidden = td3.critic_hidden = {16, 16};
+  expect_bit_exact_resume<Td3Bc>(td3, data, "td3_bc");
+  IqlConfig iql;
+  iql.hidden = {16, 16};
+  expect_bit_exact_resume<Iql>(iql, data, "iql");
+  CqlConfig cql;
+  cql.actor_hidden = cql.critic_hidden = {16, 16};
+  expect_bit_exact_resume<Cql>(cql, data, "cql");
 }
 
 }  // namespace

@@ -48,7 +48,10 @@ struct PointMassLqr {
   }
 
   // Behaviour: a = clip(-gain_scale K s + noise_std N(0, 1)), i.e. a timid, noisy controller.
-  TransitionDataset make_dataset(Rng& rng, int episodes, int horizon, double gain_scale, double noise_std) const {
+  // Rewards are stored times reward_scale (a positive scale leaves the optimal policy as is;
+  // conservative learners need returns of D4RL-like magnitude relative to their penalties).
+  TransitionDataset make_dataset(Rng& rng, int episodes, int horizon, double gain_scale, double noise_std,
+                                 double reward_scale = 1.0) const {
     TransitionDataset data;
     data.obs_dim = 2;
     data.act_dim = 1;
@@ -63,7 +66,7 @@ struct PointMassLqr {
         const float no[2] = {static_cast<float>(next(0)), static_cast<float>(next(1))};
         const float af = static_cast<float>(a);
         // Episodes end by time limit, never by termination: always bootstrap.
-        data.add(o, &af, static_cast<float>(reward(s, a)), no, false);
+        data.add(o, &af, static_cast<float>(reward_scale * reward(s, a)), no, false);
         s = next;
       }
     }

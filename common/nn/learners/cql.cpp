@@ -155,6 +155,7 @@ double Cql::flops_per_step(int batch_size) const {
 void Cql::save(const std::string& path) const {
   CheckpointWriter writer;
   writer.add_int("total_steps", total_it_);
+  save_rng(writer, "rng", rng_);
   normalizer_.save(writer, "normalizer");
   actor_net_.save(writer, "actor");
   critic_net_.save(writer, "critic");
@@ -166,6 +167,7 @@ void Cql::save(const std::string& path) const {
 void Cql::load(const std::string& path) {
   CheckpointReader reader(path);
   total_it_ = reader.read_int("total_steps");
+  load_rng(reader, "rng", rng_);
   normalizer_.load(reader, "normalizer");
   actor_net_.load(reader, "actor");
   critic_net_.load(reader, "critic");

@@ -94,6 +94,7 @@ double Iql::flops_per_step(int batch_size) const {
 void Iql::save(const std::string& path) const {
   CheckpointWriter writer;
   writer.add_int("total_steps", total_it_);
+  save_rng(writer, "rng", rng_);
   normalizer_.save(writer, "normalizer");
   actor_net_.save(writer, "actor");
   q_net_.save(writer, "q");
@@ -105,6 +106,7 @@ void Iql::save(const std::string& path) const {
 void Iql::load(const std::string& path) {
   CheckpointReader reader(path);
   total_it_ = reader.read_int("total_steps");
+  load_rng(reader, "rng", rng_);
   normalizer_.load(reader, "normalizer");
   actor_net_.load(reader, "actor");
   q_net_.load(reader, "q");

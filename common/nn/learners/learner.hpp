@@ -1,6 +1,7 @@
 // The small interface every offline learner implements, and the helpers they share.
 #pragma once
 
+#include <cstring>
 #include <map>
 #include <string>
 
@@ -44,6 +45,25 @@ struct TrainedNet {
     reader.read_adam(name, params.layout(), adam);
   }
 };
+
+// Generator state as six int64 records "<name>.0" .. "<name>.5", so a resumed run draws
+// the same noise as an uninterrupted one.
+inline void save_rng(CheckpointWriter& writer, const std::string& name, const Rng& rng) {
+  const Rng::State s = rng.state();
+  for (int i = 0; i < 4; ++i) writer.add_int(name + "." + std::to_string(i), static_cast<std::int64_t>(s.words[i]));
+  std::uint32_t spare_bits;
+  std::memcpy(&spare_bits, &s.spare_normal, sizeof(spare_bits));
+  writer.add_int(name + ".4", s.has_spare_normal ? 1 : 0);
+  writer.add_int(name + ".5", spare_bits);
+}
+inline void load_rng(const CheckpointReader& reader, const std::string& name, Rng& rng) {
+  Rng::State s{};
+  for (int i = 0; i < 4; ++i) s.words[i] = static_cast<std::uint64_t>(reader.read_int(name + "." + std::to_string(i)));
+  s.has_spare_normal = reader.read_int(name + ".4") != 0;
+  const auto spare_bits = static_cast<std::uint32_t>(reader.read_int(name + ".5"));
+  std::memcpy(&s.spare_normal, &spare_bits, sizeof(spare_bits));
+  rng.set_state(s);
+}
 
 // min(Q1, Q2) elementwise (1 x B) and, optionally, which critic was the smaller (0/1).
 inline void twin_min(RowVector& out, const Matrix& q1, const Matrix& q2) { out = q1.cwiseMin(q2); }

@@ -97,6 +97,7 @@ double Td3Bc::flops_per_step(int batch_size) const {
 void Td3Bc::save(const std::string& path) const {
   CheckpointWriter writer;
   writer.add_int("total_steps", total_it_);
+  save_rng(writer, "rng", rng_);
   normalizer_.save(writer, "normalizer");
   actor_net_.save(writer, "actor");
   critic_net_.save(writer, "critic");
@@ -108,6 +109,7 @@ void Td3Bc::save(const std::string& path) const {
 void Td3Bc::load(const std::string& path) {
   CheckpointReader reader(path);
   total_it_ = reader.read_int("total_steps");
+  load_rng(reader, "rng", rng_);
   normalizer_.load(reader, "normalizer");
   actor_net_.load(reader, "actor");
   critic_net_.load(reader, "critic");
