@@ -1,6 +1,7 @@
 // hipode-verify-stream: subscribes to a transition stream, checks its
 // accounting (and, for test-pattern streams, every bit), reports throughput.
-// Exit code: 0 complete and correct, 1 incomplete or wrong, 2 error.
+// Exit code: 0 complete and correct, 1 incomplete, rejected batches or wrong bits,
+// 2 error.
 #include <spdlog/spdlog.h>
 
 #include <iostream>
@@ -86,10 +87,11 @@ int main(int argc, char** argv) {
         break;
       }
     }
+    if (!timed_out && !reader.settle(5s)) spdlog::warn("not every writer acknowledged this reader's completion");
     const bus::StreamReport report = reader.report();
     const double seconds = first ? std::chrono::duration<double>(*last - *first).count() : 0.0;
     spdlog::info("{}", report.summary());
-    const bool ok = report.complete && pattern_errors == 0 && !timed_out;
+    const bool ok = report.complete && report.batches_rejected == 0 && pattern_errors == 0 && !timed_out;
     if (json) {
       nlohmann::json j = report.to_json();
       j["vendor"] = bus_options.vendor;

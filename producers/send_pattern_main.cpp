@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   uint64_t transitions = 500000, seed = 1;
   uint32_t batch = 256, obs_dim = 11, action_dim = 3, wait_readers = 0, expect_readers = 0;
   double linger_s = 30, wait_readers_s = 30, rate = 0;
-  std::vector<uint64_t> nan_batches, inf_batches;
+  std::vector<uint64_t> nan_batches, inf_batches, drop_batches;
   int64_t pause_after = -1;
   bool cycle = false, json = false;
   app.add_option("--stream", stream, "stream name")->capture_default_str();
@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate, "batches per second, 0 for as fast as the bus takes them")->capture_default_str();
   app.add_option("--nan-in-batch", nan_batches, "fault injection: put a NaN in these batches");
   app.add_option("--inf-in-batch", inf_batches, "fault injection: put an Inf in these batches");
+  app.add_option("--drop-batch", drop_batches, "fault injection: do not send these batches the first time (silent loss)");
   app.add_option("--pause-after", pause_after, "fault injection: stop after this many batches and hang (to be killed)");
   app.add_flag("--cycle", cycle, "benchmark mode: reuse 64 pre-made batches instead of making each (readers: no pattern check)");
   app.add_flag("--json", json, "print a JSON summary on stdout");
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
     options.writer_name = name;
     options.obs_dim = obs_dim;
     options.action_dim = action_dim;
+    options.drop_first_send.insert(drop_batches.begin(), drop_batches.end());
     bus::StreamWriter writer(*participant, options);
 
     msg::DatasetDescription description;
@@ -70,7 +72,7 @@ int main(int argc, char** argv) {
     writer.describe(description);
 
     if (wait_readers && !writer.wait_for_matched_readers(wait_readers, std::chrono::milliseconds(int64_t(wait_readers_s * 1000))))
-      spdlog::warn("only {} of {} readers matched after {} s; publishing anyway", 0, wait_readers, wait_readers_s);
+      spdlog::warn("fewer than {} readers matched after {} s; publishing anyway", wait_readers, wait_readers_s);
 
     std::vector<msg::TransitionBatch> premade;
     if (cycle) {

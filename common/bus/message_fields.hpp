@@ -4,7 +4,7 @@
 #pragma once
 
 #define HIPODE_FIELDS_TransitionBatch(F)                                              \
-  F(stream) F(writer_id) F(seq) F(first_index) F(retransmission) F(digest) F(origin)  \
+  F(stream) F(writer_id) F(writer_name) F(seq) F(first_index) F(retransmission) F(digest) F(origin)  \
   F(generator_id) F(obs_dim) F(action_dim) F(count) F(obs) F(actions) F(rewards)      \
   F(next_obs) F(terminals) F(timeouts) F(episode_ids) F(step_ids)
 
@@ -18,7 +18,7 @@
 
 #define HIPODE_FIELDS_Heartbeat(F)                                                    \
   F(stream) F(writer_id) F(writer_name) F(batches_published) F(transitions_published) \
-  F(replay_floor) F(time_ns)
+  F(replay_floor) F(time_ns) F(complete_readers)
 
 #define HIPODE_FIELDS_SeqRange(F) F(first) F(last)
 

@@ -24,6 +24,7 @@ const char* to_string(ComponentState state);
 struct TransitionBatch {
   std::string stream;
   uint64_t writer_id = 0;
+  std::string writer_name;
   uint64_t seq = 0;                 // 0, 1, 2, ... per writer
   uint64_t first_index = 0;         // index of transition 0 in the writer's stream
   bool retransmission = false;
@@ -83,6 +84,7 @@ struct Heartbeat {
   uint64_t transitions_published = 0;
   uint64_t replay_floor = 0;
   uint64_t time_ns = 0;
+  std::vector<uint64_t> complete_readers;  // acknowledges ReaderFeedback.complete
 };
 
 struct SeqRange {

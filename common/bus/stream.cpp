@@ -80,13 +80,14 @@ void StreamWriter::publish(msg::TransitionBatch batch) {
                    "/" + std::to_string(options_.action_dim));
   batch.stream = options_.stream;
   batch.writer_id = writer_id_;
+  batch.writer_name = options_.writer_name;
   batch.seq = batches_published_;
   batch.first_index = transitions_published_;
   batch.retransmission = false;
   batch.origin = options_.origin;
   batch.generator_id = options_.generator_id;
   batch.digest = payload_digest(batch);
-  data_.write(batch);
+  if (!options_.drop_first_send.count(batch.seq)) data_.write(batch);
   const uint64_t count = batch.count;
   {
     std::lock_guard lock(mutex_);
@@ -148,6 +149,7 @@ void StreamWriter::publish_heartbeat() {
   {
     std::lock_guard lock(mutex_);
     beat.replay_floor = replay_floor_;
+    for (const auto& [id, name] : complete_readers_) beat.complete_readers.push_back(id);
   }
   beat.time_ns = steady_ns();
   heartbeat_.write(beat);
@@ -156,6 +158,7 @@ void StreamWriter::publish_heartbeat() {
 void StreamWriter::handle_feedback() {
   std::vector<msg::ReaderFeedback> feedback;
   feedback_.take(feedback);
+  bool new_complete_reader = false;
   for (const auto& f : feedback) {
     if (f.writer_id != writer_id_) continue;  // another shard's reader traffic
     std::lock_guard lock(mutex_);
@@ -163,6 +166,7 @@ void StreamWriter::handle_feedback() {
       if (complete_readers_.emplace(f.reader_id, f.reader_name).second) {
         spdlog::debug("stream '{}': reader '{}' has all {} batches", options_.stream, f.reader_name, f.batches_received);
         readers_changed_.notify_all();
+        new_complete_reader = true;
       }
       continue;
     }
@@ -174,6 +178,8 @@ void StreamWriter::handle_feedback() {
       for (uint64_t seq = first; published && seq <= last; ++seq) pending_resend_.insert(seq);
     }
   }
+  // Acknowledge at once: the reader settles on it, and the writer may be about to exit.
+  if (new_complete_reader) publish_heartbeat();
 }
 
 void StreamWriter::resend_pending() {
@@ -275,7 +281,7 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
                hex(batch.writer_id) + ")");
     return;
   }
-  WriterTrack& w = track(batch.writer_id, "");
+  WriterTrack& w = track(batch.writer_id, batch.writer_name);
   const uint64_t now = steady_ns();
   w.last_heard_ns = w.last_data_ns = now;
   const uint64_t seq = batch.seq;
@@ -343,9 +349,10 @@ void StreamReader::update_states(uint64_t now) {
   for (auto& [id, w] : writers_) {
     WriterReport& r = w.report;
     if (r.state == WriterState::Complete) {
-      // Say it again now and then: the first notice may have gone out before
-      // the writer's feedback reader was matched.
-      if (now - w.last_complete_notice_ns > 1000000000ull && now - w.last_heard_ns < 1000000000ull) {
+      // Say it again until the writer's heartbeat acknowledges it: the first
+      // notice may have gone out before the writer's feedback reader matched.
+      if (!w.completion_acknowledged && now - w.last_complete_notice_ns > 200000000ull &&
+          now - w.last_heard_ns < ms_to_ns(options_.writer_timeout)) {
         send_feedback(w, {}, true);
         w.last_complete_notice_ns = now;
       }
@@ -434,6 +441,8 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
     w.last_heard_ns = steady_ns();
     w.published = std::max(w.published, b.batches_published);
     w.replay_floor = b.replay_floor;
+    if (std::find(b.complete_readers.begin(), b.complete_readers.end(), reader_id_) != b.complete_readers.end())
+      w.completion_acknowledged = true;
   }
   std::vector<msg::EndOfStream> ends;
   end_.take(ends);
@@ -451,6 +460,22 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
     last_check_ns_ = now;
   }
   return accepted;
+}
+
+bool StreamReader::settle(std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  std::vector<msg::TransitionBatch> late;  // duplicates at most, once done
+  for (;;) {
+    bool all = true;
+    const uint64_t now = steady_ns();
+    for (const auto& [id, w] : writers_) {
+      const bool alive = now - w.last_heard_ns < ms_to_ns(options_.writer_timeout);
+      if (w.report.state == WriterState::Complete && !w.completion_acknowledged && alive) all = false;
+    }
+    if (all) return true;
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    poll(late, 50ms);
+  }
 }
 
 bool StreamReader::complete() const {

@@ -54,6 +54,9 @@ struct StreamWriterOptions {
   uint32_t action_dim = 0;
   std::chrono::milliseconds heartbeat_period{200};
   size_t replay_capacity = 0;              // batches kept to send again; 0: all of them
+  // Fault injection for tests: these seqs are kept and counted but not sent
+  // the first time, as in the silent loss of docs/bus.md.
+  std::set<uint64_t> drop_first_send;
 };
 
 class StreamWriter {
@@ -185,6 +188,10 @@ class StreamReader {
 
   bool complete() const;
   bool done() const;
+  // After done(): keeps polling until every writer acknowledged that this
+  // reader has its stream (so the writer can stop), the writer went silent,
+  // or the timeout passed. Returns whether all acknowledged.
+  bool settle(std::chrono::milliseconds timeout);
   StreamReport report() const;
   std::optional<msg::DatasetDescription> description() const { return description_; }
   uint64_t reader_id() const { return reader_id_; }
@@ -202,6 +209,7 @@ class StreamReader {
     uint64_t last_data_ns = 0;
     uint64_t last_request_ns = 0;
     uint64_t last_complete_notice_ns = 0;
+    bool completion_acknowledged = false;  // the writer's heartbeat lists this reader
     std::optional<msg::EndOfStream> end;
   };
 

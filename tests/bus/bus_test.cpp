@@ -1,0 +1,310 @@
+// Unit and in-process tests of the bus: digests, validation, the test
+// pattern, QoS file equivalence, and every message type crossing every vendor
+// pair inside one process over real loopback sockets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "bus/bus.hpp"
+#include "bus/digest.hpp"
+#include "bus/pattern.hpp"
+#include "bus/qos.hpp"
+#include "bus/stream.hpp"
+#include "bus/validate.hpp"
+
+using namespace hipode;
+using namespace std::chrono_literals;
+
+namespace {
+
+bus::BusConfig config_for(bus::Vendor vendor, uint32_t domain) {
+  bus::BusConfig c = bus::BusConfig::from_environment();
+  c.vendor = vendor;
+  c.domain_id = domain;
+  c.network = bus::Network::Loopback;
+  return c;
+}
+
+msg::TransitionBatch pattern_batch(uint64_t first = 0, uint32_t count = 8) {
+  msg::TransitionBatch b;
+  b.stream = "real";
+  bus::fill_pattern(b, 42, first, count, 11, 3);
+  b.digest = bus::payload_digest(b);
+  return b;
+}
+
+bus::BatchExpectation expect_hopper() {
+  bus::BatchExpectation e;
+  e.stream = "real";
+  e.obs_dim = 11;
+  e.action_dim = 3;
+  return e;
+}
+
+}  // namespace
+
+TEST(Digest, ChangesWithAnyBitAndWithSeq) {
+  msg::TransitionBatch b = pattern_batch();
+  const uint64_t d = bus::payload_digest(b);
+  msg::TransitionBatch flipped = b;
+  uint32_t bits;
+  std::memcpy(&bits, &flipped.next_obs[5], 4);
+  bits ^= 1u;
+  std::memcpy(&flipped.next_obs[5], &bits, 4);
+  EXPECT_NE(bus::payload_digest(flipped), d);
+  msg::TransitionBatch reseq = b;
+  reseq.seq = 1;
+  EXPECT_NE(bus::payload_digest(reseq), d);
+  msg::TransitionBatch resent = b;
+  resent.retransmission = true;  // not part of the content
+  EXPECT_EQ(bus::payload_digest(resent), d);
+}
+
+TEST(Validate, AcceptsAGoodBatch) { EXPECT_EQ(bus::validate_batch(pattern_batch(), expect_hopper()), ""); }
+
+TEST(Validate, NamesWrongDimensions) {
+  msg::TransitionBatch b;
+  b.stream = "real";
+  bus::fill_pattern(b, 1, 0, 4, 17, 6);
+  b.digest = bus::payload_digest(b);
+  EXPECT_EQ(bus::validate_batch(b, expect_hopper()), "obs_dim 17, expected 11");
+}
+
+TEST(Validate, NamesNaNAndInfWithTheirPlace) {
+  msg::TransitionBatch b = pattern_batch();
+  b.obs[3 * 11 + 4] = NAN;
+  b.digest = bus::payload_digest(b);
+  EXPECT_EQ(bus::validate_batch(b, expect_hopper()), "NaN in 'obs' at transition 3, component 4");
+  b = pattern_batch();
+  b.rewards[6] = -INFINITY;
+  b.digest = bus::payload_digest(b);
+  EXPECT_EQ(bus::validate_batch(b, expect_hopper()), "Inf in 'rewards' at transition 6, component 0");
+}
+
+TEST(Validate, CatchesCorruptionShortArraysAndForeignStreams) {
+  msg::TransitionBatch b = pattern_batch();
+  b.actions[0] += 1.0f;  // digest no longer matches
+  EXPECT_NE(bus::validate_batch(b, expect_hopper()).find("digest"), std::string::npos);
+  b = pattern_batch();
+  b.rewards.pop_back();
+  EXPECT_NE(bus::validate_batch(b, expect_hopper()).find("'rewards' has 7 values, expected 8"), std::string::npos);
+  b = pattern_batch();
+  b.stream = "synthetic";
+  EXPECT_NE(bus::validate_batch(b, expect_hopper()).find("foreign"), std::string::npos);
+}
+
+TEST(Pattern, IsFiniteDeterministicAndChecked) {
+  msg::TransitionBatch a = pattern_batch(1000, 64), b = pattern_batch(1000, 64);
+  EXPECT_EQ(bus::check_pattern(a, 42), "");
+  EXPECT_EQ(std::memcmp(a.obs.data(), b.obs.data(), a.obs.size() * 4), 0);
+  for (float v : a.obs) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_NE(bus::check_pattern(a, 43), "");
+  a.step_ids[3] += 1;
+  EXPECT_NE(bus::check_pattern(a, 42).find("step_ids"), std::string::npos);
+}
+
+TEST(Qos, VendorFilesAreEquivalent) {
+  const bus::BusConfig config = config_for(bus::Vendor::FastDDS, 90);
+  const bus::QosProfiles cyclone = bus::load_qos_yaml(config.qos_dir + "/cyclone-qos.yaml");
+  const bus::QosProfiles fast = bus::load_fastdds_profiles(config);
+  for (const char* name : bus::kProfileNames) {
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(cyclone.count(name));
+    ASSERT_TRUE(fast.count(name));
+    EXPECT_EQ(bus::compare(fast.at(name).writer, cyclone.at(name).writer), "")
+        << "writer: fast " << fast.at(name).writer.describe() << " cyclone " << cyclone.at(name).writer.describe();
+    EXPECT_EQ(bus::compare(fast.at(name).reader, cyclone.at(name).reader), "")
+        << "reader: fast " << fast.at(name).reader.describe() << " cyclone " << cyclone.at(name).reader.describe();
+  }
+}
+
+TEST(Qos, BadProfileFileIsAClearError) {
+  const std::string path = std::string(HIPODE_TEST_LOG_ROOT) + "/bad-qos.yaml";
+  std::filesystem::create_directories(HIPODE_TEST_LOG_ROOT);
+  std::ofstream(path) << "profiles:\n  stream_data:\n    writer: {reliability: sometimes}\n    reader: {}\n";
+  try {
+    bus::load_qos_yaml(path);
+    FAIL() << "no error";
+  } catch (const bus::BusError& e) {
+    EXPECT_NE(std::string(e.what()).find("reliability 'sometimes'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("stream_data"), std::string::npos) << e.what();
+  }
+}
+
+// ---- every message type across every vendor pair, in one process ----------------
+
+struct VendorPair {
+  bus::Vendor writer, reader;
+  uint32_t domain;
+};
+
+class CrossVendor : public ::testing::TestWithParam<VendorPair> {};
+
+template <class T>
+T roundtrip(bus::Participant& w, bus::Participant& r, const std::string& topic, const std::string& profile,
+            const T& message) {
+  auto reader = r.reader<T>(topic, profile);
+  auto writer = w.writer<T>(topic, profile);
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (writer.matched_readers() == 0 || reader.matched_writers() == 0) {
+    if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("no match on " + topic);
+    std::this_thread::sleep_for(10ms);
+  }
+  std::vector<T> got;
+  // Matching is not readiness: write until the reader has one (keyed types keep the last).
+  while (got.empty()) {
+    if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("nothing received on " + topic);
+    writer.write(message);
+    reader.wait(200ms);
+    reader.take(got);
+  }
+  return got.front();
+}
+
+TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
+  const VendorPair p = GetParam();
+  auto w = bus::make_participant(config_for(p.writer, p.domain));
+  auto r = p.writer == p.reader ? nullptr : bus::make_participant(config_for(p.reader, p.domain));
+  bus::Participant& rp = r ? *r : *w;
+
+  msg::TransitionBatch b = pattern_batch(77, 5);
+  b.writer_id = 0xfeedfacecafebeefull;
+  b.writer_name = "augment/shard1";
+  b.seq = 12;
+  b.retransmission = true;
+  b.origin = msg::Origin::Synthetic;
+  b.generator_id = "hipode/shard1/v3";
+  b.digest = bus::payload_digest(b);
+  msg::TransitionBatch got = roundtrip(*w, rp, "t/batch", "stream_data", b);
+  EXPECT_EQ(got.writer_id, b.writer_id);
+  EXPECT_EQ(got.seq, 12u);
+  EXPECT_EQ(got.writer_name, "augment/shard1");
+  EXPECT_TRUE(got.retransmission);
+  EXPECT_EQ(got.origin, msg::Origin::Synthetic);
+  EXPECT_EQ(got.generator_id, "hipode/shard1/v3");
+  EXPECT_EQ(got.digest, b.digest);
+  EXPECT_EQ(bus::payload_digest(got), b.digest);  // every array bit-exact
+  EXPECT_EQ(bus::check_pattern(got, 42), "");
+
+  msg::DatasetDescription d{"real", "hopper", "hopper-medium", "file.hdf5", 11, 3, 1000000, 2186, 2,
+                            std::vector<float>(11, 0.5f), std::vector<float>(11, 2.0f), 3.1f, 0.9f};
+  msg::DatasetDescription gd = roundtrip(*w, rp, "t/description", "stream_control", d);
+  EXPECT_EQ(gd.dataset, "hopper-medium");
+  EXPECT_EQ(gd.transition_count, 1000000u);
+  EXPECT_EQ(gd.writer_count, 2u);
+  EXPECT_EQ(gd.obs_std, d.obs_std);
+  EXPECT_EQ(gd.reward_std, 0.9f);
+
+  msg::EndOfStream e{"real", 99, "produce/shard0", msg::StreamStatus::Aborted, "file truncated at row 512", 7, 1792, 123456789};
+  msg::EndOfStream ge = roundtrip(*w, rp, "t/end", "stream_control", e);
+  EXPECT_EQ(ge.status, msg::StreamStatus::Aborted);
+  EXPECT_EQ(ge.reason, e.reason);
+  EXPECT_EQ(ge.stream_digest, 123456789u);
+
+  msg::ReaderFeedback f{"real", 99, 5, "learn/td3bc", {{0, 4}, {9, 9}}, false, 17};
+  msg::ReaderFeedback gf = roundtrip(*w, rp, "t/feedback", "stream_feedback", f);
+  EXPECT_EQ(gf.missing, f.missing);
+  EXPECT_EQ(gf.reader_name, "learn/td3bc");
+
+  msg::LearnerReport lr{"td3bc-0", "td3bc", 5000, 1000, 200, 1500.5f, 20.25f, 46.9f, 50.1f, {"critic_loss", "actor_loss"}, {0.5f, -2.0f}};
+  msg::LearnerReport glr = roundtrip(*w, rp, "t/report", "status", lr);
+  EXPECT_EQ(glr.metric_names, lr.metric_names);
+  EXPECT_EQ(glr.metric_values, lr.metric_values);
+  EXPECT_EQ(glr.normalized_score, 46.9f);
+
+  msg::ComponentStatus cs{"augment/shard1", "augmenter", "cyclone", 1234, msg::ComponentState::Running, "epoch 3", 10, 20, 30};
+  msg::ComponentStatus gcs = roundtrip(*w, rp, "t/status", "status", cs);
+  EXPECT_EQ(gcs.state, msg::ComponentState::Running);
+  EXPECT_EQ(gcs.detail, "epoch 3");
+
+  msg::Heartbeat hb{"real", 99, "x", 10, 2560, 3, 42, {7, 8}};
+  msg::Heartbeat ghb = roundtrip(*w, rp, "t/heartbeat", "heartbeat", hb);
+  EXPECT_EQ(ghb.transitions_published, 2560u);
+  EXPECT_EQ(ghb.replay_floor, 3u);
+  EXPECT_EQ(ghb.complete_readers, (std::vector<uint64_t>{7, 8}));
+}
+
+INSTANTIATE_TEST_SUITE_P(Pairs, CrossVendor,
+                         ::testing::Values(VendorPair{bus::Vendor::FastDDS, bus::Vendor::FastDDS, 91},
+                                           VendorPair{bus::Vendor::Cyclone, bus::Vendor::Cyclone, 92},
+                                           VendorPair{bus::Vendor::FastDDS, bus::Vendor::Cyclone, 93},
+                                           VendorPair{bus::Vendor::Cyclone, bus::Vendor::FastDDS, 94}),
+                         [](const auto& info) {
+                           return std::string(bus::to_string(info.param.writer)) + "_to_" +
+                                  bus::to_string(info.param.reader);
+                         });
+
+// ---- stream accounting in one process ----------------------------------------------
+
+TEST(StreamInProcess, LostBatchesAreFoundAndRepairedBeforeTheConsumerSeesTheEnd) {
+  auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, 95));
+  auto cyclone = bus::make_participant(config_for(bus::Vendor::Cyclone, 95));
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  bus::StreamReader reader(*cyclone, ro);
+  bus::StreamWriterOptions wo;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  wo.drop_first_send = {0, 5, 6, 7, 49};  // a head, a middle block and the tail
+  bus::StreamWriter writer(*fast, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t i = 0; i < 50; ++i) {
+    msg::TransitionBatch b;
+    bus::fill_pattern(b, 3, i * 16, 16, 11, 3);
+    writer.publish(std::move(b));
+  }
+  writer.finish();
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  const bus::StreamReport report = reader.report();
+  ASSERT_TRUE(report.complete) << report.to_json().dump(2);
+  EXPECT_EQ(report.transitions_accepted, 800u);
+  EXPECT_GE(report.writers.at(0).retransmissions, 5u);
+  EXPECT_GE(writer.batches_resent(), 5u);
+  std::set<uint64_t> seqs;
+  for (const auto& b : got) {
+    seqs.insert(b.seq);
+    EXPECT_EQ(bus::check_pattern(b, 3), "");
+  }
+  EXPECT_EQ(seqs.size(), 50u);
+  EXPECT_EQ(writer.wait_for_complete_readers(1, 10s), 1u);
+}
+
+TEST(StreamInProcess, ReplayCapacityLimitsRecoveryAndSaysSo) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 96));
+  bus::StreamWriterOptions wo;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  wo.replay_capacity = 4;         // keeps only the last four batches
+  wo.drop_first_send = {1};       // lost, and gone from the writer by the time it is asked for
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  bus::StreamReader reader(*participant, ro);
+  bus::StreamWriter writer(*participant, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t i = 0; i < 20; ++i) {
+    msg::TransitionBatch b;
+    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
+    writer.publish(std::move(b));
+  }
+  writer.finish();
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  const bus::StreamReport report = reader.report();
+  EXPECT_TRUE(report.done);
+  EXPECT_FALSE(report.complete);
+  ASSERT_EQ(report.writers.size(), 1u);
+  EXPECT_EQ(report.writers[0].state, bus::WriterState::Aborted);
+  ASSERT_EQ(report.writers[0].unrecoverable.size(), 1u);
+  EXPECT_EQ(report.writers[0].unrecoverable[0], (msg::SeqRange{1, 1}));
+  EXPECT_EQ(report.transitions_accepted, 19u * 4u);
+}

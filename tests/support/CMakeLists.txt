@@ -1,0 +1,6 @@
+add_library(hipode_test_support STATIC process.cpp)
+target_include_directories(hipode_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_compile_definitions(hipode_test_support PUBLIC
+  HIPODE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+  HIPODE_TEST_LOG_ROOT="${CMAKE_BINARY_DIR}/test-logs")
+target_link_libraries(hipode_test_support PUBLIC GTest::gtest)
