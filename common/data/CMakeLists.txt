@@ -7,3 +7,12 @@ target_include_directories(hipode_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 target_link_libraries(hipode_data PUBLIC hdf5::hdf5_cpp hdf5::hdf5)
 target_compile_options(hipode_data PRIVATE ${HIPODE_WARNINGS})
 set_target_properties(hipode_data PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# hipode_data_rollout: task episodes recorded as dataset rows (needs the tasks library).
+if(TARGET hipode_tasks)
+  add_library(hipode_data_rollout STATIC src/rollout.cpp)
+  add_library(hipode::data_rollout ALIAS hipode_data_rollout)
+  target_link_libraries(hipode_data_rollout PUBLIC hipode_data hipode_tasks)
+  target_compile_options(hipode_data_rollout PRIVATE ${HIPODE_WARNINGS})
+  set_target_properties(hipode_data_rollout PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()

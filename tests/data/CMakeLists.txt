@@ -4,3 +4,10 @@ add_executable(hipode_data_tests
 target_link_libraries(hipode_data_tests PRIVATE hipode::data GTest::gtest_main)
 target_compile_options(hipode_data_tests PRIVATE ${HIPODE_WARNINGS})
 gtest_discover_tests(hipode_data_tests DISCOVERY_TIMEOUT 60)
+
+if(TARGET hipode_data_rollout)
+  add_executable(hipode_data_rollout_tests rollout_test.cpp)
+  target_link_libraries(hipode_data_rollout_tests PRIVATE hipode::data_rollout GTest::gtest_main)
+  target_compile_options(hipode_data_rollout_tests PRIVATE ${HIPODE_WARNINGS})
+  gtest_discover_tests(hipode_data_rollout_tests DISCOVERY_TIMEOUT 60)
+endif()

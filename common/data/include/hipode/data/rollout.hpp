@@ -1,0 +1,34 @@
+#pragma once
+// Episodes of a task recorded as D4RL rows (target hipode::data_rollout: data + tasks).
+// Row i: observations[i] (f32), actions[i] (the f32 action the env executed, so the file
+// reproduces the step exactly), rewards[i], terminals[i] = terminated, timeouts[i] = truncated and
+// not terminated, next_observations[i] (the true next observation, also on time-outs),
+// infos/qpos[i], infos/qvel[i] = the state at observations[i].
+
+#include <hipode/data/dataset.hpp>
+#include <hipode/tasks/task.hpp>
+
+#include <functional>
+
+namespace hipode::data {
+
+// Fills action (act) for observation (obs).
+using Policy = std::function<void(std::span<const double> observation, std::span<double> action)>;
+
+struct EpisodeStats {
+  double episode_return = 0;
+  int length = 0;
+  bool terminated = false;
+};
+
+DatasetShape dataset_shape(const tasks::Task& task, bool with_infos = true);
+
+// Uniform actions in the control range (D4RL's "random" behaviour policy), seeded.
+Policy uniform_random_policy(const tasks::Task& task, std::uint64_t seed);
+
+// Runs episode from reset(seed) to its end (or max_steps), appending its rows to out, whose shape
+// must be dataset_shape(task, with or without infos).
+EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const Policy& policy, Dataset& out,
+                            int max_steps = -1);
+
+}  // namespace hipode::data

@@ -1,0 +1,60 @@
+#include <hipode/data/rollout.hpp>
+
+#include <memory>
+
+namespace hipode::data {
+
+DatasetShape dataset_shape(const tasks::Task& task, bool with_infos) {
+  DatasetShape shape;
+  shape.observation_dim = static_cast<std::size_t>(task.observation_dim());
+  shape.action_dim = static_cast<std::size_t>(task.action_dim());
+  shape.qpos_dim = with_infos ? static_cast<std::size_t>(task.nq()) : 0;
+  shape.qvel_dim = with_infos ? static_cast<std::size_t>(task.nv()) : 0;
+  return shape;
+}
+
+Policy uniform_random_policy(const tasks::Task& task, std::uint64_t seed) {
+  auto rng = std::make_shared<tasks::Rng>(seed);
+  std::vector<std::pair<double, double>> ranges;
+  for (int i = 0; i < task.action_dim(); ++i) ranges.emplace_back(task.ctrl_low(i), task.ctrl_high(i));
+  return [rng, ranges](std::span<const double>, std::span<double> action) {
+    for (std::size_t i = 0; i < ranges.size(); ++i) action[i] = rng->uniform(ranges[i].first, ranges[i].second);
+  };
+}
+
+EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const Policy& policy, Dataset& out,
+                            int max_steps) {
+  const tasks::Task& task = episode.task();
+  const DatasetShape with = dataset_shape(task, true), without = dataset_shape(task, false);
+  if (!(out.shape == with) && !(out.shape == without))
+    throw std::invalid_argument("record_episode: dataset shape does not fit task '" + task.name() + "'");
+  const bool infos = out.shape.qpos_dim != 0;
+  const std::size_t obs_dim = out.shape.observation_dim;
+  std::vector<double> action(out.shape.action_dim);
+  std::vector<float> action_f32(out.shape.action_dim);
+  std::vector<float> observation(obs_dim), next_observation(obs_dim);
+  std::vector<double> qpos, qvel;
+  EpisodeStats stats;
+  episode.reset(seed);
+  while (!episode.done() && (max_steps < 0 || stats.length < max_steps)) {
+    const auto obs = episode.observation();
+    std::copy(obs.begin(), obs.end(), observation.begin());
+    if (infos) {
+      qpos.assign(episode.qpos().begin(), episode.qpos().end());
+      qvel.assign(episode.qvel().begin(), episode.qvel().end());
+    }
+    policy(obs, action);
+    std::copy(action.begin(), action.end(), action_f32.begin());
+    const tasks::StepResult r = episode.step(std::span<const float>(action_f32));
+    const auto next = episode.observation();
+    std::copy(next.begin(), next.end(), next_observation.begin());
+    out.append({observation, action_f32, static_cast<float>(r.reward), r.terminated, r.truncated && !r.terminated,
+                next_observation, qpos, qvel});
+    stats.episode_return += r.reward;
+    ++stats.length;
+    stats.terminated = r.terminated;
+  }
+  return stats;
+}
+
+}  // namespace hipode::data
