@@ -81,6 +81,7 @@ TEST(TaskTest, HopperGeometryIsTheDocumentedOne) {
   expect_capsule("foot_geom", 0.06, 0.195, 0.065, 0.1);  // x -0.13..0.26
   EXPECT_DOUBLE_EQ(m->geom_friction[3 * geom_id(m, "foot_geom")], 2.0);
   EXPECT_DOUBLE_EQ(m->geom_friction[3 * geom_id(m, "leg_geom")], 0.9);
+  EXPECT_DOUBLE_EQ(m->geom_friction[3 * geom_id(m, "floor")], 1.0);  // MuJoCo default, as in Gym
   // Root joints free of limits, armature and damping; the others armature 1, damping 1.
   for (int j = 0; j < m->njnt; ++j) {
     const int dof = m->jnt_dofadr[j];

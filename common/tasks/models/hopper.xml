@@ -6,7 +6,9 @@
   <option integrator="RK4" timestep="0.002"/>
   <default>
     <joint armature="1" damping="1" limited="true"/>
-    <geom conaffinity="1" condim="1" contype="1" margin="0.001" friction="0.9" material="body"
+    <!-- No friction here: the floor keeps MuJoCo's default 1.0 as in Gym's file (a contact takes the
+         larger of its two geoms' frictions); the robot's geoms set 0.9, the foot 2.0. -->
+    <geom conaffinity="1" condim="1" contype="1" margin="0.001" material="body"
           solimp=".8 .8 .01" solref=".02 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
   </default>
@@ -28,13 +30,13 @@
       <joint name="rootx" type="slide" axis="1 0 0" limited="false" armature="0" damping="0"/>
       <joint name="rootz" type="slide" axis="0 0 1" limited="false" armature="0" damping="0" ref="1.25"/>
       <joint name="rooty" type="hinge" axis="0 1 0" limited="false" armature="0" damping="0"/>
-      <geom name="torso_geom" type="capsule" fromto="0 0 0.2 0 0 -0.2" size="0.05"/>
+      <geom name="torso_geom" type="capsule" friction="0.9" fromto="0 0 0.2 0 0 -0.2" size="0.05"/>
       <body name="thigh" pos="0 0 -0.2">
         <joint name="thigh_joint" type="hinge" axis="0 -1 0" range="-150 0"/>
-        <geom name="thigh_geom" type="capsule" fromto="0 0 0 0 0 -0.45" size="0.05"/>
+        <geom name="thigh_geom" type="capsule" friction="0.9" fromto="0 0 0 0 0 -0.45" size="0.05"/>
         <body name="leg" pos="0 0 -0.45">
           <joint name="leg_joint" type="hinge" axis="0 -1 0" range="-150 0"/>
-          <geom name="leg_geom" type="capsule" fromto="0 0 0 0 0 -0.5" size="0.04"/>
+          <geom name="leg_geom" type="capsule" friction="0.9" fromto="0 0 0 0 0 -0.5" size="0.04"/>
           <body name="foot" pos="0 0 -0.5">
             <joint name="foot_joint" type="hinge" axis="0 -1 0" range="-45 45"/>
             <geom name="foot_geom" type="capsule" fromto="-0.13 0 0 0.26 0 0" size="0.06" friction="2.0"/>
