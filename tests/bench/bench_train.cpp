@@ -1,0 +1,321 @@
+// hipode-bench-train: training-step throughput of the learners (a program that prints
+// figures, not a test). One thread. Beside our TD3+BC step it runs the PyTorch peer
+// (torch_td3bc_step.py, CORL's step) with OpenBLAS preloaded, and it measures this
+// machine's FMA peak with a register-only loop so GFLOP/s can be read against it.
+//
+//   hipode-bench-train            # table
+//   hipode-bench-train --json     # one JSON object
+// Timings are the median of --repeats runs of --seconds each; other processes on the
+// cores lower them, so compare figures taken in the same run.
+#include <immintrin.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "nn/learners/cql.hpp"
+#include "nn/learners/iql.hpp"
+#include "nn/learners/td3_bc.hpp"
+#include "nn/malloc_tuning.hpp"
+#include "nn/models.hpp"
+
+#ifndef HIPODE_TORCH_PEER
+#define HIPODE_TORCH_PEER "tests/bench/torch_td3bc_step.py"
+#endif
+
+namespace {
+
+using namespace hipode::nn;
+using Clock = std::chrono::steady_clock;
+using json = nlohmann::json;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// ---- FMA peak: independent accumulators that never leave registers ---------------------
+
+double measure_fma_peak_gflops(double seconds) {
+#if defined(__AVX512F__)
+  using Vec = __m512;
+  constexpr int kLanes = 16;
+  auto set1 = [](float x) { return _mm512_set1_ps(x); };
+  auto fma = [](Vec a, Vec b, Vec c) { return _mm512_fmadd_ps(a, b, c); };
+  auto sum = [](Vec v) { return _mm512_reduce_add_ps(v); };
+#elif defined(__FMA__)
+  using Vec = __m256;
+  constexpr int kLanes = 8;
+  auto set1 = [](float x) { return _mm256_set1_ps(x); };
+  auto fma = [](Vec a, Vec b, Vec c) { return _mm256_fmadd_ps(a, b, c); };
+  auto sum = [](Vec v) {
+    alignas(32) float f[8];
+    _mm256_store_ps(f, v);
+    float s = 0;
+    for (float x : f) s += x;
+    return s;
+  };
+#else
+  return 0.0;
+#endif
+#if defined(__AVX512F__) || defined(__FMA__)
+  // 12 chains cover FMA latency x pipes (4 x 2 on current x86) with room to spare. Named
+  // locals, not an array: GCC spilled the array to memory every iteration (12 stores per
+  // 12 FMAs), which halved the measured peak.
+  constexpr int kChains = 12;
+  constexpr long kInner = 1 << 16;
+  Vec c0 = set1(1.00f), c1 = set1(1.01f), c2 = set1(1.02f), c3 = set1(1.03f), c4 = set1(1.04f), c5 = set1(1.05f);
+  Vec c6 = set1(1.06f), c7 = set1(1.07f), c8 = set1(1.08f), c9 = set1(1.09f), c10 = set1(1.10f), c11 = set1(1.11f);
+  const Vec a = set1(0.9999999f), b = set1(1e-7f);  // x -> a x + b stays near 1: no overflow
+  long iterations = 0;
+  const auto start = Clock::now();
+  double elapsed = 0;
+  do {
+    for (long k = 0; k < kInner; ++k) {
+      c0 = fma(c0, a, b); c1 = fma(c1, a, b); c2 = fma(c2, a, b); c3 = fma(c3, a, b);
+      c4 = fma(c4, a, b); c5 = fma(c5, a, b); c6 = fma(c6, a, b); c7 = fma(c7, a, b);
+      c8 = fma(c8, a, b); c9 = fma(c9, a, b); c10 = fma(c10, a, b); c11 = fma(c11, a, b);
+    }
+    iterations += kInner;
+    elapsed = seconds_since(start);
+  } while (elapsed < seconds);
+  const float total = sum(c0) + sum(c1) + sum(c2) + sum(c3) + sum(c4) + sum(c5) + sum(c6) + sum(c7) + sum(c8) +
+                      sum(c9) + sum(c10) + sum(c11);
+  volatile float sink = total;  // keep the loop alive
+  (void)sink;
+  return static_cast<double>(iterations) * kChains * kLanes * 2.0 / elapsed / 1e9;
+#endif
+}
+
+// ---- Step timing ----------------------------------------------------------------------
+
+struct Rate {
+  double steps_per_s = 0;
+  std::vector<double> all;
+};
+
+Rate time_steps(const std::function<void()>& step, int warmup, double seconds, int repeats) {
+  for (int i = 0; i < warmup; ++i) step();
+  Rate rate;
+  for (int r = 0; r < repeats; ++r) {
+    long steps = 0;
+    const auto start = Clock::now();
+    double elapsed = 0;
+    do {
+      step();
+      ++steps;
+      elapsed = seconds_since(start);
+    } while (elapsed < seconds);
+    rate.all.push_back(steps / elapsed);
+  }
+  std::vector<double> sorted = rate.all;
+  std::sort(sorted.begin(), sorted.end());
+  rate.steps_per_s = sorted[sorted.size() / 2];
+  return rate;
+}
+
+TransitionDataset random_dataset(int obs_dim, int act_dim, int n, std::uint64_t seed) {
+  Rng rng(seed);
+  TransitionDataset data;
+  data.obs_dim = obs_dim;
+  data.act_dim = act_dim;
+  std::vector<float> o(obs_dim), a(act_dim), no(obs_dim);
+  for (int i = 0; i < n; ++i) {
+    for (auto& x : o) x = rng.normal();
+    for (auto& x : a) x = rng.uniform(-1.0f, 1.0f);
+    for (auto& x : no) x = rng.normal();
+    data.add(o.data(), a.data(), rng.normal(), no.data(), rng.uniform() < 0.01f);
+  }
+  return data;
+}
+
+struct Options {
+  int obs = 11, act = 3, batch = 256, hidden = 256;
+  double seconds = 2.0;
+  int repeats = 3;
+  bool json = false, torch = true;
+  std::string python = "/usr/bin/python3";
+  std::string openblas = "/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0";
+  std::string openblas_coretype = "SkylakeX";
+  std::string torch_script = HIPODE_TORCH_PEER;
+};
+
+json rate_json(const Rate& r, double flops_per_step, double peak_gflops) {
+  const double gflops = r.steps_per_s * flops_per_step / 1e9;
+  return {{"steps_per_s", r.steps_per_s},
+          {"steps_per_s_all", r.all},
+          {"mflop_per_step", flops_per_step / 1e6},
+          {"gflops", gflops},
+          {"fraction_of_fma_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0}};
+}
+
+template <typename LearnerT>
+json bench_learner(LearnerT& learner, const TransitionDataset& data, const Options& o, double peak) {
+  Rng rng(1);
+  Batch batch;
+  Rate r = time_steps(
+      [&] {
+        sample_batch(data, learner.normalizer(), o.batch, rng, batch);
+        learner.train_step(batch);
+      },
+      20, o.seconds, o.repeats);
+  return rate_json(r, learner.flops_per_step(o.batch), peak);
+}
+
+json bench_cvae(const Options& o, double peak) {
+  ParamLayout layout;
+  CvaeSpec spec;
+  spec.obs_dim = o.obs;
+  spec.act_dim = o.act;
+  spec.latent_dim = 2 * o.act;
+  Cvae vae(spec, layout);
+  Parameters params(layout);
+  Rng rng(2);
+  vae.init(params, rng);
+  Adam adam({1e-3f}, layout);  // BCQ's VAE learning rate
+  CvaeWorkspace ws;
+  const TransitionDataset data = random_dataset(o.obs, o.act, 100000, 4);
+  const StateNormalizer norm = StateNormalizer::identity(o.obs);
+  Batch batch;
+  Matrix noise(spec.latent_dim, o.batch);
+  Rate r = time_steps(
+      [&] {
+        sample_batch(data, norm, o.batch, rng, batch);
+        rng.fill_normal(noise);
+        params.zero_grad();
+        vae.loss(params, ws, batch.obs, batch.actions, noise, true);
+        adam.step(params);
+      },
+      10, o.seconds, o.repeats);
+  // forward + backward (dW and dX): three products per layer
+  const double flops = 3.0 * 2.0 * vae.forward_macs_per_sample() * o.batch;
+  json j = rate_json(r, flops, peak);
+  j["config"] = {{"hidden", spec.hidden}, {"latent", spec.latent_dim}, {"batch", o.batch}};
+  return j;
+}
+
+json run_torch_peer(const Options& o) {
+  const std::string command = "LD_PRELOAD=" + o.openblas + " OPENBLAS_CORETYPE=" + o.openblas_coretype +
+                              " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 " + o.python + " " +
+                              o.torch_script + " --threads 1 --obs " + std::to_string(o.obs) + " --act " +
+                              std::to_string(o.act) + " --batch " + std::to_string(o.batch) + " --hidden " +
+                              std::to_string(o.hidden) + " --repeats " + std::to_string(o.repeats) + " --steps " +
+                              std::to_string(std::max(20, static_cast<int>(o.seconds * 120))) + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(command.c_str(), "r"), pclose);
+  if (!pipe) return {{"error", "cannot start: " + command}};
+  std::string output, line;
+  std::array<char, 4096> buffer;
+  while (fgets(buffer.data(), buffer.size(), pipe.get())) output += buffer.data();
+  const int status = pclose(pipe.release());
+  // The peer prints one JSON object on its last line; anything else is an error report.
+  const auto pos = output.rfind("\n{");
+  const std::string last = output.rfind('{', 0) == 0 && pos == std::string::npos ? output : output.substr(pos + 1);
+  try {
+    json j = json::parse(last);
+    j["command"] = command;
+    return j;
+  } catch (const std::exception&) {
+    return {{"error", "peer failed (status " + std::to_string(status) + "): " + output.substr(0, 2000)},
+            {"command", command}};
+  }
+}
+
+void print_table(const json& r) {
+  std::printf("hipode-bench-train  (one thread; median of %d x %.1f s)\n", r["repeats"].get<int>(),
+              r["seconds"].get<double>());
+  std::printf("FMA peak (register-only loop): %.1f GFLOP/s\n\n", r["fma_peak_gflops"].get<double>());
+  std::printf("%-28s %10s %12s %10s %8s\n", "step", "steps/s", "MFLOP/step", "GFLOP/s", "of peak");
+  for (const char* key : {"td3_bc", "iql", "cql", "cvae"}) {
+    const json& x = r[key];
+    std::printf("%-28s %10.1f %12.1f %10.1f %7.0f%%\n", x["label"].get<std::string>().c_str(),
+                x["steps_per_s"].get<double>(), x["mflop_per_step"].get<double>(), x["gflops"].get<double>(),
+                100 * x["fraction_of_fma_peak"].get<double>());
+  }
+  const json& t = r["td3_bc_torch"];
+  if (t.contains("steps_per_s")) {
+    std::printf("%-28s %10.1f %12.1f %10.1f %7.0f%%\n", "td3_bc pytorch (OpenBLAS)", t["steps_per_s"].get<double>(),
+                r["td3_bc"]["mflop_per_step"].get<double>(), t["gflops"].get<double>(),
+                100 * t["fraction_of_fma_peak"].get<double>());
+    std::printf("\nTD3+BC speed-up over PyTorch: %.2fx (goal >= 1.5x)\n", r["td3_bc_speedup_vs_torch"].get<double>());
+  } else {
+    std::printf("\nPyTorch peer: %s\n", t.value("error", std::string("skipped")).c_str());
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  tune_malloc_for_training();
+  Eigen::setNbThreads(1);
+  Options o;
+  CLI::App app{"Training-step throughput of hipode's learners beside a PyTorch TD3+BC step"};
+  app.add_flag("--json", o.json, "print one JSON object instead of a table");
+  app.add_option("--seconds", o.seconds, "seconds per timed repeat")->capture_default_str();
+  app.add_option("--repeats", o.repeats, "timed repeats (the median is reported)")->capture_default_str();
+  app.add_option("--batch", o.batch, "batch size")->capture_default_str();
+  app.add_option("--obs", o.obs, "observation size (Hopper: 11)")->capture_default_str();
+  app.add_option("--act", o.act, "action size (Hopper: 3)")->capture_default_str();
+  app.add_flag("!--no-torch", o.torch, "skip the PyTorch peer");
+  app.add_option("--python", o.python, "python interpreter with torch")->capture_default_str();
+  app.add_option("--openblas", o.openblas, "OpenBLAS library preloaded into the peer")->capture_default_str();
+  app.add_option("--openblas-coretype", o.openblas_coretype, "OPENBLAS_CORETYPE for the peer")->capture_default_str();
+  app.add_option("--torch-script", o.torch_script, "the PyTorch peer script")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  json r;
+  r["seconds"] = o.seconds;
+  r["repeats"] = o.repeats;
+  r["batch"] = o.batch;
+  r["obs"] = o.obs;
+  r["act"] = o.act;
+  const double peak = measure_fma_peak_gflops(0.5);
+  r["fma_peak_gflops"] = peak;
+
+  const TransitionDataset data = random_dataset(o.obs, o.act, 100000, 3);
+  const StateNormalizer norm = StateNormalizer::fit(data);
+  {
+    Td3BcConfig config;
+    config.actor_hidden = config.critic_hidden = {o.hidden, o.hidden};
+    Td3Bc learner(config, o.obs, o.act, norm);
+    r["td3_bc"] = bench_learner(learner, data, o, peak);
+    r["td3_bc"]["label"] = "td3_bc 256x256";
+  }
+  {
+    IqlConfig config;
+    Iql learner(config, o.obs, o.act, norm);
+    r["iql"] = bench_learner(learner, data, o, peak);
+    r["iql"]["label"] = "iql 256x256";
+  }
+  {
+    CqlConfig config;
+    Cql learner(config, o.obs, o.act, norm);
+    r["cql"] = bench_learner(learner, data, o, peak);
+    r["cql"]["label"] = "cql 3x256, 10 actions";
+  }
+  r["cvae"] = bench_cvae(o, peak);
+  r["cvae"]["label"] = "cvae 750x750 (BCQ)";
+
+  if (o.torch) {
+    json t = run_torch_peer(o);
+    if (t.contains("steps_per_s")) {
+      const double flops = r["td3_bc"]["mflop_per_step"].get<double>() * 1e6;
+      t["gflops"] = t["steps_per_s"].get<double>() * flops / 1e9;
+      t["fraction_of_fma_peak"] = peak > 0 ? t["gflops"].get<double>() / peak : 0.0;
+      r["td3_bc_speedup_vs_torch"] = r["td3_bc"]["steps_per_s"].get<double>() / t["steps_per_s"].get<double>();
+    }
+    r["td3_bc_torch"] = t;
+  } else {
+    r["td3_bc_torch"] = {{"error", "skipped (--no-torch)"}};
+  }
+
+  if (o.json) std::cout << r.dump() << std::endl;
+  else print_table(r);
+  return 0;
+}
