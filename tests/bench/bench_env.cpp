@@ -23,6 +23,7 @@
 #include <optional>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 namespace {
 
@@ -161,6 +162,13 @@ int main(int argc, char** argv) {
   report["env_steps_per_run"] = env_steps;
   report["repeats"] = repeats;
   report["testspeed_command"] = testspeed + " <model.xml> <env_steps x frame_skip> 1 0.01";
+  // Timings are only as good as the machine's quiet: record how busy it was.
+  if (std::ifstream loadavg("/proc/loadavg"); loadavg) {
+    double one_minute = 0;
+    loadavg >> one_minute;
+    report["load_average_1min_at_start"] = one_minute;
+  }
+  report["hardware_threads"] = std::thread::hardware_concurrency();
   report["tasks"] = nlohmann::json::object();
   bool all_ok = true;
   for (const std::string& name : split(tasks)) {

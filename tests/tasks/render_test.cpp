@@ -58,5 +58,33 @@ TEST(RenderTest, RandomEpisodeVideoHasOneFramePerStepAndShowsMotion) {
   fs::remove_all(dir);
 }
 
+TEST(RenderTest, RecordedStatesBecomeOneFrameEach) {
+  auto task = Task::make(TaskId::kWalker2d);
+  Episode episode(task);
+  episode.reset(4);
+  std::vector<double> qpos, qvel, action(6, 0.5);
+  for (int i = 0; i < 12; ++i) {
+    qpos.insert(qpos.end(), episode.qpos().begin(), episode.qpos().end());
+    qvel.insert(qvel.end(), episode.qvel().begin(), episode.qvel().end());
+    episode.step(std::span<const double>(action));
+  }
+  const fs::path file = fs::temp_directory_path() / ("hipode_render_states_" + std::to_string(::getpid()) + ".avi");
+  RenderOptions options;
+  options.width = 160;
+  options.height = 120;
+  VideoSummary summary;
+  try {
+    summary = render_states(task, qpos, qvel, file.string(), options);
+  } catch (const std::runtime_error& e) {
+    if (std::string(e.what()).rfind("EGL:", 0) == 0) GTEST_SKIP() << "no EGL here: " << e.what();
+    throw;
+  }
+  EXPECT_EQ(summary.codec, "MJPG");  // .avi is always MJPG
+  EXPECT_EQ(summary.frames, 12);
+  EXPECT_EQ(read_frames(summary.path).size(), 12u);
+  fs::remove(summary.path);
+  EXPECT_THROW(render_states(task, std::span(qpos).first(10), qvel, file.string(), options), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace hipode::tasks

@@ -173,4 +173,20 @@ VideoSummary render_random_episode(std::shared_ptr<const Task> task, std::uint64
   return recorder.finish();
 }
 
+VideoSummary render_states(std::shared_ptr<const Task> task, std::span<const double> qpos,
+                           std::span<const double> qvel, const std::string& path, const RenderOptions& options) {
+  const std::size_t nq = static_cast<std::size_t>(task->nq()), nv = static_cast<std::size_t>(task->nv());
+  if (qpos.size() % nq != 0 || qvel.size() % nv != 0 || qpos.size() / nq != qvel.size() / nv)
+    throw std::invalid_argument("render_states: qpos has " + std::to_string(qpos.size()) + " values and qvel " +
+                                std::to_string(qvel.size()) + "; expected frames x " + std::to_string(nq) +
+                                " and frames x " + std::to_string(nv));
+  Episode episode(task);
+  VideoRecorder recorder(task, path, options);
+  for (std::size_t frame = 0; frame < qpos.size() / nq; ++frame) {
+    episode.set_state(qpos.subspan(frame * nq, nq), qvel.subspan(frame * nv, nv));
+    recorder.add_frame(episode.data());
+  }
+  return recorder.finish();
+}
+
 }  // namespace hipode::tasks

@@ -49,4 +49,9 @@ class VideoRecorder {
 VideoSummary render_random_episode(std::shared_ptr<const Task> task, std::uint64_t seed, std::uint64_t action_seed,
                                    int max_steps, const std::string& path, const RenderOptions& options = {});
 
+// Renders recorded states, one frame per row: qpos (frames x nq), qvel (frames x nv), e.g. a dataset
+// episode's infos/qpos and infos/qvel.
+VideoSummary render_states(std::shared_ptr<const Task> task, std::span<const double> qpos,
+                           std::span<const double> qvel, const std::string& path, const RenderOptions& options = {});
+
 }  // namespace hipode::tasks
