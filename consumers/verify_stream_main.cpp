@@ -9,11 +9,13 @@
 #include "bus/cli.hpp"
 #include "bus/pattern.hpp"
 #include "bus/stream.hpp"
+#include "runtime/process_setup.hpp"
 
 using namespace hipode;
 using namespace std::chrono_literals;
 
 int main(int argc, char** argv) {
+  runtime::prepare_process(argc, argv);
   CLI::App app{"Receive a transition stream and verify its accounting (and its bits, for test patterns)."};
   bus::BusOptions bus_options;
   bus_options.add_to(app);

@@ -10,11 +10,13 @@
 #include "bus/cli.hpp"
 #include "bus/pattern.hpp"
 #include "bus/stream.hpp"
+#include "runtime/process_setup.hpp"
 
 using namespace hipode;
 using namespace std::chrono_literals;
 
 int main(int argc, char** argv) {
+  runtime::prepare_process(argc, argv);
   CLI::App app{"Publish a deterministic test-pattern transition stream (see hipode-verify-stream)."};
   bus::BusOptions bus_options;
   bus_options.add_to(app);
@@ -24,6 +26,7 @@ int main(int argc, char** argv) {
   double linger_s = 30, wait_readers_s = 30, rate = 0;
   std::vector<uint64_t> nan_batches, inf_batches, drop_batches;
   int64_t pause_after = -1;
+  size_t replay_capacity = 4096;
   bool cycle = false, json = false;
   app.add_option("--stream", stream, "stream name")->capture_default_str();
   app.add_option("--name", name, "this writer's name in reports")->capture_default_str();
@@ -39,6 +42,8 @@ int main(int argc, char** argv) {
                  "after the end record, wait until this many readers have the whole stream")
       ->capture_default_str();
   app.add_option("--linger", linger_s, "seconds to wait for those readers (answering replay requests)")
+      ->capture_default_str();
+  app.add_option("--replay-capacity", replay_capacity, "batches kept in memory for replay requests (0: all); older ones are made again")
       ->capture_default_str();
   app.add_option("--rate", rate, "batches per second, 0 for as fast as the bus takes them")->capture_default_str();
   app.add_option("--nan-in-batch", nan_batches, "fault injection: put a NaN in these batches");
@@ -57,6 +62,18 @@ int main(int argc, char** argv) {
     options.writer_name = name;
     options.obs_dim = obs_dim;
     options.action_dim = action_dim;
+    options.replay_capacity = replay_capacity;
+    // The pattern can be made again, so any batch can be repaired (a dataset
+    // producer re-reads its file the same way).
+    std::vector<msg::TransitionBatch> premade;
+    if (cycle) {
+      for (uint64_t i = 0; i < 64; ++i) bus::fill_pattern(premade.emplace_back(), seed, i * batch, batch, obs_dim, action_dim);
+    }
+    options.regenerate = [&](uint64_t first, uint32_t count, msg::TransitionBatch& out) {
+      if (cycle && count == batch) out = premade[(first / batch) % premade.size()];
+      else bus::fill_pattern(out, seed, first, count, obs_dim, action_dim);
+      return true;
+    };
     options.drop_first_send.insert(drop_batches.begin(), drop_batches.end());
     bus::StreamWriter writer(*participant, options);
 
@@ -74,10 +91,6 @@ int main(int argc, char** argv) {
     if (wait_readers && !writer.wait_for_matched_readers(wait_readers, std::chrono::milliseconds(int64_t(wait_readers_s * 1000))))
       spdlog::warn("fewer than {} readers matched after {} s; publishing anyway", wait_readers, wait_readers_s);
 
-    std::vector<msg::TransitionBatch> premade;
-    if (cycle) {
-      for (uint64_t i = 0; i < 64; ++i) bus::fill_pattern(premade.emplace_back(), seed, i * batch, batch, obs_dim, action_dim);
-    }
     const uint64_t batches = (transitions + batch - 1) / batch;
     spdlog::info("publishing {} transitions in {} batches of {} on stream '{}' ({})", transitions, batches, batch,
                  stream, participant->config().describe());

@@ -92,10 +92,11 @@ void StreamWriter::publish(msg::TransitionBatch batch) {
   {
     std::lock_guard lock(mutex_);
     stream_digest_ += batch.digest;
+    if (options_.regenerate) published_.push_back({batch.first_index, batch.count, batch.digest});
     kept_.push_back(std::move(batch));
     if (options_.replay_capacity && kept_.size() > options_.replay_capacity) {
       kept_.pop_front();
-      ++replay_floor_;
+      ++kept_floor_;
     }
   }
   transitions_published_ += count;
@@ -148,7 +149,7 @@ void StreamWriter::publish_heartbeat() {
   beat.transitions_published = transitions_published_;
   {
     std::lock_guard lock(mutex_);
-    beat.replay_floor = replay_floor_;
+    beat.replay_floor = replay_floor();
     for (const auto& [id, name] : complete_readers_) beat.complete_readers.push_back(id);
   }
   beat.time_ns = steady_ns();
@@ -173,7 +174,7 @@ void StreamWriter::handle_feedback() {
     ++replay_requests_;
     const uint64_t published = batches_published_;
     for (const auto& range : f.missing) {
-      const uint64_t first = std::max(range.first, replay_floor_);
+      const uint64_t first = std::max(range.first, replay_floor());
       const uint64_t last = std::min(range.last, published ? published - 1 : 0);
       for (uint64_t seq = first; published && seq <= last; ++seq) pending_resend_.insert(seq);
     }
@@ -182,17 +183,46 @@ void StreamWriter::handle_feedback() {
   if (new_complete_reader) publish_heartbeat();
 }
 
+uint64_t StreamWriter::replay_floor() const { return options_.regenerate ? 0 : kept_floor_; }
+
 void StreamWriter::resend_pending() {
   // A bounded share per round keeps heartbeats flowing during a large replay.
   for (int i = 0; i < 64; ++i) {
     msg::TransitionBatch copy;
+    uint64_t seq = 0;
+    Published made{};
     {
       std::lock_guard lock(mutex_);
       if (pending_resend_.empty()) return;
-      const uint64_t seq = *pending_resend_.begin();
+      seq = *pending_resend_.begin();
       pending_resend_.erase(pending_resend_.begin());
-      if (seq < replay_floor_ || seq - replay_floor_ >= kept_.size()) continue;
-      copy = kept_[seq - replay_floor_];
+      if (seq >= kept_floor_ && seq - kept_floor_ < kept_.size()) {
+        copy = kept_[seq - kept_floor_];
+      } else if (options_.regenerate && seq < published_.size()) {
+        made = published_[seq];
+      } else {
+        continue;
+      }
+    }
+    if (copy.count == 0) {  // not kept: make it again from the source
+      if (!options_.regenerate(made.first_index, made.count, copy)) {
+        spdlog::error("stream '{}' writer '{}': cannot make batch {} again from its source", options_.stream,
+                      options_.writer_name, seq);
+        continue;
+      }
+      copy.stream = options_.stream;
+      copy.writer_id = writer_id_;
+      copy.writer_name = options_.writer_name;
+      copy.seq = seq;
+      copy.first_index = made.first_index;
+      copy.origin = options_.origin;
+      copy.generator_id = options_.generator_id;
+      copy.digest = payload_digest(copy);
+      if (copy.digest != made.digest) {
+        spdlog::error("stream '{}' writer '{}': batch {} made again differs from the one published (source changed?); "
+                      "not resent", options_.stream, options_.writer_name, seq);
+        continue;
+      }
     }
     copy.retransmission = true;
     data_.write(copy);

@@ -21,6 +21,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -53,7 +54,13 @@ struct StreamWriterOptions {
   uint32_t obs_dim = 0;
   uint32_t action_dim = 0;
   std::chrono::milliseconds heartbeat_period{200};
-  size_t replay_capacity = 0;              // batches kept to send again; 0: all of them
+  // Batches kept in memory to send again on request; 0: all of them. Beyond
+  // that, `regenerate` (if set) makes an old batch again from its source.
+  size_t replay_capacity = 4096;
+  // Fills `batch`'s arrays with transitions first_index .. +count-1 as first
+  // published (a producer re-reads its file); false if it cannot. The writer
+  // checks the digest, so a source that changed is refused, not resent.
+  std::function<bool(uint64_t first_index, uint32_t count, msg::TransitionBatch& batch)> regenerate;
   // Fault injection for tests: these seqs are kept and counted but not sent
   // the first time, as in the silent loss of docs/bus.md.
   std::set<uint64_t> drop_first_send;
@@ -108,8 +115,15 @@ class StreamWriter {
 
   mutable std::mutex mutex_;                 // guards everything below
   std::condition_variable readers_changed_;
-  std::deque<msg::TransitionBatch> kept_;    // batches replay_floor_ .. published-1
-  uint64_t replay_floor_ = 0;
+  std::deque<msg::TransitionBatch> kept_;    // batches kept_floor_ .. published-1
+  uint64_t kept_floor_ = 0;
+  struct Published {
+    uint64_t first_index;
+    uint32_t count;
+    uint64_t digest;
+  };
+  std::vector<Published> published_;         // (seq) what each batch was, for regeneration
+  uint64_t replay_floor() const;             // oldest seq that can be sent again
   std::set<uint64_t> pending_resend_;
   std::map<uint64_t, std::string> complete_readers_;  // reader_id -> name
   bool finished_ = false;

@@ -11,3 +11,10 @@ target_link_libraries(hipode-bench-train PRIVATE hipode_learners CLI11::CLI11 nl
 target_compile_definitions(hipode-bench-train PRIVATE
   HIPODE_TORCH_PEER="${CMAKE_CURRENT_SOURCE_DIR}/torch_td3bc_step.py")
 target_compile_options(hipode-bench-train PRIVATE ${HIPODE_WARNINGS})
+
+# --- hipode-bench-bus (bus): stream throughput per vendor pair and batch, beside ddsperf ---
+add_executable(hipode-bench-bus bench_bus.cpp)
+target_link_libraries(hipode-bench-bus PRIVATE hipode_bus hipode_test_support CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(hipode-bench-bus PRIVATE HIPODE_QOS_DIR="${PROJECT_SOURCE_DIR}/deploy/qos")
+add_dependencies(hipode-bench-bus hipode-send-pattern hipode-verify-stream)
+target_compile_options(hipode-bench-bus PRIVATE ${HIPODE_WARNINGS})

@@ -308,3 +308,38 @@ TEST(StreamInProcess, ReplayCapacityLimitsRecoveryAndSaysSo) {
   EXPECT_EQ(report.writers[0].unrecoverable[0], (msg::SeqRange{1, 1}));
   EXPECT_EQ(report.transitions_accepted, 19u * 4u);
 }
+
+TEST(StreamInProcess, BatchesNoLongerKeptAreMadeAgainFromTheSource) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::FastDDS, 97));
+  bus::StreamWriterOptions wo;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  wo.replay_capacity = 4;
+  wo.drop_first_send = {1, 2};
+  int regenerated = 0;
+  wo.regenerate = [&](uint64_t first, uint32_t count, msg::TransitionBatch& out) {
+    bus::fill_pattern(out, 3, first, count, 11, 3);
+    ++regenerated;
+    return true;
+  };
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  bus::StreamReader reader(*participant, ro);
+  bus::StreamWriter writer(*participant, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t i = 0; i < 20; ++i) {
+    msg::TransitionBatch b;
+    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
+    writer.publish(std::move(b));
+  }
+  writer.finish();
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  const bus::StreamReport report = reader.report();
+  ASSERT_TRUE(report.complete) << report.to_json().dump(2);
+  EXPECT_EQ(report.transitions_accepted, 80u);
+  EXPECT_EQ(regenerated, 2);
+  for (const auto& b : got) EXPECT_EQ(bus::check_pattern(b, 3), "");
+}

@@ -1,0 +1,34 @@
+#include "runtime/process_setup.hpp"
+
+#include <malloc.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+namespace hipode::runtime {
+
+bool tune_malloc() {
+  // 32 MiB is the largest mmap threshold glibc accepts on 64-bit (HEAP_MAX_SIZE / 2).
+  const bool mmap_ok = mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024) == 1;
+  const bool trim_ok = mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024) == 1;
+  const bool pad_ok = mallopt(M_TOP_PAD, 64 * 1024 * 1024) == 1;
+  return mmap_ok && trim_ok && pad_ok;
+}
+
+void prepare_process(int argc, char** argv) {
+  (void)argc;
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  const char* no_reexec = std::getenv("HIPODE_NO_REEXEC");
+  const bool wanted = !(no_reexec && std::strcmp(no_reexec, "1") == 0);
+  if (wanted && !(tunables && std::strstr(tunables, "glibc.malloc.hugetlb"))) {
+    std::string value = tunables && *tunables ? std::string(tunables) + ":" : std::string();
+    value += "glibc.malloc.hugetlb=1";
+    setenv("GLIBC_TUNABLES", value.c_str(), 1);
+    execv("/proc/self/exe", argv);  // returns only on failure: carry on without huge pages
+  }
+  tune_malloc();
+}
+
+}  // namespace hipode::runtime

@@ -1,0 +1,19 @@
+// Start-up of every hipode executable: memory allocation tuned for large,
+// reused buffers (transition batches, network weights). Call first in main.
+#pragma once
+
+namespace hipode::runtime {
+
+// 1. Makes glibc back its heap with transparent huge pages
+//    (GLIBC_TUNABLES=glibc.malloc.hugetlb=1). glibc reads tunables only at
+//    start-up, so the process re-executes itself once with the variable set;
+//    the pid stays the same. HIPODE_NO_REEXEC=1 turns this off (debuggers).
+//    Measured on the bus writer: 35x fewer page faults, 1.6x less CPU per batch.
+// 2. Raises malloc's mmap and trim thresholds so buffers over 128 KiB are not
+//    mmapped and page-faulted again on every use (docs/performance.md).
+void prepare_process(int argc, char** argv);
+
+// Only step 2; for tests and libraries that cannot re-execute.
+bool tune_malloc();
+
+}  // namespace hipode::runtime

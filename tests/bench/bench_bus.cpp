@@ -1,0 +1,158 @@
+// hipode-bench-bus: transitions/s and MB/s of accounted transition streams for
+// every vendor pair and batch size, each beside ddsperf's figure for the same
+// payload size measured in the same run (Cyclone's own tool: the transport
+// ceiling). Writer and reader are separate processes (hipode-send-pattern
+// --cycle, hipode-verify-stream), as in a pipeline. Not a test: it prints figures.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "bus/messages.hpp"
+#include "support/process.hpp"
+
+using hipode::testing::Process;
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kBin = HIPODE_BIN_DIR;
+constexpr uint32_t kObs = 11, kAction = 3;  // hopper
+
+size_t payload_bytes(uint32_t batch) {
+  hipode::msg::TransitionBatch b;
+  b.resize(batch, kObs, kAction);
+  return b.payload_bytes();
+}
+
+struct Rate {
+  double samples_per_s = 0;
+  double megabytes_per_s = 0;
+};
+
+// ddsperf pub/sub over the same Cyclone configuration hipode uses; the
+// median of the sub's per-second rates after the first second.
+Rate ddsperf(size_t size, int domain, int seconds, const std::string& qos_dir, const std::string& logs) {
+  setenv("CYCLONEDDS_URI", ("file://" + qos_dir + "/cyclone-loopback.xml").c_str(), 1);
+  const std::string d = std::to_string(domain), dur = std::to_string(seconds + 1);
+  Process sub("/usr/bin/ddsperf", {"-i", d, "-D", dur, "-Qminmatch:1", "sub"}, logs, "ddsperf-sub-" + std::to_string(size));
+  std::this_thread::sleep_for(300ms);
+  Process pub("/usr/bin/ddsperf", {"-i", d, "-D", std::to_string(seconds), "pub", "size", std::to_string(size)}, logs,
+              "ddsperf-pub-" + std::to_string(size));
+  pub.wait(std::chrono::seconds(seconds + 10));
+  sub.wait(std::chrono::seconds(seconds + 10));
+  unsetenv("CYCLONEDDS_URI");
+  // "... size 46000 total 129688 lost 0 delta 23794 lost 0 rate 23.79 kS/s 8756.40 Mb/s ..."
+  static const std::regex line(R"(size (\d+) total \d+ lost \d+ delta \d+ lost \d+ rate ([0-9.]+) kS/s ([0-9.]+) Mb/s)");
+  std::vector<double> rates;
+  std::istringstream in(sub.stdout_text());
+  for (std::string l; std::getline(in, l);) {
+    std::smatch m;
+    if (std::regex_search(l, m, line)) rates.push_back(std::stod(m[2]) * 1000);
+  }
+  if (rates.size() > 2) rates.erase(rates.begin());  // the first second includes start-up
+  if (rates.empty()) {
+    std::cerr << "ddsperf gave no rate for size " << size << "; see " << logs << "\n";
+    return {};
+  }
+  std::sort(rates.begin(), rates.end());
+  const double median = rates[rates.size() / 2];
+  return {median, median * size / 1e6};
+}
+
+struct Run {
+  std::string writer, reader;
+  uint32_t batch = 0;
+  uint64_t transitions = 0;
+  bool ok = false;
+  double transitions_per_s = 0, megabytes_per_s = 0;
+  uint64_t repaired = 0;
+};
+
+Run stream_run(const std::string& writer, const std::string& reader, uint32_t batch, uint64_t transitions, int domain,
+               const std::string& logs) {
+  const std::vector<std::string> common{"--domain", std::to_string(domain), "--log-level", "warn"};
+  const std::string label = writer + "-" + reader + "-b" + std::to_string(batch);
+  std::vector<std::string> rargs{"--dds", reader, "--json", "--timeout", "300"};
+  rargs.insert(rargs.end(), common.begin(), common.end());
+  Process r(kBin + "/hipode-verify-stream", rargs, logs, label + "-reader");
+  r.wait_for_line("ready", 20s);
+  std::vector<std::string> wargs{"--dds", writer, "--cycle", "--batch", std::to_string(batch), "--transitions",
+                                 std::to_string(transitions), "--wait-readers", "1", "--expect-readers", "1"};
+  wargs.insert(wargs.end(), common.begin(), common.end());
+  Process w(kBin + "/hipode-send-pattern", wargs, logs, label + "-writer");
+  Run run{writer, reader, batch, transitions};
+  if (!r.wait(320s)) {
+    std::cerr << label << ": reader did not finish; see " << logs << "\n";
+    return run;
+  }
+  w.wait(30s);
+  try {
+    const json j = json::parse(r.last_stdout_line());
+    run.ok = j.value("ok", false);
+    run.transitions_per_s = j.value("transitions_per_s", 0.0);
+    run.megabytes_per_s = j.value("megabytes_per_s", 0.0);
+    for (const auto& x : j["writers"]) run.repaired += x.value("retransmissions", 0);
+  } catch (const std::exception& e) {
+    std::cerr << label << ": no report (" << e.what() << ")\n";
+  }
+  return run;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Bus throughput for every Fast DDS / Cyclone DDS pair and batch size, beside ddsperf."};
+  std::vector<uint32_t> batches{1, 64, 256, 1024};
+  double scale = 1.0;
+  int domain = 150, ddsperf_seconds = 5;
+  bool as_json = false;
+  std::string qos_dir = HIPODE_QOS_DIR;
+  app.add_option("--batch", batches, "batch sizes (transitions per sample)")->capture_default_str();
+  app.add_option("--scale", scale, "multiplies the transitions per run (about 3 s of streaming at 1)")->capture_default_str();
+  app.add_option("--domain", domain, "DDS domain for the runs")->capture_default_str();
+  app.add_option("--ddsperf-seconds", ddsperf_seconds, "seconds of each ddsperf measurement")->capture_default_str();
+  app.add_option("--qos-dir", qos_dir, "hipode's QoS folder")->capture_default_str();
+  app.add_flag("--json", as_json, "print one JSON object of the figures");
+  CLI11_PARSE(app, argc, argv);
+
+  const std::string logs = hipode::testing::make_log_dir("bench-bus");
+  const std::vector<std::pair<std::string, std::string>> pairs{
+      {"fastdds", "fastdds"}, {"cyclone", "cyclone"}, {"fastdds", "cyclone"}, {"cyclone", "fastdds"}};
+  json out;
+  out["payload"] = {{"obs_dim", kObs}, {"action_dim", kAction}, {"bytes_per_transition", payload_bytes(1)}};
+  out["runs"] = json::array();
+  if (!as_json)
+    std::printf("%-8s %-8s %6s %10s %14s %10s %14s %10s %8s %9s\n", "writer", "reader", "batch", "payload_B",
+                "transitions/s", "MB/s", "ddsperf_smp/s", "ddsperf_MB/s", "of_dds%", "repaired");
+  for (uint32_t batch : batches) {
+    const size_t bytes = payload_bytes(batch);
+    const Rate peer = ddsperf(bytes, domain, ddsperf_seconds, qos_dir, logs);
+    // About 3 s of streaming at the rates seen on this machine.
+    const uint64_t transitions = static_cast<uint64_t>(scale * (batch == 1 ? 60000 : batch <= 64 ? 1000000 : 3000000));
+    for (const auto& [w, r] : pairs) {
+      const Run run = stream_run(w, r, batch, transitions, domain + 1, logs);
+      const double ratio = peer.megabytes_per_s > 0 ? run.megabytes_per_s / peer.megabytes_per_s : 0.0;
+      out["runs"].push_back({{"writer", w}, {"reader", r}, {"batch", batch}, {"payload_bytes", bytes},
+                             {"transitions", transitions}, {"ok", run.ok}, {"transitions_per_s", run.transitions_per_s},
+                             {"megabytes_per_s", run.megabytes_per_s}, {"repaired_batches", run.repaired},
+                             {"ddsperf_samples_per_s", peer.samples_per_s}, {"ddsperf_megabytes_per_s", peer.megabytes_per_s},
+                             {"fraction_of_ddsperf", ratio}});
+      if (!as_json)
+        std::printf("%-8s %-8s %6u %10zu %14.0f %10.1f %14.0f %10.1f %7.0f%% %9llu%s\n", w.c_str(), r.c_str(), batch,
+                    bytes, run.transitions_per_s, run.megabytes_per_s, peer.samples_per_s, peer.megabytes_per_s,
+                    100 * ratio, static_cast<unsigned long long>(run.repaired), run.ok ? "" : "  (FAILED)");
+      std::fflush(stdout);
+    }
+  }
+  if (as_json) std::cout << out.dump() << std::endl;
+  else std::printf("logs: %s\n", logs.c_str());
+  return 0;
+}
