@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
     entry["env_steps_per_s"] = env.env_steps_per_s;
     entry["env_mj_steps_per_s"] = env.mj_steps_per_s;
     entry["env_episodes_per_run"] = env.episodes;
-    entry["env_contacts_per_step"] = env.contacts_per_step;
+    entry["env_contacts_per_step"] = env.contacts_per_step;  // ncon after each env step, averaged
     // Share of env time spent inside mj_step (timed run): 1 - share is our own overhead.
     entry["env_time_in_mj_step"] = timed.mj_step_share;
     entry["raw_mj_steps_per_s"] = raw.mj_steps_per_s;
