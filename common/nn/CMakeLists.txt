@@ -3,6 +3,7 @@
 add_library(hipode_nn STATIC
   adam.cpp
   checkpoint.cpp
+  gemm.cpp
   layers.cpp
   losses.cpp
   malloc_tuning.cpp

@@ -23,17 +23,21 @@ void Adam::step(Parameters& params, float lr) {
   const float step_size = static_cast<float>(lr / bias_correction1);
   const float bias_correction2_sqrt = static_cast<float>(std::sqrt(bias_correction2));
   const float b1 = config_.beta1, b2 = config_.beta2, eps = config_.eps, wd = config_.weight_decay;
-  float* p = params.values().data();
-  const float* g_in = params.grads().data();
-  float* m = state_.m.data();
-  float* v = state_.v.data();
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const float g = wd != 0.0f ? g_in[i] + wd * p[i] : g_in[i];
-    m[i] = b1 * m[i] + (1.0f - b1) * g;
-    v[i] = b2 * v[i] + (1.0f - b2) * g * g;
-    const float denom = std::sqrt(v[i]) / bias_correction2_sqrt + eps;
-    p[i] -= step_size * (m[i] / denom);
+  auto p = params.values().array();
+  auto m = state_.m.array();
+  auto v = state_.v.array();
+  // Whole-buffer array expressions so Eigen vectorises sqrt and division (a scalar loop was
+  // 12% of a TD3+BC step); both are correctly rounded, so results match the scalar formula.
+  if (wd != 0.0f) {
+    const Eigen::ArrayXf g = params.grads().array() + wd * p;
+    m = b1 * m + (1.0f - b1) * g;
+    v = b2 * v + (1.0f - b2) * g.square();
+  } else {
+    const auto g = params.grads().array();
+    m = b1 * m + (1.0f - b1) * g;
+    v = b2 * v + (1.0f - b2) * g.square();
   }
+  p -= step_size * (m / (v.sqrt() / bias_correction2_sqrt + eps));
 }
 
 float cosine_annealing_lr(float base_lr, std::int64_t step, std::int64_t total_steps, float min_lr) {

@@ -1,26 +1,57 @@
 #include "nn/layers.hpp"
 
+#include "nn/gemm.hpp"
+
 namespace hipode::nn {
+
+// Products go to the register-tiled kernel (nn/gemm.hpp) when it covers the shape, else
+// to Eigen; both give the same result up to float summation order.
 
 void linear_forward(Matrix& out, ConstMatrixRef W, ConstMatrixRef b, ConstMatrixRef in) {
   ensure_shape(out, W.rows(), in.cols());
+  if (gemm_kernel_available(W.rows())) {
+    gemm(W.rows(), in.cols(), W.cols(), W.data(), W.outerStride(), in.data(), 1, in.outerStride(), out.data(),
+         out.outerStride(), GemmEpilogue::kBias, b.data());
+    return;
+  }
   out.noalias() = W * in;
   out.colwise() += b.col(0);
 }
 
 void linear_relu_forward(Matrix& out, ConstMatrixRef W, ConstMatrixRef b, ConstMatrixRef in) {
   ensure_shape(out, W.rows(), in.cols());
+  if (gemm_kernel_available(W.rows())) {
+    // Bias and ReLU applied to the accumulators before the store: no second pass over out.
+    gemm(W.rows(), in.cols(), W.cols(), W.data(), W.outerStride(), in.data(), 1, in.outerStride(), out.data(),
+         out.outerStride(), GemmEpilogue::kBiasRelu, b.data());
+    return;
+  }
   out.noalias() = W * in;
   for (Eigen::Index c = 0; c < out.cols(); ++c) out.col(c) = (out.col(c) + b.col(0)).cwiseMax(0.0f);
 }
 
 void linear_backward_params(MatrixRef dW, MatrixRef db, ConstMatrixRef dout, ConstMatrixRef in) {
-  dW.noalias() += dout * in.transpose();
+  if (gemm_kernel_available(dW.rows())) {
+    // dW (out x in) += dout (out x B) * in^T: B(k = sample, j = feature) = in(j, k).
+    gemm(dW.rows(), dW.cols(), dout.cols(), dout.data(), dout.outerStride(), in.data(), in.outerStride(), 1,
+         dW.data(), dW.outerStride(), GemmEpilogue::kAccumulate);
+  } else {
+    dW.noalias() += dout * in.transpose();
+  }
   db.col(0) += dout.rowwise().sum();
 }
 
 void linear_backward_input(Matrix& dinp, ConstMatrixRef dout, ConstMatrixRef W) {
   ensure_shape(dinp, W.cols(), dout.cols());
+  if (gemm_kernel_available(W.cols())) {
+    // The kernel wants A column-major, so W^T is materialised once (in x out, ~8% of the product).
+    thread_local Matrix w_transposed;
+    ensure_shape(w_transposed, W.cols(), W.rows());
+    w_transposed.noalias() = W.transpose();
+    gemm(W.cols(), dout.cols(), W.rows(), w_transposed.data(), w_transposed.outerStride(), dout.data(), 1,
+         dout.outerStride(), dinp.data(), dinp.outerStride(), GemmEpilogue::kStore);
+    return;
+  }
   dinp.noalias() = W.transpose() * dout;
 }
 

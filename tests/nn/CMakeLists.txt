@@ -2,6 +2,7 @@
 add_executable(hipode_nn_tests
   adam_test.cpp
   checkpoint_test.cpp
+  gemm_test.cpp
   layers_test.cpp
   mlp_test.cpp
   learners_test.cpp

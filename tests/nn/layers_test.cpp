@@ -56,6 +56,42 @@ TEST(Layers, LinearBackwardMatchesFiniteDifferences) {
   EXPECT_TRUE(res_x.ok(opt)) << res_x.report;
 }
 
+TEST(Layers, WideLinearUsesKernelPathAndMatchesFiniteDifferences) {
+  // Widths >= 16 go through nn/gemm.hpp instead of Eigen; check that path too,
+  // including the fused bias+ReLU epilogue and ragged tiles (40 rows, 13 columns).
+  Rng rng(10);
+  LinearFixture f(rng, 33, 40, 13);
+  Matrix relu_out;
+  auto loss = [&] {
+    linear_relu_forward(relu_out, f.params.value(f.w), f.params.value(f.b), f.in);
+    return project(relu_out, f.r);
+  };
+  auto sig = [&] {
+    Signature s;
+    for (Eigen::Index i = 0; i < relu_out.size(); ++i) s.push_back(relu_out.data()[i] > 0);
+    return s;
+  };
+  loss();
+  Matrix grad = f.r;
+  relu_backward(grad, relu_out);
+  f.params.zero_grad();
+  linear_backward_params(f.params.grad(f.w), f.params.grad(f.b), grad, f.in);
+  linear_backward_input(f.din, grad, f.params.value(f.w));
+  GradCheckOptions opt;
+  opt.max_coords = 200;
+  opt.step = 1e-2f;
+  auto res_p = check_gradient(f.params.values().data(), f.params.grads().data(), f.params.values().size(), loss, sig,
+                              rng, opt, "params");
+  EXPECT_TRUE(res_p.ok(opt)) << res_p.report << " skipped " << res_p.skipped;
+  auto res_x = check_gradient(f.in.data(), f.din.data(), f.in.size(), loss, sig, rng, opt, "input");
+  EXPECT_TRUE(res_x.ok(opt)) << res_x.report << " skipped " << res_x.skipped;
+  // And the same products as Eigen.
+  Matrix plain;
+  linear_forward(plain, f.params.value(f.w), f.params.value(f.b), f.in);
+  const Matrix eigen = (f.params.value(f.w) * f.in).colwise() + f.params.value(f.b).col(0);
+  EXPECT_LT((plain - eigen).cwiseAbs().maxCoeff(), 1e-4f);
+}
+
 TEST(Layers, LinearBackwardAccumulatesIntoParamGrads) {
   Rng rng(2);
   LinearFixture f(rng, 3, 2, 5);

@@ -67,7 +67,9 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(MlpCase{"relu", {5, {8, 8}, 3, Activation::kReLU, false, Activation::kNone}},
                       MlpCase{"relu_tanh_out", {4, {7, 6}, 2, Activation::kReLU, false, Activation::kTanh}},
                       MlpCase{"tanh_hidden", {3, {5}, 4, Activation::kTanh, false, Activation::kNone}},
-                      MlpCase{"layernorm", {5, {8, 8}, 3, Activation::kReLU, true, Activation::kNone}}),
+                      MlpCase{"layernorm", {5, {8, 8}, 3, Activation::kReLU, true, Activation::kNone}},
+                      // widths >= 16 take the gemm kernel path
+                      MlpCase{"wide_kernel_path", {17, {48, 32}, 20, Activation::kReLU, false, Activation::kTanh}}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Mlp, DefaultInitUsesPytorchBounds) {

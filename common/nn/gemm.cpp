@@ -1,0 +1,114 @@
+#include "nn/gemm.hpp"
+
+#include <stdexcept>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+namespace hipode::nn {
+
+#if defined(__AVX512F__)
+
+namespace {
+
+constexpr long kRowTile = 32;  // two zmm of rows
+constexpr int kColTile = 12;   // 24 accumulators + 2 A registers + 1 broadcast <= 32 zmm
+
+// One (<= 32) x NR tile of C over the full K. mask0/mask1 cover the rows present.
+template <int NR>
+inline void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+                 __mmask16 mask0, __mmask16 mask1, GemmEpilogue epilogue, const float* bias) {
+  __m512 acc0[NR], acc1[NR];
+#pragma GCC unroll 12
+  for (int j = 0; j < NR; ++j) {
+    acc0[j] = _mm512_setzero_ps();
+    acc1[j] = _mm512_setzero_ps();
+  }
+  const bool full = mask0 == 0xFFFF && mask1 == 0xFFFF;
+  for (long k = 0; k < k_len; ++k) {
+    const float* ak = a + k * lda;
+    const __m512 a0 = full ? _mm512_loadu_ps(ak) : _mm512_maskz_loadu_ps(mask0, ak);
+    const __m512 a1 = full ? _mm512_loadu_ps(ak + 16) : _mm512_maskz_loadu_ps(mask1, ak + 16);
+    const float* bk = b + k * b_k;
+#pragma GCC unroll 12
+    for (int j = 0; j < NR; ++j) {
+      const __m512 bb = _mm512_set1_ps(bk[j * b_j]);
+      acc0[j] = _mm512_fmadd_ps(a0, bb, acc0[j]);
+      acc1[j] = _mm512_fmadd_ps(a1, bb, acc1[j]);
+    }
+  }
+  __m512 bias0 = _mm512_setzero_ps(), bias1 = _mm512_setzero_ps();
+  if (epilogue == GemmEpilogue::kBias || epilogue == GemmEpilogue::kBiasRelu) {
+    bias0 = _mm512_maskz_loadu_ps(mask0, bias);
+    bias1 = _mm512_maskz_loadu_ps(mask1, bias + 16);
+  }
+  const __m512 zero = _mm512_setzero_ps();
+#pragma GCC unroll 12
+  for (int j = 0; j < NR; ++j) {
+    float* cj = c + j * ldc;
+    __m512 r0 = acc0[j], r1 = acc1[j];
+    switch (epilogue) {
+      case GemmEpilogue::kStore:
+        break;
+      case GemmEpilogue::kAccumulate:
+        r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(mask0, cj));
+        r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
+        break;
+      case GemmEpilogue::kBias:
+        r0 = _mm512_add_ps(r0, bias0);
+        r1 = _mm512_add_ps(r1, bias1);
+        break;
+      case GemmEpilogue::kBiasRelu:
+        r0 = _mm512_max_ps(_mm512_add_ps(r0, bias0), zero);
+        r1 = _mm512_max_ps(_mm512_add_ps(r1, bias1), zero);
+        break;
+    }
+    _mm512_mask_storeu_ps(cj, mask0, r0);
+    _mm512_mask_storeu_ps(cj + 16, mask1, r1);
+  }
+}
+
+template <int NR>
+void column_block(long m, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+                  GemmEpilogue epilogue, const float* bias) {
+  for (long i = 0; i < m; i += kRowTile) {
+    const long rows = m - i < kRowTile ? m - i : kRowTile;
+    const __mmask16 mask0 = rows >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << rows) - 1);
+    const __mmask16 mask1 = rows >= 32 ? 0xFFFF : rows <= 16 ? 0 : static_cast<__mmask16>((1u << (rows - 16)) - 1);
+    tile<NR>(k, a + i, lda, b, b_k, b_j, c + i, ldc, mask0, mask1, epilogue, bias ? bias + i : nullptr);
+  }
+}
+
+using ColumnBlockFn = void (*)(long, long, const float*, long, const float*, long, long, float*, long, GemmEpilogue,
+                               const float*);
+constexpr ColumnBlockFn kColumnBlocks[kColTile + 1] = {
+    nullptr,          column_block<1>, column_block<2>, column_block<3>,  column_block<4>,
+    column_block<5>,  column_block<6>, column_block<7>, column_block<8>,  column_block<9>,
+    column_block<10>, column_block<11>, column_block<12>};
+
+}  // namespace
+
+bool gemm_kernel_available(long m) { return m >= 16; }
+
+void gemm(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+          GemmEpilogue epilogue, const float* bias) {
+  // Column blocks outermost: one B block (K x 12) stays in L1 while every row tile of A
+  // streams past it from L2.
+  for (long j = 0; j < n; j += kColTile) {
+    const long cols = n - j < kColTile ? n - j : kColTile;
+    kColumnBlocks[cols](m, k, a, lda, b + j * b_j, b_k, b_j, c + j * ldc, ldc, epilogue, bias);
+  }
+}
+
+#else  // no AVX-512: callers use Eigen
+
+bool gemm_kernel_available(long) { return false; }
+
+void gemm(long, long, long, const float*, long, const float*, long, long, float*, long, GemmEpilogue, const float*) {
+  throw std::logic_error("hipode::nn::gemm: built without AVX-512; check gemm_kernel_available() first");
+}
+
+#endif
+
+}  // namespace hipode::nn
