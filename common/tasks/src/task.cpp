@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <stdexcept>
 
 namespace hipode::tasks {
@@ -51,6 +52,9 @@ RewardTerms compute_reward(const TaskFacts& facts, double dt, std::span<const do
 namespace {
 
 std::unique_ptr<mjModel, ModelDeleter> compile_model(const std::string& name, std::string_view xml) {
+  // MuJoCo 2.2 does not promise that the XML compiler is reentrant; tasks are made rarely.
+  static std::mutex compiler_mutex;
+  const std::lock_guard<std::mutex> lock(compiler_mutex);
   // mjVFS holds 2000 file names of 1000 bytes: keep it off the stack.
   auto vfs = std::make_unique<mjVFS>();
   mj_defaultVFS(vfs.get());
