@@ -8,6 +8,18 @@
 
 namespace hipode::nn {
 
+void transpose(long rows, long cols, const float* src, long lds, float* dst, long ldd) {
+  constexpr long kBlock = 16;
+  for (long j0 = 0; j0 < cols; j0 += kBlock) {
+    const long j1 = j0 + kBlock < cols ? j0 + kBlock : cols;
+    for (long i0 = 0; i0 < rows; i0 += kBlock) {
+      const long i1 = i0 + kBlock < rows ? i0 + kBlock : rows;
+      for (long j = j0; j < j1; ++j)
+        for (long i = i0; i < i1; ++i) dst[j + i * ldd] = src[i + j * lds];
+    }
+  }
+}
+
 #if defined(__AVX512F__)
 
 namespace {

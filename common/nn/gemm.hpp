@@ -28,4 +28,8 @@ bool gemm_kernel_available(long m);
 void gemm(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
           GemmEpilogue epilogue, const float* bias = nullptr);
 
+// dst (cols x rows, ldd) = src (rows x cols, lds)^T, cache-blocked (Eigen's plain transpose
+// copy cost a third of the W^T D product it feeds).
+void transpose(long rows, long cols, const float* src, long lds, float* dst, long ldd);
+
 }  // namespace hipode::nn

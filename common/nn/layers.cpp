@@ -47,7 +47,7 @@ void linear_backward_input(Matrix& dinp, ConstMatrixRef dout, ConstMatrixRef W) 
     // The kernel wants A column-major, so W^T is materialised once (in x out, ~8% of the product).
     thread_local Matrix w_transposed;
     ensure_shape(w_transposed, W.cols(), W.rows());
-    w_transposed.noalias() = W.transpose();
+    transpose(W.rows(), W.cols(), W.data(), W.outerStride(), w_transposed.data(), w_transposed.outerStride());
     gemm(W.cols(), dout.cols(), W.rows(), w_transposed.data(), w_transposed.outerStride(), dout.data(), 1,
          dout.outerStride(), dinp.data(), dinp.outerStride(), GemmEpilogue::kStore);
     return;
