@@ -28,9 +28,17 @@ constexpr long kRowTile = 32;  // two zmm of rows
 constexpr int kColTile = 12;   // 24 accumulators + 2 A registers + 1 broadcast <= 32 zmm
 
 // One (<= 32) x NR tile of C over the full K. mask0/mask1 cover the rows present.
+// What the tile does with its accumulators: optionally add C's old value, then optionally
+// add the bias, then optionally clamp at zero.
+struct Store {
+  bool accumulate = false;
+  bool bias = false;
+  bool relu = false;
+};
+
 template <int NR>
 inline void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
-                 __mmask16 mask0, __mmask16 mask1, GemmEpilogue epilogue, const float* bias) {
+                 __mmask16 mask0, __mmask16 mask1, Store store, const float* bias) {
   __m512 acc0[NR], acc1[NR];
 #pragma GCC unroll 12
   for (int j = 0; j < NR; ++j) {
@@ -51,7 +59,7 @@ inline void tile(long k_len, const float* a, long lda, const float* b, long b_k,
     }
   }
   __m512 bias0 = _mm512_setzero_ps(), bias1 = _mm512_setzero_ps();
-  if (epilogue == GemmEpilogue::kBias || epilogue == GemmEpilogue::kBiasRelu) {
+  if (store.bias) {
     bias0 = _mm512_maskz_loadu_ps(mask0, bias);
     bias1 = _mm512_maskz_loadu_ps(mask1, bias + 16);
   }
@@ -60,21 +68,17 @@ inline void tile(long k_len, const float* a, long lda, const float* b, long b_k,
   for (int j = 0; j < NR; ++j) {
     float* cj = c + j * ldc;
     __m512 r0 = acc0[j], r1 = acc1[j];
-    switch (epilogue) {
-      case GemmEpilogue::kStore:
-        break;
-      case GemmEpilogue::kAccumulate:
-        r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(mask0, cj));
-        r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
-        break;
-      case GemmEpilogue::kBias:
-        r0 = _mm512_add_ps(r0, bias0);
-        r1 = _mm512_add_ps(r1, bias1);
-        break;
-      case GemmEpilogue::kBiasRelu:
-        r0 = _mm512_max_ps(_mm512_add_ps(r0, bias0), zero);
-        r1 = _mm512_max_ps(_mm512_add_ps(r1, bias1), zero);
-        break;
+    if (store.accumulate) {
+      r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(mask0, cj));
+      r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
+    }
+    if (store.bias) {
+      r0 = _mm512_add_ps(r0, bias0);
+      r1 = _mm512_add_ps(r1, bias1);
+    }
+    if (store.relu) {
+      r0 = _mm512_max_ps(r0, zero);
+      r1 = _mm512_max_ps(r1, zero);
     }
     _mm512_mask_storeu_ps(cj, mask0, r0);
     _mm512_mask_storeu_ps(cj + 16, mask1, r1);
@@ -83,21 +87,36 @@ inline void tile(long k_len, const float* a, long lda, const float* b, long b_k,
 
 template <int NR>
 void column_block(long m, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
-                  GemmEpilogue epilogue, const float* bias) {
+                  Store store, const float* bias) {
   for (long i = 0; i < m; i += kRowTile) {
     const long rows = m - i < kRowTile ? m - i : kRowTile;
     const __mmask16 mask0 = rows >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << rows) - 1);
     const __mmask16 mask1 = rows >= 32 ? 0xFFFF : rows <= 16 ? 0 : static_cast<__mmask16>((1u << (rows - 16)) - 1);
-    tile<NR>(k, a + i, lda, b, b_k, b_j, c + i, ldc, mask0, mask1, epilogue, bias ? bias + i : nullptr);
+    tile<NR>(k, a + i, lda, b, b_k, b_j, c + i, ldc, mask0, mask1, store, bias ? bias + i : nullptr);
   }
 }
 
-using ColumnBlockFn = void (*)(long, long, const float*, long, const float*, long, long, float*, long, GemmEpilogue,
+using ColumnBlockFn = void (*)(long, long, const float*, long, const float*, long, long, float*, long, Store,
                                const float*);
 constexpr ColumnBlockFn kColumnBlocks[kColTile + 1] = {
     nullptr,          column_block<1>, column_block<2>, column_block<3>,  column_block<4>,
     column_block<5>,  column_block<6>, column_block<7>, column_block<8>,  column_block<9>,
     column_block<10>, column_block<11>, column_block<12>};
+
+// K is split into chunks so the A panel of one chunk (M x 256 floats, 256 KiB for M = 256)
+// stays in L2 while all column blocks pass: without it the dW product of a large batch
+// (CQL: K = 31 x 256) re-streamed all of A from memory for every column block.
+constexpr long kDepthBlock = 256;
+
+void gemm_depth_chunk(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c,
+                      long ldc, Store store, const float* bias) {
+  // Column blocks outermost: one B block (K x 12) stays in L1 while every row tile of A
+  // streams past it from L2.
+  for (long j = 0; j < n; j += kColTile) {
+    const long cols = n - j < kColTile ? n - j : kColTile;
+    kColumnBlocks[cols](m, k, a, lda, b + j * b_j, b_k, b_j, c + j * ldc, ldc, store, bias);
+  }
+}
 
 }  // namespace
 
@@ -105,11 +124,15 @@ bool gemm_kernel_available(long m) { return m >= 16; }
 
 void gemm(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
           GemmEpilogue epilogue, const float* bias) {
-  // Column blocks outermost: one B block (K x 12) stays in L1 while every row tile of A
-  // streams past it from L2.
-  for (long j = 0; j < n; j += kColTile) {
-    const long cols = n - j < kColTile ? n - j : kColTile;
-    kColumnBlocks[cols](m, k, a, lda, b + j * b_j, b_k, b_j, c + j * ldc, ldc, epilogue, bias);
+  const bool accumulate = epilogue == GemmEpilogue::kAccumulate;
+  const bool with_bias = epilogue == GemmEpilogue::kBias || epilogue == GemmEpilogue::kBiasRelu;
+  const bool relu = epilogue == GemmEpilogue::kBiasRelu;
+  for (long k0 = 0; k0 < k; k0 += kDepthBlock) {
+    const long depth = k - k0 < kDepthBlock ? k - k0 : kDepthBlock;
+    const bool first = k0 == 0, last = k0 + depth >= k;
+    // Later chunks add to what earlier ones stored; bias and ReLU only once, at the end.
+    const Store store{accumulate || !first, with_bias && last, relu && last};
+    gemm_depth_chunk(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, b_j, c, ldc, store, bias);
   }
 }
 

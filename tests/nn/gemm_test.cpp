@@ -46,7 +46,7 @@ TEST_P(Gemm, MatchesEigenForEveryEpilogueAndLayout) {
 INSTANTIATE_TEST_SUITE_P(Shapes, Gemm,
                          ::testing::Values(Shape{256, 256, 256}, Shape{256, 256, 14}, Shape{256, 14, 256},
                                            Shape{750, 256, 9}, Shape{33, 7, 5}, Shape{16, 1, 1}, Shape{47, 25, 3},
-                                           Shape{64, 13, 300}));
+                                           Shape{64, 13, 300}, Shape{40, 30, 1000}));
 
 }  // namespace
 }  // namespace hipode::nn
