@@ -110,11 +110,16 @@ constexpr long kDepthBlock = 256;
 
 void gemm_depth_chunk(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c,
                       long ldc, Store store, const float* bias) {
-  // Column blocks outermost: one B block (K x 12) stays in L1 while every row tile of A
-  // streams past it from L2.
-  for (long j = 0; j < n; j += kColTile) {
-    const long cols = n - j < kColTile ? n - j : kColTile;
-    kColumnBlocks[cols](m, k, a, lda, b + j * b_j, b_k, b_j, c + j * ldc, ldc, store, bias);
+  // Row blocks of 256 keep the A block (256 x depth) in L2 for wide layers (BCQ's 750);
+  // within a row block, one B block (depth x 12) stays in L1 while the row tiles stream by.
+  constexpr long kRowBlock = 256;
+  for (long i0 = 0; i0 < m; i0 += kRowBlock) {
+    const long rows = m - i0 < kRowBlock ? m - i0 : kRowBlock;
+    for (long j = 0; j < n; j += kColTile) {
+      const long cols = n - j < kColTile ? n - j : kColTile;
+      kColumnBlocks[cols](rows, k, a + i0, lda, b + j * b_j, b_k, b_j, c + i0 + j * ldc, ldc, store,
+                          bias ? bias + i0 : nullptr);
+    }
   }
 }
 

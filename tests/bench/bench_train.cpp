@@ -275,7 +275,9 @@ int main(int argc, char** argv) {
   r["batch"] = o.batch;
   r["obs"] = o.obs;
   r["act"] = o.act;
-  const double peak = measure_fma_peak_gflops(0.5);
+  // Best of several short runs: another process taking the core only ever lowers a run.
+  double peak = 0;
+  for (int i = 0; i < 5; ++i) peak = std::max(peak, measure_fma_peak_gflops(0.2));
   r["fma_peak_gflops"] = peak;
 
   const TransitionDataset data = random_dataset(o.obs, o.act, 100000, 3);
