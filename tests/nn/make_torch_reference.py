@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
-"""Writes the PyTorch reference for td3bc_reference_test.cpp (llm.c style): CORL's TD3+BC
-(the same classes as the benchmark peer, tests/bench/torch_td3bc_step.py) at a small size,
-its initial state and four batches in hipode's checkpoint format, and the state after four
-train() calls. The C++ test loads the first file, runs four train_step()s and compares.
+"""Writes the PyTorch references for learner_reference_test.cpp (llm.c style), in hipode's
+checkpoint format: the initial state of a small learner plus four batches, and its state
+after four train() calls. The C++ test loads the first file, runs four train_step()s and
+compares every tensor.
 
-Smoothing noise is switched off (policy_noise = 0) so the step is deterministic; everything
-else (twin critics, clipping, delayed actor and target updates, lambda, Adam) is exercised.
+- TD3+BC: CORL's TD3_BC, the same classes as the benchmark peer (tests/bench/torch_td3bc_step.py).
+  Smoothing noise is switched off (policy_noise = 0) so the step is deterministic; everything
+  else (twin critics, clipping, delayed actor and target updates, lambda, Adam) is exercised.
+- IQL: CORL's ImplicitQLearning with the Gaussian policy (deterministic: IQL samples nothing),
+  with a 10-step cosine schedule so the schedule matters within four steps.
 
   /usr/bin/python3 tests/nn/make_torch_reference.py tests/nn/data
 """
@@ -13,7 +16,11 @@ import os
 import struct
 import sys
 
+import copy
+
 import torch
+import torch.nn as nn
+import torch.nn.functional as F
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "bench"))
 from torch_td3bc_step import TD3_BC  # noqa: E402
@@ -154,8 +161,173 @@ def save_learner(ck, learner):
              mlp_views("critic.q2.", learner.critic_2_target.net))
 
 
+# ---- CORL iql.py (locomotion defaults, Gaussian policy) ------------------------------------
+EXP_ADV_MAX, LOG_STD_MIN, LOG_STD_MAX = 100.0, -20.0, 2.0
+
+
+def asymmetric_l2_loss(u, tau):
+    return torch.mean(torch.abs(tau - (u < 0).float()) * u ** 2)
+
+
+class MLP(nn.Module):
+    def __init__(self, dims, output_activation_fn=None, squeeze_output=False):
+        super().__init__()
+        layers = []
+        for i in range(len(dims) - 2):
+            layers += [nn.Linear(dims[i], dims[i + 1]), nn.ReLU()]
+        layers.append(nn.Linear(dims[-2], dims[-1]))
+        if output_activation_fn is not None:
+            layers.append(output_activation_fn())
+        self.net = nn.Sequential(*layers)
+        self.squeeze_output = squeeze_output
+
+    def forward(self, x):
+        y = self.net(x)
+        return y.squeeze(-1) if self.squeeze_output else y
+
+
+class GaussianPolicy(nn.Module):
+    def __init__(self, state_dim, act_dim, max_action, hidden_dim, n_hidden=2):
+        super().__init__()
+        self.net = MLP([state_dim, *([hidden_dim] * n_hidden), act_dim], output_activation_fn=nn.Tanh)
+        self.log_std = nn.Parameter(torch.zeros(act_dim, dtype=torch.float32))
+        self.max_action = max_action
+
+    def forward(self, obs):
+        mean = self.net(obs)
+        std = torch.exp(self.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX))
+        return torch.distributions.Normal(mean, std)
+
+
+class TwinQ(nn.Module):
+    def __init__(self, state_dim, action_dim, hidden_dim, n_hidden=2):
+        super().__init__()
+        dims = [state_dim + action_dim, *([hidden_dim] * n_hidden), 1]
+        self.q1 = MLP(dims, squeeze_output=True)
+        self.q2 = MLP(dims, squeeze_output=True)
+
+    def both(self, state, action):
+        sa = torch.cat([state, action], 1)
+        return self.q1(sa), self.q2(sa)
+
+    def forward(self, state, action):
+        return torch.min(*self.both(state, action))
+
+
+class ValueFunction(nn.Module):
+    def __init__(self, state_dim, hidden_dim, n_hidden=2):
+        super().__init__()
+        self.v = MLP([state_dim, *([hidden_dim] * n_hidden), 1], squeeze_output=True)
+
+    def forward(self, state):
+        return self.v(state)
+
+
+class ImplicitQLearning:
+    def __init__(self, state_dim, action_dim, hidden, max_steps, iql_tau=0.7, beta=3.0, discount=0.99,
+                 tau=0.005, lr=3e-4):
+        self.qf = TwinQ(state_dim, action_dim, hidden)
+        self.q_target = copy.deepcopy(self.qf).requires_grad_(False)
+        self.vf = ValueFunction(state_dim, hidden)
+        self.actor = GaussianPolicy(state_dim, action_dim, 1.0, hidden)
+        self.v_optimizer = torch.optim.Adam(self.vf.parameters(), lr=lr)
+        self.q_optimizer = torch.optim.Adam(self.qf.parameters(), lr=lr)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=lr)
+        self.actor_lr_schedule = torch.optim.lr_scheduler.CosineAnnealingLR(self.actor_optimizer, max_steps)
+        self.iql_tau, self.beta, self.discount, self.tau = iql_tau, beta, discount, tau
+        self.total_it = 0
+
+    def train(self, batch):
+        self.total_it += 1
+        observations, actions, rewards, next_observations, dones = batch
+        with torch.no_grad():
+            next_v = self.vf(next_observations)
+        # value
+        with torch.no_grad():
+            target_q = self.q_target(observations, actions)
+        v = self.vf(observations)
+        adv = target_q - v
+        v_loss = asymmetric_l2_loss(adv, self.iql_tau)
+        self.v_optimizer.zero_grad()
+        v_loss.backward()
+        self.v_optimizer.step()
+        # q
+        rewards = rewards.squeeze(dim=-1)
+        dones = dones.squeeze(dim=-1)
+        targets = rewards + (1.0 - dones.float()) * self.discount * next_v.detach()
+        qs = self.qf.both(observations, actions)
+        q_loss = sum(F.mse_loss(q, targets) for q in qs) / len(qs)
+        self.q_optimizer.zero_grad()
+        q_loss.backward()
+        self.q_optimizer.step()
+        soft_update(self.q_target, self.qf, self.tau)
+        # policy
+        exp_adv = torch.exp(self.beta * adv.detach()).clamp(max=EXP_ADV_MAX)
+        bc_losses = -self.actor(observations).log_prob(actions).sum(-1, keepdim=False)
+        policy_loss = torch.mean(exp_adv * bc_losses)
+        self.actor_optimizer.zero_grad()
+        policy_loss.backward()
+        self.actor_optimizer.step()
+        self.actor_lr_schedule.step()
+
+
+def soft_update(target, source, tau):
+    for target_param, source_param in zip(target.parameters(), source.parameters()):
+        target_param.data.copy_((1 - tau) * target_param.data + tau * source_param.data)
+
+
+def save_iql(ck, learner):
+    actor = mlp_views("policy.", learner.actor.net.net) + [("policy.log_std", learner.actor.log_std.reshape(-1, 1))]
+    q = mlp_views("critic.q1.", learner.qf.q1.net) + mlp_views("critic.q2.", learner.qf.q2.net)
+    v = mlp_views("v.", learner.vf.v.net)
+    ck.integer("total_steps", learner.total_it)
+    for i in range(6):
+        ck.integer(f"rng.{i}", i + 1 if i < 4 else 0)
+    ck.block("normalizer", [("mean", torch.zeros(OBS, 1)), ("std", torch.ones(OBS, 1))])
+    for name, views, opt in (("actor", actor, learner.actor_optimizer), ("q", q, learner.q_optimizer),
+                             ("v", v, learner.v_optimizer)):
+        ck.block(name + ".values", views)
+        ck.block(name + ".adam_m", adam_views(views, [opt], "exp_avg"))
+        ck.block(name + ".adam_v", adam_views(views, [opt], "exp_avg_sq"))
+        ck.integer(name + ".adam_step", adam_step(opt))
+    ck.block("q_target.values", mlp_views("critic.q1.", learner.q_target.q1.net) +
+             mlp_views("critic.q2.", learner.q_target.q2.net))
+
+
+IQL_MAX_STEPS = 10
+
+
+def random_batches(n):
+    return [(torch.randn(BATCH, OBS), torch.rand(BATCH, ACT) * 2 - 1, torch.randn(BATCH, 1),
+             torch.randn(BATCH, OBS), (torch.rand(BATCH, 1) < 0.25).float()) for _ in range(n)]
+
+
+def add_batches(ck, batches):
+    for i, (s, a, r, s2, d) in enumerate(batches):
+        ck.block(f"batch{i}", [("obs", s.t()), ("actions", a.t()), ("rewards", r.t()),
+                               ("next_obs", s2.t()), ("terminals", d.t())])
+
+
+def write_iql(out_dir):
+    torch.manual_seed(8)
+    learner = ImplicitQLearning(OBS, ACT, HIDDEN, IQL_MAX_STEPS)
+    with torch.no_grad():
+        learner.actor.log_std.copy_(torch.tensor([-0.3, 0.2]))  # away from 0 so its gradient shows
+    batches = random_batches(STEPS)
+    init = Checkpoint()
+    save_iql(init, learner)
+    add_batches(init, batches)
+    init.write(os.path.join(out_dir, "iql_reference_init.ckpt"))
+    for batch in batches:
+        learner.train(batch)
+    after = Checkpoint()
+    save_iql(after, learner)
+    after.write(os.path.join(out_dir, "iql_reference_after.ckpt"))
+
+
 def main():
     out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "data")
+    write_iql(out_dir)
     torch.manual_seed(7)
     learner = TD3_BC(OBS, ACT, HIDDEN, policy_noise=0.0)
     batches = []

@@ -1,11 +1,12 @@
-// TD3+BC against PyTorch (llm.c style): data/td3bc_reference_*.ckpt are written by
-// make_torch_reference.py running CORL's TD3_BC. Load the initial state (a file written by an
-// independent implementation of the checkpoint format), run the same four steps, and compare
-// every weight, target weight and Adam moment with the PyTorch result.
+// Learners against PyTorch (llm.c style): data/<learner>_reference_*.ckpt are written by
+// make_torch_reference.py running CORL's TD3_BC and ImplicitQLearning. Load the initial state
+// (a file written by an independent implementation of the checkpoint format), run the same
+// four steps, and compare every weight, target weight and Adam moment with PyTorch's.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
+#include "nn/learners/iql.hpp"
 #include "nn/learners/td3_bc.hpp"
 
 #ifndef HIPODE_NN_TEST_DATA
@@ -78,6 +79,46 @@ TEST(Td3BcReference, FourStepsMatchPytorchCorl) {
   Vector before, after;
   init.read_block("critic.values", critic_layout, before);
   want.read_block("critic.values", critic_layout, after);
+  EXPECT_GT((before - after).cwiseAbs().maxCoeff(), 1e-4f);
+  std::filesystem::remove(got_path);
+}
+
+}  // namespace
+}  // namespace hipode::nn
+
+namespace hipode::nn {
+namespace {
+
+TEST(IqlReference, FourStepsMatchPytorchCorl) {
+  IqlConfig config;
+  config.hidden = {kHidden, kHidden};
+  config.max_steps = 10;  // as the reference: the cosine schedule moves within four steps
+  Iql learner(config, kObs, kAct, StateNormalizer::identity(kObs));
+  const std::string init_path = kDataDir + "/iql_reference_init.ckpt";
+  learner.load(init_path);
+  const CheckpointReader init(init_path);
+  for (int i = 0; i < kSteps; ++i) learner.train_step(read_batch(init, i));
+
+  const std::string got_path =
+      (std::filesystem::temp_directory_path() / ("iql_ref_" + std::to_string(::getpid()) + ".ckpt")).string();
+  learner.save(got_path);
+  const CheckpointReader got(got_path), want(kDataDir + "/iql_reference_after.ckpt");
+  ParamLayout actor_layout, q_layout, v_layout;
+  GaussianPolicy actor(kObs, kAct, {kHidden, kHidden}, actor_layout);
+  TwinCritic q(kObs, kAct, {0, {kHidden, kHidden}, 0}, q_layout);
+  Mlp v({kObs, {kHidden, kHidden}, 1}, v_layout, "v.");
+  for (const char* suffix : {".values", ".adam_m", ".adam_v"}) {
+    expect_close(got, want, std::string("actor") + suffix, actor_layout);
+    expect_close(got, want, std::string("q") + suffix, q_layout);
+    expect_close(got, want, std::string("v") + suffix, v_layout);
+  }
+  expect_close(got, want, "q_target.values", q_layout);
+  for (const char* name : {"actor.adam_step", "q.adam_step", "v.adam_step"})
+    EXPECT_EQ(got.read_int(name), want.read_int(name)) << name;
+
+  Vector before, after;
+  init.read_block("actor.values", actor_layout, before);
+  want.read_block("actor.values", actor_layout, after);
   EXPECT_GT((before - after).cwiseAbs().maxCoeff(), 1e-4f);
   std::filesystem::remove(got_path);
 }
