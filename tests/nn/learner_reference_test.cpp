@@ -1,11 +1,12 @@
 // Learners against PyTorch (llm.c style): data/<learner>_reference_*.ckpt are written by
-// make_torch_reference.py running CORL's TD3_BC and ImplicitQLearning. Load the initial state
+// make_torch_reference.py running CORL's TD3_BC, ImplicitQLearning and ContinuousCQL. Load the initial state
 // (a file written by an independent implementation of the checkpoint format), run the same
 // four steps, and compare every weight, target weight and Adam moment with PyTorch's.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
+#include "nn/learners/cql.hpp"
 #include "nn/learners/iql.hpp"
 #include "nn/learners/td3_bc.hpp"
 
@@ -120,6 +121,59 @@ TEST(IqlReference, FourStepsMatchPytorchCorl) {
   init.read_block("actor.values", actor_layout, before);
   want.read_block("actor.values", actor_layout, after);
   EXPECT_GT((before - after).cwiseAbs().maxCoeff(), 1e-4f);
+  std::filesystem::remove(got_path);
+}
+
+}  // namespace
+}  // namespace hipode::nn
+
+namespace hipode::nn {
+namespace {
+
+constexpr int kCqlActions = 3;
+
+CqlNoise read_cql_noise(const CheckpointReader& reader, int index) {
+  ParamLayout layout;
+  const int m = 8 * kCqlActions;
+  const int policy = layout.add("policy", kAct, 8), next_policy = layout.add("next_policy", kAct, 8),
+            current = layout.add("current", kAct, m), next = layout.add("next", kAct, m),
+            random_actions = layout.add("random_actions", kAct, m);
+  Parameters block(layout, false);
+  reader.read_block("noise" + std::to_string(index), layout, block.values());
+  return {block.value(policy), block.value(next_policy), block.value(current), block.value(next),
+          block.value(random_actions)};
+}
+
+TEST(CqlReference, FourStepsMatchPytorchCorl) {
+  CqlConfig config;
+  config.actor_hidden = config.critic_hidden = {kHidden, kHidden};
+  config.cql_n_actions = kCqlActions;
+  config.policy_lr = 1e-3f;  // as the reference: large enough that four actor steps show
+  Cql learner(config, kObs, kAct, StateNormalizer::identity(kObs));
+  const std::string init_path = kDataDir + "/cql_reference_init.ckpt";
+  learner.load(init_path);
+  const CheckpointReader init(init_path);
+  for (int i = 0; i < kSteps; ++i) learner.train_step(read_batch(init, i), read_cql_noise(init, i));
+
+  const std::string got_path =
+      (std::filesystem::temp_directory_path() / ("cql_ref_" + std::to_string(::getpid()) + ".ckpt")).string();
+  learner.save(got_path);
+  const CheckpointReader got(got_path), want(kDataDir + "/cql_reference_after.ckpt");
+  ParamLayout actor_layout, critic_layout, alpha_layout;
+  TanhGaussianPolicy actor(kObs, kAct, {kHidden, kHidden}, {}, actor_layout);
+  TwinCritic critic(kObs, kAct, {0, {kHidden, kHidden}, 0}, critic_layout);
+  alpha_layout.add("log_alpha", 1, 1);
+  for (const char* suffix : {".values", ".adam_m", ".adam_v"}) {
+    expect_close(got, want, std::string("actor") + suffix, actor_layout);
+    expect_close(got, want, std::string("critic") + suffix, critic_layout);
+    expect_close(got, want, std::string("log_alpha") + suffix, alpha_layout);
+  }
+  expect_close(got, want, "critic_target.values", critic_layout);
+
+  Vector before, after;
+  init.read_block("actor.values", actor_layout, before);
+  want.read_block("actor.values", actor_layout, after);
+  EXPECT_GT((before - after).cwiseAbs().maxCoeff(), 1e-3f);
   std::filesystem::remove(got_path);
 }
 

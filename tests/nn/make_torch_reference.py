@@ -9,6 +9,10 @@ compares every tensor.
   else (twin critics, clipping, delayed actor and target updates, lambda, Adam) is exercised.
 - IQL: CORL's ImplicitQLearning with the Gaussian policy (deterministic: IQL samples nothing),
   with a 10-step cosine schedule so the schedule matters within four steps.
+- CQL: CORL's ContinuousCQL step (CQL(H), importance sampling, automatic entropy tuning) with
+  every random draw made explicit (rsample = mean + std * eps) and stored beside the batch,
+  since PyTorch's generator cannot be replayed in C++; log-std multiplier 1 and offset -1
+  fixed, as hipode's TanhGaussianPolicy.
 
   /usr/bin/python3 tests/nn/make_torch_reference.py tests/nn/data
 """
@@ -325,8 +329,152 @@ def write_iql(out_dir):
     after.write(os.path.join(out_dir, "iql_reference_after.ckpt"))
 
 
+# ---- CORL cql.py (ContinuousCQL.train, locomotion defaults), explicit noise ---------------
+CQL_N_ACTIONS, CQL_ALPHA, CQL_POLICY_LR = 3, 10.0, 1e-3
+
+
+class TanhGaussianPolicy(nn.Module):
+    def __init__(self, state_dim, action_dim, hidden, max_action=1.0, log_std_offset=-1.0):
+        super().__init__()
+        self.base_network = MLP([state_dim, hidden, hidden, 2 * action_dim]).net
+        self.action_dim, self.max_action, self.log_std_offset = action_dim, max_action, log_std_offset
+
+    def forward(self, observations, eps):
+        """eps: (..., act) standard normal; returns max_action * tanh(u), log pi, u = mean + std eps."""
+        out = self.base_network(observations)
+        mean, log_std = torch.split(out, self.action_dim, dim=-1)
+        log_std = torch.clamp(1.0 * log_std + self.log_std_offset, -20.0, 2.0)
+        std = torch.exp(log_std)
+        u = mean + std * eps
+        log_abs_det = 2.0 * (torch.log(torch.tensor(2.0)) - u - F.softplus(-2.0 * u))  # TanhTransform
+        log_prob = torch.sum(torch.distributions.Normal(mean, std).log_prob(u) - log_abs_det, dim=-1)
+        return self.max_action * torch.tanh(u), log_prob
+
+
+class QFunction(nn.Module):
+    def __init__(self, state_dim, action_dim, hidden):
+        super().__init__()
+        self.network = MLP([state_dim + action_dim, hidden, hidden, 1]).net
+
+    def forward(self, observations, actions):
+        if actions.ndim == 3 and observations.ndim == 2:  # CORL's multiple_actions
+            n = actions.shape[1]
+            obs = observations.unsqueeze(1).repeat(1, n, 1).reshape(-1, observations.shape[-1])
+            q = self.network(torch.cat([obs, actions.reshape(-1, actions.shape[-1])], dim=-1))
+            return q.reshape(-1, n)
+        return self.network(torch.cat([observations, actions], dim=-1)).squeeze(-1)
+
+
+class ContinuousCQL:
+    def __init__(self, state_dim, action_dim, hidden, discount=0.99, tau=5e-3, qf_lr=3e-4):
+        self.actor = TanhGaussianPolicy(state_dim, action_dim, hidden)
+        self.critic_1 = QFunction(state_dim, action_dim, hidden)
+        self.critic_2 = QFunction(state_dim, action_dim, hidden)
+        self.target_critic_1 = copy.deepcopy(self.critic_1)
+        self.target_critic_2 = copy.deepcopy(self.critic_2)
+        self.log_alpha = nn.Parameter(torch.zeros(()))
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), CQL_POLICY_LR)
+        self.critic_optimizer = torch.optim.Adam(
+            list(self.critic_1.parameters()) + list(self.critic_2.parameters()), qf_lr)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], CQL_POLICY_LR)
+        self.target_entropy = -float(action_dim)
+        self.discount, self.tau, self.action_dim = discount, tau, action_dim
+        self.total_it = 0
+
+    def train(self, batch, noise):
+        observations, actions, rewards, next_observations, dones = batch
+        rewards, dones = rewards.squeeze(-1), dones.squeeze(-1)
+        eps_pi, eps_next, eps_cur, eps_next_rep, random_actions = noise
+        self.total_it += 1
+        new_actions, log_pi = self.actor(observations, eps_pi)
+        alpha_loss = -(self.log_alpha * (log_pi + self.target_entropy).detach()).mean()
+        alpha = self.log_alpha.exp() * 1.0
+        q_new_actions = torch.min(self.critic_1(observations, new_actions), self.critic_2(observations, new_actions))
+        policy_loss = (alpha * log_pi - q_new_actions).mean()
+
+        q1_predicted = self.critic_1(observations, actions)
+        q2_predicted = self.critic_2(observations, actions)
+        new_next_actions, _ = self.actor(next_observations, eps_next)
+        target_q_values = torch.min(self.target_critic_1(next_observations, new_next_actions),
+                                    self.target_critic_2(next_observations, new_next_actions))
+        td_target = (rewards + (1.0 - dones) * self.discount * target_q_values).detach()
+        qf1_loss = F.mse_loss(q1_predicted, td_target)
+        qf2_loss = F.mse_loss(q2_predicted, td_target)
+
+        rep_obs = observations.unsqueeze(1).repeat(1, CQL_N_ACTIONS, 1)
+        rep_next = next_observations.unsqueeze(1).repeat(1, CQL_N_ACTIONS, 1)
+        cur_actions, cur_log_pis = self.actor(rep_obs, eps_cur)
+        next_actions, next_log_pis = self.actor(rep_next, eps_next_rep)
+        cur_actions, cur_log_pis = cur_actions.detach(), cur_log_pis.detach()
+        next_actions, next_log_pis = next_actions.detach(), next_log_pis.detach()
+        random_density = torch.log(torch.tensor(0.5 ** self.action_dim))
+        losses = []
+        for critic, q_pred in ((self.critic_1, q1_predicted), (self.critic_2, q2_predicted)):
+            cat = torch.cat([critic(observations, random_actions) - random_density,
+                             critic(observations, next_actions) - next_log_pis,
+                             critic(observations, cur_actions) - cur_log_pis], dim=1)
+            ood = torch.logsumexp(cat / 1.0, dim=1) * 1.0
+            losses.append((ood - q_pred).mean() * CQL_ALPHA)
+        qf_loss = qf1_loss + qf2_loss + losses[0] + losses[1]
+
+        self.alpha_optimizer.zero_grad()
+        alpha_loss.backward()
+        self.alpha_optimizer.step()
+        self.actor_optimizer.zero_grad()
+        policy_loss.backward()
+        self.actor_optimizer.step()
+        self.critic_optimizer.zero_grad()
+        qf_loss.backward()
+        self.critic_optimizer.step()
+        soft_update(self.target_critic_1, self.critic_1, self.tau)
+        soft_update(self.target_critic_2, self.critic_2, self.tau)
+
+
+def save_cql(ck, learner):
+    actor = mlp_views("policy.", learner.actor.base_network)
+    critic = mlp_views("critic.q1.", learner.critic_1.network) + mlp_views("critic.q2.", learner.critic_2.network)
+    alpha = [("log_alpha", learner.log_alpha.reshape(1, 1))]
+    ck.integer("total_steps", learner.total_it)
+    for i in range(6):
+        ck.integer(f"rng.{i}", i + 1 if i < 4 else 0)
+    ck.block("normalizer", [("mean", torch.zeros(OBS, 1)), ("std", torch.ones(OBS, 1))])
+    for name, views, opt in (("actor", actor, learner.actor_optimizer), ("critic", critic, learner.critic_optimizer),
+                             ("log_alpha", alpha, learner.alpha_optimizer)):
+        ck.block(name + ".values", views)
+        ck.block(name + ".adam_m", adam_views(views, [opt], "exp_avg"))
+        ck.block(name + ".adam_v", adam_views(views, [opt], "exp_avg_sq"))
+        ck.integer(name + ".adam_step", adam_step(opt))
+    ck.block("critic_target.values", mlp_views("critic.q1.", learner.target_critic_1.network) +
+             mlp_views("critic.q2.", learner.target_critic_2.network))
+
+
+def write_cql(out_dir):
+    torch.manual_seed(9)
+    learner = ContinuousCQL(OBS, ACT, HIDDEN)
+    batches = random_batches(STEPS)
+    noises = []
+    for _ in range(STEPS):
+        k = CQL_N_ACTIONS
+        noises.append((torch.randn(BATCH, ACT), torch.randn(BATCH, ACT), torch.randn(BATCH, k, ACT),
+                       torch.randn(BATCH, k, ACT), torch.rand(BATCH, k, ACT) * 2 - 1))
+    init = Checkpoint()
+    save_cql(init, learner)
+    add_batches(init, batches)
+    for i, (p, np_, cur, nxt, rnd) in enumerate(noises):
+        flat = lambda t: t.reshape(-1, ACT).t()  # (act x k B), sample i's copies adjacent
+        init.block(f"noise{i}", [("policy", p.t()), ("next_policy", np_.t()), ("current", flat(cur)),
+                                 ("next", flat(nxt)), ("random_actions", flat(rnd))])
+    init.write(os.path.join(out_dir, "cql_reference_init.ckpt"))
+    for batch, noise in zip(batches, noises):
+        learner.train(batch, noise)
+    after = Checkpoint()
+    save_cql(after, learner)
+    after.write(os.path.join(out_dir, "cql_reference_after.ckpt"))
+
+
 def main():
     out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "data")
+    write_cql(out_dir)
     write_iql(out_dir)
     torch.manual_seed(7)
     learner = TD3_BC(OBS, ACT, HIDDEN, policy_noise=0.0)

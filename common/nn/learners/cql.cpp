@@ -26,6 +26,21 @@ Cql::Cql(const CqlConfig& config, int obs_dim, int act_dim, StateNormalizer norm
 }
 
 Metrics Cql::train_step(const Batch& b) {
+  const Eigen::Index n = b.size(), m = n * config_.cql_n_actions;
+  ensure_shape(noise_.policy, act_dim_, n);
+  ensure_shape(noise_.next_policy, act_dim_, n);
+  ensure_shape(noise_.current, act_dim_, m);
+  ensure_shape(noise_.next, act_dim_, m);
+  ensure_shape(noise_.random_actions, act_dim_, m);
+  rng_.fill_normal(noise_.policy);
+  rng_.fill_normal(noise_.next_policy);
+  rng_.fill_normal(noise_.current);
+  rng_.fill_normal(noise_.next);
+  rng_.fill_uniform(noise_.random_actions, -1.0f, 1.0f);
+  return train_step(b, noise_);
+}
+
+Metrics Cql::train_step(const Batch& b, const CqlNoise& noise) {
   Metrics metrics;
   ++total_it_;
   const Eigen::Index n = b.size();
@@ -33,9 +48,7 @@ Metrics Cql::train_step(const Batch& b) {
   const float inv_n = 1.0f / static_cast<float>(n);
 
   // ---- Policy sample, temperature and policy loss: mean(alpha log pi - min Q(s, a~pi)) ----
-  ensure_shape(noise_, act_dim_, n);
-  rng_.fill_normal(noise_);
-  actor_.sample(actor_net_.params, ws_pi_, b.obs, noise_);
+  actor_.sample(actor_net_.params, ws_pi_, b.obs, noise.policy);
   const float log_alpha = alpha_net_.params.values()(0);
   const float alpha = config_.use_automatic_entropy_tuning ? std::exp(log_alpha) * config_.alpha_multiplier : 0.0f;
   const double mean_entropy_gap = (ws_pi_.log_prob.array() + target_entropy_).cast<double>().mean();
@@ -55,8 +68,7 @@ Metrics Cql::train_step(const Batch& b) {
   actor_.backward(actor_net_.params, ws_pi_, dpi_action_, dlogp_pi_);
 
   // ---- TD target from a fresh policy sample at s' (no entropy backup, CORL default) ----
-  rng_.fill_normal(noise_);
-  actor_.sample(actor_net_.params, ws_next_, b.next_obs, noise_);
+  actor_.sample(actor_net_.params, ws_next_, b.next_obs, noise.next_policy);
   critic_.forward(critic_target_, ws_critic_target_, b.next_obs, ws_next_.action);
   twin_min(target_q_, critic_.q_value(ws_critic_target_, 0), critic_.q_value(ws_critic_target_, 1));
   td_target_ = b.rewards + (config_.discount * (1.0f - b.terminals.array()) * target_q_.array()).matrix();
@@ -64,18 +76,15 @@ Metrics Cql::train_step(const Batch& b) {
   // ---- One critic pass over [data | random | pi(s) | pi(s')] actions, all at s ----
   repeat_columns(obs_rep_, b.obs, k);
   repeat_columns(next_obs_rep_, b.next_obs, k);
-  ensure_shape(noise_rep_, act_dim_, n * k);
-  rng_.fill_normal(noise_rep_);
-  actor_.sample(actor_net_.params, ws_cur_rep_, obs_rep_, noise_rep_);
-  rng_.fill_normal(noise_rep_);
-  actor_.sample(actor_net_.params, ws_next_rep_, next_obs_rep_, noise_rep_);
+  actor_.sample(actor_net_.params, ws_cur_rep_, obs_rep_, noise.current);
+  actor_.sample(actor_net_.params, ws_next_rep_, next_obs_rep_, noise.next);
   const Eigen::Index m = n * k;
   ensure_shape(big_obs_, obs_dim_, n + 3 * m);
   ensure_shape(big_act_, act_dim_, n + 3 * m);
   big_obs_.leftCols(n) = b.obs;
   big_act_.leftCols(n) = b.actions;
   for (int s = 0; s < 3; ++s) big_obs_.middleCols(n + s * m, m) = obs_rep_;
-  rng_.fill_uniform(big_act_.middleCols(n, m), -1.0f, 1.0f);
+  big_act_.middleCols(n, m) = noise.random_actions;
   big_act_.middleCols(n + m, m) = ws_next_rep_.action;
   big_act_.middleCols(n + 2 * m, m) = ws_cur_rep_.action;
   critic_.forward(critic_net_.params, ws_critic_big_, big_obs_, big_act_);

@@ -30,12 +30,23 @@ struct CqlConfig {
   std::uint64_t seed = 0;
 };
 
+// Every random draw of one step (standard normal unless noted). train_step(batch) draws them
+// from the learner's Rng; passing them in replays a step exactly (tests against PyTorch).
+struct CqlNoise {
+  Matrix policy;          // (act x B) sample at s for the policy and temperature losses
+  Matrix next_policy;     // (act x B) sample at s' for the TD target
+  Matrix current;         // (act x k B) samples at s for the CQL term, sample i at columns [i k, (i+1) k)
+  Matrix next;            // (act x k B) samples at s' for the CQL term
+  Matrix random_actions;  // (act x k B) U(-1, 1) actions for the CQL term
+};
+
 class Cql final : public Learner {
  public:
   Cql(const CqlConfig& config, int obs_dim, int act_dim, StateNormalizer normalizer);
 
   const char* name() const override { return "cql"; }
   Metrics train_step(const Batch& batch) override;
+  Metrics train_step(const Batch& batch, const CqlNoise& noise);
   void act(ConstMatrixRef raw_obs, Matrix& actions) override;
   const StateNormalizer& normalizer() const override { return normalizer_; }
   void save(const std::string& path) const override;
@@ -58,7 +69,8 @@ class Cql final : public Learner {
 
   TanhGaussianWorkspace ws_pi_, ws_next_, ws_cur_rep_, ws_next_rep_, ws_act_;
   TwinCriticWorkspace ws_critic_pi_, ws_critic_target_, ws_critic_big_;
-  Matrix noise_, noise_rep_, obs_rep_, next_obs_rep_, big_obs_, big_act_, dq_pi1_, dq_pi2_, dpi_action_, dq_big_[2], empty_;
+  CqlNoise noise_;
+  Matrix obs_rep_, next_obs_rep_, big_obs_, big_act_, dq_pi1_, dq_pi2_, dpi_action_, dq_big_[2], empty_;
   RowVector target_q_, td_target_, dlogp_pi_;
 };
 
