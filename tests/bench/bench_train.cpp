@@ -1,7 +1,8 @@
 // hipode-bench-train: training-step throughput of the learners (a program that prints
-// figures, not a test). One thread. Beside our TD3+BC step it runs the PyTorch peer
-// (torch_td3bc_step.py, CORL's step) with OpenBLAS preloaded, and it measures this
-// machine's FMA peak with a register-only loop so GFLOP/s can be read against it.
+// figures, not a test). One thread. Beside each of our steps it runs the PyTorch peer
+// (torch_td3bc_step.py timing torch_learners.py: CORL's TD3+BC / IQL / CQL, BCQ's VAE) with
+// OpenBLAS preloaded, and it measures this machine's FMA peak with a register-only loop so
+// GFLOP/s can be read against it.
 //
 //   hipode-bench-train            # table
 //   hipode-bench-train --json     # one JSON object
@@ -145,6 +146,7 @@ struct Options {
   std::string openblas = "/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0";
   std::string openblas_coretype = "SkylakeX";
   std::string torch_script = HIPODE_TORCH_PEER;
+  std::string torch_algos = "td3_bc,iql,cql,cvae";
 };
 
 json rate_json(const Rate& r, double flops_per_step, double peak_gflops) {
@@ -204,10 +206,10 @@ json bench_cvae(const Options& o, double peak) {
 json run_torch_peer(const Options& o) {
   const std::string command = "LD_PRELOAD=" + o.openblas + " OPENBLAS_CORETYPE=" + o.openblas_coretype +
                               " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 " + o.python + " " +
-                              o.torch_script + " --threads 1 --obs " + std::to_string(o.obs) + " --act " +
-                              std::to_string(o.act) + " --batch " + std::to_string(o.batch) + " --hidden " +
-                              std::to_string(o.hidden) + " --repeats " + std::to_string(o.repeats) + " --steps " +
-                              std::to_string(std::max(20, static_cast<int>(o.seconds * 120))) + " 2>&1";
+                              o.torch_script + " --threads 1 --algo " + o.torch_algos + " --obs " +
+                              std::to_string(o.obs) + " --act " + std::to_string(o.act) + " --batch " +
+                              std::to_string(o.batch) + " --hidden " + std::to_string(o.hidden) + " --repeats " +
+                              std::to_string(o.repeats) + " --seconds " + std::to_string(o.seconds) + " 2>&1";
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(command.c_str(), "r"), pclose);
   if (!pipe) return {{"error", "cannot start: " + command}};
   std::string output, line;
@@ -228,25 +230,30 @@ json run_torch_peer(const Options& o) {
 }
 
 void print_table(const json& r) {
-  std::printf("hipode-bench-train  (one thread; median of %d x %.1f s)\n", r["repeats"].get<int>(),
-              r["seconds"].get<double>());
+  std::printf("hipode-bench-train  (one thread; median of %d x %.1f s; obs %d, act %d, batch %d)\n",
+              r["repeats"].get<int>(), r["seconds"].get<double>(), r["obs"].get<int>(), r["act"].get<int>(),
+              r["batch"].get<int>());
   std::printf("FMA peak (register-only loop): %.1f GFLOP/s\n\n", r["fma_peak_gflops"].get<double>());
-  std::printf("%-28s %10s %12s %10s %8s\n", "step", "steps/s", "MFLOP/step", "GFLOP/s", "of peak");
+  std::printf("%-24s %9s %11s %8s %8s | %12s %8s %8s\n", "step", "steps/s", "MFLOP/step", "GFLOP/s", "of peak",
+              "torch steps/s", "GFLOP/s", "speed-up");
   for (const char* key : {"td3_bc", "iql", "cql", "cvae"}) {
     const json& x = r[key];
-    std::printf("%-28s %10.1f %12.1f %10.1f %7.0f%%\n", x["label"].get<std::string>().c_str(),
+    std::printf("%-24s %9.1f %11.1f %8.1f %7.0f%% |", x["label"].get<std::string>().c_str(),
                 x["steps_per_s"].get<double>(), x["mflop_per_step"].get<double>(), x["gflops"].get<double>(),
                 100 * x["fraction_of_fma_peak"].get<double>());
+    if (x.contains("torch_steps_per_s"))
+      std::printf(" %12.1f %8.1f %7.2fx\n", x["torch_steps_per_s"].get<double>(), x["torch_gflops"].get<double>(),
+                  x["speedup_vs_torch"].get<double>());
+    else
+      std::printf(" %12s\n", "-");
   }
-  const json& t = r["td3_bc_torch"];
-  if (t.contains("steps_per_s")) {
-    std::printf("%-28s %10.1f %12.1f %10.1f %7.0f%%\n", "td3_bc pytorch (OpenBLAS)", t["steps_per_s"].get<double>(),
-                r["td3_bc"]["mflop_per_step"].get<double>(), t["gflops"].get<double>(),
-                100 * t["fraction_of_fma_peak"].get<double>());
-    std::printf("\nTD3+BC speed-up over PyTorch: %.2fx (goal >= 1.5x)\n", r["td3_bc_speedup_vs_torch"].get<double>());
-  } else {
-    std::printf("\nPyTorch peer: %s\n", t.value("error", std::string("skipped")).c_str());
-  }
+  const json& t = r["torch"];
+  if (t.contains("error")) std::printf("\nPyTorch peer: %s\n", t["error"].get<std::string>().c_str());
+  else
+    std::printf("\nPyTorch %s, %d thread, LD_PRELOAD=%s OPENBLAS_CORETYPE=%s\nTD3+BC speed-up: %.2fx (goal >= 1.5x)\n",
+                t["torch_version"].get<std::string>().c_str(), t["threads"].get<int>(),
+                t["preloaded"].get<std::string>().c_str(), t["openblas_coretype"].get<std::string>().c_str(),
+                r["td3_bc_speedup_vs_torch"].get<double>());
 }
 
 }  // namespace
@@ -267,6 +274,7 @@ int main(int argc, char** argv) {
   app.add_option("--openblas", o.openblas, "OpenBLAS library preloaded into the peer")->capture_default_str();
   app.add_option("--openblas-coretype", o.openblas_coretype, "OPENBLAS_CORETYPE for the peer")->capture_default_str();
   app.add_option("--torch-script", o.torch_script, "the PyTorch peer script")->capture_default_str();
+  app.add_option("--torch-algos", o.torch_algos, "steps the PyTorch peer times")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   json r;
@@ -306,15 +314,24 @@ int main(int argc, char** argv) {
 
   if (o.torch) {
     json t = run_torch_peer(o);
-    if (t.contains("steps_per_s")) {
-      const double flops = r["td3_bc"]["mflop_per_step"].get<double>() * 1e6;
-      t["gflops"] = t["steps_per_s"].get<double>() * flops / 1e9;
-      t["fraction_of_fma_peak"] = peak > 0 ? t["gflops"].get<double>() / peak : 0.0;
-      r["td3_bc_speedup_vs_torch"] = r["td3_bc"]["steps_per_s"].get<double>() / t["steps_per_s"].get<double>();
+    if (t.contains("results")) {
+      for (auto& [algo, result] : t["results"].items()) {
+        if (!r.contains(algo)) continue;
+        json& x = r[algo];
+        const double rate = result["steps_per_s"].get<double>();
+        x["torch_steps_per_s"] = rate;
+        x["torch_steps_per_s_all"] = result["steps_per_s_all"];
+        x["torch_gflops"] = rate * x["mflop_per_step"].get<double>() / 1e3;
+        x["speedup_vs_torch"] = x["steps_per_s"].get<double>() / rate;
+      }
+      t.erase("results");
+      if (r["td3_bc"].contains("speedup_vs_torch")) r["td3_bc_speedup_vs_torch"] = r["td3_bc"]["speedup_vs_torch"];
+    } else if (!t.contains("error")) {
+      t = {{"error", "peer printed no results: " + t.dump()}};
     }
-    r["td3_bc_torch"] = t;
+    r["torch"] = t;
   } else {
-    r["td3_bc_torch"] = {{"error", "skipped (--no-torch)"}};
+    r["torch"] = {{"error", "skipped (--no-torch)"}};
   }
 
   if (o.json) std::cout << r.dump() << std::endl;

@@ -20,14 +20,10 @@ import os
 import struct
 import sys
 
-import copy
-
 import torch
-import torch.nn as nn
-import torch.nn.functional as F
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "bench"))
-from torch_td3bc_step import TD3_BC  # noqa: E402
+from torch_learners import TD3_BC, ContinuousCQL, ImplicitQLearning  # noqa: E402
 
 OBS, ACT, HIDDEN, BATCH, STEPS = 3, 2, 16, 8, 4
 
@@ -165,121 +161,6 @@ def save_learner(ck, learner):
              mlp_views("critic.q2.", learner.critic_2_target.net))
 
 
-# ---- CORL iql.py (locomotion defaults, Gaussian policy) ------------------------------------
-EXP_ADV_MAX, LOG_STD_MIN, LOG_STD_MAX = 100.0, -20.0, 2.0
-
-
-def asymmetric_l2_loss(u, tau):
-    return torch.mean(torch.abs(tau - (u < 0).float()) * u ** 2)
-
-
-class MLP(nn.Module):
-    def __init__(self, dims, output_activation_fn=None, squeeze_output=False):
-        super().__init__()
-        layers = []
-        for i in range(len(dims) - 2):
-            layers += [nn.Linear(dims[i], dims[i + 1]), nn.ReLU()]
-        layers.append(nn.Linear(dims[-2], dims[-1]))
-        if output_activation_fn is not None:
-            layers.append(output_activation_fn())
-        self.net = nn.Sequential(*layers)
-        self.squeeze_output = squeeze_output
-
-    def forward(self, x):
-        y = self.net(x)
-        return y.squeeze(-1) if self.squeeze_output else y
-
-
-class GaussianPolicy(nn.Module):
-    def __init__(self, state_dim, act_dim, max_action, hidden_dim, n_hidden=2):
-        super().__init__()
-        self.net = MLP([state_dim, *([hidden_dim] * n_hidden), act_dim], output_activation_fn=nn.Tanh)
-        self.log_std = nn.Parameter(torch.zeros(act_dim, dtype=torch.float32))
-        self.max_action = max_action
-
-    def forward(self, obs):
-        mean = self.net(obs)
-        std = torch.exp(self.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX))
-        return torch.distributions.Normal(mean, std)
-
-
-class TwinQ(nn.Module):
-    def __init__(self, state_dim, action_dim, hidden_dim, n_hidden=2):
-        super().__init__()
-        dims = [state_dim + action_dim, *([hidden_dim] * n_hidden), 1]
-        self.q1 = MLP(dims, squeeze_output=True)
-        self.q2 = MLP(dims, squeeze_output=True)
-
-    def both(self, state, action):
-        sa = torch.cat([state, action], 1)
-        return self.q1(sa), self.q2(sa)
-
-    def forward(self, state, action):
-        return torch.min(*self.both(state, action))
-
-
-class ValueFunction(nn.Module):
-    def __init__(self, state_dim, hidden_dim, n_hidden=2):
-        super().__init__()
-        self.v = MLP([state_dim, *([hidden_dim] * n_hidden), 1], squeeze_output=True)
-
-    def forward(self, state):
-        return self.v(state)
-
-
-class ImplicitQLearning:
-    def __init__(self, state_dim, action_dim, hidden, max_steps, iql_tau=0.7, beta=3.0, discount=0.99,
-                 tau=0.005, lr=3e-4):
-        self.qf = TwinQ(state_dim, action_dim, hidden)
-        self.q_target = copy.deepcopy(self.qf).requires_grad_(False)
-        self.vf = ValueFunction(state_dim, hidden)
-        self.actor = GaussianPolicy(state_dim, action_dim, 1.0, hidden)
-        self.v_optimizer = torch.optim.Adam(self.vf.parameters(), lr=lr)
-        self.q_optimizer = torch.optim.Adam(self.qf.parameters(), lr=lr)
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=lr)
-        self.actor_lr_schedule = torch.optim.lr_scheduler.CosineAnnealingLR(self.actor_optimizer, max_steps)
-        self.iql_tau, self.beta, self.discount, self.tau = iql_tau, beta, discount, tau
-        self.total_it = 0
-
-    def train(self, batch):
-        self.total_it += 1
-        observations, actions, rewards, next_observations, dones = batch
-        with torch.no_grad():
-            next_v = self.vf(next_observations)
-        # value
-        with torch.no_grad():
-            target_q = self.q_target(observations, actions)
-        v = self.vf(observations)
-        adv = target_q - v
-        v_loss = asymmetric_l2_loss(adv, self.iql_tau)
-        self.v_optimizer.zero_grad()
-        v_loss.backward()
-        self.v_optimizer.step()
-        # q
-        rewards = rewards.squeeze(dim=-1)
-        dones = dones.squeeze(dim=-1)
-        targets = rewards + (1.0 - dones.float()) * self.discount * next_v.detach()
-        qs = self.qf.both(observations, actions)
-        q_loss = sum(F.mse_loss(q, targets) for q in qs) / len(qs)
-        self.q_optimizer.zero_grad()
-        q_loss.backward()
-        self.q_optimizer.step()
-        soft_update(self.q_target, self.qf, self.tau)
-        # policy
-        exp_adv = torch.exp(self.beta * adv.detach()).clamp(max=EXP_ADV_MAX)
-        bc_losses = -self.actor(observations).log_prob(actions).sum(-1, keepdim=False)
-        policy_loss = torch.mean(exp_adv * bc_losses)
-        self.actor_optimizer.zero_grad()
-        policy_loss.backward()
-        self.actor_optimizer.step()
-        self.actor_lr_schedule.step()
-
-
-def soft_update(target, source, tau):
-    for target_param, source_param in zip(target.parameters(), source.parameters()):
-        target_param.data.copy_((1 - tau) * target_param.data + tau * source_param.data)
-
-
 def save_iql(ck, learner):
     actor = mlp_views("policy.", learner.actor.net.net) + [("policy.log_std", learner.actor.log_std.reshape(-1, 1))]
     q = mlp_views("critic.q1.", learner.qf.q1.net) + mlp_views("critic.q2.", learner.qf.q2.net)
@@ -329,105 +210,7 @@ def write_iql(out_dir):
     after.write(os.path.join(out_dir, "iql_reference_after.ckpt"))
 
 
-# ---- CORL cql.py (ContinuousCQL.train, locomotion defaults), explicit noise ---------------
-CQL_N_ACTIONS, CQL_ALPHA, CQL_POLICY_LR = 3, 10.0, 1e-3
-
-
-class TanhGaussianPolicy(nn.Module):
-    def __init__(self, state_dim, action_dim, hidden, max_action=1.0, log_std_offset=-1.0):
-        super().__init__()
-        self.base_network = MLP([state_dim, hidden, hidden, 2 * action_dim]).net
-        self.action_dim, self.max_action, self.log_std_offset = action_dim, max_action, log_std_offset
-
-    def forward(self, observations, eps):
-        """eps: (..., act) standard normal; returns max_action * tanh(u), log pi, u = mean + std eps."""
-        out = self.base_network(observations)
-        mean, log_std = torch.split(out, self.action_dim, dim=-1)
-        log_std = torch.clamp(1.0 * log_std + self.log_std_offset, -20.0, 2.0)
-        std = torch.exp(log_std)
-        u = mean + std * eps
-        log_abs_det = 2.0 * (torch.log(torch.tensor(2.0)) - u - F.softplus(-2.0 * u))  # TanhTransform
-        log_prob = torch.sum(torch.distributions.Normal(mean, std).log_prob(u) - log_abs_det, dim=-1)
-        return self.max_action * torch.tanh(u), log_prob
-
-
-class QFunction(nn.Module):
-    def __init__(self, state_dim, action_dim, hidden):
-        super().__init__()
-        self.network = MLP([state_dim + action_dim, hidden, hidden, 1]).net
-
-    def forward(self, observations, actions):
-        if actions.ndim == 3 and observations.ndim == 2:  # CORL's multiple_actions
-            n = actions.shape[1]
-            obs = observations.unsqueeze(1).repeat(1, n, 1).reshape(-1, observations.shape[-1])
-            q = self.network(torch.cat([obs, actions.reshape(-1, actions.shape[-1])], dim=-1))
-            return q.reshape(-1, n)
-        return self.network(torch.cat([observations, actions], dim=-1)).squeeze(-1)
-
-
-class ContinuousCQL:
-    def __init__(self, state_dim, action_dim, hidden, discount=0.99, tau=5e-3, qf_lr=3e-4):
-        self.actor = TanhGaussianPolicy(state_dim, action_dim, hidden)
-        self.critic_1 = QFunction(state_dim, action_dim, hidden)
-        self.critic_2 = QFunction(state_dim, action_dim, hidden)
-        self.target_critic_1 = copy.deepcopy(self.critic_1)
-        self.target_critic_2 = copy.deepcopy(self.critic_2)
-        self.log_alpha = nn.Parameter(torch.zeros(()))
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), CQL_POLICY_LR)
-        self.critic_optimizer = torch.optim.Adam(
-            list(self.critic_1.parameters()) + list(self.critic_2.parameters()), qf_lr)
-        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], CQL_POLICY_LR)
-        self.target_entropy = -float(action_dim)
-        self.discount, self.tau, self.action_dim = discount, tau, action_dim
-        self.total_it = 0
-
-    def train(self, batch, noise):
-        observations, actions, rewards, next_observations, dones = batch
-        rewards, dones = rewards.squeeze(-1), dones.squeeze(-1)
-        eps_pi, eps_next, eps_cur, eps_next_rep, random_actions = noise
-        self.total_it += 1
-        new_actions, log_pi = self.actor(observations, eps_pi)
-        alpha_loss = -(self.log_alpha * (log_pi + self.target_entropy).detach()).mean()
-        alpha = self.log_alpha.exp() * 1.0
-        q_new_actions = torch.min(self.critic_1(observations, new_actions), self.critic_2(observations, new_actions))
-        policy_loss = (alpha * log_pi - q_new_actions).mean()
-
-        q1_predicted = self.critic_1(observations, actions)
-        q2_predicted = self.critic_2(observations, actions)
-        new_next_actions, _ = self.actor(next_observations, eps_next)
-        target_q_values = torch.min(self.target_critic_1(next_observations, new_next_actions),
-                                    self.target_critic_2(next_observations, new_next_actions))
-        td_target = (rewards + (1.0 - dones) * self.discount * target_q_values).detach()
-        qf1_loss = F.mse_loss(q1_predicted, td_target)
-        qf2_loss = F.mse_loss(q2_predicted, td_target)
-
-        rep_obs = observations.unsqueeze(1).repeat(1, CQL_N_ACTIONS, 1)
-        rep_next = next_observations.unsqueeze(1).repeat(1, CQL_N_ACTIONS, 1)
-        cur_actions, cur_log_pis = self.actor(rep_obs, eps_cur)
-        next_actions, next_log_pis = self.actor(rep_next, eps_next_rep)
-        cur_actions, cur_log_pis = cur_actions.detach(), cur_log_pis.detach()
-        next_actions, next_log_pis = next_actions.detach(), next_log_pis.detach()
-        random_density = torch.log(torch.tensor(0.5 ** self.action_dim))
-        losses = []
-        for critic, q_pred in ((self.critic_1, q1_predicted), (self.critic_2, q2_predicted)):
-            cat = torch.cat([critic(observations, random_actions) - random_density,
-                             critic(observations, next_actions) - next_log_pis,
-                             critic(observations, cur_actions) - cur_log_pis], dim=1)
-            ood = torch.logsumexp(cat / 1.0, dim=1) * 1.0
-            losses.append((ood - q_pred).mean() * CQL_ALPHA)
-        qf_loss = qf1_loss + qf2_loss + losses[0] + losses[1]
-
-        self.alpha_optimizer.zero_grad()
-        alpha_loss.backward()
-        self.alpha_optimizer.step()
-        self.actor_optimizer.zero_grad()
-        policy_loss.backward()
-        self.actor_optimizer.step()
-        self.critic_optimizer.zero_grad()
-        qf_loss.backward()
-        self.critic_optimizer.step()
-        soft_update(self.target_critic_1, self.critic_1, self.tau)
-        soft_update(self.target_critic_2, self.critic_2, self.tau)
+CQL_N_ACTIONS, CQL_POLICY_LR = 3, 1e-3
 
 
 def save_cql(ck, learner):
@@ -450,7 +233,7 @@ def save_cql(ck, learner):
 
 def write_cql(out_dir):
     torch.manual_seed(9)
-    learner = ContinuousCQL(OBS, ACT, HIDDEN)
+    learner = ContinuousCQL(OBS, ACT, HIDDEN, n_hidden=2, policy_lr=CQL_POLICY_LR, cql_n_actions=CQL_N_ACTIONS)
     batches = random_batches(STEPS)
     noises = []
     for _ in range(STEPS):
