@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
   double linger_s = 30, wait_readers_s = 30, rate = 0;
   std::vector<uint64_t> nan_batches, inf_batches, drop_batches;
   int64_t pause_after = -1;
-  size_t replay_capacity = 4096;
+  size_t replay_capacity = 1024;
   bool cycle = false, json = false;
   app.add_option("--stream", stream, "stream name")->capture_default_str();
   app.add_option("--name", name, "this writer's name in reports")->capture_default_str();
@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
         for (;;) std::this_thread::sleep_for(1s);
       }
       const uint32_t count = static_cast<uint32_t>(std::min<uint64_t>(batch, transitions - b * batch));
-      msg::TransitionBatch out;
+      msg::TransitionBatch out = writer.recycled_batch();
       if (cycle && count == batch) {
         out = premade[b % premade.size()];
       } else {

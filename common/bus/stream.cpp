@@ -95,12 +95,21 @@ void StreamWriter::publish(msg::TransitionBatch batch) {
     if (options_.regenerate) published_.push_back({batch.first_index, batch.count, batch.digest});
     kept_.push_back(std::move(batch));
     if (options_.replay_capacity && kept_.size() > options_.replay_capacity) {
+      if (spare_.size() < 4) spare_.push_back(std::move(kept_.front()));
       kept_.pop_front();
       ++kept_floor_;
     }
   }
   transitions_published_ += count;
   ++batches_published_;
+}
+
+msg::TransitionBatch StreamWriter::recycled_batch() {
+  std::lock_guard lock(mutex_);
+  if (spare_.empty()) return {};
+  msg::TransitionBatch batch = std::move(spare_.back());
+  spare_.pop_back();
+  return batch;
 }
 
 void StreamWriter::finish(msg::StreamStatus status, const std::string& reason) {

@@ -56,7 +56,7 @@ struct StreamWriterOptions {
   std::chrono::milliseconds heartbeat_period{200};
   // Batches kept in memory to send again on request; 0: all of them. Beyond
   // that, `regenerate` (if set) makes an old batch again from its source.
-  size_t replay_capacity = 4096;
+  size_t replay_capacity = 1024;
   // Fills `batch`'s arrays with transitions first_index .. +count-1 as first
   // published (a producer re-reads its file); false if it cannot. The writer
   // checks the digest, so a source that changed is refused, not resent.
@@ -75,6 +75,10 @@ class StreamWriter {
 
   // Publishes the stream's description (transient-local: late joiners get it).
   void describe(const msg::DatasetDescription& description);
+
+  // An empty batch whose arrays keep the capacity of one that left the replay
+  // store: filling it (resize, assign) allocates nothing in steady state.
+  msg::TransitionBatch recycled_batch();
 
   // Numbers, digests, keeps (for replay) and publishes a batch. Fills the
   // header fields; the arrays must match count and the writer's dimensions.
@@ -116,6 +120,7 @@ class StreamWriter {
   mutable std::mutex mutex_;                 // guards everything below
   std::condition_variable readers_changed_;
   std::deque<msg::TransitionBatch> kept_;    // batches kept_floor_ .. published-1
+  std::vector<msg::TransitionBatch> spare_;  // evicted from kept_, for recycled_batch()
   uint64_t kept_floor_ = 0;
   struct Published {
     uint64_t first_index;

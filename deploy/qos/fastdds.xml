@@ -7,13 +7,18 @@
    - history_memory_policy PREALLOCATED_WITH_REALLOC: generated types size
      unbounded sequences at 100 elements;
    - max_samples >= max_instances * max_samples_per_instance, else no writer;
-   - heartbeat period 100 ms: the 3 s default paces repair towards Cyclone.
+   - heartbeat period 100 ms (10 ms on stream_data): the 3 s default paces
+     repair towards Cyclone, and a KEEP_ALL writer's window is released only
+     as heartbeats draw acknowledgements (10 ms: 1.7x the byte rate of 100 ms).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
       <!-- Loopback only; the initial-peer range covers as many participants as
-           Cyclone's MaxAutoParticipantIndex in cyclone-loopback.xml. -->
+           Cyclone's MaxAutoParticipantIndex in cyclone-loopback.xml. UDP only:
+           Fast's shared-memory transport was slower here (Fast -> Fast 1024-
+           batches: 220-390 MB/s with it, 500-570 MB/s without) and leaves
+           segments in /dev/shm when a process is killed. -->
       <transport_descriptor>
         <transport_id>hipode_udp_loopback</transport_id>
         <type>UDPv4</type>
@@ -21,11 +26,6 @@
         <maxInitialPeersRange>32</maxInitialPeersRange>
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
-      </transport_descriptor>
-      <transport_descriptor>
-        <transport_id>hipode_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>16777216</segment_size>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>hipode_udp_any</transport_id>
@@ -47,7 +47,6 @@
         </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>hipode_shm</transport_id>
           <transport_id>hipode_udp_loopback</transport_id>
         </userTransports>
       </rtps>
@@ -62,7 +61,6 @@
         </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>hipode_shm</transport_id>
           <transport_id>hipode_udp_any</transport_id>
         </userTransports>
       </rtps>
@@ -89,7 +87,7 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
