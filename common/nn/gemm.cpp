@@ -8,7 +8,9 @@
 
 namespace hipode::nn {
 
-void transpose(long rows, long cols, const float* src, long lds, float* dst, long ldd) {
+namespace {
+
+void transpose_scalar(long rows, long cols, const float* src, long lds, float* dst, long ldd) {
   constexpr long kBlock = 16;
   for (long j0 = 0; j0 < cols; j0 += kBlock) {
     const long j1 = j0 + kBlock < cols ? j0 + kBlock : cols;
@@ -18,6 +20,51 @@ void transpose(long rows, long cols, const float* src, long lds, float* dst, lon
         for (long i = i0; i < i1; ++i) dst[j + i * ldd] = src[i + j * lds];
     }
   }
+}
+
+#if defined(__AVX512F__)
+// One 16 x 16 block in registers: load 16 source columns, transpose, store 16 destination
+// columns (the usual unpack / shuffle / shuffle_f32x4 ladder).
+inline void transpose_16x16(const float* src, long lds, float* dst, long ldd) {
+  __m512 r[16], t[16];
+  for (int i = 0; i < 16; ++i) r[i] = _mm512_loadu_ps(src + i * lds);
+  for (int i = 0; i < 8; ++i) {
+    t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  for (int i = 0; i < 4; ++i) {
+    r[4 * i + 0] = _mm512_shuffle_ps(t[4 * i + 0], t[4 * i + 2], _MM_SHUFFLE(1, 0, 1, 0));
+    r[4 * i + 1] = _mm512_shuffle_ps(t[4 * i + 0], t[4 * i + 2], _MM_SHUFFLE(3, 2, 3, 2));
+    r[4 * i + 2] = _mm512_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(1, 0, 1, 0));
+    r[4 * i + 3] = _mm512_shuffle_ps(t[4 * i + 1], t[4 * i + 3], _MM_SHUFFLE(3, 2, 3, 2));
+  }
+  for (int h = 0; h < 2; ++h)
+    for (int i = 0; i < 4; ++i) {
+      t[8 * h + i] = _mm512_shuffle_f32x4(r[8 * h + i], r[8 * h + 4 + i], 0x88);
+      t[8 * h + 4 + i] = _mm512_shuffle_f32x4(r[8 * h + i], r[8 * h + 4 + i], 0xdd);
+    }
+  for (int i = 0; i < 8; ++i) {
+    r[i] = _mm512_shuffle_f32x4(t[i], t[8 + i], 0x88);
+    r[8 + i] = _mm512_shuffle_f32x4(t[i], t[8 + i], 0xdd);
+  }
+  for (int i = 0; i < 16; ++i) _mm512_storeu_ps(dst + i * ldd, r[i]);
+}
+#endif
+
+}  // namespace
+
+void transpose(long rows, long cols, const float* src, long lds, float* dst, long ldd) {
+#if defined(__AVX512F__)
+  const long full_rows = rows / 16 * 16, full_cols = cols / 16 * 16;
+  for (long j = 0; j < full_cols; j += 16)
+    for (long i = 0; i < full_rows; i += 16) transpose_16x16(src + i + j * lds, lds, dst + j + i * ldd, ldd);
+  // Ragged edges: the last rows (all columns) and the last columns (full rows only).
+  if (full_rows < rows) transpose_scalar(rows - full_rows, cols, src + full_rows, lds, dst + full_rows * ldd, ldd);
+  if (full_cols < cols)
+    transpose_scalar(full_rows, cols - full_cols, src + full_cols * lds, lds, dst + full_cols, ldd);
+#else
+  transpose_scalar(rows, cols, src, lds, dst, ldd);
+#endif
 }
 
 #if defined(__AVX512F__)

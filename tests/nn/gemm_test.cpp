@@ -48,5 +48,16 @@ INSTANTIATE_TEST_SUITE_P(Shapes, Gemm,
                                            Shape{750, 256, 9}, Shape{33, 7, 5}, Shape{16, 1, 1}, Shape{47, 25, 3},
                                            Shape{64, 13, 300}, Shape{40, 30, 1000}));
 
+TEST(Transpose, MatchesEigenIncludingRaggedEdges) {
+  Rng rng(5);
+  for (auto [rows, cols] : {std::pair{16L, 16L}, {256L, 256L}, {750L, 750L}, {33L, 17L}, {5L, 40L}, {40L, 3L}}) {
+    Matrix src(rows, cols), dst(cols, rows);
+    rng.fill_normal(src);
+    dst.setConstant(42.0f);
+    transpose(rows, cols, src.data(), rows, dst.data(), cols);
+    EXPECT_EQ(dst, src.transpose()) << rows << "x" << cols;
+  }
+}
+
 }  // namespace
 }  // namespace hipode::nn
