@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   uint64_t pattern_seed = 0;
   double timeout_s = 120, writer_timeout_s = 10;
   bool json = false;
+  int64_t gather_us = 300;
   app.add_option("--stream", stream, "stream name")->capture_default_str();
   app.add_option("--name", name, "this reader's name in reports")->capture_default_str();
   app.add_option("--obs-dim", obs_dim, "expected observation dimension (0: from the stream's description)")
@@ -35,6 +36,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--timeout", timeout_s, "give up after this many seconds")->capture_default_str();
   app.add_option("--writer-timeout", writer_timeout_s, "seconds of silence after which a writer counts as lost")
+      ->capture_default_str();
+  app.add_option("--gather-us", gather_us, "while batches keep coming, let them gather this long between takes")
       ->capture_default_str();
   app.add_flag("--json", json, "print the stream report as JSON on stdout");
   CLI11_PARSE(app, argc, argv);
@@ -48,6 +51,7 @@ int main(int argc, char** argv) {
     options.obs_dim = obs_dim;
     options.action_dim = action_dim;
     options.expected_writers = writers;
+    options.gather = std::chrono::microseconds(gather_us);
     options.writer_timeout = std::chrono::milliseconds(int64_t(writer_timeout_s * 1000));
     bus::StreamReader reader(*participant, options);
     std::cout << "ready" << std::endl;

@@ -462,9 +462,14 @@ void StreamReader::update_states(uint64_t now) {
 
 size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::milliseconds timeout) {
   size_t accepted = 0;
-  data_.wait(timeout);
+  if (streaming_ && options_.gather.count() > 0) {
+    std::this_thread::sleep_for(options_.gather);
+  } else {
+    data_.wait(timeout);
+  }
   incoming_.clear();
   data_.take(incoming_);
+  streaming_ = !incoming_.empty();
   for (auto& batch : incoming_) accept(batch, out, accepted);
 
   std::vector<msg::DatasetDescription> descriptions;

@@ -153,7 +153,10 @@ struct StreamReaderOptions {
   std::chrono::milliseconds tail_grace{300};        // wait this long for a tail before asking
   bool check_digest = true;
   bool check_finite = true;
-  size_t errors_kept = 50;              // rejection messages kept in the report
+  size_t errors_kept = 50;
+  // While batches keep coming, let them gather this long before taking them:
+  // one wake-up per batch costs more than the batch here (docs/bus.md).
+  std::chrono::microseconds gather{300};              // rejection messages kept in the report
 };
 
 enum class WriterState { Receiving, Complete, Aborted, Lost };
@@ -258,6 +261,7 @@ class StreamReader {
   std::vector<std::string> errors_;
   std::vector<msg::TransitionBatch> incoming_;
   uint64_t last_check_ns_ = 0;
+  bool streaming_ = false;            // the last poll took data
 };
 
 }  // namespace hipode::bus
