@@ -10,6 +10,8 @@
 #include <sstream>
 #include <type_traits>
 
+#include <spdlog/spdlog.h>
+
 #include "bus/bus.hpp"
 #include "bus/qos.hpp"
 #include "cyclone/hipode.h"
@@ -143,9 +145,13 @@ class CycloneWriter final : public RawWriter {
     to_cyclone(sample, *static_cast<const Msg*>(message), scratch);
     // TIMEOUT: the reliable history stayed full for max_blocking_time
     // (a slow reader); that is flow control, so wait again.
-    for (;;) {
+    for (int blocked = 1;; ++blocked) {
       const dds_return_t rc = dds_write(writer_, &sample);
       if (rc == DDS_RETCODE_OK) return;
+      if (rc == DDS_RETCODE_TIMEOUT && blocked % 10 == 0)
+        spdlog::warn("Cyclone DDS: writes on '{}' blocked for {} max_blocking_time periods: a matched reader is not "
+                     "taking data (or died and its lease has not expired yet)",
+                     topic_, blocked);
       if (rc != DDS_RETCODE_TIMEOUT) throw BusError("Cyclone DDS: write on topic '" + topic_ + "' failed: " + cyclone_error(rc));
     }
   }

@@ -14,6 +14,8 @@
 #include <mutex>
 #include <type_traits>
 
+#include <spdlog/spdlog.h>
+
 #include "bus/bus.hpp"
 #include "bus/qos.hpp"
 #include "fastdds/hipodePubSubTypes.h"
@@ -91,6 +93,12 @@ void check(ReturnCode_t rc, const std::string& what) {
 
 // ---- endpoints ----------------------------------------------------------------
 
+void warn_blocked(const std::string& topic, int timeouts) {
+  spdlog::warn("Fast DDS: writes on '{}' blocked for {} max_blocking_time periods: a matched reader is not "
+               "taking data (or died and its lease has not expired yet)",
+               topic, timeouts);
+}
+
 template <class Msg>
 class FastWriter final : public RawWriter {
  public:
@@ -102,9 +110,10 @@ class FastWriter final : public RawWriter {
     to_fast(sample_, *static_cast<const Msg*>(message));
     // A full KEEP_ALL history blocks for max_blocking_time and then times out:
     // that is flow control from a slow reader, so wait again.
-    for (;;) {
+    for (int blocked = 1;; ++blocked) {
       const ReturnCode_t rc = writer_->write(&sample_, fdds::HANDLE_NIL);
       if (rc == ReturnCode_t::RETCODE_OK) return;
+      if (rc == ReturnCode_t::RETCODE_TIMEOUT && blocked % 10 == 0) warn_blocked(writer_->get_topic()->get_name(), blocked);
       if (rc != ReturnCode_t::RETCODE_TIMEOUT) {
         throw BusError("Fast DDS: write on topic '" + writer_->get_topic()->get_name() + "' failed (code " +
                        std::to_string(rc()) + ")");

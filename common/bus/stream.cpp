@@ -324,6 +324,13 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
   const uint64_t now = steady_ns();
   w.last_heard_ns = w.last_data_ns = now;
   const uint64_t seq = batch.seq;
+  constexpr uint64_t kMaxSeqJump = uint64_t{1} << 24;  // batches beyond what was seen: garbage, not a gap
+  if (seq >= known_end(w) + kMaxSeqJump) {
+    ++foreign_;
+    note_error("stream '" + options_.stream + "' writer '" + w.report.writer_name + "' (" + hex(batch.writer_id) +
+               "): dropped a batch with implausible seq " + std::to_string(seq));
+    return;
+  }
   if (seq < w.have.size() && w.have[seq]) {
     ++w.report.duplicates;
     return;

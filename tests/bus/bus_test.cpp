@@ -343,3 +343,32 @@ TEST(StreamInProcess, BatchesNoLongerKeptAreMadeAgainFromTheSource) {
   EXPECT_EQ(regenerated, 2);
   for (const auto& b : got) EXPECT_EQ(bus::check_pattern(b, 3), "");
 }
+
+TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 98));
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  bus::StreamReader reader(*participant, ro);
+  // A raw writer on the stream's topic, bypassing StreamWriter.
+  auto raw = participant->writer<msg::TransitionBatch>(bus::StreamTopics::of("real").data, "stream_data");
+  msg::TransitionBatch other = pattern_batch();
+  other.stream = "synthetic";  // another stream's batch on this topic
+  other.writer_id = 5;
+  msg::TransitionBatch wild = pattern_batch();
+  wild.writer_id = 6;
+  wild.seq = uint64_t{1} << 50;  // would be a petabyte bitmap if trusted
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  std::vector<msg::TransitionBatch> got;
+  while (reader.report().foreign < 2 && std::chrono::steady_clock::now() < deadline) {
+    raw.write(other);
+    raw.write(wild);
+    reader.poll(got, 50ms);
+  }
+  const bus::StreamReport report = reader.report();
+  EXPECT_GE(report.foreign, 2u);
+  EXPECT_TRUE(got.empty());
+  const std::string errors = nlohmann::json(report.errors).dump();
+  EXPECT_NE(errors.find("stream 'synthetic'"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("implausible seq"), std::string::npos) << errors;
+}
