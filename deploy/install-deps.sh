@@ -13,7 +13,7 @@ packages=(
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri                # offscreen rendering (EGL surfaceless)
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libxxhash-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3
+  python3 iproute2                                                 # iproute2: the two-hosts test (network namespaces)
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)

@@ -7,3 +7,8 @@ add_executable(hipode_stream_process_test stream_process_test.cpp)
 target_link_libraries(hipode_stream_process_test PRIVATE hipode_bus hipode_test_support GTest::gtest_main)
 add_dependencies(hipode_stream_process_test hipode-send-pattern hipode-verify-stream)
 gtest_discover_tests(hipode_stream_process_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "bus;process" TIMEOUT 300)
+
+# Two hosts on one machine (network namespaces), cross-vendor, --network any.
+add_test(NAME Bus.TwoHostsOverVeth
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_BINARY_DIR}/test-logs/two-hosts)
+set_tests_properties(Bus.TwoHostsOverVeth PROPERTIES LABELS "bus;process" TIMEOUT 240 SKIP_RETURN_CODE 77)
