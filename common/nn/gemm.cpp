@@ -23,6 +23,10 @@ void transpose_scalar(long rows, long cols, const float* src, long lds, float* d
 }
 
 #if defined(__AVX512F__)
+// GCC 12's avx512fintrin.h leaves the pass-through operand of these intrinsics undefined on
+// purpose and then warns about it (GCC PR 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
 // One 16 x 16 block in registers: load 16 source columns, transpose, store 16 destination
 // columns (the usual unpack / shuffle / shuffle_f32x4 ladder).
 inline void transpose_16x16(const float* src, long lds, float* dst, long ldd) {
@@ -49,6 +53,7 @@ inline void transpose_16x16(const float* src, long lds, float* dst, long ldd) {
   }
   for (int i = 0; i < 16; ++i) _mm512_storeu_ps(dst + i * ldd, r[i]);
 }
+#pragma GCC diagnostic pop
 #endif
 
 }  // namespace

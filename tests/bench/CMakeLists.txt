@@ -10,7 +10,7 @@ add_executable(hipode-bench-train bench_train.cpp)
 target_link_libraries(hipode-bench-train PRIVATE hipode_learners CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(hipode-bench-train PRIVATE
   HIPODE_TORCH_PEER="${CMAKE_CURRENT_SOURCE_DIR}/torch_td3bc_step.py")
-target_compile_options(hipode-bench-train PRIVATE ${HIPODE_WARNINGS})
+target_compile_options(hipode-bench-train PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
 
 # --- hipode-bench-bus (bus): stream throughput per vendor pair and batch, beside ddsperf ---
 add_executable(hipode-bench-bus bench_bus.cpp)
