@@ -63,6 +63,7 @@ StreamWriter::StreamWriter(Participant& participant, StreamWriterOptions options
 StreamWriter::~StreamWriter() {
   try {
     if (!finished_) finish(msg::StreamStatus::Aborted, "writer stopped before the end of its stream");
+    publish_heartbeat();  // a last acknowledgement of complete readers (heartbeats are best-effort)
   } catch (const std::exception& e) {
     spdlog::error("stream '{}': could not publish the end record: {}", options_.stream, e.what());
   }
