@@ -65,7 +65,7 @@ inline void load_rng(const CheckpointReader& reader, const std::string& name, Rn
   rng.set_state(s);
 }
 
-// min(Q1, Q2) elementwise (1 x B) and, optionally, which critic was the smaller (0/1).
+// min(Q1, Q2) elementwise: out (1 x B) from q1, q2 (1 x B).
 inline void twin_min(RowVector& out, const Matrix& q1, const Matrix& q2) { out = q1.cwiseMin(q2); }
 
 }  // namespace hipode::nn

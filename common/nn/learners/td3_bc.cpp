@@ -82,7 +82,7 @@ void Td3Bc::act(ConstMatrixRef raw_obs, Matrix& actions) {
 }
 
 double Td3Bc::flops_per_step(int batch_size) const {
-  // Forward = 2 MACs... per sample per layer; backward = 2x forward (dW and dX), first layer dX only when needed.
+  // FLOPs = 2 x multiply-adds; a backward pass costs two forwards (dW and dX products).
   const double b = batch_size;
   const double critic_fwd = 2.0 * critic_.forward_macs_per_sample() * b;  // both critics, FLOPs
   const double actor_fwd = 2.0 * actor_.mlp().forward_macs_per_sample() * b;
