@@ -2,3 +2,13 @@
 add_executable(hipode-send-pattern send_pattern_main.cpp)
 target_link_libraries(hipode-send-pattern PRIVATE hipode_bus hipode_runtime)
 target_compile_options(hipode-send-pattern PRIVATE ${HIPODE_WARNINGS})
+
+# hipode-produce: a D4RL-format HDF5 file on the bus, sharded by episode.
+add_executable(hipode-produce produce_main.cpp)
+target_link_libraries(hipode-produce PRIVATE hipode_dataset_stream hipode_runtime)
+target_compile_options(hipode-produce PRIVATE ${HIPODE_WARNINGS})
+
+# hipode-collect: policy rollouts in a task, to a D4RL-format file and/or the bus.
+add_executable(hipode-collect collect_main.cpp)
+target_link_libraries(hipode-collect PRIVATE hipode_dataset_stream hipode::data_rollout hipode_learners hipode_runtime)
+target_compile_options(hipode-collect PRIVATE ${HIPODE_WARNINGS})

@@ -1,0 +1,276 @@
+#include "streaming/dataset_stream.hpp"
+
+#include <H5Cpp.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+#include <hipode/data/d4rl_hdf5.hpp>
+
+#include "bus/stream.hpp"
+
+namespace hipode::streaming {
+
+ShardPlan plan_shard(const data::Dataset& dataset, uint32_t shard, uint32_t shards) {
+  if (shards == 0 || shard >= shards)
+    throw std::invalid_argument("shard " + std::to_string(shard) + " of " + std::to_string(shards) +
+                                ": the shard index must be below the shard count");
+  ShardPlan plan;
+  plan.shard = shard;
+  plan.shards = shards;
+  const auto episodes = data::segment_episodes(dataset);
+  for (size_t e = shard; e < episodes.size(); e += shards) {
+    ++plan.episodes;
+    for (size_t row = episodes[e].begin; row < episodes[e].end; ++row) {
+      plan.rows.push_back(row);
+      plan.episode_ids.push_back(static_cast<int64_t>(e));
+      plan.step_ids.push_back(static_cast<int32_t>(row - episodes[e].begin));
+    }
+  }
+  return plan;
+}
+
+void fill_batch(const data::Dataset& dataset, const ShardPlan& plan, uint64_t first, uint32_t count,
+                msg::TransitionBatch& batch) {
+  if (first + count > plan.size())
+    throw std::out_of_range("fill_batch: positions " + std::to_string(first) + "+" + std::to_string(count) +
+                            " beyond the shard's " + std::to_string(plan.size()) + " transitions");
+  const size_t obs = dataset.shape.observation_dim, act = dataset.shape.action_dim;
+  batch.resize(count, static_cast<uint32_t>(obs), static_cast<uint32_t>(act));
+  for (uint32_t i = 0; i < count; ++i) {
+    const size_t row = plan.rows[first + i];
+    std::memcpy(batch.obs.data() + i * obs, dataset.observations.data() + row * obs, obs * sizeof(float));
+    std::memcpy(batch.actions.data() + i * act, dataset.actions.data() + row * act, act * sizeof(float));
+    std::memcpy(batch.next_obs.data() + i * obs, dataset.next_observations.data() + row * obs, obs * sizeof(float));
+    batch.rewards[i] = dataset.rewards[row];
+    batch.terminals[i] = dataset.terminals[row];
+    batch.timeouts[i] = dataset.timeouts[row];
+    batch.episode_ids[i] = plan.episode_ids[first + i];
+    batch.step_ids[i] = plan.step_ids[first + i];
+  }
+}
+
+msg::DatasetDescription describe_dataset(const data::Dataset& dataset, const std::string& stream,
+                                         uint32_t writer_count) {
+  msg::DatasetDescription d;
+  d.stream = stream;
+  d.obs_dim = static_cast<uint32_t>(dataset.shape.observation_dim);
+  d.action_dim = static_cast<uint32_t>(dataset.shape.action_dim);
+  d.transition_count = dataset.size();
+  d.episode_count = data::segment_episodes(dataset).size();
+  d.writer_count = writer_count;
+  const size_t n = dataset.size(), obs = d.obs_dim;
+  // Two passes in double: the mean first, then squared deviations (no cancellation).
+  std::vector<double> mean(obs, 0.0), var(obs, 0.0);
+  double reward_mean = 0, reward_var = 0;
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = 0; j < obs; ++j) mean[j] += dataset.observations[i * obs + j];
+    reward_mean += dataset.rewards[i];
+  }
+  if (n) {
+    for (auto& m : mean) m /= double(n);
+    reward_mean /= double(n);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = 0; j < obs; ++j) {
+      const double x = dataset.observations[i * obs + j] - mean[j];
+      var[j] += x * x;
+    }
+    const double r = dataset.rewards[i] - reward_mean;
+    reward_var += r * r;
+  }
+  d.obs_mean.resize(obs);
+  d.obs_std.resize(obs);
+  for (size_t j = 0; j < obs; ++j) {
+    d.obs_mean[j] = static_cast<float>(mean[j]);
+    d.obs_std[j] = static_cast<float>(n ? std::sqrt(var[j] / double(n)) : 0.0);
+  }
+  d.reward_mean = static_cast<float>(reward_mean);
+  d.reward_std = static_cast<float>(n ? std::sqrt(reward_var / double(n)) : 0.0);
+  return d;
+}
+
+std::string task_from_metadata(const data::Dataset& dataset) {
+  for (const char* key : {"task", "env_name", "env", "environment"}) {
+    const auto it = dataset.metadata.find(key);
+    if (it == dataset.metadata.end()) continue;
+    const auto* value = std::get_if<std::string>(&it->second);
+    if (!value || value->empty()) continue;
+    // "hopper-medium-v2", "Hopper-v4", "half_cheetah" -> the task's own name.
+    std::string name;
+    for (char c : value->substr(0, value->find('-')))
+      if (c != '_') name += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    for (const char* task : {"hopper", "halfcheetah", "walker2d"})
+      if (name == task) return name;
+    if (name == "walker") return "walker2d";
+    return *value;
+  }
+  return "";
+}
+
+void append_batch(const msg::TransitionBatch& batch, data::Dataset& out) {
+  const size_t obs = batch.obs_dim, act = batch.action_dim;
+  if (out.shape.observation_dim != obs || out.shape.action_dim != act || out.shape.qpos_dim || out.shape.qvel_dim)
+    throw std::invalid_argument("append_batch: batch dims " + std::to_string(obs) + "/" + std::to_string(act) +
+                                " do not fit the dataset's " + std::to_string(out.shape.observation_dim) + "/" +
+                                std::to_string(out.shape.action_dim));
+  const size_t n = batch.count;
+  out.observations.insert(out.observations.end(), batch.obs.begin(), batch.obs.begin() + n * obs);
+  out.actions.insert(out.actions.end(), batch.actions.begin(), batch.actions.begin() + n * act);
+  out.rewards.insert(out.rewards.end(), batch.rewards.begin(), batch.rewards.begin() + n);
+  out.terminals.insert(out.terminals.end(), batch.terminals.begin(), batch.terminals.begin() + n);
+  out.timeouts.insert(out.timeouts.end(), batch.timeouts.begin(), batch.timeouts.begin() + n);
+  out.next_observations.insert(out.next_observations.end(), batch.next_obs.begin(), batch.next_obs.begin() + n * obs);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Row provenance arrays
+
+namespace {
+
+template <class T>
+void write_rows(H5::Group& group, const std::string& name, const H5::PredType& file_type, const H5::PredType& memory_type,
+                const std::vector<T>& values) {
+  const hsize_t size[1] = {values.size()};
+  const hsize_t max_size[1] = {H5S_UNLIMITED};
+  H5::DataSpace space(1, size, max_size);
+  H5::DSetCreatPropList properties;
+  const hsize_t chunk[1] = {std::max<hsize_t>(1, std::min<hsize_t>(values.size(), 4096))};
+  properties.setChunk(1, chunk);
+  properties.setDeflate(4);
+  H5::DataSet dataset = group.createDataSet(name, file_type, space, properties);
+  if (!values.empty()) dataset.write(values.data(), memory_type);
+}
+
+template <class T>
+std::vector<T> read_rows(const H5::H5File& file, const std::string& path, const std::string& key,
+                         const H5::PredType& memory_type) {
+  if (!file.nameExists(key)) throw data::DatasetError(path, key, std::nullopt, "missing key '" + key + "'");
+  H5::DataSet dataset = file.openDataSet(key);
+  H5::DataSpace space = dataset.getSpace();
+  if (space.getSimpleExtentNdims() != 1)
+    throw data::DatasetError(path, key, std::nullopt, "key '" + key + "' is not one-dimensional");
+  hsize_t n = 0;
+  space.getSimpleExtentDims(&n);
+  std::vector<T> values(n);
+  if (n) dataset.read(values.data(), memory_type);
+  return values;
+}
+
+}  // namespace
+
+void write_row_provenance(const std::string& path, const RowProvenance& p) {
+  const size_t n = p.size();
+  if (p.episode_id.size() != n || p.step_id.size() != n || p.writer.size() != n)
+    throw std::invalid_argument("write_row_provenance: arrays of different lengths");
+  try {
+    H5::H5File file(path, H5F_ACC_RDWR);
+    H5::Group infos = file.nameExists("infos") ? file.openGroup("infos") : file.createGroup("infos");
+    write_rows(infos, "origin", H5::PredType::STD_I8LE, H5::PredType::NATIVE_INT8, p.origin);
+    write_rows(infos, "episode_id", H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64, p.episode_id);
+    write_rows(infos, "step_id", H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT32, p.step_id);
+    write_rows(infos, "writer", H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT32, p.writer);
+    file.close();
+  } catch (const H5::Exception& e) {
+    throw data::DatasetError(path, "infos", std::nullopt, "cannot add the row provenance arrays: " + e.getDetailMsg());
+  }
+}
+
+RowProvenance read_row_provenance(const std::string& path) {
+  try {
+    H5::H5File file(path, H5F_ACC_RDONLY);
+    RowProvenance p;
+    p.origin = read_rows<int8_t>(file, path, "infos/origin", H5::PredType::NATIVE_INT8);
+    p.episode_id = read_rows<int64_t>(file, path, "infos/episode_id", H5::PredType::NATIVE_INT64);
+    p.step_id = read_rows<int32_t>(file, path, "infos/step_id", H5::PredType::NATIVE_INT32);
+    p.writer = read_rows<int32_t>(file, path, "infos/writer", H5::PredType::NATIVE_INT32);
+    const size_t n = p.size();
+    if (p.episode_id.size() != n || p.step_id.size() != n || p.writer.size() != n)
+      throw data::DatasetError(path, "infos", std::nullopt, "row provenance arrays have different lengths");
+    return p;
+  } catch (const H5::Exception& e) {
+    throw data::DatasetError(path, "infos", std::nullopt, "cannot read the row provenance arrays: " + e.getDetailMsg());
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Publishing
+
+PublishSummary publish_dataset(bus::Participant& participant, const data::Dataset& dataset, const ShardPlan& plan,
+                               const msg::DatasetDescription& description, const PublishOptions& options) {
+  using namespace std::chrono_literals;
+  if (options.batch == 0) throw std::invalid_argument("publish_dataset: batch size 0");
+  bus::StreamWriterOptions writer_options;
+  writer_options.stream = options.stream;
+  writer_options.writer_name = options.writer_name;
+  writer_options.origin = msg::Origin::Real;
+  writer_options.obs_dim = static_cast<uint32_t>(dataset.shape.observation_dim);
+  writer_options.action_dim = static_cast<uint32_t>(dataset.shape.action_dim);
+  writer_options.replay_capacity = options.replay_capacity;
+  // The dataset stays in memory, so every batch can be made again bit-exact.
+  writer_options.regenerate = [&dataset, &plan](uint64_t first, uint32_t count, msg::TransitionBatch& batch) {
+    if (first + count > plan.size()) return false;
+    fill_batch(dataset, plan, first, count, batch);
+    return true;
+  };
+  bus::StreamWriter writer(participant, writer_options);
+  writer.describe(description);
+
+  PublishSummary summary;
+  if (options.wait_readers && !writer.wait_for_matched_readers(options.wait_readers, options.wait_readers_timeout))
+    spdlog::warn("fewer than {} readers matched after {} ms; publishing anyway", options.wait_readers,
+                 options.wait_readers_timeout.count());
+  const uint64_t total = plan.size();
+  const uint64_t batches = (total + options.batch - 1) / options.batch;
+  if (options.on_start) options.on_start(total, batches);
+  const auto start = std::chrono::steady_clock::now();
+  auto next_report = start + 2s;
+  try {
+    for (uint64_t b = 0; b < batches; ++b) {
+      if (options.stop && options.stop->load()) {
+        summary.aborted = true;
+        summary.abort_reason = "interrupted after " + std::to_string(b) + " of " + std::to_string(batches) + " batches";
+        break;
+      }
+      const uint64_t first = b * options.batch;
+      msg::TransitionBatch batch;
+      fill_batch(dataset, plan, first, static_cast<uint32_t>(std::min<uint64_t>(options.batch, total - first)), batch);
+      writer.publish(std::move(batch));
+      if (options.rate > 0)
+        std::this_thread::sleep_until(start + std::chrono::microseconds(int64_t((b + 1) * 1e6 / options.rate)));
+      if (std::chrono::steady_clock::now() > next_report) {
+        spdlog::info("stream '{}' {}: published {} of {} batches", options.stream, options.writer_name, b + 1, batches);
+        next_report += 2s;
+      }
+    }
+  } catch (const std::exception& e) {
+    // A stream cut off by an error says so in its end record.
+    writer.finish(msg::StreamStatus::Aborted, std::string("publishing failed: ") + e.what());
+    throw;
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (summary.aborted) writer.finish(msg::StreamStatus::Aborted, summary.abort_reason);
+  else writer.finish();
+  summary.batches = writer.batches_published();
+  summary.transitions = writer.transitions_published();
+  if (options.on_finished) options.on_finished(summary);
+  if (options.expect_readers && !summary.aborted) {
+    // Keep answering replay requests until the readers have everything (or a stop signal).
+    const auto deadline = std::chrono::steady_clock::now() + options.linger;
+    while (std::chrono::steady_clock::now() < deadline) {
+      summary.complete_readers = writer.wait_for_complete_readers(options.expect_readers, 200ms);
+      if (summary.complete_readers >= options.expect_readers) break;
+      if (options.stop && options.stop->load()) break;
+    }
+  }
+  summary.replay_requests = writer.replay_requests();
+  summary.batches_resent = writer.batches_resent();
+  return summary;
+}
+
+}  // namespace hipode::streaming

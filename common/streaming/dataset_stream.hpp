@@ -1,0 +1,105 @@
+// Datasets on the bus: D4RL rows <-> msg::TransitionBatch, the stream's
+// DatasetDescription from a Dataset, episode sharding, and one publishing loop
+// shared by hipode-produce and hipode-collect. Target hipode_dataset_stream
+// (hipode_bus + hipode::data); include as "streaming/dataset_stream.hpp".
+#pragma once
+
+#include <hipode/data/dataset.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bus/bus.hpp"
+#include "bus/messages.hpp"
+#include "bus/stream.hpp"
+
+namespace hipode::streaming {
+
+// The rows one shard publishes: episodes whose index (in file order) % shards == shard,
+// concatenated in file order. Position p of the shard's stream is dataset row rows[p].
+struct ShardPlan {
+  uint32_t shard = 0;
+  uint32_t shards = 1;
+  uint64_t episodes = 0;              // episodes of this shard
+  std::vector<uint64_t> rows;         // (transitions of the shard) dataset row
+  std::vector<int64_t> episode_ids;   // (same) episode index in the whole file
+  std::vector<int32_t> step_ids;      // (same) row - first row of its episode
+  uint64_t size() const { return rows.size(); }
+};
+
+// Throws std::invalid_argument if shard >= shards or shards == 0.
+ShardPlan plan_shard(const data::Dataset& dataset, uint32_t shard, uint32_t shards);
+
+// Fills batch's payload (count, dims, arrays) with shard positions first .. first+count-1.
+// Deterministic, so a batch made again has the published digest. Header fields are the writer's.
+void fill_batch(const data::Dataset& dataset, const ShardPlan& plan, uint64_t first, uint32_t count,
+                msg::TransitionBatch& batch);
+
+// Description of the WHOLE dataset: dims, transition and episode counts, obs mean/std and
+// reward mean/std (population std, computed in double). task/dataset/source are the caller's.
+msg::DatasetDescription describe_dataset(const data::Dataset& dataset, const std::string& stream,
+                                         uint32_t writer_count);
+
+// The task a file says it is about: metadata "task", "env_name", "env" or "environment"
+// (D4RL-style names such as "hopper-medium-v2" are reduced to the task, "hopper"); empty if none.
+std::string task_from_metadata(const data::Dataset& dataset);
+
+// Appends a batch's transitions as rows (shape: batch dims, no infos).
+void append_batch(const msg::TransitionBatch& batch, data::Dataset& out);
+
+// Per-row provenance the recorder stores beside the D4RL arrays, under infos/:
+//   infos/origin [N] int8 (0 real, 1 synthetic), infos/episode_id [N] int64,
+//   infos/step_id [N] int32, infos/writer [N] int32 (index i of metadata "writers/<i>/name").
+struct RowProvenance {
+  std::vector<int8_t> origin;
+  std::vector<int64_t> episode_id;
+  std::vector<int32_t> step_id;
+  std::vector<int32_t> writer;
+  size_t size() const { return origin.size(); }
+};
+// Adds the arrays to an existing, closed HDF5 file. Throws data::DatasetError.
+void write_row_provenance(const std::string& path, const RowProvenance& provenance);
+// Reads them back; throws data::DatasetError naming the missing key.
+RowProvenance read_row_provenance(const std::string& path);
+
+struct PublishSummary {
+  uint64_t batches = 0;
+  uint64_t transitions = 0;
+  double seconds = 0;                       // first to last publish
+  uint64_t replay_requests = 0;
+  uint64_t batches_resent = 0;
+  size_t complete_readers = 0;
+  bool aborted = false;
+  std::string abort_reason;
+};
+
+struct PublishOptions {
+  std::string stream = "real";
+  std::string writer_name = "produce/shard0";
+  uint32_t batch = 256;
+  double rate = 0;                          // batches per second, 0: as fast as the bus takes them
+  uint32_t wait_readers = 0;                // matched readers to wait for before publishing
+  std::chrono::milliseconds wait_readers_timeout{30000};
+  uint32_t expect_readers = 0;              // readers that must report the whole stream at the end
+  std::chrono::milliseconds linger{30000};  // how long to wait for them
+  // Batches kept in memory; older ones are made again from the dataset.
+  size_t replay_capacity = bus::StreamWriterOptions{}.replay_capacity;
+  const std::atomic<bool>* stop = nullptr;  // set (e.g. by a signal): end the stream as aborted
+  // Called before publishing (after the description and the wait), e.g. to print "publishing".
+  std::function<void(uint64_t transitions, uint64_t batches)> on_start;
+  // Called once the end record is out, before waiting for readers (e.g. to print "published").
+  std::function<void(const PublishSummary&)> on_finished;
+};
+
+// Description first, then the shard's batches, then EndOfStream (aborted with the reason
+// if stopped or if publishing throws; the exception is rethrown after the end record).
+// Then answers replay requests until expect_readers readers have everything or linger ends.
+PublishSummary publish_dataset(bus::Participant& participant, const data::Dataset& dataset, const ShardPlan& plan,
+                               const msg::DatasetDescription& description, const PublishOptions& options);
+
+}  // namespace hipode::streaming

@@ -1,0 +1,268 @@
+// hipode-record: subscribes to one or more transition streams and writes every accepted
+// transition to a D4RL-format HDF5 file, with the streams' descriptions as metadata and each
+// row's provenance (origin, episode, step, writer) under infos/. Rows are ordered by
+// (stream as given, writer name, seq), so the file does not depend on arrival order.
+// Exit code: 0 every stream complete with no rejected batch, 1 otherwise (the file then holds
+// what arrived and the report says what is missing), 2 error (e.g. the file cannot be written).
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+#include <map>
+#include <tuple>
+
+#include <nlohmann/json.hpp>
+
+#include <hipode/data/d4rl_hdf5.hpp>
+
+#include "bus/cli.hpp"
+#include "bus/stream.hpp"
+#include "runtime/process_setup.hpp"
+#include "streaming/dataset_stream.hpp"
+
+using namespace hipode;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::string join_floats(const std::vector<float>& values) {
+  std::string out;
+  for (size_t i = 0; i < values.size(); ++i) out += (i ? "," : "") + fmt::format("{:.9g}", values[i]);
+  return out;
+}
+
+// Accepted batches of one stream, ordered by (writer name, writer id, seq).
+using BatchKey = std::tuple<std::string, uint64_t, uint64_t>;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  runtime::prepare_process(argc, argv);
+  CLI::App app{
+      "Record transition streams to a D4RL-format HDF5 file and check their accounting.\n"
+      "Exits 0 only if every stream is complete with no rejected batch; otherwise writes what arrived, "
+      "prints the report and exits 1."};
+  bus::BusOptions bus_options;
+  bus_options.add_to(app);
+  std::vector<std::string> streams{"real"};
+  std::string out, name = "record";
+  uint32_t writers = 0, obs_dim = 0, action_dim = 0;
+  double timeout_s = 300, writer_timeout_s = 10;
+  bool json = false;
+  app.add_option("--stream", streams, "stream to record; repeat for several (--stream real --stream synthetic)")
+      ->capture_default_str();
+  app.add_option("--out,-o", out, "HDF5 file to write (overwritten)")->required();
+  app.add_option("--name", name, "this reader's name in writers' reports")->capture_default_str();
+  app.add_option("--writers", writers, "writers (shards) to expect per stream (0: from the stream's description)")
+      ->capture_default_str();
+  app.add_option("--obs-dim", obs_dim, "expected observation dimension (0: from the description)")->capture_default_str();
+  app.add_option("--action-dim", action_dim, "expected action dimension (0: from the description)")->capture_default_str();
+  app.add_option("--timeout", timeout_s, "give up after this many seconds and write what arrived")->capture_default_str();
+  app.add_option("--writer-timeout", writer_timeout_s, "seconds of silence after which a writer counts as lost")
+      ->capture_default_str();
+  app.add_flag("--json", json, "print the report as JSON on stdout");
+  CLI11_PARSE(app, argc, argv);
+  bus_options.apply_logging();
+  {
+    std::set<std::string> seen;
+    for (const auto& s : streams)
+      if (!seen.insert(s).second) {
+        spdlog::error("--stream '{}' given twice", s);
+        return 2;
+      }
+  }
+
+  try {
+    auto participant = bus::make_participant(bus_options.config(name));
+    std::vector<std::unique_ptr<bus::StreamReader>> readers;
+    for (const auto& s : streams) {
+      bus::StreamReaderOptions options;
+      options.stream = s;
+      options.reader_name = name;
+      options.obs_dim = obs_dim;
+      options.action_dim = action_dim;
+      options.expected_writers = writers;
+      options.writer_timeout = std::chrono::milliseconds(int64_t(writer_timeout_s * 1000));
+      readers.push_back(std::make_unique<bus::StreamReader>(*participant, options));
+    }
+    spdlog::info("recording stream(s) {} to {} ({})", fmt::join(streams, ", "), out, participant->config().describe());
+    std::cout << "ready" << std::endl;
+
+    std::vector<std::map<BatchKey, msg::TransitionBatch>> received(streams.size());
+    std::vector<msg::TransitionBatch> batches;
+    uint64_t transitions = 0, bytes = 0;
+    std::optional<std::chrono::steady_clock::time_point> first, last;
+    const auto start = std::chrono::steady_clock::now();
+    auto next_report = start + 2s;
+    bool timed_out = false;
+    auto all_done = [&] {
+      for (const auto& r : readers)
+        if (!r->done()) return false;
+      return true;
+    };
+    while (!all_done()) {
+      for (size_t s = 0; s < readers.size(); ++s) {
+        batches.clear();
+        readers[s]->poll(batches, std::chrono::milliseconds(readers.size() > 1 ? 10 : 50));
+        if (!batches.empty()) {
+          last = std::chrono::steady_clock::now();
+          if (!first) first = last;
+        }
+        for (auto& b : batches) {
+          transitions += b.count;
+          bytes += b.payload_bytes();
+          BatchKey key{b.writer_name, b.writer_id, b.seq};
+          received[s].emplace(std::move(key), std::move(b));
+        }
+      }
+      const auto now = std::chrono::steady_clock::now();
+      if (now > next_report) {
+        for (const auto& r : readers) spdlog::info("{}", r->report().summary());
+        next_report += 2s;
+      }
+      if (now - start > std::chrono::milliseconds(int64_t(timeout_s * 1000))) {
+        timed_out = true;
+        spdlog::error("gave up after {} s (--timeout); writing what arrived", timeout_s);
+        break;
+      }
+    }
+    if (!timed_out) {
+      // Tell every writer it may stop; bounded so a vanished writer cannot hold us.
+      const auto settle_deadline = std::chrono::steady_clock::now() + 5s;
+      std::vector<bool> settled(readers.size(), false);
+      while (std::chrono::steady_clock::now() < settle_deadline &&
+             std::find(settled.begin(), settled.end(), false) != settled.end())
+        for (size_t s = 0; s < readers.size(); ++s)
+          if (!settled[s]) settled[s] = readers[s]->settle(20ms);
+      if (std::find(settled.begin(), settled.end(), false) != settled.end())
+        spdlog::warn("not every writer acknowledged this reader's completion");
+    }
+    const double seconds = first ? std::chrono::duration<double>(*last - *first).count() : 0.0;
+
+    // Dimensions of the file: the first description, else the first batch.
+    std::optional<std::pair<uint32_t, uint32_t>> dims;
+    for (size_t s = 0; s < readers.size() && !dims; ++s)
+      if (auto d = readers[s]->description()) dims = {d->obs_dim, d->action_dim};
+    for (size_t s = 0; s < readers.size() && !dims; ++s)
+      if (!received[s].empty()) dims = {received[s].begin()->second.obs_dim, received[s].begin()->second.action_dim};
+
+    bool ok = !timed_out;
+    std::vector<bus::StreamReport> reports;
+    for (const auto& r : readers) {
+      reports.push_back(r->report());
+      spdlog::info("{}", reports.back().summary());
+      if (!reports.back().complete || reports.back().batches_rejected) ok = false;
+    }
+
+    uint64_t rows = 0, skipped = 0;
+    nlohmann::json stream_notes = nlohmann::json::array();
+    if (!dims) {
+      spdlog::error("nothing arrived on stream(s) {} and no description: {} not written", fmt::join(streams, ", "), out);
+      ok = false;
+    } else {
+      const data::DatasetShape shape{dims->first, dims->second, 0, 0};
+      data::D4rlWriter writer(out, shape);
+      streaming::RowProvenance provenance;
+      data::Dataset chunk(shape);
+      int32_t writer_index = -1;
+      for (size_t s = 0; s < streams.size(); ++s) {
+        const auto description = readers[s]->description();
+        const std::string prefix = "streams/" + streams[s] + "/";
+        uint64_t stream_rows = 0;
+        if (description) {
+          writer.set_metadata(prefix + "task", description->task);
+          writer.set_metadata(prefix + "dataset", description->dataset);
+          writer.set_metadata(prefix + "source", description->source);
+          writer.set_metadata(prefix + "transition_count", int64_t(description->transition_count));
+          writer.set_metadata(prefix + "episode_count", int64_t(description->episode_count));
+          writer.set_metadata(prefix + "writer_count", int64_t(description->writer_count));
+          writer.set_metadata(prefix + "obs_mean", join_floats(description->obs_mean));
+          writer.set_metadata(prefix + "obs_std", join_floats(description->obs_std));
+          writer.set_metadata(prefix + "reward_mean", double(description->reward_mean));
+          writer.set_metadata(prefix + "reward_std", double(description->reward_std));
+        }
+        writer.set_metadata(prefix + "complete", int64_t(reports[s].complete ? 1 : 0));
+        writer.set_metadata(prefix + "batches_rejected", int64_t(reports[s].batches_rejected));
+        std::pair<std::string, uint64_t> current_writer{"", 0};
+        for (const auto& [key, b] : received[s]) {
+          if (b.obs_dim != shape.observation_dim || b.action_dim != shape.action_dim) {
+            if (!skipped)
+              spdlog::error("stream '{}' writer '{}': batch dims {}/{} differ from the file's {}/{}; not recorded",
+                            streams[s], b.writer_name, b.obs_dim, b.action_dim, shape.observation_dim, shape.action_dim);
+            skipped += b.count;
+            continue;
+          }
+          if (std::pair{std::get<0>(key), std::get<1>(key)} != current_writer || writer_index < 0) {
+            current_writer = {std::get<0>(key), std::get<1>(key)};
+            ++writer_index;
+            const std::string w = "writers/" + std::to_string(writer_index) + "/";
+            writer.set_metadata(w + "name", b.writer_name);
+            writer.set_metadata(w + "stream", streams[s]);
+            writer.set_metadata(w + "origin", std::string(msg::to_string(b.origin)));
+            writer.set_metadata(w + "generator_id", b.generator_id);
+            for (const auto& wr : reports[s].writers)
+              if (wr.writer_id == b.writer_id) writer.set_metadata(w + "state", std::string(bus::to_string(wr.state)));
+          }
+          streaming::append_batch(b, chunk);
+          for (uint32_t i = 0; i < b.count; ++i) {
+            provenance.origin.push_back(static_cast<int8_t>(b.origin));
+            provenance.episode_id.push_back(b.episode_ids[i]);
+            provenance.step_id.push_back(b.step_ids[i]);
+            provenance.writer.push_back(writer_index);
+          }
+          stream_rows += b.count;
+          if (chunk.size() >= 65536) {
+            writer.append(chunk);
+            chunk = data::Dataset(shape);
+          }
+        }
+        if (description && reports[s].complete && stream_rows != description->transition_count) {
+          spdlog::warn("stream '{}': recorded {} transitions, its description says {} (writers: {})", streams[s],
+                       stream_rows, description->transition_count, description->writer_count);
+        }
+        stream_notes.push_back({{"stream", streams[s]}, {"rows", stream_rows},
+                                {"description_transitions", description ? int64_t(description->transition_count) : -1}});
+        rows += stream_rows;
+      }
+      if (chunk.size()) writer.append(chunk);
+      // Top level: what a producer re-publishing this file reads.
+      for (size_t s = 0; s < readers.size(); ++s)
+        if (auto d = readers[s]->description()) {
+          writer.set_metadata("task", d->task);
+          writer.set_metadata("dataset", d->dataset);
+          break;
+        }
+      writer.set_metadata("source", std::string("hipode-record"));
+      writer.set_metadata("record/streams", fmt::format("{}", fmt::join(streams, ",")));
+      writer.set_metadata("record/complete", int64_t(ok ? 1 : 0));
+      writer.close();
+      streaming::write_row_provenance(out, provenance);
+      if (skipped) ok = false;
+      spdlog::info("wrote {} rows to {}", rows, out);
+    }
+
+    if (!ok) {
+      for (const auto& r : reports)
+        if (!r.complete || r.batches_rejected) spdlog::error("stream '{}' not fully recorded: {}", r.stream, r.to_json().dump());
+    }
+    if (json) {
+      nlohmann::json j{{"out", out},
+                       {"rows", rows},
+                       {"rows_not_recorded", skipped},
+                       {"vendor", bus_options.vendor},
+                       {"timed_out", timed_out},
+                       {"ok", ok},
+                       {"seconds_first_to_last", seconds},
+                       {"transitions_received", transitions},
+                       {"transitions_per_s", seconds > 0 ? transitions / seconds : 0.0},
+                       {"megabytes_per_s", seconds > 0 ? bytes / seconds / 1e6 : 0.0},
+                       {"stream_rows", stream_notes}};
+      j["streams"] = nlohmann::json::array();
+      for (const auto& r : reports) j["streams"].push_back(r.to_json());
+      std::cout << j.dump() << std::endl;
+    }
+    return ok ? 0 : 1;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 2;
+  }
+}
