@@ -6,9 +6,11 @@
 //
 //   hipode-bench-train            # table
 //   hipode-bench-train --json     # one JSON object
-// Timings are the median of --repeats runs of --seconds each; other processes on the
-// cores lower them, so compare figures taken in the same run.
+// Timings are the median of --repeats runs of --seconds each, ours alternating with the
+// peer's; other processes on the cores lower both, so compare figures from one run.
 #include <immintrin.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -146,7 +148,6 @@ struct Options {
   std::string openblas = "/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0";
   std::string openblas_coretype = "SkylakeX";
   std::string torch_script = HIPODE_TORCH_PEER;
-  std::string torch_algos = "td3_bc,iql,cql,cvae";
 };
 
 json rate_json(const Rate& r, double flops_per_step, double peak_gflops) {
@@ -158,20 +159,138 @@ json rate_json(const Rate& r, double flops_per_step, double peak_gflops) {
           {"fraction_of_fma_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0}};
 }
 
-template <typename LearnerT>
-json bench_learner(LearnerT& learner, const TransitionDataset& data, const Options& o, double peak) {
-  Rng rng(1);
-  Batch batch;
-  Rate r = time_steps(
-      [&] {
-        sample_batch(data, learner.normalizer(), o.batch, rng, batch);
-        learner.train_step(batch);
-      },
-      20, o.seconds, o.repeats);
-  return rate_json(r, learner.flops_per_step(o.batch), peak);
+// The PyTorch peer as a child process answering "time <algo> <seconds>" on its stdin, so
+// our repeats and its repeats alternate: load from other processes hits both alike.
+class TorchPeer {
+ public:
+  explicit TorchPeer(const Options& o) {
+    int to_child[2], from_child[2];
+    if (pipe(to_child) != 0 || pipe(from_child) != 0) {
+      error_ = "pipe() failed";
+      return;
+    }
+    std::vector<std::string> args = {o.python, o.torch_script, "--serve", "--threads", "1",
+                                      "--obs", std::to_string(o.obs), "--act", std::to_string(o.act),
+                                      "--batch", std::to_string(o.batch), "--hidden", std::to_string(o.hidden)};
+    command_ = "LD_PRELOAD=" + o.openblas + " OPENBLAS_CORETYPE=" + o.openblas_coretype +
+               " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1";
+    for (const auto& a : args) command_ += " " + a;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(to_child[0], STDIN_FILENO);
+      dup2(from_child[1], STDOUT_FILENO);
+      close(to_child[1]);
+      close(from_child[0]);
+      setenv("LD_PRELOAD", o.openblas.c_str(), 1);
+      setenv("OPENBLAS_CORETYPE", o.openblas_coretype.c_str(), 1);
+      setenv("OMP_NUM_THREADS", "1", 1);
+      setenv("OPENBLAS_NUM_THREADS", "1", 1);
+      setenv("MKL_NUM_THREADS", "1", 1);
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(o.python.c_str(), argv.data());
+      std::perror("execv");
+      _exit(127);
+    }
+    close(to_child[0]);
+    close(from_child[1]);
+    to_ = fdopen(to_child[1], "w");
+    from_ = fdopen(from_child[0], "r");
+    if (pid_ < 0 || !to_ || !from_) {
+      error_ = "cannot start the peer";
+      return;
+    }
+    info_ = read_json();
+    if (!info_.contains("torch_version")) error_ = "peer did not start: " + info_.dump();
+  }
+  ~TorchPeer() {
+    if (to_) {
+      std::fputs("quit\n", to_);
+      std::fclose(to_);
+    }
+    if (from_) std::fclose(from_);
+    if (pid_ > 0) waitpid(pid_, nullptr, 0);
+  }
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+  const std::string& command() const { return command_; }
+  const json& info() const { return info_; }
+
+  // One timed repeat of `algo` in the peer; 0 if it failed.
+  double time(const std::string& algo, double seconds) {
+    if (!ok()) return 0.0;
+    std::fprintf(to_, "time %s %.3f\n", algo.c_str(), seconds);
+    std::fflush(to_);
+    json j = read_json();
+    if (!j.contains("steps_per_s")) {
+      error_ = "peer failed on " + algo + ": " + j.dump();
+      return 0.0;
+    }
+    return j["steps_per_s"].get<double>();
+  }
+
+ private:
+  json read_json() {
+    std::string line;
+    std::array<char, 4096> buffer;
+    while (std::fgets(buffer.data(), buffer.size(), from_)) {
+      line += buffer.data();
+      if (!line.empty() && line.back() == '\n') break;
+    }
+    try {
+      return json::parse(line);
+    } catch (const std::exception&) {
+      return {{"output", line}};
+    }
+  }
+
+  pid_t pid_ = -1;
+  FILE* to_ = nullptr;
+  FILE* from_ = nullptr;
+  std::string error_, command_;
+  json info_;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
-json bench_cvae(const Options& o, double peak) {
+// Our repeats alternate with the peer's (when there is one).
+json bench_alternating(const std::string& algo, const std::function<void()>& step, int warmup, double flops,
+                       const Options& o, double peak, TorchPeer* peer) {
+  for (int i = 0; i < warmup; ++i) step();
+  std::vector<double> ours, theirs;
+  for (int r = 0; r < o.repeats; ++r) {
+    ours.push_back(time_steps(step, 0, o.seconds, 1).steps_per_s);
+    if (peer && peer->ok()) theirs.push_back(peer->time(algo, o.seconds));
+  }
+  Rate rate{median(ours), ours};
+  json j = rate_json(rate, flops, peak);
+  if (peer && peer->ok() && theirs.size() == ours.size()) {
+    const double t = median(theirs);
+    j["torch_steps_per_s"] = t;
+    j["torch_steps_per_s_all"] = theirs;
+    j["torch_gflops"] = t * flops / 1e9;
+    j["speedup_vs_torch"] = rate.steps_per_s / t;
+  }
+  return j;
+}
+
+template <typename LearnerT>
+json bench_learner(const std::string& algo, LearnerT& learner, const TransitionDataset& data, const Options& o,
+                   double peak, TorchPeer* peer) {
+  Rng rng(1);
+  Batch batch;
+  auto step = [&] {
+    sample_batch(data, learner.normalizer(), o.batch, rng, batch);
+    learner.train_step(batch);
+  };
+  return bench_alternating(algo, step, algo == "cql" ? 3 : 20, learner.flops_per_step(o.batch), o, peak, peer);
+}
+
+json bench_cvae(const Options& o, double peak, TorchPeer* peer) {
   ParamLayout layout;
   CvaeSpec spec;
   spec.obs_dim = o.obs;
@@ -187,46 +306,18 @@ json bench_cvae(const Options& o, double peak) {
   const StateNormalizer norm = StateNormalizer::identity(o.obs);
   Batch batch;
   Matrix noise(spec.latent_dim, o.batch);
-  Rate r = time_steps(
-      [&] {
-        sample_batch(data, norm, o.batch, rng, batch);
-        rng.fill_normal(noise);
-        params.zero_grad();
-        vae.loss(params, ws, batch.obs, batch.actions, noise, true);
-        adam.step(params);
-      },
-      10, o.seconds, o.repeats);
+  auto step = [&] {
+    sample_batch(data, norm, o.batch, rng, batch);
+    rng.fill_normal(noise);
+    params.zero_grad();
+    vae.loss(params, ws, batch.obs, batch.actions, noise, true);
+    adam.step(params);
+  };
   // forward + backward (dW and dX): three products per layer
   const double flops = 3.0 * 2.0 * vae.forward_macs_per_sample() * o.batch;
-  json j = rate_json(r, flops, peak);
+  json j = bench_alternating("cvae", step, 10, flops, o, peak, peer);
   j["config"] = {{"hidden", spec.hidden}, {"latent", spec.latent_dim}, {"batch", o.batch}};
   return j;
-}
-
-json run_torch_peer(const Options& o) {
-  const std::string command = "LD_PRELOAD=" + o.openblas + " OPENBLAS_CORETYPE=" + o.openblas_coretype +
-                              " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 " + o.python + " " +
-                              o.torch_script + " --threads 1 --algo " + o.torch_algos + " --obs " +
-                              std::to_string(o.obs) + " --act " + std::to_string(o.act) + " --batch " +
-                              std::to_string(o.batch) + " --hidden " + std::to_string(o.hidden) + " --repeats " +
-                              std::to_string(o.repeats) + " --seconds " + std::to_string(o.seconds) + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(command.c_str(), "r"), pclose);
-  if (!pipe) return {{"error", "cannot start: " + command}};
-  std::string output, line;
-  std::array<char, 4096> buffer;
-  while (fgets(buffer.data(), buffer.size(), pipe.get())) output += buffer.data();
-  const int status = pclose(pipe.release());
-  // The peer prints one JSON object on its last line; anything else is an error report.
-  const auto pos = output.rfind("\n{");
-  const std::string last = output.rfind('{', 0) == 0 && pos == std::string::npos ? output : output.substr(pos + 1);
-  try {
-    json j = json::parse(last);
-    j["command"] = command;
-    return j;
-  } catch (const std::exception&) {
-    return {{"error", "peer failed (status " + std::to_string(status) + "): " + output.substr(0, 2000)},
-            {"command", command}};
-  }
 }
 
 void print_table(const json& r) {
@@ -274,7 +365,6 @@ int main(int argc, char** argv) {
   app.add_option("--openblas", o.openblas, "OpenBLAS library preloaded into the peer")->capture_default_str();
   app.add_option("--openblas-coretype", o.openblas_coretype, "OPENBLAS_CORETYPE for the peer")->capture_default_str();
   app.add_option("--torch-script", o.torch_script, "the PyTorch peer script")->capture_default_str();
-  app.add_option("--torch-algos", o.torch_algos, "steps the PyTorch peer times")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   json r;
@@ -288,50 +378,42 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 5; ++i) peak = std::max(peak, measure_fma_peak_gflops(0.2));
   r["fma_peak_gflops"] = peak;
 
+  std::unique_ptr<TorchPeer> peer;
+  if (o.torch) peer = std::make_unique<TorchPeer>(o);
+  TorchPeer* p = peer && peer->ok() ? peer.get() : nullptr;
+
   const TransitionDataset data = random_dataset(o.obs, o.act, 100000, 3);
   const StateNormalizer norm = StateNormalizer::fit(data);
   {
     Td3BcConfig config;
     config.actor_hidden = config.critic_hidden = {o.hidden, o.hidden};
     Td3Bc learner(config, o.obs, o.act, norm);
-    r["td3_bc"] = bench_learner(learner, data, o, peak);
+    r["td3_bc"] = bench_learner("td3_bc", learner, data, o, peak, p);
     r["td3_bc"]["label"] = "td3_bc 256x256";
   }
   {
     IqlConfig config;
     Iql learner(config, o.obs, o.act, norm);
-    r["iql"] = bench_learner(learner, data, o, peak);
+    r["iql"] = bench_learner("iql", learner, data, o, peak, p);
     r["iql"]["label"] = "iql 256x256";
   }
   {
     CqlConfig config;
     Cql learner(config, o.obs, o.act, norm);
-    r["cql"] = bench_learner(learner, data, o, peak);
+    r["cql"] = bench_learner("cql", learner, data, o, peak, p);
     r["cql"]["label"] = "cql 3x256, 10 actions";
   }
-  r["cvae"] = bench_cvae(o, peak);
+  r["cvae"] = bench_cvae(o, peak, p);
   r["cvae"]["label"] = "cvae 750x750 (BCQ)";
 
-  if (o.torch) {
-    json t = run_torch_peer(o);
-    if (t.contains("results")) {
-      for (auto& [algo, result] : t["results"].items()) {
-        if (!r.contains(algo)) continue;
-        json& x = r[algo];
-        const double rate = result["steps_per_s"].get<double>();
-        x["torch_steps_per_s"] = rate;
-        x["torch_steps_per_s_all"] = result["steps_per_s_all"];
-        x["torch_gflops"] = rate * x["mflop_per_step"].get<double>() / 1e3;
-        x["speedup_vs_torch"] = x["steps_per_s"].get<double>() / rate;
-      }
-      t.erase("results");
-      if (r["td3_bc"].contains("speedup_vs_torch")) r["td3_bc_speedup_vs_torch"] = r["td3_bc"]["speedup_vs_torch"];
-    } else if (!t.contains("error")) {
-      t = {{"error", "peer printed no results: " + t.dump()}};
-    }
-    r["torch"] = t;
-  } else {
+  if (!o.torch) {
     r["torch"] = {{"error", "skipped (--no-torch)"}};
+  } else if (!peer->ok()) {
+    r["torch"] = {{"error", peer->error()}, {"command", peer->command()}};
+  } else {
+    r["torch"] = peer->info();
+    r["torch"]["command"] = peer->command();
+    if (r["td3_bc"].contains("speedup_vs_torch")) r["td3_bc_speedup_vs_torch"] = r["td3_bc"]["speedup_vs_torch"];
   }
 
   if (o.json) std::cout << r.dump() << std::endl;

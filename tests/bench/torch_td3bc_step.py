@@ -4,6 +4,11 @@ TD3+BC, IQL and CQL, BCQ's VAE) on batches of random transitions already on the 
 timed as the C++ side times its own: warm-up, then the median of several timed repeats,
 batch sampling included. Prints one JSON object.
 
+With --serve it instead reads commands from stdin, one per line, so hipode-bench-train can
+alternate its own repeats with the peer's (fair when other processes load the cores):
+  time <algo> <seconds>   -> {"algo": ..., "steps_per_s": ...}   (warm-up on first use)
+  quit
+
 Run with one thread and OpenBLAS (Debian torch links libblas.so.3; with the reference BLAS
 it is ~20x slower), e.g.
   LD_PRELOAD=/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0 \\
@@ -68,6 +73,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--dataset", type=int, default=100000, help="random transitions to sample from")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--serve", action="store_true", help="answer 'time <algo> <seconds>' lines on stdin")
     args = parser.parse_args()
 
     torch.set_num_threads(args.threads)
@@ -80,20 +86,36 @@ def main():
         idx = torch.randint(0, n, (args.batch,))
         return [t[idx] for t in data]
 
+    info = {
+        "implementation": "pytorch",
+        "torch_version": torch.__version__,
+        "threads": torch.get_num_threads(),
+        "preloaded": os.environ.get("LD_PRELOAD", ""),
+        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE", ""),
+    }
+    if args.serve:
+        print(json.dumps(info), flush=True)
+        steps = {}
+        for line in sys.stdin:
+            words = line.split()
+            if not words or words[0] == "quit":
+                break
+            algo, seconds = words[1], float(words[2])
+            if algo not in steps:
+                steps[algo] = make_step(algo, args)
+                time_steps(steps[algo], sample, args.warmup if algo != "cql" else 2, 0.0, 1)
+            rate, _ = time_steps(steps[algo], sample, 0, seconds, 1)
+            print(json.dumps({"algo": algo, "steps_per_s": rate}), flush=True)
+        return
+
     results = {}
     for algo in args.algo.split(","):
         step = make_step(algo, args)
         warmup = args.warmup if algo != "cql" else 2
         rate, rates = time_steps(step, sample, warmup, args.seconds, args.repeats)
         results[algo] = {"steps_per_s": rate, "steps_per_s_all": rates}
-    print(json.dumps({
-        "implementation": "pytorch",
-        "torch_version": torch.__version__,
-        "threads": torch.get_num_threads(),
-        "preloaded": os.environ.get("LD_PRELOAD", ""),
-        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE", ""),
-        "results": results,
-    }))
+    info["results"] = results
+    print(json.dumps(info))
 
 
 if __name__ == "__main__":
