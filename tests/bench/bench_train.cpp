@@ -9,6 +9,7 @@
 // Timings are the median of --repeats runs of --seconds each, ours alternating with the
 // peer's; other processes on the cores lower both, so compare figures from one run.
 #include <immintrin.h>
+#include <csignal>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -202,11 +203,12 @@ class TorchPeer {
       return;
     }
     info_ = read_json();
-    if (!info_.contains("torch_version")) error_ = "peer did not start: " + info_.dump();
+    if (!info_.contains("torch_version"))
+      error_ = "peer did not start (its stderr is above; is python3-torch installed?): " + command_;
   }
   ~TorchPeer() {
     if (to_) {
-      std::fputs("quit\n", to_);
+      if (ok()) std::fputs("quit\n", to_);
       std::fclose(to_);
     }
     if (from_) std::fclose(from_);
@@ -352,6 +354,7 @@ void print_table(const json& r) {
 int main(int argc, char** argv) {
   tune_malloc_for_training();
   Eigen::setNbThreads(1);
+  std::signal(SIGPIPE, SIG_IGN);  // a dead peer must turn into an error message, not kill us
   Options o;
   CLI::App app{"Training-step throughput of hipode's learners beside a PyTorch TD3+BC step"};
   app.add_flag("--json", o.json, "print one JSON object instead of a table");
