@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
       "Shard k of N publishes the episodes whose index % N == k; run N of them (any mix of DDS vendors)."};
   bus::BusOptions bus_options;
   bus_options.add_to(app);
-  std::string file, stream = "real", task, dataset_name, name;
+  std::string file, stream = "real", task, dataset_name, name, origin = "real", generator_id;
   uint32_t shard = 0, shards = 1, batch = 256, wait_readers = 0, expect_readers = 0;
   double rate = 0, linger_s = 30, wait_readers_s = 30;
   size_t replay_capacity = streaming::PublishOptions{}.replay_capacity;
@@ -53,6 +53,10 @@ int main(int argc, char** argv) {
   app.add_option("--task", task, "task name for the description (default: the file's metadata task/env_name)");
   app.add_option("--dataset-name", dataset_name, "dataset name for the description (default: the file's stem)");
   app.add_option("--name", name, "this writer's name in reports (default: produce/shard<k>)");
+  app.add_option("--origin", origin, "what the rows are: real, or synthetic (e.g. a recorded augmenter stream)")
+      ->check(CLI::IsMember({"real", "synthetic"}))
+      ->capture_default_str();
+  app.add_option("--generator-id", generator_id, "for synthetic rows: who made them (carried in every batch)");
   app.add_option("--wait-readers", wait_readers, "wait for this many matched readers before publishing")
       ->capture_default_str();
   app.add_option("--wait-readers-timeout", wait_readers_s, "seconds to wait for them")->capture_default_str();
@@ -111,6 +115,8 @@ int main(int argc, char** argv) {
     streaming::PublishOptions options;
     options.stream = stream;
     options.writer_name = name;
+    options.origin = origin == "synthetic" ? msg::Origin::Synthetic : msg::Origin::Real;
+    options.generator_id = generator_id;
     options.batch = batch;
     options.rate = rate;
     options.wait_readers = wait_readers;

@@ -208,7 +208,8 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
   bus::StreamWriterOptions writer_options;
   writer_options.stream = options.stream;
   writer_options.writer_name = options.writer_name;
-  writer_options.origin = msg::Origin::Real;
+  writer_options.origin = options.origin;
+  writer_options.generator_id = options.generator_id;
   writer_options.obs_dim = static_cast<uint32_t>(dataset.shape.observation_dim);
   writer_options.action_dim = static_cast<uint32_t>(dataset.shape.action_dim);
   writer_options.replay_capacity = options.replay_capacity;

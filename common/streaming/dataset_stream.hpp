@@ -81,6 +81,8 @@ struct PublishSummary {
 struct PublishOptions {
   std::string stream = "real";
   std::string writer_name = "produce/shard0";
+  msg::Origin origin = msg::Origin::Real;   // synthetic: e.g. re-publishing a recorded augmenter stream
+  std::string generator_id;                 // for synthetic data: who made it
   uint32_t batch = 256;
   double rate = 0;                          // batches per second, 0: as fast as the bus takes them
   uint32_t wait_readers = 0;                // matched readers to wait for before publishing

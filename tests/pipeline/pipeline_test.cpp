@@ -272,6 +272,44 @@ INSTANTIATE_TEST_SUITE_P(Vendors, RoundTrip,
                                            RoundTripCase{{"fastdds", "cyclone"}, "cyclone", 104}),
                          round_trip_name);
 
+// Two streams into one file: rows of the streams in the order given, origin and generator kept.
+TEST(RecordStreams, RealAndSyntheticStreamsGoToOneFileWithTheirOrigin) {
+  const Sources& src = sources();
+  const std::string logs = make_log_dir(test_name());
+  const std::string out = logs + "/mixed.hdf5";
+  Process recorder(kRecord,
+                   bus_args("cyclone", 110) + std::vector<std::string>{"--stream", "synthetic", "--stream", "real", "--out",
+                                                                       out, "--timeout", "60", "--json"},
+                   logs, "record");
+  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  Process real(kProduce,
+               bus_args("fastdds", 110) + std::vector<std::string>{src.hopper, "--wait-readers", "1", "--expect-readers",
+                                                                   "1"},
+               logs, "produce-real");
+  Process synthetic(kProduce,
+                    bus_args("cyclone", 110) + std::vector<std::string>{src.hopper, "--stream", "synthetic", "--origin",
+                                                                        "synthetic", "--generator-id", "hipode/test-gen",
+                                                                        "--name", "augment/0", "--wait-readers", "1",
+                                                                        "--expect-readers", "1"},
+                    logs, "produce-synthetic");
+  EXPECT_EQ(recorder.wait(60s).value_or(-1), 0) << recorder.stderr_text();
+  EXPECT_EQ(real.wait(30s).value_or(-1), 0) << real.stderr_text();
+  EXPECT_EQ(synthetic.wait(30s).value_or(-1), 0) << synthetic.stderr_text();
+  const data::Dataset got = data::read_d4rl(out);
+  const streaming::RowProvenance p = streaming::read_row_provenance(out);
+  ASSERT_EQ(got.size(), 6000u);
+  for (size_t i = 0; i < 6000; ++i) {
+    ASSERT_EQ(p.origin[i], i < 3000 ? 1 : 0) << i;  // --stream synthetic was given first
+    ASSERT_EQ(p.writer[i], i < 3000 ? 0 : 1) << i;
+    ASSERT_TRUE(same_row(got, i, src.hopper_rows, i % 3000)) << i;
+  }
+  EXPECT_EQ(data::to_string(got.metadata.at("writers/0/origin")), "synthetic");
+  EXPECT_EQ(data::to_string(got.metadata.at("writers/0/generator_id")), "hipode/test-gen");
+  EXPECT_EQ(data::to_string(got.metadata.at("writers/0/name")), "augment/0");
+  EXPECT_EQ(data::to_string(got.metadata.at("writers/1/origin")), "real");
+  EXPECT_EQ(data::to_string(got.metadata.at("record/streams")), "synthetic,real");
+}
+
 // A recorder that starts after the producer finished gets the head of the stream by replay;
 // with 2 batches kept in memory, those batches are made again from the dataset, bit-exact.
 TEST(LateRecorder, GetsOldBatchesMadeAgainFromTheFile) {
