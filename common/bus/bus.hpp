@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "bus/message_fields.hpp"
@@ -64,6 +65,20 @@ template <class T> struct MessageTypeOf;
   template <> struct MessageTypeOf<msg::Name> { static constexpr MessageType value = MessageType::Name; };
 HIPODE_MESSAGE_TYPES(HIPODE_TYPE_ENTRY)
 #undef HIPODE_TYPE_ENTRY
+
+// Calls f(std::type_identity<msg::Name>{}) for the message type named by
+// `type`: how a backend turns a MessageType back into a C++ type.
+template <class F>
+decltype(auto) visit_message_type(MessageType type, F&& f) {
+  switch (type) {
+#define HIPODE_VISIT_CASE(Name) \
+  case MessageType::Name:       \
+    return f(std::type_identity<msg::Name>{});
+    HIPODE_MESSAGE_TYPES(HIPODE_VISIT_CASE)
+#undef HIPODE_VISIT_CASE
+  }
+  throw std::logic_error("unknown MessageType");
+}
 
 // Type-erased endpoints; the typed Writer<T>/Reader<T> below are what stages use.
 class RawWriter {

@@ -273,25 +273,15 @@ class CycloneParticipant final : public Participant {
  protected:
   std::unique_ptr<RawWriter> make_writer(MessageType type, const std::string& topic_name,
                                          const std::string& profile) override {
-    switch (type) {
-#define HIPODE_WRITER_CASE(Name) \
-  case MessageType::Name:        \
-    return make_typed_writer<msg::Name>(topic_name, profile);
-      HIPODE_MESSAGE_TYPES(HIPODE_WRITER_CASE)
-#undef HIPODE_WRITER_CASE
-    }
-    throw BusError("unknown message type");
+    return visit_message_type(type, [&]<class Msg>(std::type_identity<Msg>) -> std::unique_ptr<RawWriter> {
+      return make_typed_writer<Msg>(topic_name, profile);
+    });
   }
   std::unique_ptr<RawReader> make_reader(MessageType type, const std::string& topic_name,
                                          const std::string& profile) override {
-    switch (type) {
-#define HIPODE_READER_CASE(Name) \
-  case MessageType::Name:        \
-    return make_typed_reader<msg::Name>(topic_name, profile);
-      HIPODE_MESSAGE_TYPES(HIPODE_READER_CASE)
-#undef HIPODE_READER_CASE
-    }
-    throw BusError("unknown message type");
+    return visit_message_type(type, [&]<class Msg>(std::type_identity<Msg>) -> std::unique_ptr<RawReader> {
+      return make_typed_reader<Msg>(topic_name, profile);
+    });
   }
 
  private:

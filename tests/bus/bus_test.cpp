@@ -241,79 +241,81 @@ INSTANTIATE_TEST_SUITE_P(Pairs, CrossVendor,
 
 // ---- stream accounting in one process ----------------------------------------------
 
-TEST(StreamInProcess, LostBatchesAreFoundAndRepairedBeforeTheConsumerSeesTheEnd) {
-  auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, 95));
-  auto cyclone = bus::make_participant(config_for(bus::Vendor::Cyclone, 95));
+struct StreamRun {
+  bus::StreamReport report;
+  std::vector<msg::TransitionBatch> received;
+  uint64_t resent = 0;
+  size_t complete_readers = 0;
+};
+
+// Publishes `batches` pattern batches of `size` (seed 3) with `wo` from
+// `writer_side`, receives them on `reader_side`, and returns what the reader
+// saw once it is done (or after 30 s).
+StreamRun run_stream(bus::Participant& writer_side, bus::Participant& reader_side, bus::StreamWriterOptions wo,
+                     uint64_t batches, uint32_t size) {
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
   bus::StreamReaderOptions ro;
   ro.obs_dim = 11;
   ro.action_dim = 3;
-  bus::StreamReader reader(*cyclone, ro);
-  bus::StreamWriterOptions wo;
-  wo.obs_dim = 11;
-  wo.action_dim = 3;
-  wo.drop_first_send = {0, 5, 6, 7, 49};  // a head, a middle block and the tail
-  bus::StreamWriter writer(*fast, wo);
-  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
-  for (uint64_t i = 0; i < 50; ++i) {
-    msg::TransitionBatch b;
-    bus::fill_pattern(b, 3, i * 16, 16, 11, 3);
+  bus::StreamReader reader(reader_side, ro);
+  bus::StreamWriter writer(writer_side, wo);
+  StreamRun run;
+  if (!writer.wait_for_matched_readers(1, 20s)) {
+    ADD_FAILURE() << "reader never matched";
+    return run;
+  }
+  for (uint64_t i = 0; i < batches; ++i) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, 3, i * size, size, 11, 3);
     writer.publish(std::move(b));
   }
   writer.finish();
-  std::vector<msg::TransitionBatch> got;
   const auto deadline = std::chrono::steady_clock::now() + 30s;
-  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
-  const bus::StreamReport report = reader.report();
-  ASSERT_TRUE(report.complete) << report.to_json().dump(2);
-  EXPECT_EQ(report.transitions_accepted, 800u);
-  EXPECT_GE(report.writers.at(0).retransmissions, 5u);
-  EXPECT_GE(writer.batches_resent(), 5u);
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(run.received, 20ms);
+  run.report = reader.report();
+  run.resent = writer.batches_resent();
+  run.complete_readers = writer.wait_for_complete_readers(1, run.report.complete ? 10s : 0s);
+  return run;
+}
+
+TEST(StreamInProcess, LostBatchesAreFoundAndRepairedBeforeTheConsumerSeesTheEnd) {
+  auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, 95));
+  auto cyclone = bus::make_participant(config_for(bus::Vendor::Cyclone, 95));
+  bus::StreamWriterOptions wo;
+  wo.drop_first_send = {0, 5, 6, 7, 49};  // a head, a middle block and the tail
+  const StreamRun run = run_stream(*fast, *cyclone, wo, 50, 16);
+  ASSERT_TRUE(run.report.complete) << run.report.to_json().dump(2);
+  EXPECT_EQ(run.report.transitions_accepted, 800u);
+  EXPECT_GE(run.report.writers.at(0).retransmissions, 5u);
+  EXPECT_GE(run.resent, 5u);
   std::set<uint64_t> seqs;
-  for (const auto& b : got) {
+  for (const auto& b : run.received) {
     seqs.insert(b.seq);
     EXPECT_EQ(bus::check_pattern(b, 3), "");
   }
   EXPECT_EQ(seqs.size(), 50u);
-  EXPECT_EQ(writer.wait_for_complete_readers(1, 10s), 1u);
+  EXPECT_EQ(run.complete_readers, 1u);
 }
 
 TEST(StreamInProcess, ReplayCapacityLimitsRecoveryAndSaysSo) {
   auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 96));
   bus::StreamWriterOptions wo;
-  wo.obs_dim = 11;
-  wo.action_dim = 3;
-  wo.replay_capacity = 4;         // keeps only the last four batches
-  wo.drop_first_send = {1};       // lost, and gone from the writer by the time it is asked for
-  bus::StreamReaderOptions ro;
-  ro.obs_dim = 11;
-  ro.action_dim = 3;
-  bus::StreamReader reader(*participant, ro);
-  bus::StreamWriter writer(*participant, wo);
-  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
-  for (uint64_t i = 0; i < 20; ++i) {
-    msg::TransitionBatch b;
-    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
-    writer.publish(std::move(b));
-  }
-  writer.finish();
-  std::vector<msg::TransitionBatch> got;
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
-  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
-  const bus::StreamReport report = reader.report();
-  EXPECT_TRUE(report.done);
-  EXPECT_FALSE(report.complete);
-  ASSERT_EQ(report.writers.size(), 1u);
-  EXPECT_EQ(report.writers[0].state, bus::WriterState::Aborted);
-  ASSERT_EQ(report.writers[0].unrecoverable.size(), 1u);
-  EXPECT_EQ(report.writers[0].unrecoverable[0], (msg::SeqRange{1, 1}));
-  EXPECT_EQ(report.transitions_accepted, 19u * 4u);
+  wo.replay_capacity = 4;    // keeps only the last four batches, and cannot make old ones again
+  wo.drop_first_send = {1};  // lost, and gone from the writer by the time it is asked for
+  const StreamRun run = run_stream(*participant, *participant, wo, 20, 4);
+  EXPECT_TRUE(run.report.done);
+  EXPECT_FALSE(run.report.complete);
+  ASSERT_EQ(run.report.writers.size(), 1u);
+  EXPECT_EQ(run.report.writers[0].state, bus::WriterState::Aborted);
+  ASSERT_EQ(run.report.writers[0].unrecoverable.size(), 1u);
+  EXPECT_EQ(run.report.writers[0].unrecoverable[0], (msg::SeqRange{1, 1}));
+  EXPECT_EQ(run.report.transitions_accepted, 19u * 4u);
 }
 
 TEST(StreamInProcess, BatchesNoLongerKeptAreMadeAgainFromTheSource) {
   auto participant = bus::make_participant(config_for(bus::Vendor::FastDDS, 97));
   bus::StreamWriterOptions wo;
-  wo.obs_dim = 11;
-  wo.action_dim = 3;
   wo.replay_capacity = 4;
   wo.drop_first_send = {1, 2};
   int regenerated = 0;
@@ -322,26 +324,11 @@ TEST(StreamInProcess, BatchesNoLongerKeptAreMadeAgainFromTheSource) {
     ++regenerated;
     return true;
   };
-  bus::StreamReaderOptions ro;
-  ro.obs_dim = 11;
-  ro.action_dim = 3;
-  bus::StreamReader reader(*participant, ro);
-  bus::StreamWriter writer(*participant, wo);
-  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
-  for (uint64_t i = 0; i < 20; ++i) {
-    msg::TransitionBatch b;
-    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
-    writer.publish(std::move(b));
-  }
-  writer.finish();
-  std::vector<msg::TransitionBatch> got;
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
-  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
-  const bus::StreamReport report = reader.report();
-  ASSERT_TRUE(report.complete) << report.to_json().dump(2);
-  EXPECT_EQ(report.transitions_accepted, 80u);
+  const StreamRun run = run_stream(*participant, *participant, wo, 20, 4);
+  ASSERT_TRUE(run.report.complete) << run.report.to_json().dump(2);
+  EXPECT_EQ(run.report.transitions_accepted, 80u);
   EXPECT_EQ(regenerated, 2);
-  for (const auto& b : got) EXPECT_EQ(bus::check_pattern(b, 3), "");
+  for (const auto& b : run.received) EXPECT_EQ(bus::check_pattern(b, 3), "");
 }
 
 TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
