@@ -154,6 +154,7 @@ int main(int argc, char** argv) {
     }
 
     uint64_t rows = 0, skipped = 0;
+    const auto write_start = std::chrono::steady_clock::now();
     nlohmann::json stream_notes = nlohmann::json::array();
     if (!dims) {
       spdlog::error("nothing arrived on stream(s) {} and no description: {} not written", fmt::join(streams, ", "), out);
@@ -237,7 +238,8 @@ int main(int argc, char** argv) {
       writer.close();
       streaming::write_row_provenance(out, provenance);
       if (skipped) ok = false;
-      spdlog::info("wrote {} rows to {}", rows, out);
+      spdlog::info("wrote {} rows to {} in {:.2f} s", rows, out,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count());
     }
 
     if (!ok) {
@@ -252,6 +254,7 @@ int main(int argc, char** argv) {
                        {"timed_out", timed_out},
                        {"ok", ok},
                        {"seconds_first_to_last", seconds},
+                       {"write_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count()},
                        {"transitions_received", transitions},
                        {"transitions_per_s", seconds > 0 ? transitions / seconds : 0.0},
                        {"megabytes_per_s", seconds > 0 ? bytes / seconds / 1e6 : 0.0},

@@ -37,6 +37,7 @@ namespace {
 const std::string kProduce = std::string(HIPODE_BIN_DIR) + "/hipode-produce";
 const std::string kRecord = std::string(HIPODE_BIN_DIR) + "/hipode-record";
 const std::string kCollect = std::string(HIPODE_BIN_DIR) + "/hipode-collect";
+const std::string kSendPattern = std::string(HIPODE_BIN_DIR) + "/hipode-send-pattern";
 
 std::vector<std::string> bus_args(const std::string& vendor, int domain) {
   return {"--dds", vendor, "--domain", std::to_string(domain), "--network", "loopback"};
@@ -308,6 +309,31 @@ TEST(RecordStreams, RealAndSyntheticStreamsGoToOneFileWithTheirOrigin) {
   EXPECT_EQ(data::to_string(got.metadata.at("writers/0/name")), "augment/0");
   EXPECT_EQ(data::to_string(got.metadata.at("writers/1/origin")), "real");
   EXPECT_EQ(data::to_string(got.metadata.at("record/streams")), "synthetic,real");
+}
+
+// A stream with a rejected batch (NaN) is complete in count but not clean: exit 1, the file
+// holds the accepted rows and the report names the batch.
+TEST(RecordStreams, RejectedBatchMakesTheRecordFail) {
+  const std::string logs = make_log_dir(test_name());
+  const std::string out = logs + "/rejected.hdf5";
+  Process recorder(kRecord, bus_args("fastdds", 111) + std::vector<std::string>{"--out", out, "--timeout", "60", "--json"},
+                   logs, "record");
+  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  Process sender(kSendPattern,
+                 bus_args("cyclone", 111) + std::vector<std::string>{"--transitions", "2560", "--batch", "256",
+                                                                     "--nan-in-batch", "3", "--wait-readers", "1",
+                                                                     "--expect-readers", "1", "--linger", "5"},
+                 logs, "send-pattern");
+  const auto rc = recorder.wait(60s);
+  ASSERT_TRUE(rc.has_value()) << "recorder hung";
+  EXPECT_EQ(*rc, 1) << recorder.stderr_text();
+  sender.wait(30s);
+  const json report = last_json(recorder);
+  EXPECT_EQ(report.value("rows", 0), 2304);
+  EXPECT_EQ(report["streams"][0].value("batches_rejected", 0), 1);
+  EXPECT_NE(report["streams"][0]["errors"].dump().find("batch 3 rejected: NaN"), std::string::npos)
+      << report["streams"][0]["errors"].dump();
+  EXPECT_EQ(data::read_d4rl(out).size(), 2304u);
 }
 
 // A recorder that starts after the producer finished gets the head of the stream by replay;
