@@ -108,6 +108,9 @@
         </reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <!-- Acknowledge at once: a writer's window is released only by acknowledgements
+           (towards Cyclone writers about 1.5x the byte rate of the 5 ms default). -->
+      <times><heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
