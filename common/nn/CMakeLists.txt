@@ -11,7 +11,6 @@ add_library(hipode_nn STATIC
   gemm.cpp
   layers.cpp
   losses.cpp
-  malloc_tuning.cpp
   mlp.cpp
   models.cpp
   params.cpp)

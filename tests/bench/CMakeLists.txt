@@ -7,7 +7,7 @@ target_compile_options(hipode-bench-env PRIVATE ${HIPODE_WARNINGS})
 
 # --- hipode-bench-train (nn): learner steps/s, GFLOP/s vs FMA peak, PyTorch TD3+BC peer ---
 add_executable(hipode-bench-train bench_train.cpp)
-target_link_libraries(hipode-bench-train PRIVATE hipode_learners CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hipode-bench-train PRIVATE hipode_learners hipode_runtime CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(hipode-bench-train PRIVATE
   HIPODE_TORCH_PEER="${CMAKE_CURRENT_SOURCE_DIR}/torch_td3bc_step.py")
 target_compile_options(hipode-bench-train PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})

@@ -28,8 +28,8 @@
 #include "nn/learners/cql.hpp"
 #include "nn/learners/iql.hpp"
 #include "nn/learners/td3_bc.hpp"
-#include "nn/malloc_tuning.hpp"
 #include "nn/models.hpp"
+#include "runtime/process_setup.hpp"
 
 #ifndef HIPODE_TORCH_PEER
 #define HIPODE_TORCH_PEER "tests/bench/torch_td3bc_step.py"
@@ -352,7 +352,7 @@ void print_table(const json& r) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tune_malloc_for_training();
+  hipode::runtime::prepare_process(argc, argv);  // huge pages, malloc thresholds (inherited by the peer)
   Eigen::setNbThreads(1);
   std::signal(SIGPIPE, SIG_IGN);  // a dead peer must turn into an error message, not kill us
   Options o;
