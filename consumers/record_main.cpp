@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> streams{"real"};
   std::string out, name = "record";
   uint32_t writers = 0, obs_dim = 0, action_dim = 0;
-  double timeout_s = 300, writer_timeout_s = 10;
+  double timeout_s = 300, writer_timeout_s = 10, description_grace_s = 3;
   bool json = false;
   app.add_option("--stream", streams, "stream to record; repeat for several (--stream real --stream synthetic)")
       ->capture_default_str();
@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   app.add_option("--action-dim", action_dim, "expected action dimension (0: from the description)")->capture_default_str();
   app.add_option("--timeout", timeout_s, "give up after this many seconds and write what arrived")->capture_default_str();
   app.add_option("--writer-timeout", writer_timeout_s, "seconds of silence after which a writer counts as lost")
+      ->capture_default_str();
+  app.add_option("--description-grace", description_grace_s,
+                 "seconds to wait for a stream's description once its batches are all in (0: do not wait)")
       ->capture_default_str();
   app.add_flag("--json", json, "print the report as JSON on stdout");
   CLI11_PARSE(app, argc, argv);
@@ -94,10 +97,23 @@ int main(int argc, char** argv) {
     const auto start = std::chrono::steady_clock::now();
     auto next_report = start + 2s;
     bool timed_out = false;
+    // The description travels on its own topic and can arrive after the last batch; it may
+    // also name more writers than seen so far. So a done stream without one waits a little.
+    const auto description_grace = std::chrono::milliseconds(int64_t(description_grace_s * 1000));
+    std::vector<std::optional<std::chrono::steady_clock::time_point>> done_since(readers.size());
     auto all_done = [&] {
-      for (const auto& r : readers)
-        if (!r->done()) return false;
-      return true;
+      bool all = true;
+      const auto now = std::chrono::steady_clock::now();
+      for (size_t s = 0; s < readers.size(); ++s) {
+        if (!readers[s]->done()) {
+          done_since[s].reset();
+          all = false;
+          continue;
+        }
+        if (!done_since[s]) done_since[s] = now;
+        if (!readers[s]->description() && now - *done_since[s] < description_grace) all = false;
+      }
+      return all;
     };
     while (!all_done()) {
       for (size_t s = 0; s < readers.size(); ++s) {
@@ -183,6 +199,8 @@ int main(int argc, char** argv) {
         }
         writer.set_metadata(prefix + "complete", int64_t(reports[s].complete ? 1 : 0));
         writer.set_metadata(prefix + "batches_rejected", int64_t(reports[s].batches_rejected));
+        if (!description && !received[s].empty())
+          spdlog::warn("stream '{}': no description arrived; the file has no task or statistics for it", streams[s]);
         std::pair<std::string, uint64_t> current_writer{"", 0};
         for (const auto& [key, b] : received[s]) {
           if (b.obs_dim != shape.observation_dim || b.action_dim != shape.action_dim) {

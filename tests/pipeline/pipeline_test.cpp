@@ -213,7 +213,7 @@ TEST_P(RoundTrip, RecordedRowsEqualTheSourceBitForBit) {
   const std::string shards = std::to_string(c.producer_vendors.size());
   Process recorder(kRecord,
                    bus_args(c.recorder_vendor, c.domain) +
-                       std::vector<std::string>{"--out", out, "--timeout", "60", "--json"},
+                       std::vector<std::string>{"--out", out, "--timeout", "60", "--writer-timeout", "30", "--json"},
                    logs, "record");
   ASSERT_TRUE(recorder.wait_for_line("ready", 20s)) << recorder.stderr_text();
   std::vector<std::unique_ptr<Process>> producers;
