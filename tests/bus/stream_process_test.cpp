@@ -81,6 +81,7 @@ TEST_P(Interop, HalfAMillionTransitionsBitExactThreeTimes) {
                                                                            "--expect-readers", "1", "--linger", "60",
                                                                            "--json"},
                    logs, "writer");
+    hipode::testing::DumpOnFailure dump{&reader, &writer};
     const auto reader_rc = reader.wait(150s);
     ASSERT_TRUE(reader_rc.has_value()) << "reader hung";
     const auto writer_rc = writer.wait(60s);
@@ -121,6 +122,7 @@ TEST_P(LateJoiner, GetsTheWholeStream) {
                  bus_args(p.reader, domain) + std::vector<std::string>{"--pattern-seed", "9", "--timeout", "90",
                                                                        "--json"},
                  logs, "reader");
+  hipode::testing::DumpOnFailure dump{&reader, &writer};
   const auto reader_rc = reader.wait(100s);
   ASSERT_TRUE(reader_rc.has_value()) << "reader hung";
   const json r = report_of(reader);
@@ -153,6 +155,7 @@ TEST_P(SilentLoss, IsDetectedAndRepaired) {
                                                                        "--drop-batch", "999", "--expect-readers", "1",
                                                                        "--json"},
                  logs, "writer");
+  hipode::testing::DumpOnFailure dump{&reader, &writer};
   const auto reader_rc = reader.wait(60s);
   ASSERT_TRUE(reader_rc.has_value()) << "reader hung";
   const json r = report_of(reader);
@@ -185,6 +188,7 @@ TEST(BadInput, WrongDimensionsAreRejectedAndTheReaderKeepsRunning) {
                bus_args("cyclone", domain) + std::vector<std::string>{"--name", "right-dims", "--transitions", "5000",
                                                                       "--wait-readers", "1", "--expect-readers", "1"},
                logs, "good-writer");
+  hipode::testing::DumpOnFailure dump{&reader, &bad, &good};
   const auto rc = reader.wait(60s);
   ASSERT_TRUE(rc.has_value()) << "reader hung";
   EXPECT_EQ(*rc, 1) << "rejections must make the check fail";
@@ -220,6 +224,7 @@ TEST(BadInput, NaNAndInfBatchesAreRejectedCountedAndReported) {
                                                                         "--inf-in-batch", "9", "--wait-readers", "1",
                                                                         "--expect-readers", "1"},
                  logs, "writer");
+  hipode::testing::DumpOnFailure dump{&reader, &writer};
   const auto rc = reader.wait(60s);
   ASSERT_TRUE(rc.has_value()) << "reader hung";
   EXPECT_EQ(*rc, 1);
@@ -250,6 +255,7 @@ TEST_P(KilledWriter, LeavesAnIncompleteReportNotAHang) {
                  bus_args(p.writer, domain) + std::vector<std::string>{"--transitions", "100000", "--batch", "100",
                                                                        "--pause-after", "300", "--wait-readers", "1"},
                  logs, "writer");
+  hipode::testing::DumpOnFailure dump{&reader, &writer};
   ASSERT_TRUE(writer.wait_for_line("paused", 30s)) << writer.stderr_text();
   std::this_thread::sleep_for(300ms);
   writer.kill(SIGKILL);

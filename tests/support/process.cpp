@@ -8,6 +8,9 @@
 
 #include <cstring>
 #include <filesystem>
+#include <iostream>
+
+#include <gtest/gtest.h>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -93,6 +96,14 @@ std::string Process::last_stdout_line() const {
   while (std::getline(lines, line))
     if (!line.empty()) last = line;
   return last;
+}
+
+DumpOnFailure::~DumpOnFailure() {
+  if (!::testing::Test::HasFailure()) return;
+  for (const Process* p : processes_) {
+    std::cerr << "----- " << p->label() << " stdout -----\n" << p->stdout_text() << "----- " << p->label()
+              << " stderr -----\n" << p->stderr_text() << "-----\n";
+  }
 }
 
 std::string make_log_dir(const std::string& test_name) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,6 +37,17 @@ class Process {
   int pid_ = -1;
   std::optional<int> status_;
   std::string label_, out_path_, err_path_;
+};
+
+// Prints the processes' stdout and stderr when the current test has failed,
+// so a failure in CI says what the processes said. Declare after them.
+class DumpOnFailure {
+ public:
+  DumpOnFailure(std::initializer_list<const Process*> processes) : processes_(processes) {}
+  ~DumpOnFailure();
+
+ private:
+  std::vector<const Process*> processes_;
 };
 
 // A fresh folder under the build tree for one test's logs.
