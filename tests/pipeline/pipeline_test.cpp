@@ -258,9 +258,10 @@ TEST_P(RoundTrip, RecordedRowsEqualTheSourceBitForBit) {
   // The file's own order is (writer, seq): shard 0's episodes first, in file order.
   for (size_t i = 1; i < provenance.size(); ++i) {
     ASSERT_LE(provenance.writer[i - 1], provenance.writer[i]);
-    if (provenance.writer[i - 1] == provenance.writer[i])
+    if (provenance.writer[i - 1] == provenance.writer[i]) {
       ASSERT_LT(std::pair(provenance.episode_id[i - 1], provenance.step_id[i - 1]),
                 std::pair(provenance.episode_id[i], provenance.step_id[i]));
+    }
   }
   for (size_t i = 0; i < provenance.size(); ++i)
     ASSERT_EQ(provenance.episode_id[i] % int64_t(c.producer_vendors.size()), provenance.writer[i]);
