@@ -10,7 +10,7 @@ namespace hipode::runtime {
 //    the pid stays the same. HIPODE_NO_REEXEC=1 turns this off (debuggers).
 //    Measured on the bus writer: 35x fewer page faults, 1.6x less CPU per batch.
 // 2. Raises malloc's mmap and trim thresholds so buffers over 128 KiB are not
-//    mmapped and page-faulted again on every use (docs/performance.md).
+//    mmapped and page-faulted again on every use (docs/bus.md, Throughput).
 void prepare_process(int argc, char** argv);
 
 // Only step 2; for tests and libraries that cannot re-execute.
