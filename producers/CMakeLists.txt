@@ -12,3 +12,9 @@ target_compile_options(hipode-produce PRIVATE ${HIPODE_WARNINGS})
 add_executable(hipode-collect collect_main.cpp)
 target_link_libraries(hipode-collect PRIVATE hipode_dataset_stream hipode::data_rollout hipode_learners hipode_runtime)
 target_compile_options(hipode-collect PRIVATE ${HIPODE_WARNINGS})
+
+# hipode-train-behaviour: online SAC behaviour policies per task, checkpointed and resumable.
+add_executable(hipode-train-behaviour train_behaviour_main.cpp)
+target_link_libraries(hipode-train-behaviour PRIVATE hipode_learners hipode::tasks hipode_runtime
+  CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(hipode-train-behaviour PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})

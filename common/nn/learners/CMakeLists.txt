@@ -4,6 +4,7 @@ add_library(hipode_learners STATIC
   cql.cpp
   iql.cpp
   replay.cpp
+  sac.cpp
   td3_bc.cpp)
 target_link_libraries(hipode_learners PUBLIC hipode_nn)
 target_compile_options(hipode_learners PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
