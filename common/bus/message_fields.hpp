@@ -14,7 +14,7 @@
 
 #define HIPODE_FIELDS_EndOfStream(F)                                                  \
   F(stream) F(writer_id) F(writer_name) F(status) F(reason) F(batch_count)            \
-  F(transition_count) F(stream_digest)
+  F(transition_count) F(stream_digest) F(described)
 
 #define HIPODE_FIELDS_Heartbeat(F)                                                    \
   F(stream) F(writer_id) F(writer_name) F(batches_published) F(transitions_published) \

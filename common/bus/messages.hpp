@@ -74,6 +74,7 @@ struct EndOfStream {
   uint64_t batch_count = 0;
   uint64_t transition_count = 0;
   uint64_t stream_digest = 0;       // sum of batch digests mod 2^64
+  bool described = false;           // a DatasetDescription was published: readers wait for it
 };
 
 struct Heartbeat {

@@ -71,7 +71,25 @@ StreamWriter::~StreamWriter() {
   if (service_.joinable()) service_.join();
 }
 
-void StreamWriter::describe(const msg::DatasetDescription& description) { description_.write(description); }
+void StreamWriter::describe(const msg::DatasetDescription& description) {
+  {
+    std::lock_guard lock(mutex_);
+    description_sent_ = description;
+  }
+  description_.write(description);
+}
+
+void StreamWriter::repeat_control() {
+  std::optional<msg::DatasetDescription> description;
+  std::optional<msg::EndOfStream> end;
+  {
+    std::lock_guard lock(mutex_);
+    description = description_sent_;
+    end = end_sent_;
+  }
+  if (description) description_.write(*description);
+  if (end) end_.write(*end);
+}
 
 void StreamWriter::publish(msg::TransitionBatch batch) {
   if (finished_) throw BusError("stream '" + options_.stream + "': publish after finish");
@@ -128,6 +146,11 @@ void StreamWriter::finish(msg::StreamStatus status, const std::string& reason) {
   end.reason = reason;
   end.batch_count = batches_published_;
   end.transition_count = transitions_published_;
+  {
+    std::lock_guard lock(mutex_);
+    end.described = description_sent_.has_value();
+    end_sent_ = end;
+  }
   end_.write(end);
   publish_heartbeat();
   if (status == msg::StreamStatus::Aborted)
@@ -242,11 +265,17 @@ void StreamWriter::resend_pending() {
 
 void StreamWriter::service_loop() {
   auto next_beat = std::chrono::steady_clock::now();
+  auto next_repeat = next_beat + options_.control_repeat;
   while (!stop_) {
     try {
-      if (std::chrono::steady_clock::now() >= next_beat) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= next_beat) {
         publish_heartbeat();
-        next_beat = std::chrono::steady_clock::now() + options_.heartbeat_period;
+        next_beat = now + options_.heartbeat_period;
+      }
+      if (now >= next_repeat) {
+        repeat_control();
+        next_repeat = now + options_.control_repeat;
       }
       feedback_.wait(10ms);
       handle_feedback();
@@ -418,7 +447,10 @@ void StreamReader::update_states(uint64_t now) {
     }
     r.missing = missing;
 
-    if (w.end && recoverable.empty()) {
+    // A writer that published a description is complete only once it is here
+    // too: a late description is repeated by the writer, a lost one is waited for.
+    const bool description_pending = w.end && w.end->described && !description_;
+    if (w.end && recoverable.empty() && !description_pending) {
       r.expected_batches = w.end->batch_count;
       r.expected_transitions = w.end->transition_count;
       r.end_reason = w.end->reason;

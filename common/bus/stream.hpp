@@ -54,6 +54,7 @@ struct StreamWriterOptions {
   uint32_t obs_dim = 0;
   uint32_t action_dim = 0;
   std::chrono::milliseconds heartbeat_period{200};
+  std::chrono::milliseconds control_repeat{250};   // description and end record are written again this often
   // Batches kept in memory to send again on request; 0: all of them. Beyond
   // that, `regenerate` (if set) makes an old batch again from its source.
   size_t replay_capacity = 1024;
@@ -73,7 +74,9 @@ class StreamWriter {
   StreamWriter(const StreamWriter&) = delete;
   StreamWriter& operator=(const StreamWriter&) = delete;
 
-  // Publishes the stream's description (transient-local: late joiners get it).
+  // Publishes the stream's description (transient-local: late joiners get it)
+  // and repeats it every `control_repeat`: from Fast DDS to Cyclone DDS a
+  // sample written before the reader's first heartbeat was seen to vanish.
   void describe(const msg::DatasetDescription& description);
 
   // An empty batch whose arrays keep the capacity of one that left the replay
@@ -107,6 +110,7 @@ class StreamWriter {
   void publish_heartbeat();
   void handle_feedback();
   void resend_pending();
+  void repeat_control();
 
   StreamWriterOptions options_;
   StreamTopics topics_;
@@ -133,6 +137,8 @@ class StreamWriter {
   std::map<uint64_t, std::string> complete_readers_;  // reader_id -> name
   bool finished_ = false;
   uint64_t stream_digest_ = 0;
+  std::optional<msg::DatasetDescription> description_sent_;
+  std::optional<msg::EndOfStream> end_sent_;
 
   std::atomic<uint64_t> batches_published_{0};
   std::atomic<uint64_t> transitions_published_{0};

@@ -226,12 +226,8 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
   if (options.wait_readers && !writer.wait_for_matched_readers(options.wait_readers, options.wait_readers_timeout))
     spdlog::warn("fewer than {} readers matched after {} ms; publishing anyway", options.wait_readers,
                  options.wait_readers_timeout.count());
-  // The description is written again once readers matched, every second while publishing and
-  // after the end record: from Fast DDS to Cyclone DDS a description sample was, in about one
-  // run of three, never delivered, and nothing in the accounting repairs it. Readers keep the
-  // last one per stream, so repeats are harmless.
-  if (options.wait_readers) writer.describe(description);
-  auto next_describe = std::chrono::steady_clock::now() + 1s;
+  // (StreamWriter repeats the description and the end record itself: from Fast DDS to Cyclone
+  // DDS a description written once was, in about one run of three, never delivered.)
   const uint64_t total = plan.size();
   const uint64_t batches = (total + options.batch - 1) / options.batch;
   if (options.on_start) options.on_start(total, batches);
@@ -245,15 +241,11 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
         break;
       }
       const uint64_t first = b * options.batch;
-      msg::TransitionBatch batch;
+      msg::TransitionBatch batch = writer.recycled_batch();
       fill_batch(dataset, plan, first, static_cast<uint32_t>(std::min<uint64_t>(options.batch, total - first)), batch);
       writer.publish(std::move(batch));
       if (options.rate > 0)
         std::this_thread::sleep_until(start + std::chrono::microseconds(int64_t((b + 1) * 1e6 / options.rate)));
-      if (std::chrono::steady_clock::now() > next_describe) {
-        writer.describe(description);
-        next_describe += 1s;
-      }
       if (std::chrono::steady_clock::now() > next_report) {
         spdlog::info("stream '{}' {}: published {} of {} batches", options.stream, options.writer_name, b + 1, batches);
         next_report += 2s;
@@ -267,7 +259,6 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (summary.aborted) writer.finish(msg::StreamStatus::Aborted, summary.abort_reason);
   else writer.finish();
-  writer.describe(description);
   summary.batches = writer.batches_published();
   summary.transitions = writer.transitions_published();
   if (options.on_finished) options.on_finished(summary);
@@ -275,7 +266,6 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
     // Keep answering replay requests until the readers have everything (or a stop signal).
     const auto deadline = std::chrono::steady_clock::now() + options.linger;
     while (std::chrono::steady_clock::now() < deadline) {
-      writer.describe(description);
       summary.complete_readers = writer.wait_for_complete_readers(options.expect_readers, 500ms);
       if (summary.complete_readers >= options.expect_readers) break;
       if (options.stop && options.stop->load()) break;

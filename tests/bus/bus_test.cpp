@@ -200,11 +200,12 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(gd.obs_std, d.obs_std);
   EXPECT_EQ(gd.reward_std, 0.9f);
 
-  msg::EndOfStream e{"real", 99, "produce/shard0", msg::StreamStatus::Aborted, "file truncated at row 512", 7, 1792, 123456789};
+  msg::EndOfStream e{"real", 99, "produce/shard0", msg::StreamStatus::Aborted, "file truncated at row 512", 7, 1792, 123456789, true};
   msg::EndOfStream ge = roundtrip(*w, rp, "t/end", "stream_control", e);
   EXPECT_EQ(ge.status, msg::StreamStatus::Aborted);
   EXPECT_EQ(ge.reason, e.reason);
   EXPECT_EQ(ge.stream_digest, 123456789u);
+  EXPECT_TRUE(ge.described);
 
   msg::ReaderFeedback f{"real", 99, 5, "learn/td3bc", {{0, 4}, {9, 9}}, false, 17};
   msg::ReaderFeedback gf = roundtrip(*w, rp, "t/feedback", "stream_feedback", f);
