@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
   bool as_json = false;
   std::string qos_dir = HIPODE_QOS_DIR;
   app.add_option("--batch", batches, "batch sizes (transitions per sample)")->capture_default_str();
-  app.add_option("--scale", scale, "multiplies the transitions per run (about 3 s of streaming at 1)")->capture_default_str();
+  app.add_option("--scale", scale, "multiplies the transitions per run (seconds of streaming at 1)")->capture_default_str();
   app.add_option("--domain", domain, "DDS domain for the runs")->capture_default_str();
   app.add_option("--ddsperf-seconds", ddsperf_seconds, "seconds of each ddsperf measurement")->capture_default_str();
   app.add_option("--qos-dir", qos_dir, "hipode's QoS folder")->capture_default_str();
@@ -135,8 +135,10 @@ int main(int argc, char** argv) {
   for (uint32_t batch : batches) {
     const size_t bytes = payload_bytes(batch);
     const Rate peer = ddsperf(bytes, domain, ddsperf_seconds, qos_dir, logs);
-    // About 3 s of streaming at the rates seen on this machine.
-    const uint64_t transitions = static_cast<uint64_t>(scale * (batch == 1 ? 60000 : batch <= 64 ? 1000000 : 3000000));
+    // Seconds of streaming at the rates seen on this machine, so the figure is
+    // the steady state (ddsperf's is a median of per-second rates), not the start.
+    const uint64_t transitions =
+        static_cast<uint64_t>(scale * (batch == 1 ? 200000 : batch <= 64 ? 5000000 : batch <= 256 ? 15000000 : 25000000));
     for (const auto& [w, r] : pairs) {
       const Run run = stream_run(w, r, batch, transitions, domain + 1, logs);
       const double ratio = peer.megabytes_per_s > 0 ? run.megabytes_per_s / peer.megabytes_per_s : 0.0;
