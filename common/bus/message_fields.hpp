@@ -18,7 +18,7 @@
 
 #define HIPODE_FIELDS_Heartbeat(F)                                                    \
   F(stream) F(writer_id) F(writer_name) F(batches_published) F(transitions_published) \
-  F(replay_floor) F(time_ns) F(complete_readers)
+  F(replay_floor) F(time_ns) F(complete_readers) F(unavailable)
 
 #define HIPODE_FIELDS_SeqRange(F) F(first) F(last)
 

@@ -77,6 +77,12 @@ struct EndOfStream {
   bool described = false;           // a DatasetDescription was published: readers wait for it
 };
 
+struct SeqRange {
+  uint64_t first = 0;
+  uint64_t last = 0;                // inclusive
+  friend bool operator==(const SeqRange&, const SeqRange&) = default;
+};
+
 struct Heartbeat {
   std::string stream;
   uint64_t writer_id = 0;           // key
@@ -86,12 +92,7 @@ struct Heartbeat {
   uint64_t replay_floor = 0;
   uint64_t time_ns = 0;
   std::vector<uint64_t> complete_readers;  // acknowledges ReaderFeedback.complete
-};
-
-struct SeqRange {
-  uint64_t first = 0;
-  uint64_t last = 0;                // inclusive
-  friend bool operator==(const SeqRange&, const SeqRange&) = default;
+  std::vector<SeqRange> unavailable;       // seqs the writer can no longer send
 };
 
 struct ReaderFeedback {

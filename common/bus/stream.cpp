@@ -184,6 +184,10 @@ void StreamWriter::publish_heartbeat() {
     std::lock_guard lock(mutex_);
     beat.replay_floor = replay_floor();
     for (const auto& [id, name] : complete_readers_) beat.complete_readers.push_back(id);
+    for (uint64_t seq : unavailable_) {
+      if (!beat.unavailable.empty() && beat.unavailable.back().last + 1 == seq) beat.unavailable.back().last = seq;
+      else beat.unavailable.push_back({seq, seq});
+    }
   }
   beat.time_ns = steady_ns();
   heartbeat_.write(beat);
@@ -241,6 +245,8 @@ void StreamWriter::resend_pending() {
       if (!options_.regenerate(made.first_index, made.count, copy)) {
         spdlog::error("stream '{}' writer '{}': cannot make batch {} again from its source", options_.stream,
                       options_.writer_name, seq);
+        std::lock_guard lock(mutex_);
+        unavailable_.insert(seq);
         continue;
       }
       copy.stream = options_.stream;
@@ -254,6 +260,8 @@ void StreamWriter::resend_pending() {
       if (copy.digest != made.digest) {
         spdlog::error("stream '{}' writer '{}': batch {} made again differs from the one published (source changed?); "
                       "not resent", options_.stream, options_.writer_name, seq);
+        std::lock_guard lock(mutex_);
+        unavailable_.insert(seq);
         continue;
       }
     }
@@ -438,12 +446,35 @@ void StreamReader::update_states(uint64_t now) {
 
     const uint64_t end = known_end(w);
     std::vector<msg::SeqRange> missing = missing_ranges(w, end);
-    // Split off what the writer no longer keeps.
+    // Split off what the writer no longer keeps or said it cannot send.
     r.unrecoverable.clear();
     std::vector<msg::SeqRange> recoverable;
     for (const auto& range : missing) {
       if (range.first < w.replay_floor) r.unrecoverable.push_back({range.first, std::min(range.last, w.replay_floor - 1)});
       if (range.last >= w.replay_floor) recoverable.push_back({std::max(range.first, w.replay_floor), range.last});
+    }
+    if (!w.unavailable.empty()) {
+      std::vector<msg::SeqRange> kept;
+      for (const auto& range : recoverable) {
+        uint64_t seq = range.first;
+        while (seq <= range.last) {  // cut the range at the writer's unavailable seqs
+          const auto gone = std::find_if(w.unavailable.begin(), w.unavailable.end(),
+                                         [&](const msg::SeqRange& u) { return u.first <= seq && seq <= u.last; });
+          uint64_t end = seq;
+          if (gone != w.unavailable.end()) {
+            end = std::min(range.last, gone->last);
+            r.unrecoverable.push_back({seq, end});
+          } else {
+            while (end < range.last &&
+                   std::none_of(w.unavailable.begin(), w.unavailable.end(),
+                                [&](const msg::SeqRange& u) { return u.first <= end + 1 && end + 1 <= u.last; }))
+              ++end;
+            kept.push_back({seq, end});
+          }
+          seq = end + 1;
+        }
+      }
+      recoverable = std::move(kept);
     }
     r.missing = missing;
 
@@ -458,7 +489,7 @@ void StreamReader::update_states(uint64_t now) {
         r.state = WriterState::Aborted;
         spdlog::warn("stream '{}' writer '{}': ended incomplete ({}): {} batches received of {}", options_.stream,
                      r.writer_name, w.end->status == msg::StreamStatus::Aborted ? "writer aborted: " + w.end->reason
-                                                                                : "data no longer kept by the writer",
+                                                                                : "batches the writer no longer keeps or cannot make again",
                      r.batches_received, w.end->batch_count);
         continue;
       }
@@ -525,6 +556,7 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
     w.last_heard_ns = steady_ns();
     w.published = std::max(w.published, b.batches_published);
     w.replay_floor = b.replay_floor;
+    w.unavailable = b.unavailable;
     if (std::find(b.complete_readers.begin(), b.complete_readers.end(), reader_id_) != b.complete_readers.end())
       w.completion_acknowledged = true;
   }

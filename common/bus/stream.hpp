@@ -134,6 +134,7 @@ class StreamWriter {
   std::vector<Published> published_;         // (seq) what each batch was, for regeneration
   uint64_t replay_floor() const;             // oldest seq that can be sent again
   std::set<uint64_t> pending_resend_;
+  std::set<uint64_t> unavailable_;           // refused to resend; announced in heartbeats
   std::map<uint64_t, std::string> complete_readers_;  // reader_id -> name
   bool finished_ = false;
   uint64_t stream_digest_ = 0;
@@ -232,6 +233,7 @@ class StreamReader {
     uint64_t next_live = 0;             // highest non-retransmitted seq seen + 1
     uint64_t published = 0;             // per the latest heartbeat
     uint64_t replay_floor = 0;
+    std::vector<msg::SeqRange> unavailable;  // per the latest heartbeat
     uint64_t digest_sum = 0;
     uint64_t last_heard_ns = 0;
     uint64_t last_data_ns = 0;

@@ -223,11 +223,12 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(gcs.state, msg::ComponentState::Running);
   EXPECT_EQ(gcs.detail, "epoch 3");
 
-  msg::Heartbeat hb{"real", 99, "x", 10, 2560, 3, 42, {7, 8}};
+  msg::Heartbeat hb{"real", 99, "x", 10, 2560, 3, 42, {7, 8}, {{4, 6}}};
   msg::Heartbeat ghb = roundtrip(*w, rp, "t/heartbeat", "heartbeat", hb);
   EXPECT_EQ(ghb.transitions_published, 2560u);
   EXPECT_EQ(ghb.replay_floor, 3u);
   EXPECT_EQ(ghb.complete_readers, (std::vector<uint64_t>{7, 8}));
+  EXPECT_EQ(ghb.unavailable, (std::vector<msg::SeqRange>{{4, 6}}));
 }
 
 INSTANTIATE_TEST_SUITE_P(Pairs, CrossVendor,
@@ -330,6 +331,24 @@ TEST(StreamInProcess, BatchesNoLongerKeptAreMadeAgainFromTheSource) {
   EXPECT_EQ(run.report.transitions_accepted, 80u);
   EXPECT_EQ(regenerated, 2);
   for (const auto& b : run.received) EXPECT_EQ(bus::check_pattern(b, 3), "");
+}
+
+TEST(StreamInProcess, ABatchTheSourceCannotMakeAgainIsReportedNotWaitedFor) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 99));
+  bus::StreamWriterOptions wo;
+  wo.replay_capacity = 2;
+  wo.drop_first_send = {3};
+  wo.regenerate = [](uint64_t, uint32_t, msg::TransitionBatch&) { return false; };  // the file went away
+  const auto start = std::chrono::steady_clock::now();
+  const StreamRun run = run_stream(*participant, *participant, wo, 12, 4);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s) << "waited for the writer timeout instead";
+  EXPECT_TRUE(run.report.done);
+  EXPECT_FALSE(run.report.complete);
+  ASSERT_EQ(run.report.writers.size(), 1u);
+  EXPECT_EQ(run.report.writers[0].state, bus::WriterState::Aborted);
+  ASSERT_EQ(run.report.writers[0].unrecoverable.size(), 1u);
+  EXPECT_EQ(run.report.writers[0].unrecoverable[0], (msg::SeqRange{3, 3}));
+  EXPECT_EQ(run.report.transitions_accepted, 11u * 4u);
 }
 
 TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
