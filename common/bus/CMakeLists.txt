@@ -9,7 +9,8 @@ add_library(hipode_bus STATIC
   validate.cpp
   stream.cpp
   cli.cpp
-  pattern.cpp)
+  pattern.cpp
+  status.cpp)
 target_include_directories(hipode_bus PUBLIC ${PROJECT_SOURCE_DIR}/common)
 target_compile_definitions(hipode_bus PRIVATE HIPODE_DEFAULT_QOS_DIR="${PROJECT_SOURCE_DIR}/deploy/qos")
 target_link_libraries(hipode_bus

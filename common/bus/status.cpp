@@ -1,0 +1,32 @@
+#include "bus/status.hpp"
+
+#include <unistd.h>
+
+#include "bus/stream.hpp"
+
+namespace hipode::bus {
+
+StatusPublisher::StatusPublisher(Participant& participant, std::string component_name, std::string role)
+    : writer_(participant.writer<msg::ComponentStatus>(kStatusTopic, "status")) {
+  last_.component_name = std::move(component_name);
+  last_.role = std::move(role);
+  last_.vendor = to_string(participant.vendor());
+  last_.pid = static_cast<int32_t>(::getpid());
+  update(msg::ComponentState::Starting, "starting", 0, 0, true);
+}
+
+void StatusPublisher::update(msg::ComponentState state, const std::string& detail, uint64_t items_in,
+                             uint64_t items_out, bool force) {
+  const uint64_t now = steady_ns();
+  const bool changed = state != last_.state;
+  last_.state = state;
+  last_.detail = detail;
+  last_.items_in = items_in;
+  last_.items_out = items_out;
+  last_.time_ns = now;
+  if (!force && !changed && last_sent_ns_ && now - last_sent_ns_ < uint64_t(min_period_ms) * 1000000ull) return;
+  writer_.write(last_);
+  last_sent_ns_ = now;
+}
+
+}  // namespace hipode::bus

@@ -1,0 +1,42 @@
+// Pipeline status on the bus: every stage announces itself and its progress on
+// hipode/status (ComponentStatus, latest per component_name), learners their
+// evaluations on hipode/learner_report (LearnerReport, latest per learner).
+// The launcher and people (hipode-verify-stream's peers) read these topics;
+// profile "status" is reliable + transient-local, so a late reader sees the latest.
+#pragma once
+
+#include <string>
+
+#include "bus/bus.hpp"
+#include "bus/messages.hpp"
+
+namespace hipode::bus {
+
+inline constexpr const char* kStatusTopic = "hipode/status";
+inline constexpr const char* kLearnerReportTopic = "hipode/learner_report";
+
+class StatusPublisher {
+ public:
+  // role: producer, augmenter, consumer or tool.
+  StatusPublisher(Participant& participant, std::string component_name, std::string role);
+  // Publishes the status (rate-limited to one per `min_period_ms` unless the state changes
+  // or force is set, so callers may call it from a hot loop).
+  void update(msg::ComponentState state, const std::string& detail, uint64_t items_in, uint64_t items_out,
+              bool force = false);
+  void running(const std::string& detail, uint64_t items_in, uint64_t items_out) {
+    update(msg::ComponentState::Running, detail, items_in, items_out);
+  }
+  void done(const std::string& detail, uint64_t items_in, uint64_t items_out) {
+    update(msg::ComponentState::Done, detail, items_in, items_out, true);
+  }
+  void failed(const std::string& detail) { update(msg::ComponentState::Failed, detail, last_.items_in, last_.items_out, true); }
+  const msg::ComponentStatus& last() const { return last_; }
+  int min_period_ms = 250;
+
+ private:
+  Writer<msg::ComponentStatus> writer_;
+  msg::ComponentStatus last_;
+  uint64_t last_sent_ns_ = 0;
+};
+
+}  // namespace hipode::bus
