@@ -1,1 +1,11 @@
-# Executables of this stage; see README.md here.
+# Augmenters: HIPODE's models and the synthetic-data executable; see README.md here.
+# hipode_augment: the method (hipode/hipode_augmenter.*) and the task's true reward and
+# termination (hipode/task_model.*), usable in-process by tests and benchmarks.
+add_library(hipode_augment STATIC hipode/hipode_augmenter.cpp hipode/task_model.cpp)
+target_include_directories(hipode_augment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hipode_augment PUBLIC hipode_learners hipode::tasks PRIVATE spdlog::spdlog)
+target_compile_options(hipode_augment PRIVATE ${HIPODE_WARNINGS})
+
+add_executable(hipode-augment augment_main.cpp)
+target_link_libraries(hipode-augment PRIVATE hipode_augment hipode_dataset_stream hipode_plot hipode_runtime)
+target_compile_options(hipode-augment PRIVATE ${HIPODE_WARNINGS})

@@ -181,7 +181,7 @@ Cvae::Cvae(const CvaeSpec& spec, ParamLayout& layout, const std::string& prefix)
                 Activation::kNone},
                layout, prefix + "encoder."),
       decoder_({spec.obs_dim + spec.latent_dim, spec.hidden, spec.act_dim, Activation::kReLU, false,
-                Activation::kTanh},
+                spec.bounded_output ? Activation::kTanh : Activation::kNone},
                layout, prefix + "decoder.") {}
 
 void Cvae::init(Parameters& params, Rng& rng) const {

@@ -159,6 +159,9 @@ struct CvaeSpec {
   float kl_weight = 0.5f;               // BCQ: recon + 0.5 KL
   // BCQ clamps: encoder log_std to [-4, 15], prior samples at decode time to [-0.5, 0.5].
   float log_std_min = -4.0f, log_std_max = 15.0f, prior_clip = 0.5f;
+  // true: recon = max_action * tanh(decoder) (BCQ, bounded actions); false: recon = decoder
+  // output as is (unbounded targets such as standardized next-state deltas, HIPODE's p(s'|s)).
+  bool bounded_output = true;
 };
 
 struct CvaeWorkspace {

@@ -1,0 +1,8 @@
+# Tests of the augmenter: the method in process on a system with known dynamics and value
+# (augmenter_test.cpp), and hipode-augment as whole processes over DDS, domains 200..209
+# (augment_process_test.cpp).
+add_executable(hipode_augment_tests augmenter_test.cpp)
+target_link_libraries(hipode_augment_tests PRIVATE hipode_augment hipode::data_rollout GTest::gtest_main)
+target_include_directories(hipode_augment_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/nn)
+target_compile_options(hipode_augment_tests PRIVATE ${HIPODE_WARNINGS})
+gtest_discover_tests(hipode_augment_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "augment" TIMEOUT 120)
