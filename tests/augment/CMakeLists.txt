@@ -6,3 +6,13 @@ target_link_libraries(hipode_augment_tests PRIVATE hipode_augment hipode::data_r
 target_include_directories(hipode_augment_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/nn)
 target_compile_options(hipode_augment_tests PRIVATE ${HIPODE_WARNINGS})
 gtest_discover_tests(hipode_augment_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "augment" TIMEOUT 120)
+
+if(TARGET hipode_data_rollout)
+  add_executable(hipode_augment_process_test augment_process_test.cpp)
+  target_link_libraries(hipode_augment_process_test PRIVATE hipode::data hipode::data_rollout hipode_test_support
+    nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_options(hipode_augment_process_test PRIVATE ${HIPODE_WARNINGS})
+  add_dependencies(hipode_augment_process_test hipode-augment hipode-produce hipode-record)
+  gtest_discover_tests(hipode_augment_process_test TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
+    PROPERTIES LABELS "augment;process" TIMEOUT 180)
+endif()

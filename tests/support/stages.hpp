@@ -1,0 +1,63 @@
+// Helpers shared by the whole-process tests of the stages: executable paths, bus arguments,
+// the JSON a stage prints last, the current test's name, small hopper datasets.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include <hipode/data/dataset.hpp>
+#include <hipode/data/rollout.hpp>
+#include <hipode/tasks/task.hpp>
+
+#include "support/process.hpp"
+
+namespace hipode::testing {
+
+inline std::string bin(const std::string& executable) { return std::string(HIPODE_BIN_DIR) + "/" + executable; }
+
+inline std::vector<std::string> bus_args(const std::string& vendor, int domain) {
+  return {"--dds", vendor, "--domain", std::to_string(domain), "--network", "loopback"};
+}
+
+inline std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+inline std::string test_name() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : name)
+    if (c == '/') c = '_';
+  return name;
+}
+
+// The JSON object a stage run with --json prints as its last stdout line.
+inline nlohmann::json last_json(const Process& p) {
+  try {
+    return nlohmann::json::parse(p.last_stdout_line());
+  } catch (const std::exception&) {
+    ADD_FAILURE() << p.label() << " printed no JSON; stderr:\n" << p.stderr_text();
+    return nlohmann::json::object();
+  }
+}
+
+// `rows` hopper transitions of random-policy episodes; the last episode is cut off (no flag),
+// as D4RL's files end.
+inline data::Dataset random_hopper(size_t rows, uint64_t seed, bool with_infos = true) {
+  auto task = tasks::Task::make("hopper");
+  tasks::Episode episode(task);
+  data::Dataset d(data::dataset_shape(*task, with_infos));
+  const data::Policy policy = data::uniform_random_policy(*task, seed);
+  for (uint64_t e = 0; d.size() < rows; ++e)
+    data::record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
+  d.metadata["task"] = std::string("hopper");
+  d.metadata["policy"] = std::string("uniform random");
+  return d;
+}
+
+}  // namespace hipode::testing
