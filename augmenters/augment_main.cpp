@@ -475,6 +475,7 @@ int main(int argc, char** argv) {
     }
     const double gen_seconds = std::chrono::duration<double>(Clock::now() - gen_start).count();
     const augment::Diagnostics& dg = aug.diagnostics();
+    const augment::HoldoutErrors holdout = aug.holdout_errors();
     const std::string generator_id =
         fmt::format("hipode-augment/{}/shard{}of{}/step{}/cfg{:08x}", augment::to_string(c.method), shard, shards,
                     aug.step(), uint32_t(augment::config_hash(aug.config(), input.data.obs_dim, input.data.act_dim)));
@@ -625,6 +626,9 @@ int main(int argc, char** argv) {
                         {"run_dir", run_dir},
                         {"out_file", out_file},
                         {"input_complete", input.complete},
+                        {"holdout", {{"rows", holdout.rows}, {"cvae_recon", holdout.cvae_recon},
+                                     {"inverse_mse", holdout.inverse_mse}, {"reward_mse", holdout.reward_mse},
+                                     {"forward_rmse_median", holdout.forward_rmse}, {"value_mae", holdout.value_mae}}},
                         {"input", input.input_report}};
     for (auto& [k, v] : diag.items())
       if (v.is_number_float() && !std::isfinite(v.get<double>())) v = nullptr;

@@ -234,7 +234,8 @@ int main(int argc, char** argv) {
             chunk = data::Dataset(shape);
           }
         }
-        if (description && reports[s].complete && stream_rows != description->transition_count) {
+        // A count of 0 means the writers do not know the total (e.g. augmenter shards).
+        if (description && reports[s].complete && description->transition_count && stream_rows != description->transition_count) {
           spdlog::warn("stream '{}': recorded {} transitions, its description says {} (writers: {})", streams[s],
                        stream_rows, description->transition_count, description->writer_count);
         }

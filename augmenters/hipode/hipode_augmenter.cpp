@@ -1,6 +1,7 @@
 #include "hipode/hipode_augmenter.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numeric>
@@ -140,6 +141,18 @@ double Diagnostics::value_lift() const {
   };
   return mean(value_accepted) - mean(value_real_next);
 }
+
+// Adds the seconds since the last lap to `into`.
+class Lap {
+ public:
+  void operator()(double& into) {
+    const auto now = std::chrono::steady_clock::now();
+    into += std::chrono::duration<double>(now - last_).count();
+    last_ = now;
+  }
+ private:
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
 
 std::uint64_t config_hash(const HipodeConfig& c, int obs_dim, int act_dim) {
   Fnv f;
@@ -336,8 +349,10 @@ TrainLog Augmenter::train_step() {
   const int n = config_.batch_size;
   const float inv_n = 1.0f / static_cast<float>(n);
   const bool full = config_.method == Method::kHipode;
+  Lap lap;
   sample_rows(n, rows_);
   fill(rows_);
+  lap(seconds_.batches);
 
   // ---- value: expectile regression L = mean |tau - 1(u < 0)| u^2, u = y - V(s), with
   // y = r + g (1 - d) V'(s') (kTd) or y = the return-to-go filled by fill() (kReturn) ----
@@ -372,6 +387,7 @@ TrainLog Augmenter::train_step() {
   }
   value_net_.adam.step(value_net_.params);
   nn::soft_update(value_target_, value_net_.params, config_.value_target_tau);
+  lap(seconds_.value);
 
   if (full) {
     // ---- CVAE p(delta | s): recon + kl_weight KL ----
@@ -382,6 +398,7 @@ TrainLog Augmenter::train_step() {
     cvae_net_.adam.step(cvae_net_.params);
     log.cvae_recon = cl.recon;
     log.cvae_kl = cl.kl;
+    lap(seconds_.cvae);
 
     // ---- inverse dynamics: mse(max_action tanh(I(s, s')), a) ----
     concat_rows(inv_in_, {b_s_, b_next_});
@@ -392,6 +409,7 @@ TrainLog Augmenter::train_step() {
     inverse_net_.params.zero_grad();
     inverse_.backward(inverse_net_.params, inverse_ws_, grad_, nullptr);
     inverse_net_.adam.step(inverse_net_.params);
+    lap(seconds_.inverse);
 
     // ---- reward: mse on standardized rewards ----
     if (config_.reward == Source::kLearned) {
@@ -403,6 +421,7 @@ TrainLog Augmenter::train_step() {
       reward_net_.params.zero_grad();
       reward_.backward(reward_net_.params, reward_ws_, grad_, nullptr);
       reward_net_.adam.step(reward_net_.params);
+      lap(seconds_.reward);
     }
     // ---- termination: binary cross-entropy on T(s') logits ----
     if (config_.termination == Source::kLearned) {
@@ -414,6 +433,7 @@ TrainLog Augmenter::train_step() {
       term_net_.params.zero_grad();
       termination_.backward(term_net_.params, term_ws_, grad_, nullptr);
       term_net_.adam.step(term_net_.params);
+      lap(seconds_.termination);
     }
     // ---- forward ensemble: Gaussian NLL of the standardized delta, one bootstrap batch each ----
     for (int k = 0; k < config_.forward_members; ++k) {
@@ -422,9 +442,11 @@ TrainLog Augmenter::train_step() {
       concat_rows(f_in_[k], {b_s_, b_a_});
       f_target_[k] = b_delta_;
     }
+    lap(seconds_.batches);
     forward_net_.params.zero_grad();
     log.forward_nll = forward_.nll(forward_net_.params, forward_ws_, f_in_, f_target_, true);
     forward_net_.adam.step(forward_net_.params);
+    lap(seconds_.forward);
   }
 
   ++step_;
@@ -498,6 +520,44 @@ void Augmenter::calibrate() {
   const double q = std::clamp<double>(config_.forward_quantile, 0.0, 1.0);
   diagnostics_.forward_threshold =
       errors.empty() ? INFINITY : errors[std::min(errors.size() - 1, static_cast<std::size_t>(q * (errors.size() - 1) + 0.5))];
+}
+
+HoldoutErrors Augmenter::holdout_errors() {
+  HoldoutErrors e;
+  const std::vector<std::size_t>& rows = holdout_rows_;
+  e.rows = rows.size();
+  if (rows.empty()) return e;
+  std::vector<float> forward;
+  for (std::size_t first = 0; first < rows.size(); first += 4096) {
+    const std::vector<std::size_t> part(rows.begin() + first, rows.begin() + std::min(rows.size(), first + 4096));
+    fill(part);
+    const auto m = static_cast<Eigen::Index>(part.size());
+    const double w = double(m) / double(rows.size());
+    const Matrix zero = Matrix::Zero(cvae_.spec().latent_dim, m);
+    nn::CvaeWorkspace ws;
+    e.cvae_recon += w * nn::mse_loss(cvae_.decode(cvae_net_.params, ws, b_s_, zero), b_delta_);
+    concat_rows(inv_in_, {b_s_, b_next_});
+    const Matrix act = config_.max_action * inverse_.forward(inverse_net_.params, inverse_ws_, inv_in_);
+    e.inverse_mse += w * nn::mse_loss(act, b_a_);
+    if (config_.reward == Source::kLearned) {
+      concat_rows(rew_in_, {b_s_, b_a_, b_next_});
+      const RowVector r =
+          (reward_.forward(reward_net_.params, reward_ws_, rew_in_).array() * stats_.r_std + stats_.r_mean).matrix();
+      e.reward_mse += w * nn::mse_loss(r, b_r_);
+    }
+    const RowVector v = value_.forward(value_net_.params, value_ws_, b_s_);
+    e.value_mae += w * (v - target_).cwiseAbs().cast<double>().mean();
+    Matrix raw_s(obs_dim_, m), raw_next(obs_dim_, m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      raw_s.col(i) = Eigen::Map<const Vector>(&data_.obs[part[i] * obs_dim_], obs_dim_);
+      raw_next.col(i) = Eigen::Map<const Vector>(&data_.next_obs[part[i] * obs_dim_], obs_dim_);
+    }
+    const RowVector fe = forward_error(raw_s, b_a_, raw_next);
+    forward.insert(forward.end(), fe.data(), fe.data() + fe.size());
+  }
+  std::nth_element(forward.begin(), forward.begin() + forward.size() / 2, forward.end());
+  e.forward_rmse = forward[forward.size() / 2];
+  return e;
 }
 
 // ---- generation ----------------------------------------------------------------------------------

@@ -148,6 +148,22 @@ struct TrainLog {
          negative_value_mean = 0, inverse_loss = 0, forward_nll = 0, reward_loss = 0, termination_loss = 0;
 };
 
+// Seconds spent in each model's updates (sampling and batch assembly counted apart), so a
+// benchmark can give steps/s per model.
+struct ModelSeconds {
+  double batches = 0, value = 0, cvae = 0, inverse = 0, reward = 0, termination = 0, forward = 0;
+};
+
+// Errors of the trained models on the held-out real transitions.
+struct HoldoutErrors {
+  std::size_t rows = 0;
+  double cvae_recon = 0;        // mse of the standardized delta, decoded at z = 0 (the CVAE's mode)
+  double inverse_mse = 0;       // mse of I(s, s') against the data's action
+  double reward_mse = 0;        // mse of R(s, a, s') in reward units (learned reward only)
+  double forward_rmse = 0;      // median forward-check error (standardized delta RMS)
+  double value_mae = 0;         // mean |V(s) - return-to-go| in value units
+};
+
 class Augmenter {
  public:
   // `data` is the real data this shard learns from (raw units). Throws std::invalid_argument
@@ -168,6 +184,8 @@ class Augmenter {
   // appending to `out` and to the diagnostics.
   void generate(std::size_t first, std::size_t count, SyntheticBatch& out);
   const Diagnostics& diagnostics() const { return diagnostics_; }
+  const ModelSeconds& model_seconds() const { return seconds_; }
+  HoldoutErrors holdout_errors();
   void reset_diagnostics() { const float t = diagnostics_.forward_threshold; diagnostics_ = {}; diagnostics_.forward_threshold = t; }
   // Generation-only options may change after training (baselines from the same models).
   void set_selection(Selection s) { config_.selection = s; }
@@ -230,6 +248,7 @@ class Augmenter {
   TrainLog running_;
   int running_count_ = 0;
   Diagnostics diagnostics_;
+  ModelSeconds seconds_;
 };
 
 }  // namespace hipode::augment

@@ -18,3 +18,14 @@ target_link_libraries(hipode-bench-bus PRIVATE hipode_bus hipode_test_support CL
 target_compile_definitions(hipode-bench-bus PRIVATE HIPODE_QOS_DIR="${PROJECT_SOURCE_DIR}/deploy/qos")
 add_dependencies(hipode-bench-bus hipode-send-pattern hipode-verify-stream)
 target_compile_options(hipode-bench-bus PRIVATE ${HIPODE_WARNINGS})
+
+# --- hipode-bench-augment (augmenters): HIPODE training/generation speed vs PyTorch, 1/2/4 shards ---
+if(TARGET hipode_data_rollout)
+  add_executable(hipode-bench-augment bench_augment.cpp)
+  target_link_libraries(hipode-bench-augment PRIVATE hipode_augment hipode::data_rollout hipode_runtime
+    hipode_test_support CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_compile_definitions(hipode-bench-augment PRIVATE
+    HIPODE_TORCH_HIPODE_PEER="${CMAKE_CURRENT_SOURCE_DIR}/torch_hipode_step.py")
+  add_dependencies(hipode-bench-augment hipode-augment)
+  target_compile_options(hipode-bench-augment PRIVATE ${HIPODE_WARNINGS})
+endif()
