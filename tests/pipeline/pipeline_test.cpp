@@ -24,9 +24,11 @@
 #include "nn/learners/td3_bc.hpp"
 #include "streaming/dataset_stream.hpp"
 #include "support/process.hpp"
+#include "support/stages.hpp"
 
 using hipode::testing::make_log_dir;
 using hipode::testing::Process;
+using namespace hipode::testing;
 using nlohmann::json;
 using namespace hipode;
 using namespace std::chrono_literals;
@@ -38,46 +40,6 @@ const std::string kProduce = std::string(HIPODE_BIN_DIR) + "/hipode-produce";
 const std::string kRecord = std::string(HIPODE_BIN_DIR) + "/hipode-record";
 const std::string kCollect = std::string(HIPODE_BIN_DIR) + "/hipode-collect";
 const std::string kSendPattern = std::string(HIPODE_BIN_DIR) + "/hipode-send-pattern";
-
-std::vector<std::string> bus_args(const std::string& vendor, int domain) {
-  return {"--dds", vendor, "--domain", std::to_string(domain), "--network", "loopback"};
-}
-
-std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-std::string test_name() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string name = std::string(info->test_suite_name()) + "." + info->name();
-  for (char& c : name)
-    if (c == '/') c = '_';
-  return name;
-}
-
-json last_json(const Process& p) {
-  try {
-    return json::parse(p.last_stdout_line());
-  } catch (const std::exception&) {
-    ADD_FAILURE() << p.label() << " printed no JSON; stderr:\n" << p.stderr_text();
-    return json::object();
-  }
-}
-
-// `rows` hopper transitions of random-policy episodes; the last episode is cut off (no flag),
-// as D4RL's files end.
-data::Dataset random_hopper(size_t rows, uint64_t seed) {
-  auto task = tasks::Task::make("hopper");
-  tasks::Episode episode(task);
-  data::Dataset d(data::dataset_shape(*task));
-  const data::Policy policy = data::uniform_random_policy(*task, seed);
-  for (uint64_t e = 0; d.size() < rows; ++e)
-    data::record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
-  d.metadata["task"] = std::string("hopper");
-  d.metadata["policy"] = std::string("uniform random");
-  return d;
-}
 
 // Shared source files, made once for the whole binary.
 struct Sources {
