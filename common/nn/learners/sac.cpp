@@ -318,7 +318,7 @@ std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t episode) {
   return mix_seed(run_seed, kEvaluationSeedStream, episode);
 }
 
-EvalResult evaluate_policy(Sac& sac, OnlineEnv& env, int episodes, std::uint64_t seed) {
+EvalResult evaluate_policy(Learner& policy, OnlineEnv& env, int episodes, std::uint64_t seed) {
   const int od = env.obs_dim(), ad = env.act_dim();
   Matrix obs(od, 1), action(ad, 1);
   std::vector<float> next(od);
@@ -328,7 +328,7 @@ EvalResult evaluate_policy(Sac& sac, OnlineEnv& env, int episodes, std::uint64_t
     env.reset(evaluation_seed(seed, e), {obs.data(), static_cast<std::size_t>(od)});
     double episode_return = 0;
     for (;;) {
-      sac.act(obs, action);
+      policy.act(obs, action);
       const EnvStep r = env.step({action.data(), static_cast<std::size_t>(ad)}, next);
       episode_return += r.reward;
       length_sum += 1;

@@ -195,7 +195,8 @@ struct EvalResult {
 
 // Deterministic actions, episode i reset with evaluation_seed(seed, i): every evaluation of a
 // run starts from the same states, so returns are comparable along training.
-EvalResult evaluate_policy(Sac& sac, OnlineEnv& env, int episodes, std::uint64_t seed);
+// Any learner: its act() is the deterministic evaluation action.
+EvalResult evaluate_policy(Learner& policy, OnlineEnv& env, int episodes, std::uint64_t seed);
 std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t episode);
 
 // ---- The online loop -------------------------------------------------------------------------

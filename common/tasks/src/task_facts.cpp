@@ -112,4 +112,18 @@ TaskId parse_task_id(std::string_view name) {
 
 std::vector<TaskId> all_task_ids() { return {TaskId::kHopper, TaskId::kHalfCheetah, TaskId::kWalker2d}; }
 
+ReferenceReturns d4rl_reference_returns(TaskId id) {
+  switch (id) {
+    case TaskId::kHopper: return {-20.272305, 3234.3};
+    case TaskId::kHalfCheetah: return {-280.178953, 12135.0};
+    case TaskId::kWalker2d: return {1.629008, 4592.3};
+  }
+  throw std::invalid_argument("d4rl_reference_returns: unknown task id");
+}
+
+double d4rl_normalized_score(TaskId id, double episode_return) {
+  const ReferenceReturns r = d4rl_reference_returns(id);
+  return 100.0 * (episode_return - r.random) / (r.expert - r.random);
+}
+
 }  // namespace hipode::tasks

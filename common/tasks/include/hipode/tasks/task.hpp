@@ -62,6 +62,16 @@ std::vector<TaskId> all_task_ids();
 // The model XML compiled into the library (the same text as common/tasks/models/<file>).
 std::string_view embedded_model_xml(std::string_view model_file);
 
+// D4RL's reference returns of a task (d4rl/infos.py REF_MIN_SCORE / REF_MAX_SCORE of the -v2
+// datasets): a uniform random policy and the expert (SAC) policy. The one place they live.
+struct ReferenceReturns {
+  double random;  // REF_MIN_SCORE
+  double expert;  // REF_MAX_SCORE
+};
+ReferenceReturns d4rl_reference_returns(TaskId id);
+// D4RL's normalized score, 100 * (R - random) / (expert - random): 0 random, 100 expert.
+double d4rl_normalized_score(TaskId id, double episode_return);
+
 // ---------------------------------------------------------------------------------------------
 // Pure functions of states: the same rules the episode applies, usable on recorded datasets.
 
