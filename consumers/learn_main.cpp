@@ -135,7 +135,12 @@ int main(int argc, char** argv) {
   app.add_option("--iql-beta", configs.iql.beta, "IQL: inverse temperature of the advantage weights")->capture_default_str();
   app.add_option("--cql-alpha", configs.cql.cql_alpha, "CQL: weight of the conservative penalty")->capture_default_str();
   app.add_flag("--json", json, "print a JSON report as the last line of stdout");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help is a ParseError with exit code 0; every bad option is exit code 2, as every other error.
+    return app.exit(e) == 0 ? 0 : 2;
+  }
   bus_options.apply_logging();
 
   const learn::Algorithm algorithm = learn::parse_algorithm(algo_name);
@@ -447,6 +452,7 @@ int main(int argc, char** argv) {
       };
 
       trained = true;
+      std::cout << "training" << std::endl;  // for launchers and tests: the data wait is over
       while (step < steps) {
         if (g_stop) {
           interrupted = true;

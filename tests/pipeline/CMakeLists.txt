@@ -8,3 +8,15 @@ if(TARGET hipode_data_rollout AND TARGET hipode_learners)
   add_dependencies(hipode_pipeline_test hipode-produce hipode-record hipode-collect hipode-send-pattern)
   gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
 endif()
+
+# hipode-learn: mixed replay, dims check and learning curve in process; the learner as a whole
+# process against producers of the other vendor, with MuJoCo evaluations (domains 160..179).
+if(TARGET hipode_learn AND TARGET hipode_data_rollout)
+  add_executable(hipode_learn_test learn_test.cpp)
+  target_link_libraries(hipode_learn_test PRIVATE
+    hipode_learn hipode::data_rollout hipode_test_support opencv_core opencv_imgcodecs GTest::gtest_main)
+  target_include_directories(hipode_learn_test PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_compile_options(hipode_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+  add_dependencies(hipode_learn_test hipode-learn hipode-produce hipode-send-pattern)
+  gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
+endif()

@@ -1,0 +1,482 @@
+// hipode-learn: the mixed replay, the dims check and the learning curve in process; then the
+// learner as a whole process over loopback DDS against hipode-produce / hipode-send-pattern of the
+// other vendor, with real MuJoCo evaluations. Each process test has its own DDS domain (160..179).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <hipode/data/d4rl_hdf5.hpp>
+#include <hipode/data/rollout.hpp>
+#include <hipode/tasks/task.hpp>
+
+#include "learn/dims_check.hpp"
+#include "learn/learning_curve.hpp"
+#include "learn/mixed_replay.hpp"
+#include "support/process.hpp"
+
+using hipode::testing::make_log_dir;
+using hipode::testing::Process;
+using nlohmann::json;
+using namespace hipode;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kLearn = std::string(HIPODE_BIN_DIR) + "/hipode-learn";
+const std::string kProduce = std::string(HIPODE_BIN_DIR) + "/hipode-produce";
+const std::string kSendPattern = std::string(HIPODE_BIN_DIR) + "/hipode-send-pattern";
+
+std::vector<std::string> bus_args(const std::string& vendor, int domain) {
+  return {"--dds", vendor, "--domain", std::to_string(domain), "--network", "loopback"};
+}
+
+std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+std::string test_name() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : name)
+    if (c == '/') c = '_';
+  return name;
+}
+
+json last_json(const Process& p) {
+  try {
+    return json::parse(p.last_stdout_line());
+  } catch (const std::exception&) {
+    ADD_FAILURE() << p.label() << " printed no JSON; stderr:\n" << p.stderr_text();
+    return json::object();
+  }
+}
+
+json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  return json::parse(in);
+}
+
+// A batch of `count` transitions whose reward is `reward` and whose obs[0] is first_index + i,
+// so a sampled column tells which transition it is.
+msg::TransitionBatch marked_batch(uint32_t count, uint32_t obs_dim, uint32_t act_dim, float reward, float first_index) {
+  msg::TransitionBatch b;
+  b.resize(count, obs_dim, act_dim);
+  for (uint32_t i = 0; i < count; ++i) {
+    for (uint32_t k = 0; k < obs_dim; ++k) b.obs[i * obs_dim + k] = b.next_obs[i * obs_dim + k] = k ? 0.5f : first_index + float(i);
+    for (uint32_t k = 0; k < act_dim; ++k) b.actions[i * act_dim + k] = 0.1f;
+    b.rewards[i] = reward;
+    b.terminals[i] = 0;
+  }
+  return b;
+}
+
+// `rows` hopper transitions of random-policy episodes, as pipeline_test.cpp makes them.
+data::Dataset random_hopper(size_t rows, uint64_t seed) {
+  auto task = tasks::Task::make("hopper");
+  tasks::Episode episode(task);
+  data::Dataset d(data::dataset_shape(*task));
+  const data::Policy policy = data::uniform_random_policy(*task, seed);
+  for (uint64_t e = 0; d.size() < rows; ++e)
+    data::record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
+  d.metadata["task"] = std::string("hopper");
+  d.metadata["policy"] = std::string("uniform random");
+  return d;
+}
+
+// Shared source files, made once for the whole binary: 5000 real and 2000 "synthetic" rows.
+struct Sources {
+  std::string dir, real, synthetic;
+};
+const Sources& sources() {
+  static const Sources s = [] {
+    Sources out;
+    out.dir = make_log_dir("LearnSources-" + std::to_string(::getpid()));
+    out.real = out.dir + "/hopper-random-5000.hdf5";
+    out.synthetic = out.dir + "/hopper-random-2000.hdf5";
+    data::write_d4rl(out.real, random_hopper(5000, 21));
+    data::write_d4rl(out.synthetic, random_hopper(2000, 22));
+    return out;
+  }();
+  return s;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// In process.
+
+TEST(MixedReplay, EveryBatchHoldsExactlyTheSyntheticShare) {
+  learn::MixedReplay replay(2, 1, 0.1);
+  replay.add(marked_batch(1000, 2, 1, 0.0f, 0), learn::DataSide::Real);
+  replay.add(marked_batch(50, 2, 1, 1.0f, 0), learn::DataSide::Synthetic);
+  const nn::StateNormalizer identity = nn::StateNormalizer::identity(2);
+  nn::Rng rng(1);
+  nn::Batch batch;
+  for (int batch_size : {256, 100, 7, 1}) {
+    const int expected = int(std::lround(0.1 * batch_size));
+    EXPECT_EQ(replay.synthetic_in_batch(batch_size), expected);
+    for (int trial = 0; trial < 20; ++trial) {
+      replay.sample(identity, batch_size, rng, batch);
+      ASSERT_EQ(batch.size(), batch_size);
+      EXPECT_EQ(int(batch.rewards.sum()), expected) << "batch " << batch_size;
+    }
+  }
+  learn::MixedReplay half(2, 1, 0.5);
+  half.add(marked_batch(10, 2, 1, 0.0f, 0), learn::DataSide::Real);
+  half.add(marked_batch(10, 2, 1, 1.0f, 0), learn::DataSide::Synthetic);
+  EXPECT_EQ(half.synthetic_in_batch(256), 128);
+  half.sample(identity, 256, rng, batch);
+  EXPECT_EQ(batch.rewards.sum(), 128.0f);
+}
+
+TEST(MixedReplay, OnlyRealWhileNoSyntheticDataArrived) {
+  learn::MixedReplay replay(2, 1, 0.25);
+  EXPECT_FALSE(replay.can_sample(64));
+  replay.add(marked_batch(100, 2, 1, 0.0f, 0), learn::DataSide::Real);
+  EXPECT_EQ(replay.synthetic_in_batch(64), 0);
+  nn::Rng rng(2);
+  nn::Batch batch;
+  replay.sample(nn::StateNormalizer::identity(2), 64, rng, batch);
+  EXPECT_EQ(batch.rewards.sum(), 0.0f);
+  replay.add(marked_batch(10, 2, 1, 1.0f, 0), learn::DataSide::Synthetic);
+  EXPECT_EQ(replay.synthetic_in_batch(64), 16);
+  EXPECT_THROW(replay.add(marked_batch(10, 3, 1, 1.0f, 0), learn::DataSide::Synthetic), std::invalid_argument);
+}
+
+TEST(MixedReplay, GrowsWhileSamplingAndSamplesUniformlyWithReplacement) {
+  learn::MixedReplay replay(1, 1, 0.0);
+  replay.add(marked_batch(100, 1, 1, 0.0f, 0), learn::DataSide::Real);
+  nn::Rng rng(3);
+  nn::Batch batch;
+  const nn::StateNormalizer identity = nn::StateNormalizer::identity(1);
+  float highest = 0;
+  for (int i = 0; i < 50; ++i) {
+    replay.sample(identity, 64, rng, batch);
+    highest = std::max(highest, batch.obs.maxCoeff());
+  }
+  EXPECT_LT(highest, 100.0f);
+  const float* storage = batch.obs.data();
+  replay.add(marked_batch(900, 1, 1, 0.0f, 100), learn::DataSide::Real);  // rows 100..999 arrive
+  std::vector<int> hits(10, 0);
+  for (int i = 0; i < 200; ++i) {
+    replay.sample(identity, 64, rng, batch);
+    for (int c = 0; c < 64; ++c) ++hits[int(batch.obs(0, c)) / 100];
+  }
+  EXPECT_EQ(batch.obs.data(), storage) << "the batch was reallocated";
+  // 12800 draws over 1000 rows: each tenth gets about 1280.
+  for (int h : hits) EXPECT_NEAR(h, 1280, 200);
+}
+
+TEST(MixedReplay, NormalizerComesFromTheRealDescriptionWithCorlsEpsilon) {
+  learn::MixedReplay replay(2, 1, 0.0);
+  replay.add(marked_batch(10, 2, 1, 0.0f, 0), learn::DataSide::Real);
+  msg::DatasetDescription d;
+  d.stream = "real";
+  d.obs_mean = {1.0f, 2.0f};
+  d.obs_std = {3.0f, 0.0f};
+  std::string source;
+  const auto n = learn::real_stream_normalizer(d, replay.real(), source);
+  EXPECT_FLOAT_EQ(n.mean(0), 1.0f);
+  EXPECT_FLOAT_EQ(n.std(0), 3.001f);
+  EXPECT_FLOAT_EQ(n.std(1), 0.001f);
+  EXPECT_NE(source.find("description"), std::string::npos);
+  const auto fitted = learn::real_stream_normalizer(std::nullopt, replay.real(), source);
+  EXPECT_FLOAT_EQ(fitted.mean(0), 4.5f);  // obs[0] = 0..9
+  EXPECT_NE(source.find("fitted"), std::string::npos);
+}
+
+TEST(DimsCheck, RejectsOtherDimsAndMovesThemToRejectedInTheReport) {
+  learn::DimsCheck check({"real", "synthetic"});
+  msg::TransitionBatch good = marked_batch(4, 11, 3, 0, 0), bad = marked_batch(8, 5, 3, 0, 0);
+  bad.writer_name = "augment/0";
+  bad.writer_id = 7;
+  bad.seq = 2;
+  EXPECT_TRUE(check.admit(1, good, 11, 3));
+  EXPECT_FALSE(check.admit(1, bad, 11, 3));
+  bus::StreamReport report;
+  report.stream = "synthetic";
+  report.batches_accepted = 2;
+  report.transitions_accepted = 12;
+  bus::WriterReport w;
+  w.writer_id = 7;
+  w.batches_accepted = 2;
+  w.transitions_accepted = 12;
+  report.writers.push_back(w);
+  const auto adjusted = check.adjust(1, report);
+  EXPECT_EQ(adjusted.batches_accepted, 1u);
+  EXPECT_EQ(adjusted.batches_rejected, 1u);
+  EXPECT_EQ(adjusted.transitions_accepted, 4u);
+  EXPECT_EQ(adjusted.writers[0].transitions_rejected, 8u);
+  ASSERT_EQ(adjusted.errors.size(), 1u);
+  EXPECT_NE(adjusted.errors[0].find("stream 'synthetic' writer 'augment/0'"), std::string::npos) << adjusted.errors[0];
+  EXPECT_NE(adjusted.errors[0].find("batch 2 rejected: dims obs 5 / action 3, the real stream's are 11 / 3"),
+            std::string::npos)
+      << adjusted.errors[0];
+}
+
+TEST(LearningCurve, TicksAreRoundAndThePngIsAnImage) {
+  EXPECT_EQ(learn::nice_ticks(0, 100, 5), (std::vector<double>{0, 20, 40, 60, 80, 100}));
+  EXPECT_EQ(learn::nice_ticks(0, 1e6, 5), (std::vector<double>{0, 2e5, 4e5, 6e5, 8e5, 1e6}));
+  const std::string dir = make_log_dir(test_name());
+  learn::draw_learning_curve(dir + "/curve.png", "td3bc on hopper", {{5000, 12.5}, {10000, 40}, {15000, -3}}, 640, 400);
+  const cv::Mat image = cv::imread(dir + "/curve.png");
+  EXPECT_EQ(image.cols, 640);
+  EXPECT_EQ(image.rows, 400);
+}
+
+TEST(D4rlScore, RandomIsZeroAndExpertIsHundred) {
+  for (auto id : tasks::all_task_ids()) {
+    const auto ref = tasks::d4rl_reference_returns(id);
+    EXPECT_NEAR(tasks::d4rl_normalized_score(id, ref.random), 0.0, 1e-9);
+    EXPECT_NEAR(tasks::d4rl_normalized_score(id, ref.expert), 100.0, 1e-9);
+  }
+  EXPECT_DOUBLE_EQ(tasks::d4rl_reference_returns(tasks::TaskId::kHopper).expert, 3234.3);
+  EXPECT_DOUBLE_EQ(tasks::d4rl_reference_returns(tasks::TaskId::kHalfCheetah).random, -280.178953);
+  EXPECT_DOUBLE_EQ(tasks::d4rl_reference_returns(tasks::TaskId::kWalker2d).expert, 4592.3);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Whole processes.
+
+namespace {
+
+// The run folder holds every file, each readable, and agrees with the JSON report.
+void check_run_folder(const json& report, size_t evaluations) {
+  const fs::path dir = report.value("run_dir", "");
+  for (const char* f : {"config.json", "metrics.jsonl", "evaluations.csv", "learning_curve.png", "policy.ckpt", "streams.json"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  const json config = read_json(dir / "config.json");
+  EXPECT_EQ(config.value("algo", ""), report.value("algo", "?"));
+  EXPECT_TRUE(config.contains("algorithm_config"));
+  EXPECT_EQ(read_json(dir / "streams.json").size(), report["streams"].size());
+  std::ifstream csv(dir / "evaluations.csv");
+  std::string line;
+  size_t rows = 0;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "step,return_mean,return_std,normalized,best_normalized,real_seen,synthetic_seen");
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, evaluations);
+  std::ifstream metrics(dir / "metrics.jsonl");
+  size_t eval_lines = 0;
+  while (std::getline(metrics, line)) eval_lines += json::parse(line).value("kind", "") == "eval";
+  EXPECT_EQ(eval_lines, evaluations);
+  const cv::Mat png = cv::imread((dir / "learning_curve.png").string());
+  EXPECT_FALSE(png.empty()) << "learning_curve.png is not an image";
+  ASSERT_EQ(report["evaluations"].size(), evaluations);
+  double best = -1e300;
+  for (const auto& e : report["evaluations"]) {
+    EXPECT_TRUE(std::isfinite(e.value("score", NAN)));
+    best = std::max(best, e.value("score", -1e300));
+  }
+  EXPECT_DOUBLE_EQ(report.value("best_score", NAN), best);
+  EXPECT_DOUBLE_EQ(report.value("last_score", NAN), report["evaluations"].back().value("score", NAN));
+}
+
+std::vector<std::string> learn_args(const std::string& vendor, int domain, const std::string& algo, const std::string& run_dir,
+                                    int steps, int eval_every, int episodes) {
+  return bus_args(vendor, domain) + std::vector<std::string>{"--algo", algo, "--run-dir", run_dir, "--steps",
+                                                             std::to_string(steps), "--eval-every", std::to_string(eval_every),
+                                                             "--eval-episodes", std::to_string(episodes), "--timeout", "60",
+                                                             "--json"};
+}
+
+std::unique_ptr<Process> produce(const std::string& vendor, int domain, const std::string& file, const std::string& logs,
+                                 const std::string& label, std::vector<std::string> extra = {}) {
+  return std::make_unique<Process>(
+      kProduce,
+      bus_args(vendor, domain) + std::vector<std::string>{file, "--batch", "250", "--expect-readers", "1", "--linger", "60",
+                                                          "--json"} +
+          extra,
+      logs, label);
+}
+
+}  // namespace
+
+struct VendorCase {
+  std::string learner, producers;
+  int domain;
+};
+
+class LearnVendors : public ::testing::TestWithParam<VendorCase> {};
+
+// Real and synthetic streams from the other vendor; 300 TD3+BC steps, evaluated twice.
+TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
+  const VendorCase c = GetParam();
+  const Sources& src = sources();
+  const std::string logs = make_log_dir(test_name());
+  Process learner(kLearn,
+                  learn_args(c.learner, c.domain, "td3bc", logs + "/run", 300, 150, 2) +
+                      std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "2000"},
+                  logs, "learn");
+  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  auto real = produce(c.producers, c.domain, src.real, logs, "produce-real", {"--wait-readers", "1"});
+  auto synthetic = produce(c.producers, c.domain, src.synthetic, logs, "produce-synthetic",
+                           {"--wait-readers", "1", "--stream", "synthetic", "--origin", "synthetic", "--generator-id",
+                            "test/recorded", "--name", "augment/0"});
+  const auto rc = learner.wait(90s);
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
+  EXPECT_EQ(*rc, 0) << learner.stderr_text();
+  EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
+  EXPECT_EQ(synthetic->wait(30s).value_or(-1), 0) << synthetic->stderr_text();
+  const json report = last_json(learner), sent_real = last_json(*real), sent_synthetic = last_json(*synthetic);
+  EXPECT_TRUE(report.value("complete", false));
+  EXPECT_EQ(report.value("real_received", 0), sent_real.value("transitions", -1));
+  EXPECT_EQ(report.value("synthetic_received", 0), sent_synthetic.value("transitions", -1));
+  EXPECT_EQ(report.value("real_received", 0), 5000);
+  EXPECT_EQ(report.value("synthetic_received", 0), 2000);
+  EXPECT_EQ(report.value("steps", 0), 300);
+  EXPECT_EQ(report.value("vendor", ""), c.learner);
+  EXPECT_GT(report.value("steps_per_s", 0.0), 0.0);
+  ASSERT_EQ(report["streams"].size(), 2u);
+  EXPECT_EQ(report["streams"][1].value("stream", ""), "synthetic");
+  EXPECT_TRUE(report["streams"][1].value("complete", false));
+  check_run_folder(report, 2);
+  EXPECT_EQ(report["evaluations"][0].value("step", 0), 150);
+  EXPECT_EQ(report["evaluations"][1].value("step", 0), 300);
+  const json config = read_json(logs + "/run/config.json");
+  EXPECT_EQ(config.value("task", ""), "hopper");
+  EXPECT_NE(config.value("normalizer", "").find("description"), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(Pairs, LearnVendors,
+                         ::testing::Values(VendorCase{"fastdds", "cyclone", 160}, VendorCase{"cyclone", "fastdds", 161}),
+                         [](const ::testing::TestParamInfo<VendorCase>& info) {
+                           return info.param.learner + "_learner_" + info.param.producers + "_producers";
+                         });
+
+// A learner started after the producer published everything still gets the whole stream (the
+// producer's transient-local history and replay).
+TEST(LateLearner, ReceivesTheWholeStreamPublishedBeforeItStarted) {
+  const std::string logs = make_log_dir(test_name());
+  auto real = produce("cyclone", 162, sources().real, logs, "produce-real");
+  ASSERT_TRUE(real->wait_for_line("published", 30s)) << real->stderr_text();
+  Process learner(kLearn, learn_args("fastdds", 162, "td3bc", logs + "/run", 50, 50, 1), logs, "learn");
+  const auto rc = learner.wait(90s);
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
+  EXPECT_EQ(*rc, 0) << learner.stderr_text();
+  EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
+  const json report = last_json(learner);
+  EXPECT_EQ(report.value("real_received", 0), 5000);
+  EXPECT_EQ(report.value("synthetic_received", -1), 0);
+  check_run_folder(report, 1);
+}
+
+// IQL and CQL: short runs, real data only (CQL does about 10 steps/s).
+TEST(LearnAlgorithms, IqlAndCqlRunShortJobs) {
+  const std::string logs = make_log_dir(test_name());
+  struct Job {
+    std::string algo;
+    int steps, eval_every, domain;
+  };
+  for (const Job& job : {Job{"iql", 200, 100, 163}, Job{"cql", 30, 30, 164}}) {
+    SCOPED_TRACE(job.algo);
+    Process learner(kLearn, learn_args("cyclone", job.domain, job.algo, logs + "/" + job.algo, job.steps, job.eval_every, 1),
+                    logs, "learn-" + job.algo);
+    ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+    auto real = produce("fastdds", job.domain, sources().real, logs, "produce-" + job.algo, {"--wait-readers", "1"});
+    const auto rc = learner.wait(90s);
+    ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
+    EXPECT_EQ(*rc, 0) << learner.stderr_text();
+    EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
+    const json report = last_json(learner);
+    EXPECT_EQ(report.value("algo", ""), job.algo);
+    EXPECT_EQ(report.value("steps", 0), job.steps);
+    EXPECT_EQ(report.value("real_received", 0), 5000);
+    check_run_folder(report, size_t(job.steps / job.eval_every));
+    EXPECT_EQ(read_json(logs + "/" + job.algo + "/config.json")["algorithm_config"].size() > 5, true);
+  }
+}
+
+// A synthetic stream of other dims is rejected by name; the learner trains on the real data and
+// exits 1 because a stream had rejected batches.
+TEST(LearnBadInput, SyntheticStreamOfOtherDimsIsRejectedAndTrainingGoesOn) {
+  const std::string logs = make_log_dir(test_name());
+  Process learner(kLearn,
+                  learn_args("fastdds", 165, "td3bc", logs + "/run", 40, 40, 1) +
+                      std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "1"},
+                  logs, "learn");
+  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  auto real = produce("cyclone", 165, sources().real, logs, "produce-real", {"--wait-readers", "1"});
+  Process pattern(kSendPattern,
+                  bus_args("cyclone", 165) + std::vector<std::string>{"--stream", "synthetic", "--name", "augment/bad",
+                                                                      "--obs-dim", "5", "--action-dim", "3",
+                                                                      "--transitions", "512", "--batch", "256",
+                                                                      "--wait-readers", "1", "--expect-readers", "1",
+                                                                      "--linger", "30"},
+                  logs, "send-pattern");
+  const auto rc = learner.wait(90s);
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
+  EXPECT_EQ(*rc, 1) << learner.stderr_text();
+  const json report = last_json(learner);
+  EXPECT_EQ(report.value("real_received", 0), 5000);
+  EXPECT_EQ(report.value("synthetic_received", -1), 0);
+  EXPECT_EQ(report.value("steps", 0), 40);
+  EXPECT_FALSE(report.value("complete", true));
+  ASSERT_EQ(report["streams"].size(), 2u);
+  EXPECT_EQ(report["streams"][1].value("batches_rejected", 0), 2);
+  EXPECT_EQ(report["streams"][1].value("transitions_rejected", 0), 512);
+  const std::string err = learner.stderr_text();
+  EXPECT_NE(err.find("stream 'synthetic' writer 'augment/bad'"), std::string::npos) << err;
+  EXPECT_NE(err.find("rejected: dims obs 5 / action 3, the real stream's are 11 / 3"), std::string::npos) << err;
+  check_run_folder(report, 1);
+  real->wait(30s);
+  pattern.wait(30s);
+}
+
+// SIGTERM while training: the run folder is written with what it has (an evaluation at the step
+// it stopped, the policy), exit 1, quickly.
+TEST(LearnSignals, SigtermStopsTrainingAndWritesTheRunFolder) {
+  const std::string logs = make_log_dir(test_name());
+  Process learner(kLearn, learn_args("cyclone", 166, "td3bc", logs + "/run", 1000000, 100000, 1), logs, "learn");
+  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  auto real = produce("fastdds", 166, sources().real, logs, "produce-real", {"--wait-readers", "1"});
+  ASSERT_TRUE(learner.wait_for_line("training", 60s)) << learner.stderr_text();
+  std::this_thread::sleep_for(1s);
+  learner.kill(SIGTERM);
+  const auto start = std::chrono::steady_clock::now();
+  const auto rc = learner.wait(20s);
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung after SIGTERM";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 10s);
+  EXPECT_EQ(*rc, 1) << learner.stderr_text();
+  const json report = last_json(learner);
+  EXPECT_TRUE(report.value("interrupted", false));
+  EXPECT_GT(report.value("steps", 0), 0);
+  EXPECT_LT(report.value("steps", 0), 1000000);
+  check_run_folder(report, 1);
+  EXPECT_EQ(report["evaluations"][0].value("step", -1), report.value("steps", 0));
+  real->wait(30s);
+}
+
+TEST(LearnErrors, NothingArrivingBeforeTheTimeoutAndBadOptionsExit2) {
+  const std::string logs = make_log_dir(test_name());
+  Process idle(kLearn, bus_args("fastdds", 167) + std::vector<std::string>{"--algo", "td3bc", "--run-dir", logs + "/run",
+                                                                           "--timeout", "2", "--json"},
+               logs, "idle");
+  Process bad_algo(kLearn, {"--algo", "dqn"}, logs, "bad-algo");
+  Process bad_share(kLearn, {"--algo", "iql", "--synthetic-share", "1.5"}, logs, "bad-share");
+  Process twice(kLearn, bus_args("fastdds", 167) + std::vector<std::string>{"--algo", "iql", "--synthetic-stream", "real"},
+                logs, "twice");
+  EXPECT_EQ(bad_algo.wait(20s).value_or(-1), 2);
+  EXPECT_EQ(bad_share.wait(20s).value_or(-1), 2);
+  EXPECT_EQ(twice.wait(20s).value_or(-1), 2);
+  EXPECT_NE(twice.stderr_text().find("stream 'real' given twice"), std::string::npos) << twice.stderr_text();
+  EXPECT_EQ(idle.wait(30s).value_or(-1), 2) << idle.stderr_text();
+  EXPECT_NE(idle.stderr_text().find("no transition arrived on stream 'real' within 2 s"), std::string::npos)
+      << idle.stderr_text();
+  EXPECT_FALSE(last_json(idle).value("complete", true));
+  Process help(kLearn, {"--help"}, logs, "help");
+  EXPECT_EQ(help.wait(20s).value_or(-1), 0);
+  for (const char* option : {"--algo", "--synthetic-stream", "--synthetic-share", "--min-real", "--eval-every", "--run-dir"})
+    EXPECT_NE(help.stdout_text().find(option), std::string::npos) << option;
+}
