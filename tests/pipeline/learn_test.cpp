@@ -35,6 +35,7 @@ namespace {
 const std::string kLearn = std::string(HIPODE_BIN_DIR) + "/hipode-learn";
 const std::string kProduce = std::string(HIPODE_BIN_DIR) + "/hipode-produce";
 const std::string kSendPattern = std::string(HIPODE_BIN_DIR) + "/hipode-send-pattern";
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();  // json::value(key, kNaN) would read a float
 
 std::vector<std::string> bus_args(const std::string& vendor, int domain) {
   return {"--dds", vendor, "--domain", std::to_string(domain), "--network", "loopback"};
@@ -276,11 +277,11 @@ void check_run_folder(const json& report, size_t evaluations) {
   ASSERT_EQ(report["evaluations"].size(), evaluations);
   double best = -1e300;
   for (const auto& e : report["evaluations"]) {
-    EXPECT_TRUE(std::isfinite(e.value("score", NAN)));
+    EXPECT_TRUE(std::isfinite(e.value("score", kNaN)));
     best = std::max(best, e.value("score", -1e300));
   }
-  EXPECT_DOUBLE_EQ(report.value("best_score", NAN), best);
-  EXPECT_DOUBLE_EQ(report.value("last_score", NAN), report["evaluations"].back().value("score", NAN));
+  EXPECT_DOUBLE_EQ(report.value("best_score", kNaN), best);
+  EXPECT_DOUBLE_EQ(report.value("last_score", kNaN), report["evaluations"].back().value("score", kNaN));
 }
 
 std::vector<std::string> learn_args(const std::string& vendor, int domain, const std::string& algo, const std::string& run_dir,
@@ -307,6 +308,10 @@ struct VendorCase {
   std::string learner, producers;
   int domain;
 };
+
+void PrintTo(const VendorCase& c, std::ostream* os) {
+  *os << c.producers << " producers -> " << c.learner << " learner (domain " << c.domain << ")";
+}
 
 class LearnVendors : public ::testing::TestWithParam<VendorCase> {};
 
