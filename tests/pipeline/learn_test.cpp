@@ -18,6 +18,7 @@
 #include <hipode/data/rollout.hpp>
 #include <hipode/tasks/task.hpp>
 
+#include "bus/status.hpp"
 #include "learn/dims_check.hpp"
 #include "learn/learning_curve.hpp"
 #include "learn/mixed_replay.hpp"
@@ -320,6 +321,17 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   const VendorCase c = GetParam();
   const Sources& src = sources();
   const std::string logs = make_log_dir(test_name());
+  // What the learner announces on the bus, read with the producers' vendor.
+  bus::BusConfig bus_config = bus::BusConfig::from_environment();
+  bus_config.vendor = *bus::parse_vendor(c.producers);
+  bus_config.domain_id = uint32_t(c.domain);
+  bus_config.participant_name = "learn-test";
+  bus_config.network = bus::Network::Loopback;
+  auto participant = bus::make_participant(bus_config);
+  auto learner_reports = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
+  auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
+  std::vector<msg::LearnerReport> reports_seen;
+  std::vector<msg::ComponentStatus> statuses_seen;
   Process learner(kLearn,
                   learn_args(c.learner, c.domain, "td3bc", logs + "/run", 300, 150, 2) +
                       std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "2000"},
@@ -329,11 +341,35 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   auto synthetic = produce(c.producers, c.domain, src.synthetic, logs, "produce-synthetic",
                            {"--wait-readers", "1", "--stream", "synthetic", "--origin", "synthetic", "--generator-id",
                             "test/recorded", "--name", "augment/0"});
-  const auto rc = learner.wait(90s);
+  std::optional<int> rc;
+  for (const auto deadline = std::chrono::steady_clock::now() + 90s; !rc && std::chrono::steady_clock::now() < deadline;) {
+    rc = learner.wait(50ms);
+    learner_reports.take(reports_seen);
+    statuses.take(statuses_seen);
+  }
   ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
   EXPECT_EQ(*rc, 0) << learner.stderr_text();
   EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
   EXPECT_EQ(synthetic->wait(30s).value_or(-1), 0) << synthetic->stderr_text();
+  learner_reports.take(reports_seen);
+  statuses.take(statuses_seen);
+  ASSERT_FALSE(reports_seen.empty()) << "no LearnerReport on " << bus::kLearnerReportTopic;
+  const msg::LearnerReport& last_report = reports_seen.back();
+  EXPECT_EQ(last_report.learner, "learn/td3bc");
+  EXPECT_EQ(last_report.algorithm, "td3bc");
+  EXPECT_EQ(last_report.step, 300u);
+  EXPECT_EQ(last_report.real_seen, 5000u);
+  EXPECT_EQ(last_report.synthetic_seen, 2000u);
+  EXPECT_FALSE(last_report.metric_names.empty());
+  EXPECT_EQ(last_report.metric_names.size(), last_report.metric_values.size());
+  std::optional<msg::ComponentStatus> last_status;
+  for (const auto& st : statuses_seen)
+    if (st.component_name == "learn/td3bc") last_status = st;
+  ASSERT_TRUE(last_status) << "no ComponentStatus of learn/td3bc";
+  EXPECT_EQ(last_status->state, msg::ComponentState::Done) << last_status->detail;
+  EXPECT_EQ(last_status->role, "consumer");
+  EXPECT_EQ(last_status->items_out, 300u);
+  EXPECT_EQ(last_status->items_in, 7000u);
   const json report = last_json(learner), sent_real = last_json(*real), sent_synthetic = last_json(*synthetic);
   EXPECT_TRUE(report.value("complete", false));
   EXPECT_EQ(report.value("real_received", 0), sent_real.value("transitions", -1));
