@@ -118,7 +118,7 @@ int main(int argc, char** argv) {
   app.add_option("--poll-every", poll_every, "receive from the bus (without waiting) every N steps while training")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
-  app.add_option("--run-dir", run_dir, "run folder (default: runs/learn/<name>)");
+  app.add_option("--run-dir", run_dir, "run folder (default: runs/<name>, i.e. runs/learn/<algo> for the default name)");
   app.add_option("--timeout", timeout_s,
                  "give up if no real transition arrived in this many seconds (exit 2); with some, start training anyway")
       ->capture_default_str();
@@ -403,6 +403,7 @@ int main(int argc, char** argv) {
       int64_t progress_step = 0;
       auto progress_time = Clock::now();
       next_progress = Clock::now() + to_ms(progress_s);
+      auto next_status = Clock::now();
 
       auto evaluate = [&] {
         const auto t0 = Clock::now();
@@ -461,7 +462,11 @@ int main(int argc, char** argv) {
         }
         if (step % poll_every == 0) {
           poll_all(0ms);
-          status->running(detail(), received_transitions, uint64_t(step));
+          // The status is sent 4 times a second at most: build its text only then.
+          if (Clock::now() >= next_status) {
+            status->running(detail(), received_transitions, uint64_t(step));
+            next_status = Clock::now() + 250ms;
+          }
         }
         replay->sample(learner->normalizer(), batch_size, sample_rng, batch);
         last_metrics = learner->train_step(batch);
