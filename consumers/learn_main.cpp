@@ -559,14 +559,20 @@ int main(int argc, char** argv) {
   if (!error.empty()) {
     spdlog::error("{}", error);
     status->failed(error);
-  } else if (complete) {
-    status->done(fmt::format("done: {} steps, score {:.1f} (best {:.1f})", step,
-                             evaluations.empty() ? 0.0 : evaluations.back().normalized,
-                             evaluations.empty() ? 0.0 : evaluations.back().best_normalized),
-                 received_transitions, uint64_t(step));
+  } else if (interrupted) {
+    status->failed(fmt::format("interrupted at step {}/{}", step, steps));
   } else {
-    status->failed(interrupted ? fmt::format("interrupted at step {}", step)
-                               : std::string("trained, but a stream was incomplete or had rejected batches"));
+    // Trained: Done, and the detail says if the data was not all there (the exit code is then 1).
+    std::vector<std::string> unclean;
+    for (const auto& r : reports)
+      if (!r.complete || r.batches_rejected)
+        unclean.push_back(fmt::format("'{}' {}{}", r.stream, r.complete ? "complete" : "incomplete",
+                                      r.batches_rejected ? fmt::format(", {} batches rejected", r.batches_rejected) : ""));
+    status->done(fmt::format("done: {} steps, score {:.1f} (best {:.1f}){}", step,
+                             evaluations.empty() ? 0.0 : evaluations.back().normalized,
+                             evaluations.empty() ? 0.0 : evaluations.back().best_normalized,
+                             unclean.empty() ? "" : fmt::format("; stream {}", fmt::join(unclean, ", stream "))),
+                 received_transitions, uint64_t(step));
   }
   spdlog::info("{}: {} steps at {:.0f} steps/s; received {} real + {} synthetic transitions; {}", name, step, rate,
                real_seen(), synthetic_seen(), complete ? "complete" : "NOT complete");

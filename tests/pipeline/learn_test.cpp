@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -410,6 +411,72 @@ TEST(LateLearner, ReceivesTheWholeStreamPublishedBeforeItStarted) {
   const json report = last_json(learner);
   EXPECT_EQ(report.value("real_received", 0), 5000);
   EXPECT_EQ(report.value("synthetic_received", -1), 0);
+  check_run_folder(report, 1);
+}
+
+// --min-real N starts training before the stream is complete; the replay keeps growing while the
+// learner trains, and whatever is left arrives in the drain after the last step.
+TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
+  const std::string logs = make_log_dir(test_name());
+  Process learner(kLearn,
+                  learn_args("fastdds", 168, "td3bc", logs + "/run", 600, 200, 1) +
+                      std::vector<std::string>{"--min-real", "1000", "--poll-every", "5"},
+                  logs, "learn");
+  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  // 20 batches of 250 at 10 batches/s: the stream takes 2 s.
+  auto real = produce("cyclone", 168, sources().real, logs, "produce-real", {"--wait-readers", "1", "--rate", "10"});
+  const auto rc = learner.wait(90s);
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
+  EXPECT_EQ(*rc, 0) << learner.stderr_text();
+  EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
+  const json report = last_json(learner);
+  EXPECT_EQ(report.value("real_received", 0), 5000);
+  check_run_folder(report, 3);
+  // The replay size at each evaluation, from evaluations.csv.
+  std::ifstream csv(logs + "/run/evaluations.csv");
+  std::string line;
+  std::getline(csv, line);
+  std::vector<long> real_seen;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> fields;
+    std::stringstream fs_line(line);
+    for (std::string f; std::getline(fs_line, f, ',');) fields.push_back(f);
+    ASSERT_EQ(fields.size(), 7u) << line;
+    real_seen.push_back(std::stol(fields[5]));
+  }
+  ASSERT_EQ(real_seen.size(), 3u);
+  EXPECT_GE(real_seen.front(), 1000);
+  EXPECT_LT(real_seen.front(), 5000) << "training did not start before the stream was complete";
+  EXPECT_TRUE(std::is_sorted(real_seen.begin(), real_seen.end()));
+}
+
+// A producer killed mid-stream: with --min-real 0 the learner waits until the writer is lost,
+// trains on what arrived and exits 1 with the stream reported incomplete.
+TEST(LearnLostWriter, TrainsOnWhatArrivedAndExits1) {
+  const std::string logs = make_log_dir(test_name());
+  Process learner(kLearn,
+                  learn_args("cyclone", 169, "td3bc", logs + "/run", 50, 50, 1) +
+                      std::vector<std::string>{"--writer-timeout", "2"},
+                  logs, "learn");
+  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  Process real(kProduce,
+               bus_args("fastdds", 169) + std::vector<std::string>{sources().real, "--batch", "64", "--rate", "20",
+                                                                   "--wait-readers", "1"},
+               logs, "produce-real");
+  ASSERT_TRUE(real.wait_for_line("publishing", 30s)) << real.stderr_text();
+  std::this_thread::sleep_for(800ms);
+  real.kill(SIGKILL);
+  const auto rc = learner.wait(60s);
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung after its writer was killed";
+  EXPECT_EQ(*rc, 1) << learner.stderr_text();
+  const json report = last_json(learner);
+  EXPECT_FALSE(report.value("complete", true));
+  EXPECT_GT(report.value("real_received", 0), 0);
+  EXPECT_LT(report.value("real_received", 5000), 5000);
+  EXPECT_EQ(report.value("steps", 0), 50);
+  ASSERT_EQ(report["streams"].size(), 1u);
+  EXPECT_FALSE(report["streams"][0].value("complete", true));
+  EXPECT_EQ(report["streams"][0]["writers"][0].value("state", ""), "lost");
   check_run_folder(report, 1);
 }
 
