@@ -403,7 +403,7 @@ int main(int argc, char** argv) {
       int64_t progress_step = 0;
       auto progress_time = Clock::now();
       next_progress = Clock::now() + to_ms(progress_s);
-      auto next_status = Clock::now();
+      auto next_status = Clock::now(), last_poll = Clock::now();
 
       auto evaluate = [&] {
         const auto t0 = Clock::now();
@@ -460,8 +460,11 @@ int main(int argc, char** argv) {
           spdlog::warn("interrupted at step {}; writing the run folder", step);
           break;
         }
-        if (step % poll_every == 0) {
+        // Every --poll-every steps, and at least every 50 ms for slow learners (CQL: ~10 steps/s),
+        // so heartbeats and repairs keep flowing while it trains.
+        if (step % poll_every == 0 || Clock::now() - last_poll > 50ms) {
           poll_all(0ms);
+          last_poll = Clock::now();
           // The status is sent 4 times a second at most: build its text only then.
           if (Clock::now() >= next_status) {
             status->running(detail(), received_transitions, uint64_t(step));
