@@ -178,6 +178,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<bus::Participant> participant;
   std::vector<std::unique_ptr<bus::StreamReader>> readers;
   std::optional<bus::StatusPublisher> status;
+  bus::Writer<msg::LearnerReport> learner_reports;
   try {
     participant = bus::make_participant(bus_options.config(name));
     for (const auto& s : streams) {
@@ -188,11 +189,11 @@ int main(int argc, char** argv) {
       readers.push_back(std::make_unique<bus::StreamReader>(*participant, options));
     }
     status.emplace(*participant, name, "consumer");
+    learner_reports = participant->writer<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 2;
   }
-  auto learner_reports = participant->writer<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
   spdlog::info("{}: {} on stream '{}'{}{} ({})", name, learn::to_string(algorithm), real_stream,
                synthetic_streams.empty() ? "" : " + synthetic ",
                fmt::format("{}", fmt::join(synthetic_streams, ", ")), participant->config().describe());
