@@ -546,9 +546,13 @@ int main(int argc, char** argv) {
       if (!fs::exists(dir / "metrics.jsonl")) write_file(dir / "metrics.jsonl", "");
       std::vector<learn::CurvePoint> points;
       for (const auto& e : evaluations) points.push_back({double(e.step), e.normalized});
+      const auto description = readers[0]->description();
+      const std::string real_data = description && !description->dataset.empty()
+                                        ? fmt::format("{} '{}'", real_stream, description->dataset)
+                                        : real_stream;
       const std::string data = synthetic_streams.empty()
-                                   ? real_stream + " only"
-                                   : fmt::format("{} + {} (share {})", real_stream, fmt::join(synthetic_streams, ", "),
+                                   ? real_data + " only"
+                                   : fmt::format("{} + {} (share {})", real_data, fmt::join(synthetic_streams, ", "),
                                                  synthetic_share);
       learn::draw_learning_curve((dir / "learning_curve.png").string(),
                                  fmt::format("{} on {}: {} ({})", learn::to_string(algorithm),
