@@ -16,7 +16,7 @@ add_library(hipode_learn STATIC
   learn/dims_check.cpp
   learn/learning_curve.cpp)
 target_include_directories(hipode_learn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners PRIVATE hipode_plot)
 target_compile_options(hipode_learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
 
 # hipode-learn: TD3+BC / IQL / CQL on the real + synthetic streams, evaluated in the task.

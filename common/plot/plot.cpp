@@ -8,20 +8,28 @@
 #include <opencv2/imgproc.hpp>
 
 namespace hipode::plot {
+
+std::vector<double> nice_ticks(double low, double high, int count) {
+  if (!(high > low)) high = low + 1;
+  const double raw = (high - low) / std::max(count, 1);
+  const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = magnitude;
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * magnitude >= raw) {
+      step = m * magnitude;
+      break;
+    }
+  std::vector<double> ticks;
+  const double first = std::ceil(low / step - 1e-9);
+  for (int i = 0; (first + i) * step <= high + step * 1e-9; ++i) ticks.push_back((first + i) * step);
+  return ticks;
+}
+
 namespace {
 
 const cv::Scalar kPalette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
                                {189, 103, 148}, {75, 86, 140}, {194, 119, 227}, {127, 127, 127}};
 cv::Scalar colour(size_t i) { return kPalette[i % (sizeof(kPalette) / sizeof(kPalette[0]))]; }
-
-// "Nice" tick step for a range (1, 2 or 5 times a power of ten).
-double tick_step(double span, int target) {
-  const double raw = span / std::max(target, 1);
-  const double p = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * p >= raw) return m * p;
-  return 10 * p;
-}
 
 std::string format_tick(double v, double step) {
   char buf[32];
@@ -64,13 +72,14 @@ Frame make_frame(const ChartOptions& o, double x0, double x1, double y0, double 
   Frame f{cv::Mat(o.height, o.width, CV_8UC3, cv::Scalar(255, 255, 255)),
           cv::Rect(100, 50, o.width - 130, o.height - 110), x0, x1, y0, y1};
   cv::rectangle(f.image, f.area, {90, 90, 90}, 1);
-  const double xs = tick_step(x1 - x0, 8), ys = tick_step(y1 - y0, 6);
-  for (double x = std::ceil(x0 / xs) * xs; x <= x1 + 1e-9 * xs; x += xs) {
+  const std::vector<double> xt = nice_ticks(x0, x1, 8), yt = nice_ticks(y0, y1, 6);
+  const double xs = xt.size() > 1 ? xt[1] - xt[0] : 1, ys = yt.size() > 1 ? yt[1] - yt[0] : 1;
+  for (double x : xt) {
     const int X = f.px(x);
     cv::line(f.image, {X, f.area.y}, {X, f.area.y + f.area.height}, {235, 235, 235}, 1);
     put(f.image, format_tick(x, xs), {X, f.area.y + f.area.height + 18}, 0.42, 1);
   }
-  for (double y = std::ceil(y0 / ys) * ys; y <= y1 + 1e-9 * ys; y += ys) {
+  for (double y : yt) {
     const int Y = f.py(y);
     cv::line(f.image, {f.area.x, Y}, {f.area.x + f.area.width, Y}, {235, 235, 235}, 1);
     put(f.image, log_y ? format_tick(std::pow(10.0, y), std::pow(10.0, y) / 10) : format_tick(y, ys),

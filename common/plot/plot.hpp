@@ -7,6 +7,9 @@
 
 namespace hipode::plot {
 
+// Tick values for [low, high]: about `count` round numbers (1, 2 or 5 times a power of ten).
+std::vector<double> nice_ticks(double low, double high, int count);
+
 struct Series {
   std::string name;
   std::vector<double> x;

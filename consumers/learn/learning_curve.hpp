@@ -1,5 +1,5 @@
 // learning_curve.png of a run: the D4RL normalized score of every evaluation against the
-// gradient step, drawn with OpenCV (axes with ticks and labels, a title naming algorithm and data).
+// gradient step, drawn by common/plot (axes with ticks and labels, a title naming algorithm and data).
 #pragma once
 
 #include <string>
@@ -15,8 +15,5 @@ struct CurvePoint {
 // Writes a PNG (width x height pixels); throws std::runtime_error if it cannot be written.
 void draw_learning_curve(const std::string& path, const std::string& title, const std::vector<CurvePoint>& points,
                          int width = 900, int height = 560);
-
-// Tick values for [low, high]: about `count` round numbers (1, 2 or 5 times a power of ten).
-std::vector<double> nice_ticks(double low, double high, int count);
 
 }  // namespace hipode::learn

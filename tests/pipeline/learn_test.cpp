@@ -23,10 +23,13 @@
 #include "learn/dims_check.hpp"
 #include "learn/learning_curve.hpp"
 #include "learn/mixed_replay.hpp"
+#include "plot/plot.hpp"
 #include "support/process.hpp"
+#include "support/stages.hpp"
 
 using hipode::testing::make_log_dir;
 using hipode::testing::Process;
+using namespace hipode::testing;
 using nlohmann::json;
 using namespace hipode;
 using namespace std::chrono_literals;
@@ -38,32 +41,6 @@ const std::string kLearn = std::string(HIPODE_BIN_DIR) + "/hipode-learn";
 const std::string kProduce = std::string(HIPODE_BIN_DIR) + "/hipode-produce";
 const std::string kSendPattern = std::string(HIPODE_BIN_DIR) + "/hipode-send-pattern";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();  // json::value(key, kNaN) would read a float
-
-std::vector<std::string> bus_args(const std::string& vendor, int domain) {
-  return {"--dds", vendor, "--domain", std::to_string(domain), "--network", "loopback"};
-}
-
-std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-std::string test_name() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string name = std::string(info->test_suite_name()) + "." + info->name();
-  for (char& c : name)
-    if (c == '/') c = '_';
-  return name;
-}
-
-json last_json(const Process& p) {
-  try {
-    return json::parse(p.last_stdout_line());
-  } catch (const std::exception&) {
-    ADD_FAILURE() << p.label() << " printed no JSON; stderr:\n" << p.stderr_text();
-    return json::object();
-  }
-}
 
 json read_json(const fs::path& path) {
   std::ifstream in(path);
@@ -82,19 +59,6 @@ msg::TransitionBatch marked_batch(uint32_t count, uint32_t obs_dim, uint32_t act
     b.terminals[i] = 0;
   }
   return b;
-}
-
-// `rows` hopper transitions of random-policy episodes, as pipeline_test.cpp makes them.
-data::Dataset random_hopper(size_t rows, uint64_t seed) {
-  auto task = tasks::Task::make("hopper");
-  tasks::Episode episode(task);
-  data::Dataset d(data::dataset_shape(*task));
-  const data::Policy policy = data::uniform_random_policy(*task, seed);
-  for (uint64_t e = 0; d.size() < rows; ++e)
-    data::record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
-  d.metadata["task"] = std::string("hopper");
-  d.metadata["policy"] = std::string("uniform random");
-  return d;
 }
 
 // Shared source files, made once for the whole binary: 5000 real and 2000 "synthetic" rows.
@@ -229,8 +193,8 @@ TEST(DimsCheck, RejectsOtherDimsAndMovesThemToRejectedInTheReport) {
 }
 
 TEST(LearningCurve, TicksAreRoundAndThePngIsAnImage) {
-  EXPECT_EQ(learn::nice_ticks(0, 100, 5), (std::vector<double>{0, 20, 40, 60, 80, 100}));
-  EXPECT_EQ(learn::nice_ticks(0, 1e6, 5), (std::vector<double>{0, 2e5, 4e5, 6e5, 8e5, 1e6}));
+  EXPECT_EQ(plot::nice_ticks(0, 100, 5), (std::vector<double>{0, 20, 40, 60, 80, 100}));
+  EXPECT_EQ(plot::nice_ticks(0, 1e6, 5), (std::vector<double>{0, 2e5, 4e5, 6e5, 8e5, 1e6}));
   const std::string dir = make_log_dir(test_name());
   learn::draw_learning_curve(dir + "/curve.png", "td3bc on hopper", {{5000, 12.5}, {10000, 40}, {15000, -3}}, 640, 400);
   const cv::Mat image = cv::imread(dir + "/curve.png");
