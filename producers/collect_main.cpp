@@ -7,12 +7,25 @@
 //   actor:<file>    the deterministic actor of a TD3+BC checkpoint (common/nn records
 //                   "actor.values" and "normalizer"; --actor-hidden must match its layers)
 // A new policy kind is one more branch in make_policy() returning a data::Policy.
+// Segments (--segment, repeatable): one run collects several policies one after the other,
+// e.g. a medium-replay-like file (random, then weaker, then medium actors with noise):
+//   --segment policy=random,steps=20000
+//   --segment policy=actor:deploy/behaviour/hopper/actor-s00120000.ckpt,steps=40000,noise=0.3,sample=1
+// keys: policy (as --policy), steps, noise (std of Gaussian noise added to every action, then
+// clipped to the control range), sample (1: the actor file's tanh-Gaussian policy is sampled,
+// as SAC explored; needs a hipode-train-behaviour actor file), name (a label for the metadata).
+// Episodes never span segments: the episode running at a segment's end is cut off there and
+// its last row marked as a time-out (the last segment's last episode keeps no flag, as D4RL's
+// files end). Segment k > 0 draws its policy and noise from generators seeded by (--seed, k);
+// episode resets continue the one sequence of reset seeds over all segments.
 // Exit code: 0 done, 1 bad arguments or checkpoint, 2 other error, 3 readers did not report the
 // whole stream, 4 interrupted.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <csignal>
 #include <iostream>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -22,6 +35,7 @@
 #include "bus/cli.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/learners/replay.hpp"
+#include "nn/learners/sac.hpp"
 #include "nn/models.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
@@ -71,13 +85,114 @@ data::Policy load_actor_policy(const std::string& path, const tasks::Task& task,
   };
 }
 
+// The tanh-Gaussian policy of a hipode-train-behaviour actor file, sampled (a ~ pi(.|s), as
+// SAC acted while it trained) with standard-normal noise from a generator seeded by `seed`.
+data::Policy load_sampled_policy(const std::string& path, const tasks::Task& task, const std::vector<int>& hidden,
+                                 float max_action, uint64_t seed) {
+  struct Sampled {
+    nn::LoadedPolicy loaded;
+    nn::StateNormalizer normalizer;
+    nn::TanhGaussianWorkspace workspace;
+    nn::Matrix obs, noise;
+    tasks::Rng rng{0};
+  };
+  auto s = std::make_shared<Sampled>();
+  try {
+    s->loaded = nn::load_policy_file(path, task.observation_dim(), task.action_dim(), hidden, max_action);
+    s->normalizer = nn::StateNormalizer::identity(task.observation_dim());
+    s->normalizer.load(nn::CheckpointReader(path), "normalizer");
+  } catch (const nn::CheckpointError& e) {
+    throw PolicyError(std::string(e.what()) + " (sample=1 needs an actor file of hipode-train-behaviour for task '" +
+                      task.name() + "'; --actor-hidden must list its hidden layer sizes)");
+  }
+  s->rng.reseed(seed);
+  s->obs.resize(task.observation_dim(), 1);
+  s->noise.resize(task.action_dim(), 1);
+  return [s](std::span<const double> observation, std::span<double> action) {
+    for (size_t i = 0; i < observation.size(); ++i) s->obs(static_cast<Eigen::Index>(i), 0) = float(observation[i]);
+    s->normalizer.apply(s->obs);
+    for (Eigen::Index i = 0; i < s->noise.rows(); ++i) s->noise(i, 0) = float(s->rng.normal());
+    s->loaded.policy.sample(s->loaded.policy_params, s->workspace, s->obs, s->noise);
+    for (size_t i = 0; i < action.size(); ++i) action[i] = s->workspace.action(static_cast<Eigen::Index>(i), 0);
+  };
+}
+
 data::Policy make_policy(const std::string& spec, const tasks::Task& task, uint64_t seed,
-                         const std::vector<int>& actor_hidden, float max_action) {
+                         const std::vector<int>& actor_hidden, float max_action, bool sample = false) {
   if (spec == "random") return data::uniform_random_policy(task, seed ^ 0x5DEECE66DULL);
-  if (spec.rfind("actor:", 0) == 0 && spec.size() > 6)
+  if (spec.rfind("actor:", 0) == 0 && spec.size() > 6) {
+    if (sample) return load_sampled_policy(spec.substr(6), task, actor_hidden, max_action, seed ^ 0x2545F4914F6CDD1DULL);
     return load_actor_policy(spec.substr(6), task, actor_hidden, max_action);
+  }
   throw PolicyError("unknown --policy '" + spec + "': use 'random' or 'actor:<TD3+BC checkpoint file>'");
 }
+
+// `policy` with N(0, noise^2) added to every action component, clipped to the control range.
+data::Policy with_noise(data::Policy policy, const tasks::Task& task, double noise, uint64_t seed) {
+  std::vector<std::pair<double, double>> ranges;
+  for (int i = 0; i < task.action_dim(); ++i) ranges.emplace_back(task.ctrl_low(i), task.ctrl_high(i));
+  if (noise <= 0) return policy;
+  auto rng = std::make_shared<tasks::Rng>(seed);
+  return [policy = std::move(policy), rng, ranges, noise](std::span<const double> observation, std::span<double> action) {
+    policy(observation, action);
+    for (size_t i = 0; i < action.size(); ++i)
+      action[i] = std::clamp(action[i] + noise * rng->normal(), ranges[i].first, ranges[i].second);
+  };
+}
+
+// One --segment: a policy run for `steps` transitions.
+struct Segment {
+  std::string name, policy = "random";
+  uint64_t steps = 0;
+  double noise = 0;
+  bool sample = false;
+  std::string describe() const {
+    std::ostringstream s;
+    s << "policy=" << policy << ",steps=" << steps;
+    if (noise > 0) s << ",noise=" << noise;
+    if (sample) s << ",sample=1";
+    if (!name.empty()) s << ",name=" << name;
+    return s.str();
+  }
+};
+
+// "policy=actor:f.ckpt,steps=40000,noise=0.3,sample=1,name=medium"
+Segment parse_segment(const std::string& text) {
+  Segment seg;
+  bool has_steps = false;
+  std::istringstream items(text);
+  for (std::string item; std::getline(items, item, ',');) {
+    const size_t eq = item.find('=');
+    if (eq == std::string::npos) throw PolicyError("--segment '" + text + "': '" + item + "' is not key=value");
+    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+    try {
+      size_t used = 0;
+      if (key == "policy") seg.policy = value;
+      else if (key == "name") seg.name = value;
+      else if (key == "steps") {
+        const long long v = std::stoll(value, &used);
+        if (used != value.size() || v < 1) throw std::invalid_argument(value);
+        seg.steps = uint64_t(v);
+        has_steps = true;
+      } else if (key == "noise") {
+        seg.noise = std::stod(value, &used);
+        if (used != value.size() || !(seg.noise >= 0) || seg.noise > 100) throw std::invalid_argument(value);
+      } else if (key == "sample") {
+        if (value != "0" && value != "1" && value != "true" && value != "false") throw std::invalid_argument(value);
+        seg.sample = value == "1" || value == "true";
+      } else {
+        throw PolicyError("--segment '" + text + "': unknown key '" + key + "' (policy, steps, noise, sample, name)");
+      }
+    } catch (const std::logic_error&) {
+      throw PolicyError("--segment '" + text + "': bad value for '" + key + "': '" + value + "'");
+    }
+  }
+  if (!has_steps) throw PolicyError("--segment '" + text + "': steps=N is required");
+  return seg;
+}
+
+// Seeds of segment k: segment 0 uses --seed as a single-policy run always did.
+uint64_t segment_seed(uint64_t seed, size_t k) { return k == 0 ? seed : seed + 0x9E3779B97F4A7C15ULL * k; }
 
 }  // namespace
 
@@ -94,7 +209,9 @@ int main(int argc, char** argv) {
   float max_action = 1.0f;
   uint32_t batch = 256, wait_readers = 0, expect_readers = 0;
   double rate = 0, linger_s = 30, wait_readers_s = 30;
-  bool no_infos = false, json = false;
+  bool no_infos = false, json = false, sample = false;
+  double noise = 0;
+  std::vector<std::string> segment_specs;
   app.add_option("--task", task_name, "hopper, halfcheetah or walker2d")
       ->check(CLI::IsMember({"hopper", "halfcheetah", "walker2d"}))
       ->capture_default_str();
@@ -102,7 +219,20 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(uint64_t(1), uint64_t(1) << 40))
       ->capture_default_str();
   app.add_option("--seed", seed, "seed of the episode resets and of the random policy")->capture_default_str();
-  app.add_option("--policy", policy_spec, "random, or actor:<file> (TD3+BC checkpoint)")->capture_default_str();
+  auto* policy_option =
+      app.add_option("--policy", policy_spec, "random, or actor:<file> (TD3+BC checkpoint or behaviour actor file)")
+          ->capture_default_str();
+  auto* steps_option = app.get_option("--steps");
+  app.add_option("--noise", noise, "std of Gaussian noise added to each action (clipped to the control range)")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  app.add_flag("--sample", sample, "sample the actor file's tanh-Gaussian policy instead of its deterministic action");
+  app.add_option("--segment", segment_specs,
+                 "repeatable: policy=<p>,steps=<n>[,noise=<std>][,sample=1][,name=<label>]; segments run one after "
+                 "the other, episodes never span two (instead of --policy/--steps/--noise/--sample)")
+      ->take_all()
+      ->excludes(policy_option)
+      ->excludes(steps_option);
   app.add_option("--actor-hidden", actor_hidden, "hidden layer sizes of the checkpoint's actor")
       ->delimiter(',')
       ->capture_default_str();
@@ -131,13 +261,33 @@ int main(int argc, char** argv) {
 
   try {
     auto task = tasks::Task::make(task_name);
-    data::Policy policy;
+    std::vector<Segment> segments;
+    std::vector<data::Policy> policies;
     try {
-      policy = make_policy(policy_spec, *task, seed, actor_hidden, max_action);
+      if (segment_specs.empty()) {
+        Segment seg;
+        seg.policy = policy_spec;
+        seg.steps = steps;
+        seg.noise = noise;
+        seg.sample = sample;
+        segments.push_back(seg);
+      } else {
+        for (const std::string& spec : segment_specs) segments.push_back(parse_segment(spec));
+      }
+      for (size_t k = 0; k < segments.size(); ++k) {
+        const Segment& seg = segments[k];
+        const uint64_t sseed = segment_seed(seed, k);
+        if (seg.sample && seg.policy.rfind("actor:", 0) != 0)
+          throw PolicyError("sample=1 (--sample) needs an actor:<file> policy, not '" + seg.policy + "'");
+        policies.push_back(with_noise(make_policy(seg.policy, *task, sseed, actor_hidden, max_action, seg.sample), *task,
+                                      seg.noise, sseed ^ 0xD1B54A32D192ED03ULL));
+      }
     } catch (const PolicyError& e) {
       spdlog::error("{}", e.what());
       return 1;
     }
+    steps = 0;
+    for (const Segment& seg : segments) steps += seg.steps;
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
 
@@ -148,27 +298,71 @@ int main(int argc, char** argv) {
     double return_sum = 0;
     const auto start = std::chrono::steady_clock::now();
     auto next_report = start + 2s;
-    while (dataset.size() < steps) {
-      if (g_stop) {
-        spdlog::error("interrupted after {} of {} transitions; nothing written", dataset.size(), steps);
-        return 4;
+    nlohmann::json segment_json = nlohmann::json::array();
+    for (size_t k = 0; k < segments.size(); ++k) {
+      const Segment& seg = segments[k];
+      const uint64_t segment_begin = dataset.size(), segment_end = segment_begin + seg.steps;
+      uint64_t segment_episodes = 0;
+      double segment_return = 0, segment_min = 0, segment_max = 0;
+      while (dataset.size() < segment_end) {
+        if (g_stop) {
+          spdlog::error("interrupted after {} of {} transitions; nothing written", dataset.size(), steps);
+          return 4;
+        }
+        const int remaining = static_cast<int>(std::min<uint64_t>(segment_end - dataset.size(), 1u << 30));
+        const data::EpisodeStats stats =
+            data::record_episode(episode, reset_seeds.next_u64(), policies[k], dataset, remaining);
+        segment_min = segment_episodes == 0 ? stats.episode_return : std::min(segment_min, stats.episode_return);
+        segment_max = segment_episodes == 0 ? stats.episode_return : std::max(segment_max, stats.episode_return);
+        ++episodes;
+        ++segment_episodes;
+        return_sum += stats.episode_return;
+        segment_return += stats.episode_return;
+        if (std::chrono::steady_clock::now() > next_report) {
+          spdlog::info("collected {} of {} transitions ({} episodes, mean return {:.1f})", dataset.size(), steps,
+                       episodes, return_sum / double(episodes));
+          next_report += 2s;
+        }
       }
-      const int remaining = static_cast<int>(std::min<uint64_t>(steps - dataset.size(), 1u << 30));
-      const data::EpisodeStats stats = data::record_episode(episode, reset_seeds.next_u64(), policy, dataset, remaining);
-      ++episodes;
-      return_sum += stats.episode_return;
-      if (std::chrono::steady_clock::now() > next_report) {
-        spdlog::info("collected {} of {} transitions ({} episodes, mean return {:.1f})", dataset.size(), steps,
-                     episodes, return_sum / double(episodes));
-        next_report += 2s;
+      // An episode cut off by the segment's end: a time-out, so the next segment starts a new one.
+      const size_t last = dataset.size() - 1;
+      if (k + 1 < segments.size() && !dataset.terminals[last] && !dataset.timeouts[last]) dataset.timeouts[last] = 1;
+      segment_json.push_back({{"spec", seg.describe()},
+                              {"first_row", segment_begin},
+                              {"steps", seg.steps},
+                              {"episodes", segment_episodes},
+                              {"mean_episode_return", segment_return / double(segment_episodes)},
+                              {"min_episode_return", segment_min},
+                              {"max_episode_return", segment_max}});
+      if (!segment_specs.empty()) {
+        const std::string key = "segments/" + std::to_string(k) + "/";
+        dataset.metadata[key + "spec"] = seg.describe();
+        dataset.metadata[key + "policy"] = seg.policy;
+        if (!seg.name.empty()) dataset.metadata[key + "name"] = seg.name;
+        dataset.metadata[key + "first_row"] = static_cast<int64_t>(segment_begin);
+        dataset.metadata[key + "steps"] = static_cast<int64_t>(seg.steps);
+        dataset.metadata[key + "noise"] = seg.noise;
+        dataset.metadata[key + "sample"] = static_cast<int64_t>(seg.sample);
+        dataset.metadata[key + "episodes_started"] = static_cast<int64_t>(segment_episodes);
+        dataset.metadata[key + "mean_episode_return"] = segment_return / double(segment_episodes);
+        dataset.metadata[key + "min_episode_return"] = segment_min;
+        dataset.metadata[key + "max_episode_return"] = segment_max;
+        spdlog::info("segment {} ({}): {} transitions, {} episodes, mean return {:.1f} (min {:.1f}, max {:.1f})", k,
+                     seg.describe(), seg.steps, segment_episodes, segment_return / double(segment_episodes), segment_min,
+                     segment_max);
       }
     }
     const double collect_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     spdlog::info("collected {} transitions, {} episodes (mean return {:.2f}) in {:.2f} s ({:.0f} steps/s)",
                  dataset.size(), episodes, return_sum / double(episodes), collect_seconds,
                  double(dataset.size()) / std::max(collect_seconds, 1e-9));
+    std::string segments_text;
+    for (const Segment& seg : segments) segments_text += (segments_text.empty() ? "" : " ; ") + seg.describe();
+    if (segments.size() > 1) policy_spec = "segments";
     dataset.metadata["task"] = task->name();
     dataset.metadata["policy"] = policy_spec;
+    if (segments.size() > 1 || noise > 0 || sample) dataset.metadata["segment_specs"] = segments_text;
+    if (!segment_specs.empty()) dataset.metadata["segment_count"] = static_cast<int64_t>(segments.size());
     dataset.metadata["seed"] = static_cast<int64_t>(seed);
     dataset.metadata["source"] = std::string("hipode-collect");
     dataset.metadata["episodes_started"] = static_cast<int64_t>(episodes);
@@ -187,9 +381,9 @@ int main(int argc, char** argv) {
       const streaming::ShardPlan plan = streaming::plan_shard(dataset, 0, 1);
       msg::DatasetDescription description = streaming::describe_dataset(dataset, publish, 1);
       description.task = task->name();
-      description.dataset = task->name() + "-" + (policy_spec == "random" ? "random" : "actor") + "-seed" +
+      description.dataset = task->name() + "-" + (policy_spec == "random" || policy_spec == "segments" ? policy_spec : "actor") + "-seed" +
                             std::to_string(seed);
-      description.source = "hipode-collect --policy " + policy_spec;
+      description.source = "hipode-collect " + (segments.size() > 1 ? "--segment " + segments_text : "--policy " + policy_spec);
       auto participant = bus::make_participant(bus_options.config(name));
       streaming::PublishOptions options;
       options.stream = publish;
@@ -222,7 +416,8 @@ int main(int argc, char** argv) {
                        {"stream", publish},
                        {"published", summary.transitions},
                        {"complete_readers", summary.complete_readers},
-                       {"aborted", summary.aborted}};
+                       {"aborted", summary.aborted},
+                       {"segments", segment_json}};
       std::cout << j.dump() << std::endl;
     }
     if (summary.aborted) return 4;

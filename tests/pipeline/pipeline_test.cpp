@@ -587,3 +587,65 @@ TEST(Collect, ActorCheckpointPolicyActsAsTheActor) {
   EXPECT_EQ(unknown.wait(30s).value_or(-1), 1);
   EXPECT_NE(unknown.stderr_text().find("unknown --policy 'greedy'"), std::string::npos) << unknown.stderr_text();
 }
+
+// --segment: one run collects several policies one after the other (how the medium-replay-like
+// datasets of deploy/datasets/ are made); episodes never span two segments.
+TEST(Collect, SegmentsHaveTheirStepsNoiseAndSeedsAndEpisodesNeverSpanThem) {
+  const std::string logs = make_log_dir(test_name());
+  const std::string actor = std::string(HIPODE_SOURCE_DIR) + "/deploy/behaviour/hopper/actor-s00120000.ckpt";
+  const auto run = [&](const std::string& label, const std::string& seed, const std::string& second) {
+    return collect(logs, label,
+                   {"--task", "hopper", "--seed", seed, "--segment", "policy=random,steps=700,name=first", "--segment",
+                    "policy=actor:" + actor + ",steps=800" + second, "--no-infos", "--out", logs + "/" + label + ".hdf5"});
+  };
+  const data::Dataset noisy = run("noisy", "3", ",noise=0.3,sample=1");
+  const data::Dataset again = run("again", "3", ",noise=0.3,sample=1");
+  const data::Dataset other_seed = run("other-seed", "4", ",noise=0.3,sample=1");
+  const data::Dataset plain = run("plain", "3", "");
+  ASSERT_EQ(noisy.size(), 1500u);
+  ASSERT_EQ(plain.size(), 1500u);
+  EXPECT_TRUE(same_dataset(noisy, again)) << "same seed, different data";
+  EXPECT_FALSE(same_dataset(noisy, other_seed)) << "different seeds, same data";
+
+  // The segments' rows and metadata.
+  EXPECT_EQ(data::to_string(noisy.metadata.at("policy")), "segments");
+  EXPECT_EQ(std::get<int64_t>(noisy.metadata.at("segment_count")), 2);
+  EXPECT_EQ(std::get<int64_t>(noisy.metadata.at("segments/0/first_row")), 0);
+  EXPECT_EQ(std::get<int64_t>(noisy.metadata.at("segments/0/steps")), 700);
+  EXPECT_EQ(data::to_string(noisy.metadata.at("segments/0/name")), "first");
+  EXPECT_EQ(data::to_string(noisy.metadata.at("segments/0/policy")), "random");
+  EXPECT_EQ(std::get<int64_t>(noisy.metadata.at("segments/1/first_row")), 700);
+  EXPECT_EQ(std::get<int64_t>(noisy.metadata.at("segments/1/steps")), 800);
+  EXPECT_EQ(std::get<double>(noisy.metadata.at("segments/1/noise")), 0.3);
+  EXPECT_EQ(std::get<int64_t>(noisy.metadata.at("segments/1/sample")), 1);
+
+  // Episodes never span the boundary: the episode running at row 699 ends there (a time-out if
+  // it was cut off), and one starts at row 700; the last one is cut off at the end (no flag).
+  for (const data::Dataset* d : {&noisy, &plain}) {
+    EXPECT_TRUE(d->terminals[699] || d->timeouts[699]);
+    bool starts_at_700 = false;
+    for (const auto& e : data::segment_episodes(*d)) {
+      EXPECT_FALSE(e.begin < 700 && e.end > 700) << "episode [" << e.begin << ", " << e.end << ") spans the segments";
+      starts_at_700 |= e.begin == 700;
+    }
+    EXPECT_TRUE(starts_at_700);
+    EXPECT_FALSE(d->terminals.back() || d->timeouts.back());
+  }
+
+  // Same random segment in both; the actor segment starts from the same state, and noise changes
+  // its actions (kept in the control range).
+  for (size_t i = 0; i < 700; ++i) ASSERT_TRUE(same_row(noisy, i, plain, i)) << i;
+  EXPECT_TRUE(same_bits(noisy.observations, 700, plain.observations, 700, 11));
+  size_t differing = 0;
+  for (size_t i = 700; i < 1500; ++i)
+    for (int k = 0; k < 3; ++k) ASSERT_LE(std::abs(noisy.action(i)[k]), 1.0f) << "row " << i;
+  for (int k = 0; k < 3; ++k) differing += noisy.action(700)[k] != plain.action(700)[k];
+  EXPECT_EQ(differing, 3u) << "noise=0.3 did not change the actor's first action";
+
+  Process bad(kCollect, {"--segment", "policy=random", "--out", logs + "/bad.hdf5"}, logs, "no-steps");
+  EXPECT_EQ(bad.wait(30s).value_or(-1), 1);
+  EXPECT_NE(bad.stderr_text().find("steps=N is required"), std::string::npos) << bad.stderr_text();
+  Process both(kCollect, {"--policy", "random", "--segment", "policy=random,steps=5", "--out", logs + "/both.hdf5"},
+               logs, "both");
+  EXPECT_NE(both.wait(30s).value_or(-1), 0);
+}

@@ -3,4 +3,4 @@ target_include_directories(hipode_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_compile_definitions(hipode_test_support PUBLIC
   HIPODE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
   HIPODE_TEST_LOG_ROOT="${CMAKE_BINARY_DIR}/test-logs")
-target_link_libraries(hipode_test_support PUBLIC GTest::gtest)
+target_link_libraries(hipode_test_support PUBLIC hipode_runtime GTest::gtest)
