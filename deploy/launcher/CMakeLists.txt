@@ -1,0 +1,16 @@
+# hipode-launch: runs a pipeline description (deploy/pipelines/*.yaml), every stage its own process.
+add_library(hipode_pipeline STATIC pipeline.cpp)
+target_include_directories(hipode_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hipode_pipeline PUBLIC yaml-cpp)
+target_compile_options(hipode_pipeline PRIVATE ${HIPODE_WARNINGS})
+
+add_executable(hipode-launch launch_main.cpp)
+target_link_libraries(hipode-launch PRIVATE hipode_pipeline hipode_bus hipode_runtime CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(hipode-launch PRIVATE ${HIPODE_WARNINGS})
+
+# hipode-make-datasets: the D4RL-style datasets of deploy/datasets/<task>.yaml, made by hipode-collect.
+add_executable(hipode-make-datasets make_datasets_main.cpp)
+target_link_libraries(hipode-make-datasets PRIVATE hipode::data hipode_runtime yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(hipode-make-datasets PRIVATE ${HIPODE_WARNINGS})
+add_dependencies(hipode-make-datasets hipode-collect)
+target_compile_definitions(hipode-make-datasets PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

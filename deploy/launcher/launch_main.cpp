@@ -1,0 +1,698 @@
+// hipode-launch: runs a pipeline description (deploy/pipelines/*.yaml; schema in
+// deploy/README.md). Every stage is its own process (own process group) with stdout/stderr in
+// <run_dir>/logs/<stage>.{out,err} and `--dds <vendor> --domain <domain>` before its args.
+// The launcher joins the bus itself and reads hipode/status and hipode/learner_report for a
+// progress table of the whole pipeline on stderr (process state for stages that publish no
+// status). It stops everything (SIGTERM, SIGKILL after the grace period) on SIGINT/SIGTERM, when
+// a required stage fails and at --timeout. At the end it reads the JSON object each stage
+// printed as its last stdout line into <run_dir>/summary.json and prints a summary table
+// (also <run_dir>/summary.md).
+// Exit code: 0 every required stage exited 0; 1 a required stage failed (or could not start
+// because a stage it waits for failed, or the dataset could not be made); 2 bad description or
+// arguments; 3 --timeout; 4 interrupted (SIGINT/SIGTERM).
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "bus/bus.hpp"
+#include "bus/status.hpp"
+#include "pipeline.hpp"
+#include "runtime/child_process.hpp"
+
+using namespace hipode;
+using namespace std::chrono_literals;
+using nlohmann::json;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::atomic<int> g_signal{0};
+std::atomic<int> g_signal_count{0};
+extern "C" void on_signal(int sig) {
+  g_signal = sig;
+  g_signal_count.fetch_add(1);
+}
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string self_dir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
+}
+
+// A program name: a path if it has a '/', else bin_dir/name if that exists, else from PATH.
+std::string find_program(const std::string& name, const std::string& bin_dir) {
+  if (name.find('/') != std::string::npos) return name;
+  if (fs::exists(bin_dir + "/" + name)) return bin_dir + "/" + name;
+  const char* path = std::getenv("PATH");
+  std::istringstream dirs(path ? path : "");
+  for (std::string d; std::getline(dirs, d, ':');)
+    if (!d.empty() && ::access((d + "/" + name).c_str(), X_OK) == 0) return d + "/" + name;
+  return name;
+}
+
+std::string file_name(const std::string& stage) {
+  std::string out = stage;
+  for (char& c : out)
+    if (c == '/' || c == ' ') c = '_';
+  return out;
+}
+
+enum class RunState { Waiting, Running, Exited, Skipped };
+
+struct StageRun {
+  const launch::Stage* stage = nullptr;
+  std::unique_ptr<runtime::ChildProcess> child;
+  RunState state = RunState::Waiting;
+  std::optional<int> code;
+  bool ready = false;
+  bool stopped_by_launcher = false;
+  Clock::time_point started, ended;
+  std::string note;  // why it was skipped, what it waits for
+  std::optional<msg::ComponentStatus> status;
+  std::optional<msg::LearnerReport> report;
+  json result;  // the JSON object of its last stdout line, or null
+
+  double seconds() const {
+    if (state == RunState::Waiting || state == RunState::Skipped) return 0;
+    return std::chrono::duration<double>((state == RunState::Exited ? ended : Clock::now()) - started).count();
+  }
+  std::string process_state() const {
+    switch (state) {
+      case RunState::Waiting: return "waiting" + (note.empty() ? "" : " (" + note + ")");
+      case RunState::Skipped: return "not started";
+      case RunState::Running: return ready ? "running, ready" : "running";
+      case RunState::Exited:
+        if (*code == 0) return "exited 0";
+        return (stopped_by_launcher ? "stopped, " : "failed, ") + runtime::describe_exit(*code);
+    }
+    return "?";
+  }
+};
+
+// ---- tables -------------------------------------------------------------------------------
+
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+
+  std::string text() const {
+    std::vector<size_t> width(header.size());
+    for (size_t c = 0; c < header.size(); ++c) width[c] = header[c].size();
+    for (const auto& r : rows)
+      for (size_t c = 0; c < r.size() && c < width.size(); ++c) width[c] = std::max(width[c], r[c].size());
+    std::ostringstream s;
+    const auto line = [&](const std::vector<std::string>& r) {
+      for (size_t c = 0; c < header.size(); ++c) {
+        const std::string& v = c < r.size() ? r[c] : "";
+        s << v << std::string(width[c] - std::min(width[c], v.size()) + (c + 1 < header.size() ? 2 : 0), ' ');
+      }
+      s << "\n";
+    };
+    line(header);
+    std::vector<std::string> rule;
+    for (size_t w : width) rule.push_back(std::string(w, '-'));
+    line(rule);
+    for (const auto& r : rows) line(r);
+    return s.str();
+  }
+  std::string markdown() const {
+    std::ostringstream s;
+    const auto line = [&](const std::vector<std::string>& r) {
+      s << "|";
+      for (size_t c = 0; c < header.size(); ++c) {
+        std::string v = c < r.size() ? r[c] : "";
+        for (size_t p = 0; (p = v.find('|', p)) != std::string::npos; p += 2) v.replace(p, 1, "\\|");
+        s << " " << v << " |";
+      }
+      s << "\n";
+    };
+    line(header);
+    s << "|";
+    for (size_t c = 0; c < header.size(); ++c) s << "---|";
+    s << "\n";
+    for (const auto& r : rows) line(r);
+    return s.str();
+  }
+};
+
+std::string shorten(std::string text, size_t max) {
+  for (char& c : text)
+    if (c == '\n' || c == '\t') c = ' ';
+  if (text.size() > max) text = text.substr(0, max - 3) + "...";
+  return text;
+}
+
+std::string fmt_number(double v) {
+  if (!std::isfinite(v)) return std::to_string(v);
+  if (v == std::floor(v) && std::fabs(v) < 1e15) return std::to_string(int64_t(v));
+  std::ostringstream s;
+  s << std::setprecision(4) << v;
+  return s.str();
+}
+
+// The value of `key` in a stage's JSON as text; "-" if absent.
+std::string cell(const json& j, const std::string& key) {
+  if (!j.is_object() || !j.contains(key)) return "-";
+  const json& v = j.at(key);
+  if (v.is_number()) return fmt_number(v.get<double>());
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_null()) return "-";
+  return shorten(v.dump(), 40);
+}
+
+// The first of `keys` present.
+std::string first_cell(const json& j, std::initializer_list<const char*> keys) {
+  for (const char* k : keys)
+    if (std::string c = cell(j, k); c != "-") return c;
+  return "-";
+}
+
+bool is_learner(const StageRun& r) {
+  return r.result.is_object() && (r.result.contains("algo") || r.result.contains("last_score") || r.result.contains("best_score"));
+}
+
+std::string score_text(double last, double best) { return fmt_number(std::round(last * 10) / 10) + " / " + fmt_number(std::round(best * 10) / 10); }
+
+Table summary_table(const std::vector<StageRun>& runs) {
+  Table t{{"stage", "role", "vendor", "result", "seconds", "sent", "received", "synthetic accepted/rejected",
+           "score last/best", "notes"},
+          {}};
+  for (const StageRun& r : runs) {
+    const json& j = r.result;
+    const std::string role = r.stage->role;
+    std::string sent = "-", received = "-", synthetic = "-", score = "-", notes;
+    if (role == "producer") {
+      sent = first_cell(j, {"transitions", "published"});
+      if (cell(j, "writer") != "-") notes += "writer " + cell(j, "writer");
+      if (cell(j, "complete_readers") != "-") notes += (notes.empty() ? "" : ", ") + std::string("complete readers ") + cell(j, "complete_readers");
+    } else if (role == "augmenter") {
+      received = first_cell(j, {"real_received"});
+      sent = first_cell(j, {"synthetic_published"});
+      if (cell(j, "accepted") != "-" || cell(j, "rejected") != "-") {
+        synthetic = cell(j, "accepted") + " / " + cell(j, "rejected");
+        if (cell(j, "acceptance_rate") != "-") synthetic += " (" + cell(j, "acceptance_rate") + ")";
+      }
+      if (cell(j, "candidates") != "-") notes += "candidates " + cell(j, "candidates");
+      if (cell(j, "value_lift") != "-") notes += (notes.empty() ? "" : ", ") + std::string("value lift ") + cell(j, "value_lift");
+    } else if (is_learner(r)) {
+      received = cell(j, "real_received");
+      if (cell(j, "synthetic_received") != "-") received += " + " + cell(j, "synthetic_received") + " synthetic";
+      if (cell(j, "last_score") != "-" || cell(j, "best_score") != "-") score = cell(j, "last_score") + " / " + cell(j, "best_score");
+      if (cell(j, "algo") != "-") notes += cell(j, "algo");
+      if (cell(j, "steps") != "-") notes += (notes.empty() ? "" : ", ") + cell(j, "steps") + " steps";
+      if (cell(j, "last_return_mean") != "-")
+        notes += (notes.empty() ? "" : ", ") + std::string("return ") + cell(j, "last_return_mean") + " +- " + cell(j, "last_return_std");
+    } else {
+      received = first_cell(j, {"rows", "transitions_received", "transitions", "real_received"});
+      if (role == "tool" && received == "-") sent = first_cell(j, {"transitions", "published"});
+      if (cell(j, "ok") != "-") notes += "ok " + cell(j, "ok");
+    }
+    if (score == "-" && r.report) score = score_text(r.report->normalized_score, r.report->best_normalized_score);
+    if (!j.is_object()) notes += (notes.empty() ? "" : ", ") + std::string("no JSON result");
+    const std::string result = r.state == RunState::Exited ? (*r.code == 0 ? "ok" : r.process_state())
+                               : r.state == RunState::Skipped ? "not started" + (r.note.empty() ? "" : " (" + r.note + ")")
+                                                              : r.process_state();
+    t.rows.push_back({r.stage->name, role, r.stage->vendor, result, fmt_number(std::round(r.seconds() * 10) / 10), sent,
+                      received, synthetic, score, notes.empty() ? "-" : notes});
+  }
+  return t;
+}
+
+Table progress_table(const std::vector<StageRun>& runs, const std::map<std::string, msg::ComponentStatus>& others) {
+  Table t{{"stage", "vendor", "pid", "process", "bus state", "in", "out", "score last/best", "detail"}, {}};
+  for (const StageRun& r : runs) {
+    const std::string pid = r.child ? std::to_string(r.child->pid()) : "-";
+    std::string bus = "-", in = "-", out = "-", detail = "-", score = "-";
+    if (r.status) {
+      bus = msg::to_string(r.status->state);
+      in = std::to_string(r.status->items_in);
+      out = std::to_string(r.status->items_out);
+      detail = shorten(r.status->detail, 60);
+    }
+    if (r.report) score = score_text(r.report->normalized_score, r.report->best_normalized_score);
+    t.rows.push_back({r.stage->name, r.stage->vendor, pid, r.process_state(), bus, in, out, score, detail});
+  }
+  for (const auto& [name, s] : others)
+    t.rows.push_back({name + " (not launched)", s.vendor, std::to_string(s.pid), "-", msg::to_string(s.state),
+                      std::to_string(s.items_in), std::to_string(s.items_out), "-", shorten(s.detail, 60)});
+  return t;
+}
+
+// ---- the run ---------------------------------------------------------------------------------
+
+struct Outcome {
+  int exit_code = 0;
+  std::string result = "ok";  // ok | failed | timeout | interrupted
+  std::string message;
+  std::string failed_stage;
+};
+
+// SIGTERM to every running stage (its process group), SIGKILL to those left after `grace`.
+void stop_all(std::vector<StageRun>& runs, double grace_s) {
+  bool any = false;
+  for (StageRun& r : runs)
+    if (r.state == RunState::Running && r.child->running()) {
+      r.stopped_by_launcher = true;
+      ::kill(-r.child->pid(), SIGTERM);
+      r.child->kill(SIGTERM);
+      any = true;
+    }
+  if (!any) return;
+  std::cerr << "hipode-launch: stopping the running stages (SIGTERM, SIGKILL after " << grace_s << " s)" << std::endl;
+  const auto deadline = Clock::now() + std::chrono::milliseconds(int64_t(grace_s * 1000));
+  bool escalated = false;
+  for (;;) {
+    bool left = false;
+    for (StageRun& r : runs)
+      if (r.state == RunState::Running && r.child->running()) left = true;
+    if (!left) break;
+    // A second signal to the launcher skips the grace period.
+    if (!escalated && (Clock::now() > deadline || g_signal_count.load() >= 2)) {
+      for (StageRun& r : runs)
+        if (r.state == RunState::Running && r.child->running()) {
+          std::cerr << "hipode-launch: " << r.stage->name << " did not stop; SIGKILL" << std::endl;
+          ::kill(-r.child->pid(), SIGKILL);
+          r.child->kill(SIGKILL);
+        }
+      escalated = true;
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  for (StageRun& r : runs)
+    if (r.state == RunState::Running) {
+      r.code = r.child->wait(5s);
+      if (!r.code) r.code = 128 + SIGKILL;
+      r.state = RunState::Exited;
+      r.ended = Clock::now();
+    }
+}
+
+json parse_result(const runtime::ChildProcess& child) {
+  try {
+    json j = json::parse(child.last_stdout_line());
+    if (j.is_object()) return j;
+  } catch (const std::exception&) {
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Run a hipode pipeline: every stage of the description (deploy/pipelines/*.yaml) as its own process, a progress "
+      "table of the whole pipeline from the bus, a summary of every stage's results at the end."};
+  std::string pipeline_path, run_dir, bin_dir = self_dir(), status_vendor;
+  std::vector<std::string> overrides;
+  bool dry_run = false, no_bus = false, quiet = false;
+  double timeout_s = -1, grace_s = -1, progress_s = -1;
+  app.add_option("pipeline", pipeline_path, "the pipeline description (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--run-dir", run_dir, "the run folder (default: <run_root>/<name>-<UTC time>)");
+  app.add_option("--set", overrides,
+                 "override a value of the description: name=, domain=, dataset.path=, <var>=, stages.<stage>.<field>= "
+                 "(repeatable)")
+      ->take_all();
+  app.add_flag("--dry-run", dry_run, "print the resolved commands and exit");
+  app.add_option("--timeout", timeout_s, "stop everything after this many seconds (0: never; default: the description's)");
+  app.add_option("--grace", grace_s, "seconds between SIGTERM and SIGKILL when stopping (default: the description's)");
+  app.add_option("--progress-every", progress_s, "seconds between progress tables on stderr (0: none)");
+  app.add_option("--bin-dir", bin_dir, "where the stages' executables are")->capture_default_str();
+  app.add_option("--dds", status_vendor, "vendor of the launcher's own participant (default: the description's status_vendor)")
+      ->check(CLI::IsMember({"fastdds", "cyclone"}));
+  app.add_flag("--no-bus", no_bus, "do not join the bus (progress from process states only)");
+  app.add_flag("--quiet,-q", quiet, "no progress tables");
+  CLI11_PARSE(app, argc, argv);
+
+  launch::Pipeline p;
+  try {
+    p = launch::load_pipeline(pipeline_path, overrides, run_dir, bin_dir);
+  } catch (const launch::PipelineError& e) {
+    std::cerr << "hipode-launch: " << e.what() << std::endl;
+    return 2;
+  }
+  if (timeout_s >= 0) p.timeout_s = timeout_s;
+  if (grace_s >= 0) p.grace_s = grace_s;
+  if (progress_s >= 0) p.progress_every_s = progress_s;
+  if (quiet) p.progress_every_s = 0;
+  if (!status_vendor.empty()) p.status_vendor = status_vendor;
+  run_dir = p.run_dir;
+
+  if (dry_run) {
+    std::cout << "# pipeline " << p.name << " (" << pipeline_path << "), domain " << p.domain << ", run dir " << run_dir
+              << "\n";
+    if (!p.dataset.empty()) {
+      std::cout << "# dataset " << p.dataset << (fs::exists(p.dataset) ? " (exists)" : " (missing)") << "\n";
+      if (!p.dataset_make.empty() && !fs::exists(p.dataset)) {
+        std::vector<std::string> make = p.dataset_make;
+        make[0] = find_program(make[0], bin_dir);
+        std::cout << launch::shell_join(make) << "\n";
+      }
+    }
+    for (const launch::Stage& s : p.stages) {
+      std::cout << "# stage " << s.name << " (" << s.role << ", " << s.vendor << (s.required ? "" : ", optional");
+      for (const launch::Dependency& d : s.after) std::cout << ", after " << d.stage << (d.until_done ? " is done" : " is ready");
+      std::cout << ")\n" << launch::shell_join(s.command(bin_dir, p.domain, p.network)) << "\n";
+    }
+    return 0;
+  }
+
+  for (const launch::Stage& s : p.stages)
+    if (::access(s.program(bin_dir).c_str(), X_OK) != 0) {
+      std::cerr << "hipode-launch: stage '" << s.name << "': no executable " << s.program(bin_dir)
+                << " (build it: cmake --build build --target " << s.exe << ")" << std::endl;
+      return 2;
+    }
+
+  const std::string logs = run_dir + "/logs";
+  std::error_code ec;
+  fs::create_directories(logs, ec);
+  if (ec) {
+    std::cerr << "hipode-launch: cannot make " << logs << ": " << ec.message() << std::endl;
+    return 2;
+  }
+  fs::copy_file(pipeline_path, run_dir + "/pipeline.yaml", fs::copy_options::overwrite_existing, ec);
+  {
+    std::ofstream resolved(run_dir + "/pipeline.resolved.yaml");
+    resolved << "# " << pipeline_path << " as hipode-launch ran it (overrides and substitutions applied)\n"
+             << p.resolved << "\n";
+  }
+
+  struct sigaction sa{};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGHUP, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  const auto start = Clock::now();
+  const auto timed_out = [&] { return p.timeout_s > 0 && seconds_since(start) > p.timeout_s; };
+  Outcome outcome;
+  std::cerr << "hipode-launch: pipeline '" << p.name << "', " << p.stages.size() << " stages, domain " << p.domain
+            << ", run folder " << run_dir << std::endl;
+
+  // The dataset, made if missing.
+  if (!p.dataset.empty() && !fs::exists(p.dataset)) {
+    if (p.dataset_make.empty()) {
+      std::cerr << "hipode-launch: dataset " << p.dataset << " does not exist and the description has no dataset.make"
+                << std::endl;
+      return 1;
+    }
+    std::vector<std::string> make = p.dataset_make;
+    const std::string program = find_program(make[0], bin_dir);
+    make.erase(make.begin());
+    std::cerr << "hipode-launch: making dataset " << p.dataset << ": " << launch::shell_join(p.dataset_make) << std::endl;
+    try {
+      runtime::ChildProcess maker(program, make, logs + "/dataset.out", logs + "/dataset.err", "dataset",
+                                  {.own_process_group = true, .environment = {}});
+      std::optional<int> code;
+      while (!(code = maker.wait(100ms))) {
+        if (g_signal || timed_out()) {
+          ::kill(-maker.pid(), SIGTERM);
+          if (!maker.wait(std::chrono::milliseconds(int64_t(p.grace_s * 1000)))) ::kill(-maker.pid(), SIGKILL);
+          maker.wait(5s);
+          std::cerr << "hipode-launch: " << (g_signal ? "interrupted" : "timed out") << " while making the dataset" << std::endl;
+          return g_signal ? 4 : 3;
+        }
+      }
+      if (*code != 0 || !fs::exists(p.dataset)) {
+        std::cerr << "hipode-launch: making the dataset failed (" << runtime::describe_exit(*code) << "; "
+                  << (fs::exists(p.dataset) ? "" : p.dataset + " not made; ") << "log " << logs << "/dataset.err):\n"
+                  << maker.stderr_tail(15) << std::endl;
+        return 1;
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-launch: cannot make the dataset: " << e.what() << std::endl;
+      return 1;
+    }
+    std::cerr << "hipode-launch: dataset made in " << fmt_number(std::round(seconds_since(start) * 10) / 10) << " s"
+              << std::endl;
+  }
+
+  // The launcher's own participant: status and learner reports of every stage.
+  std::unique_ptr<bus::Participant> participant;
+  bus::Reader<msg::ComponentStatus> status_reader;
+  bus::Reader<msg::LearnerReport> report_reader;
+  if (!no_bus) {
+    try {
+      bus::BusConfig config = bus::BusConfig::from_environment();
+      config.vendor = *bus::parse_vendor(p.status_vendor);
+      config.domain_id = p.domain;
+      if (!p.network.empty()) config.network = *bus::parse_network(p.network);
+      config.participant_name = "hipode-launch";
+      participant = bus::make_participant(config);
+      status_reader = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
+      report_reader = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-launch: not on the bus (" << e.what() << "); progress from process states only" << std::endl;
+      participant.reset();
+    }
+  }
+
+  std::vector<StageRun> runs(p.stages.size());
+  std::map<std::string, size_t> by_name;
+  for (size_t i = 0; i < p.stages.size(); ++i) {
+    runs[i].stage = &p.stages[i];
+    by_name[p.stages[i].name] = i;
+  }
+  std::map<std::string, msg::ComponentStatus> others;    // components on the bus we did not start
+  std::map<std::string, msg::LearnerReport> reports;      // by learner name
+  std::map<std::string, std::string> component_stage;     // component name -> stage name
+  std::vector<msg::ComponentStatus> statuses;
+  std::vector<msg::LearnerReport> new_reports;
+
+  const auto take_bus = [&] {
+    if (!participant) return;
+    statuses.clear();
+    status_reader.take(statuses);
+    for (msg::ComponentStatus& s : statuses) {
+      std::optional<size_t> match;
+      for (size_t i = 0; i < runs.size(); ++i)
+        if (runs[i].child && runs[i].child->pid() == s.pid) match = i;
+      if (!match && by_name.count(s.component_name)) match = by_name[s.component_name];
+      if (match) {
+        component_stage[s.component_name] = runs[*match].stage->name;
+        if (s.state == msg::ComponentState::Running || s.state == msg::ComponentState::Done) runs[*match].ready = true;
+        runs[*match].status = std::move(s);
+      } else {
+        others[s.component_name] = std::move(s);
+      }
+    }
+    new_reports.clear();
+    report_reader.take(new_reports);
+    for (msg::LearnerReport& r : new_reports) reports[r.learner] = std::move(r);
+    for (auto& [learner, report] : reports) {
+      std::string stage = learner;
+      if (component_stage.count(learner)) stage = component_stage[learner];
+      if (by_name.count(stage)) runs[by_name[stage]].report = report;
+    }
+  };
+
+  auto next_progress = start + std::chrono::milliseconds(int64_t(std::max(p.progress_every_s, 0.1) * 1000));
+  auto next_ready_check = start;
+  for (;;) {
+    take_bus();
+    if (g_signal) {
+      outcome = {4, "interrupted", std::string("interrupted by ") + (g_signal == SIGINT ? "SIGINT" : g_signal == SIGTERM ? "SIGTERM" : "a signal"), ""};
+      break;
+    }
+    if (timed_out()) {
+      outcome = {3, "timeout", "--timeout: still running after " + fmt_number(p.timeout_s) + " s", ""};
+      break;
+    }
+    // Readiness: a stdout line "ready" (bus status Running/Done is taken above).
+    const bool check_ready = Clock::now() >= next_ready_check;
+    if (check_ready) next_ready_check = Clock::now() + 200ms;
+    // Exits.
+    for (StageRun& r : runs) {
+      if (r.state != RunState::Running) continue;
+      if (check_ready && !r.ready && r.child->has_line("ready")) r.ready = true;
+      if (const auto code = r.child->poll()) {
+        r.code = code;
+        r.state = RunState::Exited;
+        r.ended = Clock::now();
+        if (*code == 0) {
+          std::cerr << "hipode-launch: " << r.stage->name << " finished (exit code 0, "
+                    << fmt_number(std::round(r.seconds() * 10) / 10) << " s)" << std::endl;
+        } else if (r.stage->required) {
+          outcome.exit_code = 1;
+          outcome.result = "failed";
+          outcome.failed_stage = r.stage->name;
+          outcome.message = "stage '" + r.stage->name + "' failed (" + runtime::describe_exit(*code) + "); the tail of " +
+                            r.child->err_path() + ":\n" + r.child->stderr_tail(15);
+        } else {
+          std::cerr << "hipode-launch: optional stage " << r.stage->name << " failed (" << runtime::describe_exit(*code)
+                    << "); going on" << std::endl;
+        }
+      }
+    }
+    if (outcome.exit_code) break;
+    // Starts.
+    for (StageRun& r : runs) {
+      if (r.state != RunState::Waiting) continue;
+      bool startable = true;
+      std::string blocked, waiting;
+      for (const launch::Dependency& d : r.stage->after) {
+        const StageRun& dep = runs[by_name[d.stage]];
+        const bool dep_failed = dep.state == RunState::Skipped || (dep.state == RunState::Exited && *dep.code != 0);
+        const bool ok = dep.state == RunState::Exited ? *dep.code == 0 : (!d.until_done && dep.ready);
+        if (dep_failed) blocked = d.stage;
+        if (!ok) {
+          startable = false;
+          if (waiting.empty()) waiting = d.stage + (d.until_done ? " done" : " ready");
+        }
+      }
+      if (!blocked.empty()) {
+        r.state = RunState::Skipped;
+        r.note = blocked + " failed";
+        if (r.stage->required) {
+          outcome.exit_code = 1;
+          outcome.result = "failed";
+          outcome.failed_stage = r.stage->name;
+          outcome.message = "stage '" + r.stage->name + "' cannot start: '" + blocked + "', which it waits for, failed";
+        }
+        continue;
+      }
+      r.note = waiting.empty() ? "" : "for " + waiting;
+      if (!startable) continue;
+      const std::string base = logs + "/" + file_name(r.stage->name);
+      try {
+        const std::vector<std::string> command = r.stage->command(bin_dir, p.domain, p.network);
+        r.child = std::make_unique<runtime::ChildProcess>(
+            command[0], std::vector<std::string>(command.begin() + 1, command.end()), base + ".out", base + ".err",
+            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = {}});
+      } catch (const std::exception& e) {
+        r.state = RunState::Skipped;
+        r.note = e.what();
+        if (r.stage->required) {
+          outcome = {1, "failed", "stage '" + r.stage->name + "' cannot start: " + e.what(), r.stage->name};
+        }
+        continue;
+      }
+      r.state = RunState::Running;
+      r.started = Clock::now();
+      r.note.clear();
+      std::cerr << "hipode-launch: started " << r.stage->name << " (pid " << r.child->pid() << ", " << r.stage->vendor
+                << ")" << std::endl;
+    }
+    if (outcome.exit_code) break;
+    bool all_finished = true;
+    for (const StageRun& r : runs) all_finished &= r.state == RunState::Exited || r.state == RunState::Skipped;
+    if (all_finished) break;
+    if (p.progress_every_s > 0 && Clock::now() >= next_progress) {
+      std::cerr << "\n== " << p.name << " at " << fmt_number(std::round(seconds_since(start))) << " s ==\n"
+                << progress_table(runs, others).text() << std::flush;
+      next_progress += std::chrono::milliseconds(int64_t(p.progress_every_s * 1000));
+      if (next_progress < Clock::now()) next_progress = Clock::now() + std::chrono::milliseconds(int64_t(p.progress_every_s * 1000));
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+
+  const bool stopping = outcome.exit_code != 0;
+  if (stopping) {
+    std::cerr << "hipode-launch: " << outcome.message << std::endl;
+    stop_all(runs, p.grace_s);
+  }
+  for (StageRun& r : runs)
+    if (r.state == RunState::Waiting) {
+      r.state = RunState::Skipped;
+      r.note = outcome.result;
+    }
+  take_bus();
+  participant.reset();
+
+  // Results.
+  for (StageRun& r : runs)
+    if (r.child) r.result = parse_result(*r.child);
+  std::vector<std::string> plots;
+  for (auto it = fs::recursive_directory_iterator(run_dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+    if (it->is_regular_file() && it->path().extension() == ".png") plots.push_back(it->path().string());
+  std::sort(plots.begin(), plots.end());
+
+  json summary{{"pipeline", p.name},
+               {"description", pipeline_path},
+               {"run_dir", run_dir},
+               {"domain", p.domain},
+               {"result", outcome.result},
+               {"exit_code", outcome.exit_code},
+               {"message", outcome.message},
+               {"failed_stage", outcome.failed_stage},
+               {"seconds", seconds_since(start)},
+               {"plots", plots},
+               {"stages", json::array()}};
+  for (const StageRun& r : runs) {
+    json s{{"name", r.stage->name},
+           {"role", r.stage->role},
+           {"exe", r.stage->exe},
+           {"vendor", r.stage->vendor},
+           {"required", r.stage->required},
+           {"state", r.process_state()},
+           {"exit_code", r.code ? json(*r.code) : json(nullptr)},
+           {"seconds", r.seconds()},
+           {"command", r.stage->command(bin_dir, p.domain, p.network)},
+           {"stdout", logs + "/" + file_name(r.stage->name) + ".out"},
+           {"stderr", logs + "/" + file_name(r.stage->name) + ".err"},
+           {"result", r.result}};
+    if (r.state == RunState::Skipped) s["not_started_because"] = r.note;
+    if (r.status) {
+      s["last_status"] = {{"component", r.status->component_name}, {"state", msg::to_string(r.status->state)},
+                          {"detail", r.status->detail},        {"items_in", r.status->items_in},
+                          {"items_out", r.status->items_out}};
+    }
+    if (r.report) {
+      s["last_report"] = {{"learner", r.report->learner},
+                          {"step", r.report->step},
+                          {"normalized_score", r.report->normalized_score},
+                          {"best_normalized_score", r.report->best_normalized_score},
+                          {"eval_return_mean", r.report->eval_return_mean}};
+    }
+    summary["stages"].push_back(s);
+  }
+  {
+    std::ofstream out(run_dir + "/summary.json");
+    out << summary.dump(2) << "\n";
+  }
+  const Table table = summary_table(runs);
+  {
+    std::ofstream md(run_dir + "/summary.md");
+    md << "# " << p.name << ": " << outcome.result << "\n\n"
+       << "Run folder `" << run_dir << "`, description `" << pipeline_path << "`, domain " << p.domain << ", "
+       << fmt_number(std::round(seconds_since(start) * 10) / 10) << " s.\n\n";
+    if (!outcome.message.empty()) md << "```\n" << outcome.message << "\n```\n\n";
+    md << table.markdown() << "\n";
+    if (!plots.empty()) {
+      md << "Plots:\n\n";
+      for (const std::string& f : plots) md << "- `" << f << "`\n";
+    }
+  }
+  std::cout << "\n== " << p.name << ": " << outcome.result << " after "
+            << fmt_number(std::round(seconds_since(start) * 10) / 10) << " s ==\n"
+            << table.text() << "results: " << run_dir << "/summary.json, " << run_dir << "/summary.md; logs: " << logs
+            << "/<stage>.{out,err}\n";
+  if (plots.empty()) std::cout << "plots: none (*.png under " << run_dir << ")\n";
+  else std::cout << "plots: " << plots.size() << " files (*.png) under " << run_dir << ", e.g. " << plots.front() << "\n";
+  std::cout << std::flush;
+  if (stopping) std::cerr << "hipode-launch: " << outcome.message << std::endl;
+  return outcome.exit_code;
+}

@@ -1,0 +1,332 @@
+// hipode-make-datasets: makes the D4RL-style datasets of a recipe file (deploy/datasets/<task>.yaml)
+// with hipode-collect, into <out-dir>/<task>-<kind>[-x<scale>].hdf5; a file that exists and
+// matches its recipe (readable, the recipe's size, seed and segments in its metadata) is kept.
+// Prints each dataset's size and episode returns (mean/min/max, over its episodes; an episode
+// cut off by the end of the file is left out when there are others).
+// Exit code: 0 done, 1 a dataset could not be made, 2 bad arguments or recipe.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include <hipode/data/d4rl_hdf5.hpp>
+
+#include "runtime/child_process.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace hipode;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct SegmentRecipe {
+  std::string name, policy;
+  uint64_t steps = 0;
+  double noise = 0;
+  bool sample = false;
+};
+
+struct Kind {
+  std::string name, description;
+  std::vector<SegmentRecipe> segments;
+};
+
+struct Recipe {
+  std::string task;
+  uint64_t seed = 0;
+  std::vector<int> actor_hidden{256, 256};
+  std::vector<Kind> kinds;
+  std::string default_kind;
+  double default_scale = 1;
+};
+
+struct RecipeError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+Recipe read_recipe(const std::string& path) {
+  Recipe r;
+  try {
+    const YAML::Node root = YAML::LoadFile(path);
+    r.task = root["task"].as<std::string>();
+    if (root["seed"]) r.seed = root["seed"].as<uint64_t>();
+    if (root["actor_hidden"]) r.actor_hidden = root["actor_hidden"].as<std::vector<int>>();
+    if (!root["kinds"] || !root["kinds"].IsMap()) throw RecipeError(path + ": 'kinds' must be a map");
+    for (const auto& kv : root["kinds"]) {
+      Kind k;
+      k.name = kv.first.as<std::string>();
+      if (kv.second["description"]) k.description = kv.second["description"].as<std::string>();
+      const YAML::Node segs = kv.second["segments"];
+      if (!segs || !segs.IsSequence() || segs.size() == 0)
+        throw RecipeError(path + ": kind '" + k.name + "' needs a non-empty list 'segments'");
+      for (const auto& s : segs) {
+        SegmentRecipe seg;
+        for (const auto& f : s) {
+          const std::string key = f.first.as<std::string>();
+          if (key == "name") seg.name = f.second.as<std::string>();
+          else if (key == "policy") seg.policy = f.second.as<std::string>();
+          else if (key == "steps") seg.steps = f.second.as<uint64_t>();
+          else if (key == "noise") seg.noise = f.second.as<double>();
+          else if (key == "sample") seg.sample = f.second.as<std::string>() == "1" || f.second.as<std::string>() == "true";
+          else throw RecipeError(path + ": kind '" + k.name + "': unknown segment key '" + key + "'");
+        }
+        if (seg.policy.empty() || seg.steps == 0)
+          throw RecipeError(path + ": kind '" + k.name + "': every segment needs policy and steps");
+        if (seg.name.find_first_of(",=") != std::string::npos || seg.policy.find(',') != std::string::npos)
+          throw RecipeError(path + ": kind '" + k.name + "': names and policies cannot hold ',' or '='");
+        k.segments.push_back(seg);
+      }
+      r.kinds.push_back(k);
+    }
+    if (root["default"]) {
+      r.default_kind = root["default"]["kind"].as<std::string>();
+      if (root["default"]["scale"]) r.default_scale = root["default"]["scale"].as<double>();
+    }
+  } catch (const YAML::Exception& e) {
+    throw RecipeError(path + ": " + e.what());
+  }
+  return r;
+}
+
+std::string scale_text(double scale) {
+  std::ostringstream s;
+  s << scale;
+  return s.str();
+}
+
+std::string self_dir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
+}
+
+struct Stats {
+  size_t transitions = 0, episodes = 0;
+  double mean = 0, min = 0, max = 0;
+};
+
+Stats episode_stats(const data::Dataset& d) {
+  Stats s;
+  s.transitions = d.size();
+  auto episodes = data::segment_episodes(d);
+  if (episodes.size() > 1 && !episodes.back().complete()) episodes.pop_back();
+  std::vector<double> returns;
+  for (const auto& e : episodes) {
+    double sum = 0;
+    for (size_t i = e.begin; i < e.end; ++i) sum += d.rewards[i];
+    returns.push_back(sum);
+  }
+  s.episodes = returns.size();
+  if (!returns.empty()) {
+    s.min = *std::min_element(returns.begin(), returns.end());
+    s.max = *std::max_element(returns.begin(), returns.end());
+    for (double r : returns) s.mean += r / double(returns.size());
+  }
+  return s;
+}
+
+template <class T>
+std::optional<T> meta(const data::Dataset& d, const std::string& key) {
+  const auto it = d.metadata.find(key);
+  if (it == d.metadata.end() || !std::holds_alternative<T>(it->second)) return std::nullopt;
+  return std::get<T>(it->second);
+}
+
+// Why the file does not match the recipe, or "" if it does.
+std::string mismatch(const data::Dataset& d, const Recipe& r, const std::vector<SegmentRecipe>& segments) {
+  uint64_t total = 0;
+  for (const auto& s : segments) total += s.steps;
+  if (d.size() != total) return "has " + std::to_string(d.size()) + " transitions, the recipe " + std::to_string(total);
+  if (meta<int64_t>(d, "seed") != int64_t(r.seed)) return "another seed";
+  if (meta<std::string>(d, "task") != r.task) return "another task";
+  if (meta<int64_t>(d, "segment_count") != int64_t(segments.size())) return "another number of segments";
+  for (size_t k = 0; k < segments.size(); ++k) {
+    const std::string key = "segments/" + std::to_string(k) + "/";
+    if (meta<int64_t>(d, key + "steps") != int64_t(segments[k].steps) ||
+        meta<std::string>(d, key + "policy") != segments[k].policy || meta<double>(d, key + "noise") != segments[k].noise ||
+        meta<int64_t>(d, key + "sample") != int64_t(segments[k].sample))
+      return "segment " + std::to_string(k) + " differs from the recipe";
+  }
+  return "";
+}
+
+std::string fixed(double v, int digits = 1) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Make the D4RL-style datasets of a recipe file (deploy/datasets/<task>.yaml) with hipode-collect."};
+  std::string task = "hopper", recipes_dir = std::string(HIPODE_SOURCE_DIR) + "/deploy/datasets", out_dir = "data",
+              bin_dir = self_dir();
+  std::vector<std::string> kinds;
+  double scale = 1;
+  bool use_default = false, force = false, json_out = false, list = false;
+  app.add_option("--task", task, "the recipe file <recipes>/<task>.yaml")->capture_default_str();
+  app.add_option("--kind", kinds, "kinds to make (repeatable; default: every kind of the recipe)");
+  auto* scale_option = app.add_option("--scale", scale, "multiply every segment's steps by this")
+                           ->check(CLI::Range(1e-6, 100.0))
+                           ->capture_default_str();
+  app.add_flag("--default", use_default, "the recipe's default kind and scale (the main job's embedded dataset)")
+      ->excludes(scale_option);
+  app.add_option("--recipes", recipes_dir, "folder of the recipe files")->capture_default_str();
+  app.add_option("--out-dir", out_dir, "where the files go")->capture_default_str();
+  app.add_option("--bin-dir", bin_dir, "where hipode-collect is")->capture_default_str();
+  app.add_flag("--force", force, "make the files again even if they match their recipe");
+  app.add_flag("--list", list, "print the file each kind would make and exit");
+  app.add_flag("--json", json_out, "print a JSON summary as the last stdout line");
+  CLI11_PARSE(app, argc, argv);
+
+  Recipe recipe;
+  const std::string recipe_path = recipes_dir + "/" + task + ".yaml";
+  try {
+    recipe = read_recipe(recipe_path);
+  } catch (const std::exception& e) {
+    std::cerr << "hipode-make-datasets: " << e.what() << std::endl;
+    return 2;
+  }
+  if (use_default) {
+    if (recipe.default_kind.empty()) {
+      std::cerr << "hipode-make-datasets: " << recipe_path << " has no 'default'" << std::endl;
+      return 2;
+    }
+    kinds = {recipe.default_kind};
+    scale = recipe.default_scale;
+  }
+  if (kinds.empty())
+    for (const Kind& k : recipe.kinds) kinds.push_back(k.name);
+  // Paths in the recipe are relative to the repository root (two folders above the recipes).
+  const fs::path root = fs::weakly_canonical(fs::absolute(recipes_dir) / ".." / "..");
+
+  std::vector<const Kind*> selected;
+  for (const std::string& name : kinds) {
+    const auto it = std::find_if(recipe.kinds.begin(), recipe.kinds.end(), [&](const Kind& k) { return k.name == name; });
+    if (it == recipe.kinds.end()) {
+      std::cerr << "hipode-make-datasets: " << recipe_path << " has no kind '" << name << "' (kinds:";
+      for (const Kind& k : recipe.kinds) std::cerr << " " << k.name;
+      std::cerr << ")" << std::endl;
+      return 2;
+    }
+    selected.push_back(&*it);
+  }
+  const auto file_of = [&](const Kind& k) {
+    return out_dir + "/" + recipe.task + "-" + k.name + (scale == 1 ? "" : "-x" + scale_text(scale)) + ".hdf5";
+  };
+  if (list) {
+    for (const Kind* k : selected) std::cout << file_of(*k) << "\n";
+    return 0;
+  }
+  std::error_code ec;
+  fs::create_directories(out_dir + "/logs", ec);
+  if (ec) {
+    std::cerr << "hipode-make-datasets: cannot make " << out_dir << ": " << ec.message() << std::endl;
+    return 2;
+  }
+
+  json summary = json::array();
+  std::ostringstream table;
+  table << std::left << std::setw(44) << "file" << std::setw(12) << "transitions" << std::setw(10) << "episodes"
+        << std::setw(10) << "mean" << std::setw(10) << "min" << std::setw(10) << "max" << std::setw(10) << "seconds"
+        << "made\n";
+  int failures = 0;
+  for (const Kind* kind : selected) {
+    const std::string file = file_of(*kind);
+    std::vector<SegmentRecipe> segments = kind->segments;
+    for (SegmentRecipe& s : segments) {
+      s.steps = std::max<uint64_t>(1, uint64_t(std::llround(double(s.steps) * scale)));
+      if (s.policy.rfind("actor:", 0) == 0) {
+        const std::string actor = s.policy.substr(6);
+        if (!fs::exists(actor) && fs::exists(root / actor)) s.policy = "actor:" + (root / actor).string();
+      }
+    }
+    std::string made = "kept";
+    const auto start = std::chrono::steady_clock::now();
+    std::string why = "missing";
+    if (fs::exists(file)) {
+      try {
+        const data::Dataset existing = data::read_d4rl(file);
+        why = mismatch(existing, recipe, segments);
+      } catch (const std::exception& e) {
+        why = std::string("unreadable: ") + e.what();
+      }
+      if (force) why = "--force";
+    }
+    if (!why.empty()) {
+      made = "made";
+      std::cerr << "hipode-make-datasets: making " << file << " (" << why << ")" << std::endl;
+      std::vector<std::string> args{"--task", recipe.task, "--seed", std::to_string(recipe.seed), "--actor-hidden"};
+      std::string hidden;
+      for (int h : recipe.actor_hidden) hidden += (hidden.empty() ? "" : ",") + std::to_string(h);
+      args.push_back(hidden);
+      for (const SegmentRecipe& s : segments) {
+        std::ostringstream spec;
+        spec << "policy=" << s.policy << ",steps=" << s.steps << std::setprecision(17);
+        if (s.noise > 0) spec << ",noise=" << s.noise;
+        if (s.sample) spec << ",sample=1";
+        if (!s.name.empty()) spec << ",name=" << s.name;
+        args.insert(args.end(), {"--segment", spec.str()});
+      }
+      const std::string partial = file + ".partial";
+      args.insert(args.end(), {"--out", partial});
+      const std::string log = out_dir + "/logs/" + recipe.task + "-" + kind->name;
+      runtime::ChildProcess collect(bin_dir + "/hipode-collect", args, log + ".out", log + ".err", "collect");
+      const int code = collect.wait(std::chrono::hours(24 * 365)).value_or(-1);
+      if (code != 0) {
+        std::cerr << "hipode-make-datasets: hipode-collect failed for " << file << " (" << runtime::describe_exit(code)
+                  << "); " << log << ".err ends:\n"
+                  << collect.stderr_tail(10) << std::endl;
+        fs::remove(partial, ec);
+        ++failures;
+        continue;
+      }
+      fs::rename(partial, file, ec);
+      if (ec) {
+        std::cerr << "hipode-make-datasets: cannot rename " << partial << ": " << ec.message() << std::endl;
+        ++failures;
+        continue;
+      }
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    data::Dataset d;
+    try {
+      d = data::read_d4rl(file);
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-make-datasets: " << e.what() << std::endl;
+      ++failures;
+      continue;
+    }
+    const Stats s = episode_stats(d);
+    table << std::left << std::setw(44) << file << std::setw(12) << s.transitions << std::setw(10) << s.episodes
+          << std::setw(10) << fixed(s.mean) << std::setw(10) << fixed(s.min) << std::setw(10) << fixed(s.max)
+          << std::setw(10) << fixed(seconds) << made << "\n";
+    json j{{"kind", kind->name},          {"file", file},   {"transitions", s.transitions}, {"episodes", s.episodes},
+           {"mean_return", s.mean},       {"min_return", s.min}, {"max_return", s.max},      {"seconds", seconds},
+           {"made", made == "made"},      {"scale", scale}, {"segments", json::array()}};
+    for (size_t k = 0; k < segments.size(); ++k) {
+      const std::string key = "segments/" + std::to_string(k) + "/";
+      j["segments"].push_back({{"name", segments[k].name},
+                               {"steps", segments[k].steps},
+                               {"episodes", meta<int64_t>(d, key + "episodes_started").value_or(-1)},
+                               {"mean_return", meta<double>(d, key + "mean_episode_return").value_or(NAN)},
+                               {"min_return", meta<double>(d, key + "min_episode_return").value_or(NAN)},
+                               {"max_return", meta<double>(d, key + "max_episode_return").value_or(NAN)}});
+    }
+    summary.push_back(j);
+  }
+  std::cout << table.str();
+  if (json_out) std::cout << json{{"task", recipe.task}, {"scale", scale}, {"datasets", summary}}.dump() << std::endl;
+  return failures ? 1 : 0;
+}

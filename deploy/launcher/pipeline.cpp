@@ -1,0 +1,329 @@
+#include "pipeline.hpp"
+
+#include <chrono>
+#include <ctime>
+#include <set>
+#include <sstream>
+
+namespace hipode::launch {
+
+namespace {
+
+const std::set<std::string> kTopLevel{"name",    "domain",         "network", "run_root", "status_vendor", "timeout",
+                                      "grace",   "progress_every", "dataset", "stages",   "vars"};
+const std::set<std::string> kStageKeys{"name", "role", "exe", "args", "vendor", "after", "required", "bus"};
+
+YAML::Node parse_value(const std::string& value) {
+  try {
+    YAML::Node n = YAML::Load(value);
+    if (n.IsNull()) return YAML::Node(value);
+    return n;
+  } catch (const YAML::Exception&) {
+    return YAML::Node(value);
+  }
+}
+
+// --set key=value on the YAML tree (before it is read).
+void apply_override(YAML::Node& root, const std::string& text) {
+  const size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0) throw PipelineError("--set '" + text + "': use key=value");
+  std::string key = text.substr(0, eq);
+  const YAML::Node value = parse_value(text.substr(eq + 1));
+  if (key.rfind("stages.", 0) == 0) {
+    const std::string rest = key.substr(7);
+    const size_t dot = rest.rfind('.');
+    if (dot == std::string::npos) throw PipelineError("--set '" + text + "': use stages.<stage>.<field>=value");
+    const std::string stage = rest.substr(0, dot), field = rest.substr(dot + 1);
+    if (!kStageKeys.count(field)) throw PipelineError("--set '" + text + "': a stage has no field '" + field + "'");
+    YAML::Node stages = root["stages"];
+    for (size_t i = 0; stages && i < stages.size(); ++i) {
+      if (stages[i]["name"] && stages[i]["name"].as<std::string>() == stage) {
+        YAML::Node s = stages[i];
+        s[field] = value;
+        return;
+      }
+    }
+    throw PipelineError("--set '" + text + "': no stage named '" + stage + "'");
+  }
+  const size_t dot = key.find('.');
+  const std::string head = key.substr(0, dot);
+  if (!kTopLevel.count(head)) key = "vars." + key;  // a bare name is a variable
+  YAML::Node node = root;
+  std::vector<std::string> parts;
+  std::istringstream s(key);
+  for (std::string part; std::getline(s, part, '.');) parts.push_back(part);
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    if (!node[parts[i]] || !node[parts[i]].IsMap()) node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+    node.reset(node[parts[i]]);
+  }
+  node[parts.back()] = value;
+}
+
+std::string utc_stamp() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", &tm);
+  return buf;
+}
+
+// ${key} -> vars[key]; an unknown ${key} is an error naming `where`.
+std::string substitute(const std::string& text, const std::map<std::string, std::string>& vars, const std::string& where) {
+  std::string out;
+  size_t i = 0;
+  while (i < text.size()) {
+    const size_t open = text.find("${", i);
+    if (open == std::string::npos) {
+      out += text.substr(i);
+      break;
+    }
+    const size_t close = text.find('}', open);
+    if (close == std::string::npos) throw PipelineError(where + ": unterminated '${' in '" + text + "'");
+    out += text.substr(i, open - i);
+    const std::string key = text.substr(open + 2, close - open - 2);
+    const auto it = vars.find(key);
+    if (it == vars.end()) throw PipelineError(where + ": unknown substitution ${" + key + "} in '" + text + "'");
+    out += it->second;
+    i = close + 1;
+  }
+  return out;
+}
+
+std::string scalar(const YAML::Node& node, const std::string& key, const std::string& fallback = "") {
+  if (!node[key]) return fallback;
+  if (!node[key].IsScalar()) throw PipelineError("'" + key + "' must be a single value");
+  return node[key].as<std::string>();
+}
+
+std::vector<std::string> string_list(const YAML::Node& node, const std::string& where) {
+  std::vector<std::string> out;
+  if (!node || node.IsNull()) return out;
+  if (node.IsScalar()) {  // a string: split at white space
+    std::istringstream s(node.as<std::string>());
+    for (std::string w; s >> w;) out.push_back(w);
+    return out;
+  }
+  if (!node.IsSequence()) throw PipelineError(where + " must be a list");
+  for (const auto& item : node) {
+    if (!item.IsScalar()) throw PipelineError(where + " must be a list of strings");
+    out.push_back(item.as<std::string>());
+  }
+  return out;
+}
+
+double number(const YAML::Node& node, const std::string& key, double fallback) {
+  if (!node[key]) return fallback;
+  try {
+    return node[key].as<double>();
+  } catch (const YAML::Exception&) {
+    throw PipelineError("'" + key + "' must be a number, not '" + node[key].as<std::string>() + "'");
+  }
+}
+
+bool boolean(const YAML::Node& node, const std::string& key, bool fallback, const std::string& where) {
+  if (!node[key]) return fallback;
+  try {
+    return node[key].as<bool>();
+  } catch (const YAML::Exception&) {
+    throw PipelineError(where + ": '" + key + "' must be true or false");
+  }
+}
+
+}  // namespace
+
+std::string Stage::program(const std::string& bin_dir) const {
+  return exe.find('/') == std::string::npos ? bin_dir + "/" + exe : exe;
+}
+
+std::vector<std::string> Stage::command(const std::string& bin_dir, uint32_t domain, const std::string& network) const {
+  std::vector<std::string> out{program(bin_dir)};
+  if (bus) {
+    out.insert(out.end(), {"--dds", vendor, "--domain", std::to_string(domain)});
+    if (!network.empty()) out.insert(out.end(), {"--network", network});
+  }
+  out.insert(out.end(), args.begin(), args.end());
+  return out;
+}
+
+const Stage* Pipeline::find(const std::string& stage) const {
+  for (const Stage& s : stages)
+    if (s.name == stage) return &s;
+  return nullptr;
+}
+
+Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::string run_dir,
+                       const std::string& bin_dir) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw PipelineError(path + ": " + e.what());
+  }
+  if (!root.IsMap()) throw PipelineError(path + ": not a YAML map");
+  for (const auto& kv : root)
+    if (!kTopLevel.count(kv.first.as<std::string>()))
+      throw PipelineError(path + ": unknown key '" + kv.first.as<std::string>() + "'");
+  for (const std::string& o : overrides) apply_override(root, o);
+
+  Pipeline p;
+  try {
+    p.name = scalar(root, "name", p.name);
+    const double domain = number(root, "domain", 0);
+    if (domain < 0 || domain > 232 || domain != double(uint32_t(domain)))
+      throw PipelineError("'domain' must be an integer in 0..232");
+    p.domain = uint32_t(domain);
+    p.network = scalar(root, "network");
+    if (!p.network.empty() && p.network != "loopback" && p.network != "any")
+      throw PipelineError("'network' must be loopback or any");
+    p.run_root = scalar(root, "run_root", p.run_root);
+    p.status_vendor = scalar(root, "status_vendor", p.status_vendor);
+    p.timeout_s = number(root, "timeout", 0);
+    p.grace_s = number(root, "grace", p.grace_s);
+    p.progress_every_s = number(root, "progress_every", p.progress_every_s);
+  } catch (const YAML::Exception& e) {
+    throw PipelineError(path + ": " + e.what());
+  } catch (const PipelineError& e) {
+    throw PipelineError(path + ": " + e.what());
+  }
+  if (run_dir.empty()) run_dir = p.run_root + "/" + p.name + "-" + utc_stamp();
+
+  std::map<std::string, std::string> vars{
+      {"run_dir", run_dir}, {"domain", std::to_string(p.domain)}, {"name", p.name}, {"bin_dir", bin_dir}};
+  if (root["vars"]) {
+    if (!root["vars"].IsMap()) throw PipelineError(path + ": 'vars' must be a map");
+    for (const auto& kv : root["vars"]) {
+      const std::string key = kv.first.as<std::string>();
+      if (vars.count(key) && !p.vars.count(key)) throw PipelineError(path + ": vars." + key + " would hide ${" + key + "}");
+      p.vars[key] = kv.second.as<std::string>();
+    }
+    for (auto& [key, value] : p.vars) value = substitute(value, vars, path + ": vars." + key);
+    vars.insert(p.vars.begin(), p.vars.end());
+  }
+  if (const YAML::Node d = root["dataset"]) {
+    if (d.IsScalar()) {
+      p.dataset = substitute(d.as<std::string>(), vars, path + ": dataset");
+    } else {
+      p.dataset = substitute(scalar(d, "path"), vars, path + ": dataset.path");
+      for (const std::string& a : string_list(d["make"], path + ": dataset.make"))
+        p.dataset_make.push_back(substitute(a, vars, path + ": dataset.make"));
+    }
+  }
+  vars["dataset"] = p.dataset;
+
+  const YAML::Node stages = root["stages"];
+  if (!stages || !stages.IsSequence() || stages.size() == 0) throw PipelineError(path + ": 'stages' must be a non-empty list");
+  YAML::Node resolved_stages(YAML::NodeType::Sequence);
+  for (size_t i = 0; i < stages.size(); ++i) {
+    const YAML::Node s = stages[i];
+    const std::string where = path + ": stage " + std::to_string(i + 1);
+    if (!s.IsMap()) throw PipelineError(where + " must be a map");
+    for (const auto& kv : s)
+      if (!kStageKeys.count(kv.first.as<std::string>()))
+        throw PipelineError(where + ": unknown key '" + kv.first.as<std::string>() + "'");
+    Stage stage;
+    try {
+      stage.name = scalar(s, "name");
+      stage.role = scalar(s, "role", "tool");
+      stage.exe = scalar(s, "exe");
+      stage.vendor = scalar(s, "vendor", "fastdds");
+    } catch (const PipelineError& e) {
+      throw PipelineError(where + ": " + e.what());
+    }
+    if (stage.name.empty()) throw PipelineError(where + ": 'name' is required");
+    const std::string at = path + ": stage '" + stage.name + "'";
+    if (p.find(stage.name)) throw PipelineError(at + ": two stages have this name");
+    if (stage.exe.empty()) throw PipelineError(at + ": 'exe' is required");
+    static const std::set<std::string> roles{"producer", "augmenter", "consumer", "tool"};
+    if (!roles.count(stage.role)) throw PipelineError(at + ": role must be producer, augmenter, consumer or tool");
+    if (stage.vendor != "fastdds" && stage.vendor != "cyclone") throw PipelineError(at + ": vendor must be fastdds or cyclone");
+    stage.required = boolean(s, "required", true, at);
+    stage.bus = boolean(s, "bus", true, at);
+    std::map<std::string, std::string> stage_vars = vars;
+    stage_vars["stage"] = stage.name;
+    stage_vars["vendor"] = stage.vendor;
+    for (const std::string& a : string_list(s["args"], at + ": args")) stage.args.push_back(substitute(a, stage_vars, at));
+    for (const std::string& a : string_list(s["after"], at + ": after")) {
+      Dependency d;
+      d.stage = a;
+      const size_t colon = a.rfind(':');
+      if (colon != std::string::npos) {
+        const std::string when = a.substr(colon + 1);
+        if (when != "ready" && when != "done") throw PipelineError(at + ": after '" + a + "': use <stage>, <stage>:ready or <stage>:done");
+        d.stage = a.substr(0, colon);
+        d.until_done = when == "done";
+      }
+      stage.after.push_back(d);
+    }
+    p.stages.push_back(stage);
+  }
+  for (const Stage& s : p.stages)
+    for (const Dependency& d : s.after) {
+      if (!p.find(d.stage)) throw PipelineError(path + ": stage '" + s.name + "' is after '" + d.stage + "', which is no stage");
+      if (d.stage == s.name) throw PipelineError(path + ": stage '" + s.name + "' is after itself");
+    }
+  // No cycles: every stage must become startable in some order.
+  {
+    std::set<std::string> placed;
+    for (bool progress = true; progress && placed.size() < p.stages.size();) {
+      progress = false;
+      for (const Stage& s : p.stages) {
+        if (placed.count(s.name)) continue;
+        bool ok = true;
+        for (const Dependency& d : s.after) ok &= placed.count(d.stage) > 0;
+        if (ok) placed.insert(s.name), progress = true;
+      }
+    }
+    if (placed.size() < p.stages.size()) throw PipelineError(path + ": the stages' 'after' form a cycle");
+  }
+
+  // The resolved description, as run.
+  YAML::Node r(YAML::NodeType::Map);
+  r["name"] = p.name;
+  r["source"] = path;
+  r["domain"] = p.domain;
+  if (!p.network.empty()) r["network"] = p.network;
+  r["run_dir"] = run_dir;
+  r["status_vendor"] = p.status_vendor;
+  r["timeout"] = p.timeout_s;
+  r["grace"] = p.grace_s;
+  r["bin_dir"] = bin_dir;
+  for (const auto& [k, v] : p.vars) r["vars"][k] = v;
+  if (!p.dataset.empty()) {
+    r["dataset"]["path"] = p.dataset;
+    if (!p.dataset_make.empty()) r["dataset"]["make"] = p.dataset_make;
+  }
+  for (const std::string& o : overrides) r["overrides"].push_back(o);
+  for (const Stage& s : p.stages) {
+    YAML::Node n(YAML::NodeType::Map);
+    n["name"] = s.name;
+    n["role"] = s.role;
+    n["vendor"] = s.vendor;
+    n["required"] = s.required;
+    for (const Dependency& d : s.after) n["after"].push_back(d.stage + (d.until_done ? ":done" : ":ready"));
+    n["command"] = s.command(bin_dir, p.domain, p.network);
+    r["stages"].push_back(n);
+  }
+  p.resolved = r;
+  p.run_dir = run_dir;
+  return p;
+}
+
+std::string shell_join(const std::vector<std::string>& command) {
+  std::string out;
+  for (const std::string& a : command) {
+    if (!out.empty()) out += ' ';
+    const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
+                                                         "-_./=:,+@%") == std::string::npos;
+    if (plain) {
+      out += a;
+    } else {
+      out += '\'';
+      for (char c : a) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      out += '\'';
+    }
+  }
+  return out;
+}
+
+}  // namespace hipode::launch

@@ -1,0 +1,68 @@
+// A pipeline description (deploy/pipelines/*.yaml, schema in deploy/README.md): the stages
+// hipode-launch starts, each its own process, with their arguments after substitution.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace hipode::launch {
+
+// A description that cannot be used: the message names the key (and stage).
+struct PipelineError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// "after" of a stage: start once `stage` printed a line starting with "ready" (or published
+// status Running/Done on the bus), or once it exited with code 0 (`done`).
+struct Dependency {
+  std::string stage;
+  bool until_done = false;
+};
+
+struct Stage {
+  std::string name;   // e.g. produce, augment/shard0, learn/td3bc-real
+  std::string role;   // producer | augmenter | consumer | tool
+  std::string exe;    // name under the bin dir (or a path with a '/')
+  std::string vendor; // fastdds | cyclone, passed as --dds
+  std::vector<std::string> args;  // after substitution
+  std::vector<Dependency> after;
+  bool required = true;
+  bool bus = true;     // false: the executable takes no bus options (--dds, --domain, --network)
+  // The whole command: program, bus options, args.
+  std::vector<std::string> command(const std::string& bin_dir, uint32_t domain, const std::string& network) const;
+  std::string program(const std::string& bin_dir) const;
+};
+
+struct Pipeline {
+  std::string name = "pipeline";
+  uint32_t domain = 0;
+  std::string network;             // loopback | any; empty: the executables' default
+  std::string run_root = "runs";
+  std::string status_vendor = "fastdds";  // the launcher's own participant
+  double timeout_s = 0;            // 0: none
+  double grace_s = 10;             // SIGTERM -> SIGKILL
+  double progress_every_s = 5;
+  std::string dataset;             // path ("" if none)
+  std::vector<std::string> dataset_make;  // command that makes it when missing
+  std::map<std::string, std::string> vars;
+  std::vector<Stage> stages;
+  std::string run_dir;
+  YAML::Node resolved;             // the description after overrides and substitutions
+
+  const Stage* find(const std::string& stage) const;
+};
+
+// Reads `path`, applies `overrides` ("key=value", see deploy/README.md) and substitutes
+// ${run_dir}, ${dataset}, ${domain}, ${name}, ${bin_dir}, ${stage} and the `vars`.
+// `run_dir` may be empty: then <run_root>/<name>-<UTC time> (after overrides).
+Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::string run_dir,
+                       const std::string& bin_dir);
+
+// Shell-quoted command line, for people and --dry-run.
+std::string shell_join(const std::vector<std::string>& command);
+
+}  // namespace hipode::launch
