@@ -70,10 +70,11 @@ std::string find_program(const std::string& name, const std::string& bin_dir) {
   return name;
 }
 
+// logs/<stage>.{out,err}: a stage "augment/shard0" logs to logs/augment/shard0.out.
 std::string file_name(const std::string& stage) {
   std::string out = stage;
   for (char& c : out)
-    if (c == '/' || c == ' ') c = '_';
+    if (c == ' ' || c == '\\') c = '_';
   return out;
 }
 
@@ -124,7 +125,8 @@ struct Table {
     const auto line = [&](const std::vector<std::string>& r) {
       for (size_t c = 0; c < header.size(); ++c) {
         const std::string& v = c < r.size() ? r[c] : "";
-        s << v << std::string(width[c] - std::min(width[c], v.size()) + (c + 1 < header.size() ? 2 : 0), ' ');
+        s << v;
+        if (c + 1 < header.size()) s << std::string(width[c] - std::min(width[c], v.size()) + 2, ' ');
       }
       s << "\n";
     };
@@ -577,6 +579,7 @@ int main(int argc, char** argv) {
       r.note = waiting.empty() ? "" : "for " + waiting;
       if (!startable) continue;
       const std::string base = logs + "/" + file_name(r.stage->name);
+      fs::create_directories(fs::path(base).parent_path(), ec);
       try {
         const std::vector<std::string> command = r.stage->command(bin_dir, p.domain, p.network);
         r.child = std::make_unique<runtime::ChildProcess>(
@@ -649,6 +652,7 @@ int main(int argc, char** argv) {
            {"required", r.stage->required},
            {"state", r.process_state()},
            {"exit_code", r.code ? json(*r.code) : json(nullptr)},
+           {"pid", r.child ? json(r.child->pid()) : json(nullptr)},
            {"seconds", r.seconds()},
            {"command", r.stage->command(bin_dir, p.domain, p.network)},
            {"stdout", logs + "/" + file_name(r.stage->name) + ".out"},
@@ -693,6 +697,8 @@ int main(int argc, char** argv) {
   if (plots.empty()) std::cout << "plots: none (*.png under " << run_dir << ")\n";
   else std::cout << "plots: " << plots.size() << " files (*.png) under " << run_dir << ", e.g. " << plots.front() << "\n";
   std::cout << std::flush;
-  if (stopping) std::cerr << "hipode-launch: " << outcome.message << std::endl;
+  if (stopping)  // the reason again, last, so it is what a terminal or CI log ends with
+    std::cerr << "hipode-launch: " << outcome.result << ": " << outcome.message.substr(0, outcome.message.find('\n'))
+              << " (logs: " << logs << ")" << std::endl;
   return outcome.exit_code;
 }

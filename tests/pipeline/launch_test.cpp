@@ -1,0 +1,237 @@
+// hipode-launch as a whole process on tests/pipeline/pipelines/produce-record.yaml (hipode-produce
+// on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
+// completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
+// launcher, --dry-run, a bad description. DDS domains 190..196, one per test.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "support/process.hpp"
+
+using hipode::testing::make_log_dir;
+using hipode::testing::Process;
+using nlohmann::json;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kLaunch = std::string(HIPODE_BIN_DIR) + "/hipode-launch";
+const std::string kPipeline = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/produce-record.yaml";
+
+std::string test_name() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string(info->test_suite_name()) + "." + info->name();
+}
+
+std::vector<std::string> launch_args(const std::string& run_dir, int domain, std::vector<std::string> more = {}) {
+  std::vector<std::string> args{kPipeline, "--run-dir", run_dir, "--set", "domain=" + std::to_string(domain),
+                                "--progress-every", "1"};
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
+}
+
+json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) {
+    ADD_FAILURE() << "no " << path;
+    return json::object();
+  }
+  return json::parse(in);
+}
+
+const json& stage(const json& summary, const std::string& name) {
+  static const json none = json::object();
+  for (const json& s : summary.at("stages"))
+    if (s.at("name") == name) return s;
+  ADD_FAILURE() << "no stage " << name << " in the summary";
+  return none;
+}
+
+bool alive(int pid) { return ::kill(pid, 0) == 0 || errno != ESRCH; }
+
+// Every stage the launcher started has ended (no child left running).
+void expect_no_stage_running(const json& summary) {
+  for (const json& s : summary.at("stages"))
+    if (s.at("pid").is_number()) {
+      EXPECT_FALSE(alive(s.at("pid").get<int>())) << s.at("name") << " still running";
+    }
+}
+
+// The pid the launcher printed for `stage` ("started <stage> (pid N, ...").
+int started_pid(const Process& launcher, const std::string& stage_name, std::chrono::milliseconds timeout) {
+  const std::regex started("started " + stage_name + " \\(pid ([0-9]+),");
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::smatch m;
+    const std::string err = launcher.stderr_text();
+    if (std::regex_search(err, m, started)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(20ms);
+  }
+  return -1;
+}
+
+}  // namespace
+
+TEST(Launch, ProducerAndTwoRecordersRunToCompletionWithTheirCounts) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, launch_args(run, 190), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_EQ(launcher.wait(90s).value_or(-1), 0);
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("result"), "ok");
+  EXPECT_EQ(summary.at("exit_code"), 0);
+  const json& produce = stage(summary, "produce");
+  EXPECT_EQ(produce.at("exit_code"), 0);
+  EXPECT_EQ(produce.at("result").at("transitions"), 3000);
+  EXPECT_EQ(produce.at("result").at("complete_readers"), 2);
+  EXPECT_EQ(produce.at("result").at("vendor"), "fastdds");
+  for (const std::string r : {"record/a", "record/b"}) {
+    const json& rec = stage(summary, r);
+    EXPECT_EQ(rec.at("exit_code"), 0) << r;
+    EXPECT_EQ(rec.at("result").at("rows"), 3000) << r;
+    EXPECT_EQ(rec.at("result").at("ok"), true) << r;
+    EXPECT_EQ(rec.at("vendor"), "cyclone");
+    // --dds/--domain come first, the stage's args after (with ${stage} substituted).
+    const std::vector<std::string> command = rec.at("command");
+    ASSERT_GE(command.size(), 7u);
+    EXPECT_EQ(command[1], "--dds");
+    EXPECT_EQ(command[2], "cyclone");
+    EXPECT_EQ(command[4], "190");
+    EXPECT_NE(std::find(command.begin(), command.end(), r), command.end()) << "--name ${stage}";
+  }
+  EXPECT_TRUE(fs::exists(run + "/hopper-random.hdf5")) << "the dataset was made by its make command";
+  EXPECT_TRUE(fs::exists(run + "/record-a.hdf5"));
+  EXPECT_TRUE(fs::exists(run + "/logs/record/a.out"));
+  EXPECT_TRUE(fs::exists(run + "/logs/produce.err"));
+  EXPECT_TRUE(fs::exists(run + "/pipeline.yaml"));
+  EXPECT_TRUE(fs::exists(run + "/pipeline.resolved.yaml"));
+  std::ifstream md_in(run + "/summary.md");
+  std::stringstream md;
+  md << md_in.rdbuf();
+  EXPECT_NE(md.str().find("| produce | producer | fastdds | ok |"), std::string::npos) << md.str();
+  // The summary table on stdout: the producer sent 3000, each recorder received 3000.
+  const std::string out = launcher.stdout_text();
+  EXPECT_NE(out.find("produce-record: ok"), std::string::npos) << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("record/a +consumer +cyclone +ok +[0-9.]+ +- +3000"))) << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("produce +producer +fastdds +ok +[0-9.]+ +3000"))) << out;
+  EXPECT_NE(out.find("plots: none"), std::string::npos) << out;
+  // A progress table went to stderr at least once or the run was shorter than a second.
+  expect_no_stage_running(summary);
+}
+
+TEST(Launch, FailingStageStopsThePipelineAndIsNamed) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  const auto start = std::chrono::steady_clock::now();
+  Process launcher(kLaunch, launch_args(run, 191, {"--set", "stages.produce.args=[/nonexistent/file.hdf5, --json]"}),
+                   logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_EQ(launcher.wait(40s).value_or(-1), 1);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 30s) << "the recorders (timeout 60 s) were not stopped";
+  const std::string err = launcher.stderr_text();
+  EXPECT_NE(err.find("stage 'produce' failed (exit code 1)"), std::string::npos) << err;
+  EXPECT_NE(err.find("/nonexistent/file.hdf5"), std::string::npos) << "no tail of the stage's stderr:\n" << err;
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("result"), "failed");
+  EXPECT_EQ(summary.at("failed_stage"), "produce");
+  EXPECT_EQ(stage(summary, "produce").at("exit_code"), 1);
+  EXPECT_TRUE(stage(summary, "produce").at("result").is_null()) << "no JSON: shown as '-'";
+  EXPECT_NE(stage(summary, "record/a").at("exit_code"), 0);
+  expect_no_stage_running(summary);
+}
+
+TEST(Launch, StageKilledWhileRunningFailsThePipeline) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  // The producer waits for record/a to finish, so both recorders keep waiting until killed.
+  Process launcher(kLaunch, launch_args(run, 192, {"--set", "stages.produce.after=[record/a:done]"}), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int a = started_pid(launcher, "record/a", 30s), b = started_pid(launcher, "record/b", 30s);
+  ASSERT_GT(a, 0);
+  ASSERT_GT(b, 0);
+  std::this_thread::sleep_for(500ms);
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(a, SIGKILL), 0);
+  ASSERT_EQ(launcher.wait(30s).value_or(-1), 1);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s);
+  const std::string err = launcher.stderr_text();
+  EXPECT_NE(err.find("stage 'record/a' failed (killed by SIGKILL)"), std::string::npos) << err;
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("failed_stage"), "record/a");
+  EXPECT_EQ(stage(summary, "produce").at("state"), "not started");
+  EXPECT_FALSE(alive(b)) << "record/b left running";
+  expect_no_stage_running(summary);
+}
+
+TEST(Launch, SigintStopsEveryStageAndExitsNonZero) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, launch_args(run, 193, {"--set", "stages.produce.after=[record/a:done]"}), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int a = started_pid(launcher, "record/a", 30s), b = started_pid(launcher, "record/b", 30s);
+  ASSERT_GT(a, 0);
+  ASSERT_GT(b, 0);
+  std::this_thread::sleep_for(500ms);
+  const auto start = std::chrono::steady_clock::now();
+  launcher.kill(SIGINT);
+  ASSERT_EQ(launcher.wait(20s).value_or(-1), 4);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s) << "grace is 5 s";
+  EXPECT_FALSE(alive(a));
+  EXPECT_FALSE(alive(b));
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("result"), "interrupted");
+  expect_no_stage_running(summary);
+}
+
+TEST(Launch, TimeoutStopsEveryStage) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch,
+                   launch_args(run, 194, {"--set", "stages.produce.after=[record/a:done]", "--timeout", "3", "--grace", "2"}),
+                   logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_EQ(launcher.wait(30s).value_or(-1), 3);
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("result"), "timeout");
+  expect_no_stage_running(summary);
+}
+
+TEST(Launch, DryRunPrintsTheResolvedCommandsAndStartsNothing) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, launch_args(run, 195, {"--dry-run", "--set", "transitions=777", "--set", "stages.record/b.vendor=fastdds"}),
+                   logs, "launch");
+  ASSERT_EQ(launcher.wait(20s).value_or(-1), 0) << launcher.stderr_text();
+  const std::string out = launcher.stdout_text();
+  const std::string bin = HIPODE_BIN_DIR;
+  EXPECT_NE(out.find(bin + "/hipode-collect --task hopper --steps 777 --seed 3 --no-infos --out " + run + "/hopper-random.hdf5"),
+            std::string::npos) << out;
+  EXPECT_NE(out.find(bin + "/hipode-record --dds cyclone --domain 195 --network loopback --stream real --name record/a --out " +
+                     run + "/record-a.hdf5 --timeout 60 --json"),
+            std::string::npos) << out;
+  EXPECT_NE(out.find(bin + "/hipode-record --dds fastdds --domain 195"), std::string::npos) << out;
+  EXPECT_NE(out.find(bin + "/hipode-produce --dds fastdds --domain 195 --network loopback " + run +
+                     "/hopper-random.hdf5 --stream real --wait-readers 2 --expect-readers 2 --json"),
+            std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(run)) << "--dry-run made the run folder";
+}
+
+TEST(Launch, BadDescriptionsAreRefusedNamingTheProblem) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  const auto refused = [&](const std::string& label, std::vector<std::string> more, const std::string& message) {
+    Process launcher(kLaunch, launch_args(run, 196, more), logs, label);
+    EXPECT_EQ(launcher.wait(20s).value_or(-1), 2) << label;
+    EXPECT_NE(launcher.stderr_text().find(message), std::string::npos) << label << ": " << launcher.stderr_text();
+  };
+  refused("unknown-stage", {"--set", "stages.nope.vendor=cyclone"}, "no stage named 'nope'");
+  refused("bad-vendor", {"--set", "stages.produce.vendor=opendds"}, "vendor must be fastdds or cyclone");
+  refused("unknown-var", {"--set", "stages.produce.args=[${nothing}]"}, "unknown substitution ${nothing}");
+  refused("cycle", {"--set", "stages.record/a.after=[produce]"}, "form a cycle");
+  refused("no-exe", {"--set", "stages.produce.exe=hipode-does-not-exist"}, "no executable");
+  EXPECT_FALSE(fs::exists(run + "/logs/produce.out"));
+}
