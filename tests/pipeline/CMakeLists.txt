@@ -10,10 +10,10 @@ if(TARGET hipode_data_rollout AND TARGET hipode_learners)
   gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
 endif()
 
-# hipode-launch on a small pipeline of produce and record (domains 190..196).
+# hipode-launch on a small pipeline of produce and record (domains 190..197).
 if(TARGET hipode-launch)
   add_executable(hipode_launch_test launch_test.cpp)
-  target_link_libraries(hipode_launch_test PRIVATE hipode_test_support nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_link_libraries(hipode_launch_test PRIVATE hipode_test_support hipode_bus nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_options(hipode_launch_test PRIVATE ${HIPODE_WARNINGS})
   target_compile_definitions(hipode_launch_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(hipode_launch_test hipode-launch hipode-produce hipode-record hipode-collect)

@@ -1,7 +1,8 @@
 // hipode-launch as a whole process on tests/pipeline/pipelines/produce-record.yaml (hipode-produce
 // on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
 // completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
-// launcher, --dry-run, a bad description. DDS domains 190..196, one per test.
+// launcher, --timeout, --dry-run, bad descriptions, the progress table from stages' status on
+// the bus. DDS domains 190..197, one per test.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -15,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bus/bus.hpp"
+#include "bus/status.hpp"
 #include "support/process.hpp"
 
 using hipode::testing::make_log_dir;
@@ -234,4 +237,47 @@ TEST(Launch, BadDescriptionsAreRefusedNamingTheProblem) {
   refused("cycle", {"--set", "stages.record/a.after=[produce]"}, "form a cycle");
   refused("no-exe", {"--set", "stages.produce.exe=hipode-does-not-exist"}, "no executable");
   EXPECT_FALSE(fs::exists(run + "/logs/produce.out"));
+}
+
+TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, launch_args(run, 197, {"--set", "stages.produce.after=[record/a:done]"}), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_GT(started_pid(launcher, "record/b", 30s), 0);
+  // This test plays a stage that publishes status (by component name) and a learner's report.
+  hipode::bus::BusConfig config = hipode::bus::BusConfig::from_environment();
+  config.vendor = hipode::bus::Vendor::FastDDS;
+  config.domain_id = 197;
+  config.network = hipode::bus::Network::Loopback;
+  config.participant_name = "launch-test";
+  auto participant = hipode::bus::make_participant(config);
+  hipode::bus::StatusPublisher status(*participant, "record/b", "consumer");
+  hipode::bus::StatusPublisher outsider(*participant, "somebody/else", "tool");
+  auto reports = participant->writer<hipode::msg::LearnerReport>(hipode::bus::kLearnerReportTopic, "status");
+  hipode::msg::LearnerReport report;
+  report.learner = "record/a";
+  report.algorithm = "td3bc";
+  report.step = 1000;
+  report.normalized_score = 55.5f;
+  report.best_normalized_score = 60.0f;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  bool shown = false;
+  while (!shown && std::chrono::steady_clock::now() < deadline) {
+    status.running("recording 42 rows", 42, 7);
+    outsider.running("just looking", 1, 2);
+    reports.write(report);
+    std::this_thread::sleep_for(300ms);
+    const std::string err = launcher.stderr_text();
+    shown = err.find("recording 42 rows") != std::string::npos && err.find("55.5 / 60") != std::string::npos &&
+            err.find("somebody/else (not launched)") != std::string::npos;
+  }
+  EXPECT_TRUE(shown) << launcher.stderr_text();
+  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("record/b +cyclone +[0-9]+ +running, ready +running +42 +7")))
+      << launcher.stderr_text();
+  launcher.kill(SIGINT);
+  ASSERT_EQ(launcher.wait(20s).value_or(-1), 4);
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(stage(summary, "record/b").at("last_status").at("detail"), "recording 42 rows");
+  EXPECT_EQ(stage(summary, "record/a").at("last_report").at("normalized_score"), 55.5);
+  expect_no_stage_running(summary);
 }
