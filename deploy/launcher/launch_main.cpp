@@ -168,7 +168,7 @@ std::string fmt_number(double v) {
   if (!std::isfinite(v)) return std::to_string(v);
   if (v == std::floor(v) && std::fabs(v) < 1e15) return std::to_string(int64_t(v));
   std::ostringstream s;
-  s << std::setprecision(4) << v;
+  s << std::setprecision(6) << v;
   return s.str();
 }
 

@@ -281,3 +281,22 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
   EXPECT_EQ(stage(summary, "record/a").at("last_report").at("normalized_score"), 55.5);
   expect_no_stage_running(summary);
 }
+
+TEST(Launch, SummaryShowsAugmenterAndLearnerResultsAndDashesForTheUnknown) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch,
+                   {std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/summary-keys.yaml", "--run-dir", run, "--no-bus"},
+                   logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_EQ(launcher.wait(30s).value_or(-1), 0);
+  const std::string out = launcher.stdout_text();
+  EXPECT_TRUE(std::regex_search(out, std::regex("augment/shard0 +augmenter +fastdds +ok +[0-9.]+ +1234 +40000 +1234 / 3766 \\(0.2468\\) +- +candidates 5000, value lift 0.75")))
+      << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("learn/td3bc-synthetic +consumer +fastdds +ok +[0-9.]+ +- +80000 \\+ 2468 synthetic +- +51.25 / 57.5 +td3bc, 10000 steps, return 1650.5 \\+- 80.25")))
+      << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("odd +consumer +fastdds +ok +[0-9.]+ +- +many +- +- +-"))) << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("silent +tool +fastdds +ok +[0-9.]+ +- +- +- +- +no JSON result"))) << out;
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(stage(summary, "learn/td3bc-synthetic").at("result").at("best_score"), 57.5);
+  EXPECT_TRUE(stage(summary, "silent").at("result").is_null());
+}
