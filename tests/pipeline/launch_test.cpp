@@ -300,3 +300,43 @@ TEST(Launch, SummaryShowsAugmenterAndLearnerResultsAndDashesForTheUnknown) {
   EXPECT_EQ(stage(summary, "learn/td3bc-synthetic").at("result").at("best_score"), 57.5);
   EXPECT_TRUE(stage(summary, "silent").at("result").is_null());
 }
+
+// hipode-make-datasets (deploy/make-datasets.sh) on the hopper recipe at a tiny scale: makes the
+// file from its segments, keeps it when it matches, makes it again when it does not.
+TEST(MakeDatasets, MakesTheRecipeKeepsAValidFileAndRemakesABadOne) {
+  const std::string logs = make_log_dir(test_name()), out_dir = logs + "/data";
+  const std::string tool = std::string(HIPODE_BIN_DIR) + "/hipode-make-datasets";
+  const auto run = [&](const std::string& label, std::vector<std::string> more = {}) {
+    std::vector<std::string> args{"--task", "hopper", "--kind", "medium-replay", "--scale", "0.005", "--out-dir", out_dir, "--json"};
+    args.insert(args.end(), more.begin(), more.end());
+    Process p(tool, args, logs, label);
+    EXPECT_EQ(p.wait(60s).value_or(-1), 0) << p.stderr_text();
+    try {
+      return json::parse(p.last_stdout_line()).at("datasets").at(0);
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << label << ": " << e.what() << "\n" << p.stdout_text();
+      return json::object();
+    }
+  };
+  const std::string file = out_dir + "/hopper-medium-replay-x0.005.hdf5";
+  const json made = run("first");
+  EXPECT_EQ(made.value("file", ""), file);
+  EXPECT_EQ(made.value("made", false), true);
+  EXPECT_EQ(made.value("transitions", 0), 2000);  // 200 + 600 + 600 + 600
+  ASSERT_EQ(made.at("segments").size(), 4u);
+  EXPECT_EQ(made.at("segments").at(0).at("name"), "random");
+  EXPECT_EQ(made.at("segments").at(3).at("steps"), 600);
+  EXPECT_LT(made.at("segments").at(0).at("mean_return").get<double>(),
+            made.at("segments").at(3).at("mean_return").get<double>()) << "random does better than medium";
+  EXPECT_GT(made.value("episodes", 0), 10);
+  const json kept = run("second");
+  EXPECT_EQ(kept.value("made", true), false) << "a valid file was made again";
+  EXPECT_EQ(kept.value("mean_return", 0.0), made.value("mean_return", 1.0));
+  fs::resize_file(file, fs::file_size(file) / 2);
+  const json remade = run("truncated");
+  EXPECT_EQ(remade.value("made", false), true) << "a truncated file was kept";
+  EXPECT_EQ(remade.value("mean_return", 0.0), made.value("mean_return", 1.0)) << "same recipe, same data";
+  Process unknown(tool, {"--kind", "superb", "--out-dir", out_dir}, logs, "unknown-kind");
+  EXPECT_EQ(unknown.wait(30s).value_or(-1), 2);
+  EXPECT_NE(unknown.stderr_text().find("no kind 'superb'"), std::string::npos) << unknown.stderr_text();
+}
