@@ -374,7 +374,9 @@ int main(int argc, char** argv) {
     for (const launch::Stage& s : p.stages) {
       std::cout << "# stage " << s.name << " (" << s.role << ", " << s.vendor << (s.required ? "" : ", optional");
       for (const launch::Dependency& d : s.after) std::cout << ", after " << d.stage << (d.until_done ? " is done" : " is ready");
-      std::cout << ")\n" << launch::shell_join(s.command(bin_dir, p.domain, p.network)) << "\n";
+      std::cout << ")\n";
+      for (const std::string& e : s.environment) std::cout << launch::shell_join({e}) << " ";
+      std::cout << launch::shell_join(s.command(bin_dir, p.domain, p.network)) << "\n";
     }
     return 0;
   }
@@ -584,7 +586,7 @@ int main(int argc, char** argv) {
         const std::vector<std::string> command = r.stage->command(bin_dir, p.domain, p.network);
         r.child = std::make_unique<runtime::ChildProcess>(
             command[0], std::vector<std::string>(command.begin() + 1, command.end()), base + ".out", base + ".err",
-            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = {}});
+            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = r.stage->environment});
       } catch (const std::exception& e) {
         r.state = RunState::Skipped;
         r.note = e.what();

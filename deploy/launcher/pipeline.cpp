@@ -11,7 +11,7 @@ namespace {
 
 const std::set<std::string> kTopLevel{"name",    "domain",         "network", "run_root", "status_vendor", "timeout",
                                       "grace",   "progress_every", "dataset", "stages",   "vars"};
-const std::set<std::string> kStageKeys{"name", "role", "exe", "args", "vendor", "after", "required", "bus"};
+const std::set<std::string> kStageKeys{"name", "role", "exe", "args", "vendor", "after", "required", "bus", "env"};
 
 YAML::Node parse_value(const std::string& value) {
   try {
@@ -243,6 +243,14 @@ Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& 
     stage_vars["stage"] = stage.name;
     stage_vars["vendor"] = stage.vendor;
     for (const std::string& a : string_list(s["args"], at + ": args")) stage.args.push_back(substitute(a, stage_vars, at));
+    if (const YAML::Node env = s["env"]) {
+      if (!env.IsMap()) throw PipelineError(at + ": 'env' must be a map of NAME: value");
+      for (const auto& kv : env) {
+        const std::string key = kv.first.as<std::string>();
+        if (key.empty() || key.find('=') != std::string::npos) throw PipelineError(at + ": bad env name '" + key + "'");
+        stage.environment.push_back(key + "=" + substitute(kv.second.as<std::string>(), stage_vars, at + ": env." + key));
+      }
+    }
     for (const std::string& a : string_list(s["after"], at + ": after")) {
       Dependency d;
       d.stage = a;
@@ -302,6 +310,7 @@ Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& 
     n["required"] = s.required;
     for (const Dependency& d : s.after) n["after"].push_back(d.stage + (d.until_done ? ":done" : ":ready"));
     n["command"] = s.command(bin_dir, p.domain, p.network);
+    for (const std::string& e : s.environment) n["env"].push_back(e);
     r["stages"].push_back(n);
   }
   p.resolved = r;

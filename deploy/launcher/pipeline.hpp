@@ -32,6 +32,7 @@ struct Stage {
   std::vector<Dependency> after;
   bool required = true;
   bool bus = true;     // false: the executable takes no bus options (--dds, --domain, --network)
+  std::vector<std::string> environment;  // "NAME=value" entries added to the stage's environment
   // The whole command: program, bus options, args.
   std::vector<std::string> command(const std::string& bin_dir, uint32_t domain, const std::string& network) const;
   std::string program(const std::string& bin_dir) const;

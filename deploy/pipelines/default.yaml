@@ -38,26 +38,27 @@ stages:
     role: consumer
     exe: hipode-learn
     vendor: cyclone
-    args: [--algo, td3bc, --stream, real, --run-dir, "${run_dir}/learn/td3bc-real", --json]
+    args: [--algo, td3bc, --run-dir, "${run_dir}/learn/td3bc-real", --json]
 
   - name: learn/td3bc-synthetic
     role: consumer
     exe: hipode-learn
     vendor: fastdds
-    args: [--algo, td3bc, --stream, real, --synthetic-stream, synthetic,
+    args: [--algo, td3bc, --synthetic-stream, synthetic,
            --run-dir, "${run_dir}/learn/td3bc-synthetic", --json]
 
   - name: learn/iql-synthetic
     role: consumer
     exe: hipode-learn
     vendor: cyclone
-    args: [--algo, iql, --stream, real, --synthetic-stream, synthetic,
+    args: [--algo, iql, --synthetic-stream, synthetic,
            --run-dir, "${run_dir}/learn/iql-synthetic", --json]
 
   - name: produce
     role: producer
     exe: hipode-produce
     vendor: fastdds
-    # once every reader of 'real' printed "ready" (or published status Running)
+    # once every reader of 'real' printed a stdout line "ready" (or published status Running on
+    # hipode/status with its component name = the stage name, or its own pid)
     after: [augment/shard0, augment/shard1, learn/td3bc-real, learn/td3bc-synthetic, learn/iql-synthetic]
     args: ["${dataset}", --stream, real, --wait-readers, "${real_readers}", --expect-readers, "${real_readers}", --json]

@@ -299,6 +299,8 @@ TEST(Launch, SummaryShowsAugmenterAndLearnerResultsAndDashesForTheUnknown) {
   const json summary = read_json(run + "/summary.json");
   EXPECT_EQ(stage(summary, "learn/td3bc-synthetic").at("result").at("best_score"), 57.5);
   EXPECT_TRUE(stage(summary, "silent").at("result").is_null());
+  EXPECT_EQ(stage(summary, "with-env").at("result").at("rows"), 77) << "env of the stage";
+  EXPECT_EQ(stage(summary, "with-env").at("result").at("stage"), "with-env");
 }
 
 // hipode-make-datasets (deploy/make-datasets.sh) on the hopper recipe at a tiny scale: makes the

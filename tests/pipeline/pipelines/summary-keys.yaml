@@ -25,3 +25,9 @@ stages:
     exe: /bin/true
     bus: false
     required: false
+  - name: with-env
+    role: consumer
+    exe: /bin/sh
+    bus: false
+    env: {HIPODE_TEST_ROWS: "77", HIPODE_TEST_STAGE: "${stage}"}
+    args: [-c, 'echo "{\"rows\": $HIPODE_TEST_ROWS, \"stage\": \"$HIPODE_TEST_STAGE\"}"']
