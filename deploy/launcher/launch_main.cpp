@@ -242,7 +242,7 @@ Table summary_table(const std::vector<StageRun>& runs) {
 }
 
 Table progress_table(const std::vector<StageRun>& runs, const std::map<std::string, msg::ComponentStatus>& others) {
-  Table t{{"stage", "vendor", "pid", "process", "bus state", "in", "out", "score last/best", "detail"}, {}};
+  Table t{{"stage", "vendor", "pid", "process", "seconds", "bus state", "in", "out", "score last/best", "detail"}, {}};
   for (const StageRun& r : runs) {
     const std::string pid = r.child ? std::to_string(r.child->pid()) : "-";
     std::string bus = "-", in = "-", out = "-", detail = "-", score = "-";
@@ -253,10 +253,11 @@ Table progress_table(const std::vector<StageRun>& runs, const std::map<std::stri
       detail = shorten(r.status->detail, 60);
     }
     if (r.report) score = score_text(r.report->normalized_score, r.report->best_normalized_score);
-    t.rows.push_back({r.stage->name, r.stage->vendor, pid, r.process_state(), bus, in, out, score, detail});
+    const std::string secs = r.child ? fmt_number(std::round(r.seconds())) : "-";
+    t.rows.push_back({r.stage->name, r.stage->vendor, pid, r.process_state(), secs, bus, in, out, score, detail});
   }
   for (const auto& [name, s] : others)
-    t.rows.push_back({name + " (not launched)", s.vendor, std::to_string(s.pid), "-", msg::to_string(s.state),
+    t.rows.push_back({name + " (not launched)", s.vendor, std::to_string(s.pid), "-", "-", msg::to_string(s.state),
                       std::to_string(s.items_in), std::to_string(s.items_out), "-", shorten(s.detail, 60)});
   return t;
 }

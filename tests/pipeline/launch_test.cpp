@@ -272,7 +272,7 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
             err.find("somebody/else (not launched)") != std::string::npos;
   }
   EXPECT_TRUE(shown) << launcher.stderr_text();
-  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("record/b +cyclone +[0-9]+ +running, ready +running +42 +7")))
+  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("record/b +cyclone +[0-9]+ +running, ready +[0-9]+ +running +42 +7")))
       << launcher.stderr_text();
   launcher.kill(SIGINT);
   ASSERT_EQ(launcher.wait(20s).value_or(-1), 4);
