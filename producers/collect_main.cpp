@@ -223,16 +223,20 @@ int main(int argc, char** argv) {
       app.add_option("--policy", policy_spec, "random, or actor:<file> (TD3+BC checkpoint or behaviour actor file)")
           ->capture_default_str();
   auto* steps_option = app.get_option("--steps");
-  app.add_option("--noise", noise, "std of Gaussian noise added to each action (clipped to the control range)")
-      ->check(CLI::Range(0.0, 100.0))
-      ->capture_default_str();
-  app.add_flag("--sample", sample, "sample the actor file's tanh-Gaussian policy instead of its deterministic action");
+  auto* noise_option =
+      app.add_option("--noise", noise, "std of Gaussian noise added to each action (clipped to the control range)")
+          ->check(CLI::Range(0.0, 100.0))
+          ->capture_default_str();
+  auto* sample_option =
+      app.add_flag("--sample", sample, "sample the actor file's tanh-Gaussian policy instead of its deterministic action");
   app.add_option("--segment", segment_specs,
                  "repeatable: policy=<p>,steps=<n>[,noise=<std>][,sample=1][,name=<label>]; segments run one after "
                  "the other, episodes never span two (instead of --policy/--steps/--noise/--sample)")
       ->take_all()
       ->excludes(policy_option)
-      ->excludes(steps_option);
+      ->excludes(steps_option)
+      ->excludes(noise_option)
+      ->excludes(sample_option);
   app.add_option("--actor-hidden", actor_hidden, "hidden layer sizes of the checkpoint's actor")
       ->delimiter(',')
       ->capture_default_str();
