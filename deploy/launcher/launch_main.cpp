@@ -626,6 +626,9 @@ int main(int argc, char** argv) {
       r.note = outcome.result;
     }
   take_bus();
+  // Endpoints before their participant (Fast DDS crashes otherwise).
+  status_reader = {};
+  report_reader = {};
   participant.reset();
 
   // Results.

@@ -87,7 +87,8 @@ int started_pid(const Process& launcher, const std::string& stage_name, std::chr
 
 TEST(Launch, ProducerAndTwoRecordersRunToCompletionWithTheirCounts) {
   const std::string logs = make_log_dir(test_name()), run = logs + "/run";
-  Process launcher(kLaunch, launch_args(run, 190), logs, "launch");
+  // The launcher on Fast DDS here (the description says cyclone, the other tests keep it).
+  Process launcher(kLaunch, launch_args(run, 190, {"--dds", "fastdds"}), logs, "launch");
   hipode::testing::DumpOnFailure dump{&launcher};
   ASSERT_EQ(launcher.wait(90s).value_or(-1), 0);
   const json summary = read_json(run + "/summary.json");
