@@ -1,11 +1,13 @@
 # Pipeline tests: hipode-produce, hipode-record and hipode-collect as whole processes over
-# loopback DDS (domains 101..111), and hipode-send-pattern for a bad batch, plus the hipode_dataset_stream library in process.
+# loopback DDS (domains 101..111), and hipode-send-pattern for a bad batch, plus the hipode_dataset_stream library in process;
+# hipode-collect's segments (no DDS).
 if(TARGET hipode_data_rollout AND TARGET hipode_learners)
   add_executable(hipode_pipeline_test pipeline_test.cpp)
   target_link_libraries(hipode_pipeline_test PRIVATE
     hipode_dataset_stream hipode::data_rollout hipode_learners hipode_test_support GTest::gtest_main)
   target_compile_options(hipode_pipeline_test PRIVATE ${HIPODE_WARNINGS})
   add_dependencies(hipode_pipeline_test hipode-produce hipode-record hipode-collect hipode-send-pattern)
+  target_compile_definitions(hipode_pipeline_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
 endif()
 
@@ -19,4 +21,14 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   target_compile_options(hipode_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
   add_dependencies(hipode_learn_test hipode-learn hipode-produce hipode-send-pattern)
   gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
+endif()
+
+# hipode-launch on a small pipeline of produce and record (domains 190..197).
+if(TARGET hipode-launch)
+  add_executable(hipode_launch_test launch_test.cpp)
+  target_link_libraries(hipode_launch_test PRIVATE hipode_test_support hipode_bus nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_options(hipode_launch_test PRIVATE ${HIPODE_WARNINGS})
+  target_compile_definitions(hipode_launch_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(hipode_launch_test hipode-launch hipode-make-datasets hipode-produce hipode-record hipode-collect)
+  gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT 120)
 endif()
