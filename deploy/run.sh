@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The main job on its embedded default. For now (the pipeline stages are being
-# built, see docs/): a bus demonstration that moves 500 000 transitions
-# through every Fast DDS / Cyclone DDS pairing and prints the accounting.
+# The main job on its embedded default: the whole pipeline of deploy/pipelines/default.yaml
+# (hopper medium-replay-like data made from deploy/behaviour/ if missing, one producer, two
+# HIPODE augmenter shards on Fast DDS and Cyclone DDS, three learners), started by hipode-launch.
+# Prints the progress of every stage, then the summary table; results in runs/default-<time>/.
+# Extra arguments go to hipode-launch (e.g. --run-dir runs/mine, --set learn_steps=100000).
+# The bus demonstration of earlier versions: deploy/bus-demo.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
-mkdir -p build
 ./deploy/build.sh
-exec ./deploy/bus-demo.sh "$@"
+exec build/bin/hipode-launch deploy/pipelines/default.yaml "$@"
