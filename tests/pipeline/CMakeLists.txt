@@ -23,12 +23,14 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
 endif()
 
-# hipode-launch on a small pipeline of produce and record (domains 190..197).
+# hipode-launch on a small pipeline of produce and record (domains 190..198), and the whole
+# pipeline at test size (tiny.yaml, domains 210..211).
 if(TARGET hipode-launch)
   add_executable(hipode_launch_test launch_test.cpp)
   target_link_libraries(hipode_launch_test PRIVATE hipode_test_support hipode_bus nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_options(hipode_launch_test PRIVATE ${HIPODE_WARNINGS})
   target_compile_definitions(hipode_launch_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  add_dependencies(hipode_launch_test hipode-launch hipode-make-datasets hipode-produce hipode-record hipode-collect)
+  add_dependencies(hipode_launch_test hipode-launch hipode-make-datasets hipode-produce hipode-record hipode-collect
+    hipode-augment hipode-learn)
   gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT 120)
 endif()

@@ -343,3 +343,86 @@ TEST(MakeDatasets, MakesTheRecipeKeepsAValidFileAndRemakesABadOne) {
   EXPECT_EQ(unknown.wait(30s).value_or(-1), 2);
   EXPECT_NE(unknown.stderr_text().find("no kind 'superb'"), std::string::npos) << unknown.stderr_text();
 }
+
+// ---------------------------------------------------------------------------------------------
+// The whole pipeline (tests/pipeline/pipelines/tiny.yaml): producer, two augmenter shards on
+// both vendors, three learners. Domains 210..212.
+
+namespace {
+
+const std::string kTiny = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/tiny.yaml";
+
+std::vector<std::string> tiny_args(const std::string& run_dir, int domain, std::vector<std::string> more = {}) {
+  std::vector<std::string> args{kTiny, "--run-dir", run_dir, "--set", "domain=" + std::to_string(domain)};
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
+}
+
+uint64_t result_count(const json& s, const char* key) {
+  const json& r = s.at("result");
+  return r.is_object() && r.contains(key) ? r.at(key).get<uint64_t>() : ~0ull;
+}
+
+}  // namespace
+
+TEST(WholePipeline, EveryLearnersAccountingReconcilesWithProducerAndAugmenters) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, tiny_args(run, 210), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_EQ(launcher.wait(150s).value_or(-1), 0);
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("result"), "ok");
+  const json &produce = stage(summary, "produce"), &a0 = stage(summary, "augment/shard0"),
+             &a1 = stage(summary, "augment/shard1");
+  const uint64_t real = result_count(produce, "transitions");
+  EXPECT_EQ(real, 3000u);
+  EXPECT_EQ(produce.at("result").at("complete_readers"), 5);
+  // Each shard saw the whole real stream and kept its episodes; together they cover it.
+  EXPECT_EQ(result_count(a0, "real_received"), real);
+  EXPECT_EQ(result_count(a1, "real_received"), real);
+  EXPECT_EQ(result_count(a0, "shard_transitions") + result_count(a1, "shard_transitions"), real);
+  const uint64_t synthetic = result_count(a0, "synthetic_published") + result_count(a1, "synthetic_published");
+  EXPECT_EQ(synthetic, result_count(a0, "accepted") + result_count(a1, "accepted"));
+  EXPECT_GT(synthetic, 0u);
+  EXPECT_EQ(a0.at("result").at("vendor"), "fastdds");
+  EXPECT_EQ(a1.at("result").at("vendor"), "cyclone");
+  // Every learner got every real transition; the two that mix synthetic data got all of it,
+  // the late one too, though both streams were published before it started.
+  for (const char* name : {"learn/td3bc-real", "learn/td3bc-hipode", "learn/late"}) {
+    const json& l = stage(summary, name);
+    EXPECT_EQ(result_count(l, "real_received"), real) << name;
+    EXPECT_EQ(l.at("result").at("complete"), true) << name;
+    EXPECT_TRUE(l.at("result").at("last_score").is_number()) << name;
+  }
+  EXPECT_EQ(result_count(stage(summary, "learn/td3bc-real"), "synthetic_received"), 0u);
+  EXPECT_EQ(result_count(stage(summary, "learn/td3bc-hipode"), "synthetic_received"), synthetic);
+  EXPECT_EQ(result_count(stage(summary, "learn/late"), "synthetic_received"), synthetic);
+  // The late learner started after the first had finished.
+  const std::string err = launcher.stderr_text();
+  EXPECT_LT(err.find("learn/td3bc-real finished"), err.find("started learn/late")) << err;
+  // The summary table names every stage; the plots are listed.
+  for (const char* name : {"produce", "augment/shard0", "augment/shard1", "learn/td3bc-real", "learn/td3bc-hipode", "learn/late"})
+    EXPECT_NE(err.find(name), std::string::npos) << name;
+  EXPECT_TRUE(fs::exists(run + "/augment/shard0/values.png"));
+  EXPECT_TRUE(fs::exists(run + "/learn/td3bc-hipode/learning_curve.png"));
+  expect_no_stage_running(summary);
+}
+
+TEST(WholePipeline, KillingAnAugmenterShardFailsThePipelineNamingIt) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  // Long training, so the shard is killed mid-way.
+  Process launcher(kLaunch, tiny_args(run, 211, {"--set", "augment_steps=1000000"}), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int shard1 = started_pid(launcher, "augment/shard1", 30s);
+  ASSERT_GT(shard1, 0);
+  std::this_thread::sleep_for(3s);
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(shard1, SIGKILL), 0);
+  ASSERT_EQ(launcher.wait(40s).value_or(-1), 1);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 25s) << "grace is 5 s";
+  const std::string err = launcher.stderr_text();
+  EXPECT_NE(err.find("stage 'augment/shard1' failed (killed by SIGKILL)"), std::string::npos) << err;
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(summary.at("failed_stage"), "augment/shard1");
+  expect_no_stage_running(summary);
+}
