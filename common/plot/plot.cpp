@@ -176,9 +176,9 @@ void histogram_chart(const std::string& path, const std::vector<Sample>& samples
     size_t n = 0;
     for (float v : samples[k].values)
       if (std::isfinite(v)) {
-        const int b = std::clamp(int((v - lo) / width), 0, bins - 1);
-        density[k][b] += 1;
-        ++n;
+        ++n;  // values outside the shared range count in n but are not drawn (no pile-up at the edges)
+        if (v < lo || v > hi) continue;
+        density[k][std::min(int((v - lo) / width), bins - 1)] += 1;
       }
     for (double& d : density[k]) {
       d = n ? d / (n * width) : 0;
@@ -187,7 +187,9 @@ void histogram_chart(const std::string& path, const std::vector<Sample>& samples
   }
   ChartOptions o = options;
   if (o.y_label.empty()) o.y_label = "density";
-  Frame f = make_frame(o, lo, hi, 0, top > 0 ? top : 1, false);
+  // Headroom above the highest bar for the legend, which sits top right.
+  const double headroom = 1.1 + 0.07 * double(samples.size());
+  Frame f = make_frame(o, lo, hi, 0, top > 0 ? headroom * top : 1, false);
   std::vector<std::string> names;
   for (size_t k = 0; k < samples.size(); ++k) {
     names.push_back(samples[k].name + " (n=" + std::to_string(samples[k].values.size()) + ")");

@@ -35,7 +35,8 @@ struct Sample {
 };
 
 // Overlaid histograms (outlines + translucent fill) of several samples on shared bins over
-// their pooled 0.5%..99.5% range, normalized to densities so samples of different sizes compare.
+// their pooled 0.5%..99.5% range (values outside it are not drawn), normalized to densities
+// over each whole sample so samples of different sizes compare.
 void histogram_chart(const std::string& path, const std::vector<Sample>& samples, const ChartOptions& options,
                      int bins = 60);
 
