@@ -1,7 +1,7 @@
 # The main job (deploy/run.sh) on its embedded default: a hopper medium-replay-like dataset made
 # from the repository's behaviour actors, one producer, two HIPODE augmenter shards (one per DDS
 # vendor) and three learners: TD3+BC on real data only, TD3+BC and IQL on real + synthetic.
-# Budgets fit a 2-core machine in about 6 minutes (the run.sh figure in the top README).
+# Budgets fit a 2-core machine in about 4 minutes (212-221 s measured, docs/results.md).
 # Run:  build/bin/hipode-launch deploy/pipelines/default.yaml      Schema: deploy/README.md.
 # Relative paths are relative to the working directory (the repository root for deploy/run.sh).
 name: default
