@@ -296,8 +296,8 @@ int main(int argc, char** argv) {
   m->add_option("--value-hidden", c.value_hidden, "V hidden sizes")->capture_default_str()->delimiter(',');
   m->add_option("--value-target", value_target, "V's regression target: return (return-to-go of the data) or td (POR)")
       ->capture_default_str();
-  m->add_option("--discount", c.discount, "discount of V's TD target")->capture_default_str();
-  m->add_option("--expectile", c.expectile, "expectile of V's TD regression")->capture_default_str();
+  m->add_option("--discount", c.discount, "discount of V's target (return-to-go or TD)")->capture_default_str();
+  m->add_option("--expectile", c.expectile, "expectile of V's regression")->capture_default_str();
   m->add_option("--negatives", negatives, "negative samples: gaussian, uniform or none")->capture_default_str();
   m->add_option("--negative-scale", c.negative_scale, "negative sample spread, in state std units")->capture_default_str();
   m->add_option("--negative-weight", c.negative_weight, "L2 penalty weight on V(negatives)")->capture_default_str();
