@@ -88,6 +88,10 @@ class RawWriter {
   // if the vendor refuses the sample.
   virtual void write(const void* message) = 0;
   virtual uint32_t matched_readers() const = 0;
+  // Waits until every matched reliable reader acknowledged what was written; false on timeout.
+  // Used before a process exits after its last word (a sample still in flight when the
+  // participant goes away is lost).
+  virtual bool wait_for_acknowledgments(std::chrono::milliseconds timeout) = 0;
 };
 
 class RawReader {
@@ -107,6 +111,7 @@ class Writer {
   explicit Writer(std::unique_ptr<RawWriter> raw) : raw_(std::move(raw)) {}
   void write(const T& message) { raw_->write(&message); }
   uint32_t matched_readers() const { return raw_->matched_readers(); }
+  bool wait_for_acknowledgments(std::chrono::milliseconds timeout) { return raw_->wait_for_acknowledgments(timeout); }
   explicit operator bool() const { return raw_ != nullptr; }
 
  private:

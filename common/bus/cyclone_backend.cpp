@@ -156,6 +156,9 @@ class CycloneWriter final : public RawWriter {
     }
   }
 
+  bool wait_for_acknowledgments(std::chrono::milliseconds timeout) override {
+    return dds_wait_for_acks(writer_, DDS_MSECS(timeout.count())) == DDS_RETCODE_OK;
+  }
   uint32_t matched_readers() const override {
     dds_publication_matched_status_t status{};
     dds_get_publication_matched_status(writer_, &status);

@@ -121,6 +121,12 @@ class FastWriter final : public RawWriter {
     }
   }
 
+  bool wait_for_acknowledgments(std::chrono::milliseconds timeout) override {
+    const auto ms = timeout.count();
+    const eprosima::fastrtps::Duration_t max_wait(static_cast<int32_t>(ms / 1000),
+                                                  static_cast<uint32_t>((ms % 1000) * 1000000));
+    return writer_->wait_for_acknowledgments(max_wait) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  }
   uint32_t matched_readers() const override {
     fdds::PublicationMatchedStatus status;
     writer_->get_publication_matched_status(status);

@@ -27,6 +27,10 @@ void StatusPublisher::update(msg::ComponentState state, const std::string& detai
   if (!force && !changed && last_sent_ns_ && now - last_sent_ns_ < uint64_t(min_period_ms) * 1000000ull) return;
   writer_.write(last_);
   last_sent_ns_ = now;
+  // A final word is often the last thing a process writes before it exits: make sure the
+  // readers (the launcher) have it before the participant goes away.
+  if (state == msg::ComponentState::Done || state == msg::ComponentState::Failed)
+    writer_.wait_for_acknowledgments(std::chrono::milliseconds(final_ack_timeout_ms));
 }
 
 }  // namespace hipode::bus

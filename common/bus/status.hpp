@@ -32,6 +32,7 @@ class StatusPublisher {
   void failed(const std::string& detail) { update(msg::ComponentState::Failed, detail, last_.items_in, last_.items_out, true); }
   const msg::ComponentStatus& last() const { return last_; }
   int min_period_ms = 250;
+  int final_ack_timeout_ms = 2000;  // Done/Failed wait this long for readers' acknowledgments
 
  private:
   Writer<msg::ComponentStatus> writer_;

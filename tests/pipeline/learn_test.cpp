@@ -316,6 +316,20 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   EXPECT_EQ(*rc, 0) << learner.stderr_text();
   EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
   EXPECT_EQ(synthetic->wait(30s).value_or(-1), 0) << synthetic->stderr_text();
+  // The final status was acknowledged by this reader before the learner exited
+  // (StatusPublisher waits for that); give the local delivery a moment all the same.
+  auto final_status_seen = [&] {
+    for (const auto& st : statuses_seen)
+      if (st.component_name == "learn/td3bc" && st.state != msg::ComponentState::Running &&
+          st.state != msg::ComponentState::Starting)
+        return true;
+    return false;
+  };
+  for (const auto deadline = std::chrono::steady_clock::now() + 2s;
+       !final_status_seen() && std::chrono::steady_clock::now() < deadline;) {
+    statuses.wait(50ms);
+    statuses.take(statuses_seen);
+  }
   learner_reports.take(reports_seen);
   statuses.take(statuses_seen);
   ASSERT_FALSE(reports_seen.empty()) << "no LearnerReport on " << bus::kLearnerReportTopic;
