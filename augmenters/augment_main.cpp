@@ -38,8 +38,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+const std::atomic<bool>& g_stop = runtime::stop_requested();
 
 // The shard's real data with each row's provenance.
 struct ShardData {
@@ -329,8 +328,7 @@ int main(int argc, char** argv) {
     spdlog::error("offline mode writes nothing: give --out-file FILE (and/or --publish-offline)");
     return 2;
   }
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  runtime::stop_on_signals();
 
   std::unique_ptr<bus::Participant> participant;
   std::unique_ptr<bus::StatusPublisher> status;

@@ -37,8 +37,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-extern "C" void on_stop_signal(int) { g_stop = true; }
+const std::atomic<bool>& g_stop = runtime::stop_requested();
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 std::chrono::milliseconds to_ms(double seconds) { return std::chrono::milliseconds(int64_t(seconds * 1000)); }
@@ -198,8 +197,7 @@ int main(int argc, char** argv) {
                synthetic_streams.empty() ? "" : " + synthetic ",
                fmt::format("{}", fmt::join(synthetic_streams, ", ")), participant->config().describe());
   std::cout << "ready" << std::endl;
-  std::signal(SIGINT, on_stop_signal);
-  std::signal(SIGTERM, on_stop_signal);
+  runtime::stop_on_signals();
 
   // ---- Receiving -----------------------------------------------------------------------------
   // Batches that came before the real data's dims were known wait here.

@@ -45,8 +45,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-extern "C" void on_stop_signal(int) { g_stop = true; }
+const std::atomic<bool>& g_stop = runtime::stop_requested();
 
 // A bad --policy value or checkpoint: exit 1 with this message.
 struct PolicyError : std::runtime_error {
@@ -292,8 +291,7 @@ int main(int argc, char** argv) {
     }
     steps = 0;
     for (const Segment& seg : segments) steps += seg.steps;
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
+    runtime::stop_on_signals();
 
     data::Dataset dataset(data::dataset_shape(*task, !no_infos));
     tasks::Episode episode(task);

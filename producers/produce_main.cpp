@@ -22,8 +22,7 @@ using namespace hipode;
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-extern "C" void on_stop_signal(int) { g_stop = true; }
+const std::atomic<bool>& g_stop = runtime::stop_requested();
 
 }  // namespace
 
@@ -109,8 +108,7 @@ int main(int argc, char** argv) {
                  file, dataset.size(), description.episode_count, description.obs_dim, description.action_dim,
                  read_seconds, shard, shards, plan.episodes, plan.size());
 
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
+    runtime::stop_on_signals();
     auto participant = bus::make_participant(bus_options.config(name));
     streaming::PublishOptions options;
     options.stream = stream;

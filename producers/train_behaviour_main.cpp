@@ -32,8 +32,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-extern "C" void on_stop_signal(int) { g_stop = true; }
+const std::atomic<bool>& g_stop = runtime::stop_requested();
 
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
@@ -178,8 +177,7 @@ int main(int argc, char** argv) {
       std::ofstream(index) << "step,return_mean,return_std,length_mean,file\n";
       std::cerr << now_utc() << " new run in " << dir.string() << ": " << run.dump() << '\n';
     }
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
+    runtime::stop_on_signals();
 
     using clock = std::chrono::steady_clock;
     auto last_time = clock::now();

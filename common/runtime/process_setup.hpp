@@ -2,6 +2,8 @@
 // reused buffers (transition batches, network weights). Call first in main.
 #pragma once
 
+#include <atomic>
+
 namespace hipode::runtime {
 
 // 1. Makes glibc back its heap with transparent huge pages
@@ -15,5 +17,10 @@ void prepare_process(int argc, char** argv);
 
 // Only step 2; for tests and libraries that cannot re-execute.
 bool tune_malloc();
+
+// The flag SIGINT and SIGTERM set once stop_on_signals() has installed the handler: long work
+// polls it and ends cleanly (aborted end records, checkpoints, run folders written).
+const std::atomic<bool>& stop_requested();
+void stop_on_signals();
 
 }  // namespace hipode::runtime

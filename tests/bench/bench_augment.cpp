@@ -36,18 +36,6 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-data::Dataset random_hopper(size_t rows, uint64_t seed) {
-  auto task = tasks::Task::make("hopper");
-  tasks::Episode episode(task);
-  data::Dataset d(data::dataset_shape(*task, false));
-  const data::Policy policy = data::uniform_random_policy(*task, seed);
-  for (uint64_t e = 0; d.size() < rows; ++e)
-    data::record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
-  d.metadata["task"] = std::string("hopper");
-  d.metadata["policy"] = std::string("uniform random");
-  return d;
-}
-
 nn::TransitionDataset to_transitions(const data::Dataset& d, size_t rows) {
   nn::TransitionDataset t;
   t.obs_dim = int(d.shape.observation_dim);
@@ -111,7 +99,7 @@ int main(int argc, char** argv) {
     if (!fs::exists(dataset)) {
       std::fprintf(stderr, "making %s (%zu random-policy hopper transitions)...\n", dataset.c_str(), rows);
       const auto t = Clock::now();
-      data::write_d4rl(dataset, random_hopper(rows, 1));
+      data::write_d4rl(dataset, data::record_random_rows(tasks::Task::make("hopper"), rows, 1, false));
       std::fprintf(stderr, "  %.1f s\n", seconds_since(t));
     }
   }

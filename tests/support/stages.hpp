@@ -46,18 +46,9 @@ inline nlohmann::json last_json(const Process& p) {
   }
 }
 
-// `rows` hopper transitions of random-policy episodes; the last episode is cut off (no flag),
-// as D4RL's files end.
+// `rows` hopper transitions of random-policy episodes (data::record_random_rows).
 inline data::Dataset random_hopper(size_t rows, uint64_t seed, bool with_infos = true) {
-  auto task = tasks::Task::make("hopper");
-  tasks::Episode episode(task);
-  data::Dataset d(data::dataset_shape(*task, with_infos));
-  const data::Policy policy = data::uniform_random_policy(*task, seed);
-  for (uint64_t e = 0; d.size() < rows; ++e)
-    data::record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
-  d.metadata["task"] = std::string("hopper");
-  d.metadata["policy"] = std::string("uniform random");
-  return d;
+  return data::record_random_rows(tasks::Task::make("hopper"), rows, seed, with_infos);
 }
 
 }  // namespace hipode::testing

@@ -57,4 +57,16 @@ EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const P
   return stats;
 }
 
+Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task, std::size_t rows, std::uint64_t seed,
+                           bool with_infos) {
+  tasks::Episode episode(task);
+  Dataset d(dataset_shape(*task, with_infos));
+  const Policy policy = uniform_random_policy(*task, seed);
+  for (std::uint64_t e = 0; d.size() < rows; ++e)
+    record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
+  d.metadata["task"] = task->name();
+  d.metadata["policy"] = std::string("uniform random");
+  return d;
+}
+
 }  // namespace hipode::data

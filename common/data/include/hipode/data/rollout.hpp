@@ -31,4 +31,10 @@ Policy uniform_random_policy(const tasks::Task& task, std::uint64_t seed);
 EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const Policy& policy, Dataset& out,
                             int max_steps = -1);
 
+// `rows` transitions of uniform-random episodes (episode e resets with seed * 1000 + e); the last
+// episode is cut off there, with no flag, as D4RL's files end. Metadata: task, policy. For tests
+// and benchmarks that need a small real dataset.
+Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task, std::size_t rows, std::uint64_t seed,
+                           bool with_infos = true);
+
 }  // namespace hipode::data
