@@ -16,3 +16,12 @@ if(TARGET hipode_tasks)
   target_compile_options(hipode_data_rollout PRIVATE ${HIPODE_WARNINGS})
   set_target_properties(hipode_data_rollout PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endif()
+
+# hipode_data_policies: behaviour policies from their command-line spelling (random, actor files).
+if(TARGET hipode_data_rollout AND TARGET hipode_learners)
+  add_library(hipode_data_policies STATIC src/policies.cpp)
+  add_library(hipode::data_policies ALIAS hipode_data_policies)
+  target_link_libraries(hipode_data_policies PUBLIC hipode_data_rollout PRIVATE hipode_learners)
+  target_compile_options(hipode_data_policies PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+  set_target_properties(hipode_data_policies PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()

@@ -38,7 +38,7 @@ if(OpenGL_EGL_FOUND)
   target_compile_options(hipode_tasks_render PRIVATE ${HIPODE_WARNINGS})
 
   add_executable(hipode-render tools/render_main.cpp)
-  target_link_libraries(hipode-render PRIVATE hipode_tasks_render hipode_data CLI11::CLI11)
+  target_link_libraries(hipode-render PRIVATE hipode_tasks_render hipode_data_policies CLI11::CLI11)
   target_compile_options(hipode-render PRIVATE ${HIPODE_WARNINGS})
 else()
   message(STATUS "EGL not found (libegl-dev): hipode-render is not built")

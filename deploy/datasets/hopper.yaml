@@ -17,9 +17,12 @@ kinds:
       - {name: random, policy: random, steps: 1000000}
 
   medium:
-    description: the medium actor (160k steps, evaluated 1096), sampled (D4RL hopper-medium, 1M)
+    # The 180k actor, not the 160k one (the first to reach a third of expert): sampled it returns
+    # about 1 350, near D4RL hopper-medium-v2's data (about 1 420, normalized 44); the 160k actor's
+    # 968 left TD3+BC far below the references' range (docs/results.md section 4).
+    description: the medium actor (180k steps, evaluated 1360), sampled (D4RL hopper-medium, 1M)
     segments:
-      - {name: medium, policy: "actor:deploy/behaviour/hopper/actor-s00160000.ckpt", steps: 1000000, sample: 1}
+      - {name: medium, policy: "actor:deploy/behaviour/hopper/actor-s00180000.ckpt", steps: 1000000, sample: 1}
 
   medium-replay:
     description: >-
@@ -40,7 +43,7 @@ kinds:
   medium-expert:
     description: medium and expert concatenated (D4RL hopper-medium-expert, 2M)
     segments:
-      - {name: medium, policy: "actor:deploy/behaviour/hopper/actor-s00160000.ckpt", steps: 1000000, sample: 1}
+      - {name: medium, policy: "actor:deploy/behaviour/hopper/actor-s00180000.ckpt", steps: 1000000, sample: 1}
       - {name: expert, policy: "actor:deploy/behaviour/hopper/actor-s00280000.ckpt", steps: 1000000, sample: 1}
 
 # The embedded default of the main job (deploy/run.sh, deploy/pipelines/default.yaml):

@@ -1,4 +1,4 @@
-# TD3+BC on the hopper medium-like dataset (1M transitions of the 160k-step SAC actor, sampled;
+# TD3+BC on the hopper medium-like dataset (1M transitions of the 180k-step SAC actor, sampled;
 # deploy/datasets/hopper.yaml), three seeds at once on real data only: the reference check of
 # issue 3 (CORL's TD3+BC reports ~60 on D4RL hopper-medium-v2 at 1M steps). About 25 minutes on
 # 2 cores at the default 300 000 steps (--set steps=1000000 for CORL's budget).

@@ -7,7 +7,7 @@ target_compile_options(hipode_tasks_tests PRIVATE ${HIPODE_WARNINGS})
 # Only to compare the embedded text with the checked-in files.
 target_compile_definitions(hipode_tasks_tests PRIVATE
   HIPODE_TASK_MODELS_DIR="${PROJECT_SOURCE_DIR}/common/tasks/models")
-gtest_discover_tests(hipode_tasks_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(hipode_tasks_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS tasks)
 
 if(TARGET hipode_tasks_render)
   add_executable(hipode_tasks_render_tests render_test.cpp)
@@ -15,5 +15,15 @@ if(TARGET hipode_tasks_render)
     opencv_videoio GTest::gtest_main)
   target_include_directories(hipode_tasks_render_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_compile_options(hipode_tasks_render_tests PRIVATE ${HIPODE_WARNINGS})
-  gtest_discover_tests(hipode_tasks_render_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(hipode_tasks_render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS tasks)
+endif()
+
+# hipode-render rolls a committed behaviour actor and renders its episode, one frame per step.
+if(TARGET hipode-render)
+  add_test(NAME RenderCommand.PolicyEpisodeToMp4
+    COMMAND hipode-render --task hopper --policy actor:${PROJECT_SOURCE_DIR}/deploy/behaviour/hopper/actor-s00280000.ckpt
+            --steps 60 --width 160 --height 120 -o ${CMAKE_CURRENT_BINARY_DIR}/render-policy-episode.mp4)
+  set_tests_properties(RenderCommand.PolicyEpisodeToMp4 PROPERTIES
+    PASS_REGULAR_EXPRESSION "episode of 60 steps, return [0-9.]+.*render-policy-episode.mp4: 60 frames"
+    SKIP_REGULAR_EXPRESSION "EGL:" LABELS tasks TIMEOUT 120)
 endif()
