@@ -1,5 +1,5 @@
-// hipode-make-datasets: makes the D4RL-style datasets of a recipe file (deploy/datasets/<task>.yaml)
-// with hipode-collect, into <out-dir>/<task>-<kind>[-x<scale>].hdf5; a file that exists and
+// hipode-make-datasets: makes the D4RL-style datasets of the recipe files (deploy/datasets/<task>.yaml;
+// all of them unless --task names some) with hipode-collect, into <out-dir>/<task>-<kind>[-x<scale>].hdf5; a file that exists and
 // matches its recipe (readable, the recipe's size, seed and segments in its metadata) is kept.
 // Prints each dataset's size and episode returns (mean/min/max, over its episodes; an episode
 // cut off by the end of the file is left out when there are others).
@@ -19,6 +19,7 @@
 #include <sstream>
 
 #include <hipode/data/d4rl_hdf5.hpp>
+#include <hipode/tasks/task.hpp>
 
 #include "runtime/child_process.hpp"
 
@@ -166,21 +167,41 @@ std::string fixed(double v, int digits = 1) {
   return s.str();
 }
 
+// One dataset to make: a kind of a recipe at a scale.
+struct Job {
+  const Recipe* recipe;
+  const Kind* kind;
+  double scale;
+};
+
+// Every recipe file of the folder, by task name (sorted).
+std::vector<std::string> all_recipe_tasks(const std::string& recipes_dir) {
+  std::vector<std::string> tasks;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(recipes_dir, ec))
+    if (entry.path().extension() == ".yaml") tasks.push_back(entry.path().stem().string());
+  std::sort(tasks.begin(), tasks.end());
+  return tasks;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Make the D4RL-style datasets of a recipe file (deploy/datasets/<task>.yaml) with hipode-collect."};
-  std::string task = "hopper", recipes_dir = std::string(HIPODE_SOURCE_DIR) + "/deploy/datasets", out_dir = "data",
-              bin_dir = self_dir();
-  std::vector<std::string> kinds;
+  CLI::App app{"Make the D4RL-style datasets of the recipe files (deploy/datasets/<task>.yaml) with hipode-collect.\n"
+               "  hipode-make-datasets                      every kind of every task at D4RL size\n"
+               "  hipode-make-datasets --task hopper --kind medium-replay --scale 0.2"};
+  std::string recipes_dir = std::string(HIPODE_SOURCE_DIR) + "/deploy/datasets", out_dir = "data", bin_dir = self_dir();
+  std::vector<std::string> tasks, kinds;
   double scale = 1;
   bool use_default = false, force = false, json_out = false, list = false;
-  app.add_option("--task", task, "the recipe file <recipes>/<task>.yaml")->capture_default_str();
-  app.add_option("--kind", kinds, "kinds to make (repeatable; default: every kind of the recipe)");
+  app.add_option("--task", tasks, "the recipe file <recipes>/<task>.yaml (repeatable; default: every recipe there)");
+  app.add_option("--kind", kinds, "kinds to make (repeatable; default: every kind of each recipe)");
   auto* scale_option = app.add_option("--scale", scale, "multiply every segment's steps by this")
                            ->check(CLI::Range(1e-6, 100.0))
                            ->capture_default_str();
-  app.add_flag("--default", use_default, "the recipe's default kind and scale (the main job's embedded dataset)")
+  app.add_flag("--default", use_default,
+               "each recipe's default kind and scale (the main job's embedded dataset); recipes without one are "
+               "skipped unless named by --task")
       ->excludes(scale_option);
   app.add_option("--recipes", recipes_dir, "folder of the recipe files")->capture_default_str();
   app.add_option("--out-dir", out_dir, "where the files go")->capture_default_str();
@@ -190,43 +211,73 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json_out, "print a JSON summary as the last stdout line");
   CLI11_PARSE(app, argc, argv);
 
-  Recipe recipe;
-  const std::string recipe_path = recipes_dir + "/" + task + ".yaml";
-  try {
-    recipe = read_recipe(recipe_path);
-  } catch (const std::exception& e) {
-    std::cerr << "hipode-make-datasets: " << e.what() << std::endl;
+  const bool tasks_named = !tasks.empty();
+  if (!tasks_named) tasks = all_recipe_tasks(recipes_dir);
+  if (tasks.empty()) {
+    std::cerr << "hipode-make-datasets: no recipe files (*.yaml) in " << recipes_dir << std::endl;
     return 2;
   }
-  if (use_default) {
-    if (recipe.default_kind.empty()) {
-      std::cerr << "hipode-make-datasets: " << recipe_path << " has no 'default'" << std::endl;
-      return 2;
-    }
-    kinds = {recipe.default_kind};
-    scale = recipe.default_scale;
-  }
-  if (kinds.empty())
-    for (const Kind& k : recipe.kinds) kinds.push_back(k.name);
-  // Paths in the recipe are relative to the repository root (two folders above the recipes).
-  const fs::path root = fs::weakly_canonical(fs::absolute(recipes_dir) / ".." / "..");
-
-  std::vector<const Kind*> selected;
-  for (const std::string& name : kinds) {
-    const auto it = std::find_if(recipe.kinds.begin(), recipe.kinds.end(), [&](const Kind& k) { return k.name == name; });
-    if (it == recipe.kinds.end()) {
-      std::cerr << "hipode-make-datasets: " << recipe_path << " has no kind '" << name << "' (kinds:";
-      for (const Kind& k : recipe.kinds) std::cerr << " " << k.name;
+  // Read and check every recipe and kind before making anything: a typo fails in a second, not
+  // after an hour of collection.
+  std::vector<Recipe> recipes;
+  recipes.reserve(tasks.size());
+  for (const std::string& task : tasks) {
+    const std::string recipe_path = recipes_dir + "/" + task + ".yaml";
+    if (!fs::exists(recipe_path)) {
+      std::cerr << "hipode-make-datasets: no recipe for task '" << task << "': " << recipe_path
+                << " does not exist (recipes:";
+      for (const std::string& t : all_recipe_tasks(recipes_dir)) std::cerr << " " << t;
       std::cerr << ")" << std::endl;
       return 2;
     }
-    selected.push_back(&*it);
+    try {
+      recipes.push_back(read_recipe(recipe_path));
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-make-datasets: " << e.what() << std::endl;
+      return 2;
+    }
   }
-  const auto file_of = [&](const Kind& k) {
-    return out_dir + "/" + recipe.task + "-" + k.name + (scale == 1 ? "" : "-x" + scale_text(scale)) + ".hdf5";
+  std::vector<Job> jobs;
+  for (size_t t = 0; t < recipes.size(); ++t) {
+    const Recipe& recipe = recipes[t];
+    const std::string recipe_path = recipes_dir + "/" + tasks[t] + ".yaml";
+    std::vector<std::string> names = kinds;
+    double job_scale = scale;
+    if (use_default) {
+      if (recipe.default_kind.empty()) {
+        if (!tasks_named) continue;
+        std::cerr << "hipode-make-datasets: " << recipe_path << " has no 'default'" << std::endl;
+        return 2;
+      }
+      names = {recipe.default_kind};
+      job_scale = recipe.default_scale;
+    }
+    if (names.empty())
+      for (const Kind& k : recipe.kinds) names.push_back(k.name);
+    for (const std::string& name : names) {
+      const auto it =
+          std::find_if(recipe.kinds.begin(), recipe.kinds.end(), [&](const Kind& k) { return k.name == name; });
+      if (it == recipe.kinds.end()) {
+        std::cerr << "hipode-make-datasets: " << recipe_path << " has no kind '" << name << "' (kinds:";
+        for (const Kind& k : recipe.kinds) std::cerr << " " << k.name;
+        std::cerr << ")" << std::endl;
+        return 2;
+      }
+      jobs.push_back({&recipe, &*it, job_scale});
+    }
+  }
+  if (jobs.empty()) {
+    std::cerr << "hipode-make-datasets: no recipe in " << recipes_dir << " has a 'default'" << std::endl;
+    return 2;
+  }
+  // Paths in the recipe are relative to the repository root (two folders above the recipes).
+  const fs::path root = fs::weakly_canonical(fs::absolute(recipes_dir) / ".." / "..");
+  const auto file_of = [&](const Job& j) {
+    return out_dir + "/" + j.recipe->task + "-" + j.kind->name + (j.scale == 1 ? "" : "-x" + scale_text(j.scale)) +
+           ".hdf5";
   };
   if (list) {
-    for (const Kind* k : selected) std::cout << file_of(*k) << "\n";
+    for (const Job& j : jobs) std::cout << file_of(j) << "\n";
     return 0;
   }
   std::error_code ec;
@@ -238,15 +289,19 @@ int main(int argc, char** argv) {
 
   json summary = json::array();
   std::ostringstream table;
-  table << std::left << std::setw(44) << "file" << std::setw(12) << "transitions" << std::setw(10) << "episodes"
-        << std::setw(10) << "mean" << std::setw(10) << "min" << std::setw(10) << "max" << std::setw(10) << "seconds"
+  table << std::left << std::setw(48) << "file" << std::setw(12) << "transitions" << std::setw(10) << "episodes"
+        << std::setw(10) << "mean" << std::setw(10) << "min" << std::setw(10) << "max" << std::setw(12)
+        << "normalized" << std::setw(10) << "seconds"
         << "made\n";
   int failures = 0;
-  for (const Kind* kind : selected) {
-    const std::string file = file_of(*kind);
+  for (size_t n = 0; n < jobs.size(); ++n) {
+    const Job& job = jobs[n];
+    const Recipe& recipe = *job.recipe;
+    const Kind* kind = job.kind;
+    const std::string file = file_of(job);
     std::vector<SegmentRecipe> segments = kind->segments;
     for (SegmentRecipe& s : segments) {
-      s.steps = std::max<uint64_t>(1, uint64_t(std::llround(double(s.steps) * scale)));
+      s.steps = std::max<uint64_t>(1, uint64_t(std::llround(double(s.steps) * job.scale)));
       if (s.policy.rfind("actor:", 0) == 0) {
         const std::string actor = s.policy.substr(6);
         if (!fs::exists(actor) && fs::exists(root / actor)) s.policy = "actor:" + (root / actor).string();
@@ -266,7 +321,10 @@ int main(int argc, char** argv) {
     }
     if (!why.empty()) {
       made = "made";
-      std::cerr << "hipode-make-datasets: making " << file << " (" << why << ")" << std::endl;
+      uint64_t rows = 0;
+      for (const SegmentRecipe& s : segments) rows += s.steps;
+      std::cerr << "hipode-make-datasets: [" << n + 1 << "/" << jobs.size() << "] making " << file << ", " << rows
+                << " transitions (" << why << ")" << std::endl;
       std::vector<std::string> args{"--task", recipe.task, "--seed", std::to_string(recipe.seed), "--actor-hidden"};
       std::string hidden;
       for (int h : recipe.actor_hidden) hidden += (hidden.empty() ? "" : ",") + std::to_string(h);
@@ -309,12 +367,23 @@ int main(int argc, char** argv) {
       continue;
     }
     const Stats s = episode_stats(d);
-    table << std::left << std::setw(44) << file << std::setw(12) << s.transitions << std::setw(10) << s.episodes
+    const double normalized = tasks::d4rl_normalized_score(tasks::parse_task_id(recipe.task), s.mean);
+    table << std::left << std::setw(48) << file << std::setw(12) << s.transitions << std::setw(10) << s.episodes
           << std::setw(10) << fixed(s.mean) << std::setw(10) << fixed(s.min) << std::setw(10) << fixed(s.max)
-          << std::setw(10) << fixed(seconds) << made << "\n";
-    json j{{"kind", kind->name},          {"file", file},   {"transitions", s.transitions}, {"episodes", s.episodes},
-           {"mean_return", s.mean},       {"min_return", s.min}, {"max_return", s.max},      {"seconds", seconds},
-           {"made", made == "made"},      {"scale", scale}, {"segments", json::array()}};
+          << std::setw(12) << fixed(normalized) << std::setw(10) << fixed(seconds) << made << "\n";
+    json j{{"task", recipe.task},
+           {"kind", kind->name},
+           {"file", file},
+           {"transitions", s.transitions},
+           {"episodes", s.episodes},
+           {"mean_return", s.mean},
+           {"min_return", s.min},
+           {"max_return", s.max},
+           {"normalized_mean_return", normalized},
+           {"seconds", seconds},
+           {"made", made == "made"},
+           {"scale", job.scale},
+           {"segments", json::array()}};
     for (size_t k = 0; k < segments.size(); ++k) {
       const std::string key = "segments/" + std::to_string(k) + "/";
       j["segments"].push_back({{"name", segments[k].name},
@@ -327,6 +396,6 @@ int main(int argc, char** argv) {
     summary.push_back(j);
   }
   std::cout << table.str();
-  if (json_out) std::cout << json{{"task", recipe.task}, {"scale", scale}, {"datasets", summary}}.dump() << std::endl;
+  if (json_out) std::cout << json{{"tasks", tasks}, {"datasets", summary}}.dump() << std::endl;
   return failures ? 1 : 0;
 }

@@ -24,7 +24,7 @@ vars:
 dataset:
   # hopper medium-replay-like, 80 000 transitions (deploy/datasets/hopper.yaml, default).
   path: data/hopper-medium-replay-x0.2.hdf5
-  make: [deploy/make-datasets.sh, --default]
+  make: [deploy/make-datasets.sh, --task, hopper, --default]
 
 stages:
   - name: augment/shard0

@@ -18,7 +18,7 @@ vars:
 
 dataset:
   path: data/hopper-medium.hdf5
-  make: [deploy/make-datasets.sh, --kind, medium]
+  make: [deploy/make-datasets.sh, --task, hopper, --kind, medium]
 
 stages:
   - name: learn/td3bc-seed0

@@ -344,6 +344,51 @@ TEST(MakeDatasets, MakesTheRecipeKeepsAValidFileAndRemakesABadOne) {
   EXPECT_NE(unknown.stderr_text().find("no kind 'superb'"), std::string::npos) << unknown.stderr_text();
 }
 
+// Without --task every recipe of the folder is made (one command for every task's datasets);
+// --default makes only the recipes that name one; a task without a recipe is refused by name.
+TEST(MakeDatasets, EveryRecipeOfTheFolderUnlessTasksAreNamed) {
+  const std::string logs = make_log_dir(test_name()), out_dir = logs + "/data", recipes = logs + "/recipes";
+  fs::create_directories(recipes);
+  std::ofstream(recipes + "/hopper.yaml") << "task: hopper\nseed: 4\nkinds:\n  random:\n    segments:\n"
+                                             "      - {name: random, policy: random, steps: 300}\n"
+                                             "default: {kind: random, scale: 0.5}\n";
+  std::ofstream(recipes + "/walker2d.yaml") << "task: walker2d\nseed: 4\nkinds:\n  random:\n    segments:\n"
+                                               "      - {name: random, policy: random, steps: 200}\n";
+  const std::string tool = std::string(HIPODE_BIN_DIR) + "/hipode-make-datasets";
+  const auto run = [&](const std::string& label, std::vector<std::string> more) {
+    std::vector<std::string> args{"--recipes", recipes, "--out-dir", out_dir, "--json"};
+    args.insert(args.end(), more.begin(), more.end());
+    Process p(tool, args, logs, label);
+    EXPECT_EQ(p.wait(60s).value_or(-1), 0) << p.stderr_text();
+    try {
+      return json::parse(p.last_stdout_line()).at("datasets");
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << label << ": " << e.what() << "\n" << p.stdout_text();
+      return json::array();
+    }
+  };
+  const json all = run("all", {});
+  ASSERT_EQ(all.size(), 2u) << all.dump();
+  EXPECT_EQ(all.at(0).at("file"), out_dir + "/hopper-random.hdf5");
+  EXPECT_EQ(all.at(0).at("transitions"), 300);
+  EXPECT_EQ(all.at(1).at("file"), out_dir + "/walker2d-random.hdf5");
+  EXPECT_EQ(all.at(1).at("transitions"), 200);
+  // A random walker falls within about 20 steps: its normalized return is near D4RL's 0.
+  EXPECT_NEAR(all.at(1).at("normalized_mean_return").get<double>(), 0.0, 2.0);
+  const json defaults = run("default", {"--default"});
+  ASSERT_EQ(defaults.size(), 1u) << defaults.dump();
+  EXPECT_EQ(defaults.at(0).at("file"), out_dir + "/hopper-random-x0.5.hdf5");
+  EXPECT_EQ(defaults.at(0).at("transitions"), 150);
+  Process missing(tool, {"--recipes", recipes, "--task", "ant", "--out-dir", out_dir}, logs, "missing-task");
+  EXPECT_EQ(missing.wait(30s).value_or(-1), 2);
+  EXPECT_NE(missing.stderr_text().find("no recipe for task 'ant'"), std::string::npos) << missing.stderr_text();
+  EXPECT_NE(missing.stderr_text().find("(recipes: hopper walker2d)"), std::string::npos) << missing.stderr_text();
+  Process no_default(tool, {"--recipes", recipes, "--task", "walker2d", "--default", "--out-dir", out_dir}, logs,
+                     "no-default");
+  EXPECT_EQ(no_default.wait(30s).value_or(-1), 2);
+  EXPECT_NE(no_default.stderr_text().find("has no 'default'"), std::string::npos) << no_default.stderr_text();
+}
+
 // ---------------------------------------------------------------------------------------------
 // The whole pipeline (tests/pipeline/pipelines/tiny.yaml): producer, two augmenter shards on
 // both vendors, three learners. Domains 210..212.
