@@ -2,8 +2,9 @@
 
 # --- hipode-bench-env (tasks): env steps/s beside mujoco-testspeed ---
 add_executable(hipode-bench-env bench_env.cpp)
-target_link_libraries(hipode-bench-env PRIVATE hipode::tasks CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hipode-bench-env PRIVATE hipode::tasks hipode::data_policies CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(hipode-bench-env PRIVATE ${HIPODE_WARNINGS})
+target_compile_definitions(hipode-bench-env PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # --- hipode-bench-train (nn): learner steps/s, GFLOP/s vs FMA peak, PyTorch TD3+BC peer ---
 add_executable(hipode-bench-train bench_train.cpp)

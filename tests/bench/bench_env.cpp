@@ -9,6 +9,17 @@
 //   raw          a bare mj_step loop in this process over the same model (testspeed's loop);
 //   testspeed    `mujoco-testspeed <model.xml> <nstep> 1 0.01`, its "Steps per second".
 // The figure of merit is env mj_steps/s / testspeed steps/s (goal >= 0.9).
+//
+// Collection (what hipode-collect does, in process): --collect-steps transitions recorded as D4RL
+// rows (data::record_episode: observation, action, reward, flags, next observation, qpos/qvel)
+//   random       uniform random policy;
+//   actor        the newest committed behaviour actor deploy/behaviour/<task>/actor-*.ckpt
+//                (256x256 MLP, one forward per step), sampled as the dataset recipes do;
+//   hdf5 write   write_d4rl of the rows (gzip 4, as D4RL's h5py files) to a temporary file.
+// Their peer is the env's own steps/s, measured in the same run: the ceiling of collection.
+#include <hipode/data/d4rl_hdf5.hpp>
+#include <hipode/data/policies.hpp>
+#include <hipode/data/rollout.hpp>
 #include <hipode/tasks/task.hpp>
 
 #include <CLI/CLI.hpp>
@@ -130,6 +141,44 @@ TestspeedFigures run_testspeed(const std::string& program, const Task& task, lon
   return out;
 }
 
+struct CollectFigures {
+  double transitions_per_s = 0;
+  double episodes = 0;
+  double mean_episode_return = 0;
+};
+
+// `rows` transitions of `policy` recorded as D4RL rows, episodes reset with seed*1000+e.
+CollectFigures measure_collection(const std::shared_ptr<const Task>& task, const hipode::data::Policy& policy,
+                                  std::size_t rows, std::uint64_t seed, hipode::data::Dataset* keep = nullptr) {
+  hipode::data::Dataset d(hipode::data::dataset_shape(*task));
+  Episode episode(task);
+  CollectFigures f;
+  double returns = 0;
+  const auto start = Clock::now();
+  for (std::uint64_t e = 0; d.size() < rows; ++e) {
+    const auto stats = hipode::data::record_episode(episode, seed * 1000 + e, policy, d, int(rows - d.size()));
+    returns += stats.episode_return;
+    f.episodes += 1;
+  }
+  f.transitions_per_s = double(d.size()) / std::chrono::duration<double>(Clock::now() - start).count();
+  f.mean_episode_return = returns / f.episodes;
+  if (keep) *keep = std::move(d);
+  return f;
+}
+
+// The newest actor file of deploy/behaviour/<task>/ (by name: actor-s<step>.ckpt), or "".
+std::string newest_actor(const std::string& task) {
+  namespace fs = std::filesystem;
+  std::string best;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(std::string(HIPODE_SOURCE_DIR) + "/deploy/behaviour/" + task, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("actor-", 0) == 0 && entry.path().extension() == ".ckpt" && entry.path().string() > best)
+      best = entry.path().string();
+  }
+  return best;
+}
+
 std::vector<std::string> split(const std::string& list) {
   std::vector<std::string> parts;
   std::stringstream in(list);
@@ -144,6 +193,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Env steps/s per task beside mujoco-testspeed on the same model, per mj_step."};
   std::string tasks = "hopper,halfcheetah,walker2d";
   long env_steps = 50000;
+  long collect_steps = 50000;
   int repeats = 3;
   std::string testspeed = "mujoco-testspeed";
   bool json = false;
@@ -154,6 +204,9 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats, "Runs per measurement; the best is reported")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_option("--collect-steps", collect_steps, "Transitions per collection run (0: skip collection)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--testspeed", testspeed, "The mujoco-testspeed program")->capture_default_str();
   app.add_flag("--json", json, "Print one JSON object instead of a table");
   CLI11_PARSE(app, argc, argv);
@@ -207,6 +260,44 @@ int main(int argc, char** argv) {
       entry["testspeed_error"] = ts.error;
       all_ok = false;
     }
+    if (collect_steps > 0) {
+      const auto rows = static_cast<std::size_t>(collect_steps);
+      CollectFigures random_collect, actor_collect;
+      hipode::data::Dataset rows_kept;
+      const std::string actor = newest_actor(name);
+      for (int r = 0; r < repeats; ++r) {
+        const auto random = hipode::data::make_policy("random", *task, 11 + r, {256, 256}, 1.0f);
+        const CollectFigures c = measure_collection(task, random, rows, 21 + r, r == 0 ? &rows_kept : nullptr);
+        if (c.transitions_per_s > random_collect.transitions_per_s) random_collect = c;
+        if (!actor.empty()) {
+          const auto policy = hipode::data::make_policy("actor:" + actor, *task, 31 + r, {256, 256}, 1.0f, true);
+          const CollectFigures a = measure_collection(task, policy, rows, 41 + r);
+          if (a.transitions_per_s > actor_collect.transitions_per_s) actor_collect = a;
+        }
+      }
+      entry["collect_random_transitions_per_s"] = random_collect.transitions_per_s;
+      entry["collect_random_vs_env"] = random_collect.transitions_per_s / env.env_steps_per_s;
+      if (!actor.empty()) {
+        entry["collect_actor"] = std::filesystem::path(actor).filename().string();
+        entry["collect_actor_transitions_per_s"] = actor_collect.transitions_per_s;
+        entry["collect_actor_mean_episode_return"] = actor_collect.mean_episode_return;
+      } else {
+        entry["collect_actor"] = nullptr;
+      }
+      // HDF5 write of the random rows (best of R), to a file removed afterwards.
+      const std::string tmp = (std::filesystem::temp_directory_path() /
+                               ("hipode-bench-env-" + std::to_string(getpid()) + "-" + name + ".hdf5"))
+                                  .string();
+      double write_s = 1e300;
+      for (int r = 0; r < repeats; ++r) {
+        const auto start = Clock::now();
+        hipode::data::write_d4rl(tmp, rows_kept);
+        write_s = std::min(write_s, std::chrono::duration<double>(Clock::now() - start).count());
+      }
+      entry["hdf5_write_transitions_per_s"] = double(rows_kept.size()) / write_s;
+      entry["hdf5_bytes_per_transition"] = double(std::filesystem::file_size(tmp)) / double(rows_kept.size());
+      std::filesystem::remove(tmp);
+    }
     report["tasks"][name] = entry;
   }
 
@@ -223,6 +314,20 @@ int main(int argc, char** argv) {
                   has_ts ? 100.0 * e["env_vs_testspeed"].get<double>() : 0.0,
                   100.0 * e["env_time_in_mj_step"].get<double>());
       if (!has_ts) std::printf("  testspeed: %s\n", e["testspeed_error"].get<std::string>().c_str());
+    }
+    if (collect_steps > 0) {
+      std::printf("\ncollection, %ld transitions per run (peer: env steps/s above)\n", collect_steps);
+      std::printf("%-12s %16s %8s %16s %-24s %16s %12s\n", "task", "random rows/s", "/env", "actor rows/s",
+                  "actor", "hdf5 write rows/s", "bytes/row");
+      for (const auto& [name, e] : report["tasks"].items()) {
+        const bool has_actor = !e["collect_actor"].is_null();
+        std::printf("%-12s %16.0f %7.1f%% %16.0f %-24s %16.0f %12.1f\n", name.c_str(),
+                    e["collect_random_transitions_per_s"].get<double>(),
+                    100.0 * e["collect_random_vs_env"].get<double>(),
+                    has_actor ? e["collect_actor_transitions_per_s"].get<double>() : 0.0,
+                    has_actor ? e["collect_actor"].get<std::string>().c_str() : "-",
+                    e["hdf5_write_transitions_per_s"].get<double>(), e["hdf5_bytes_per_transition"].get<double>());
+      }
     }
   }
   return all_ok ? 0 : 1;
