@@ -15,6 +15,6 @@ target_compile_options(hipode-collect PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-train-behaviour: online SAC behaviour policies per task, checkpointed and resumable.
 add_executable(hipode-train-behaviour train_behaviour_main.cpp)
-target_link_libraries(hipode-train-behaviour PRIVATE hipode_learners hipode::tasks hipode_runtime
+target_link_libraries(hipode-train-behaviour PRIVATE hipode_learners hipode::tasks hipode_runtime hipode_plot
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(hipode-train-behaviour PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})

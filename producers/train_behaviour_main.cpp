@@ -7,6 +7,7 @@
 //                     every --checkpoint-every steps and on SIGINT/SIGTERM; a run started
 //                     again with the same --out resumes from it, bit for bit
 //   metrics.jsonl     one line per evaluation
+//   returns.png       the evaluations so far beside D4RL's reference returns
 //   actors/actor-s<step>.ckpt + actors/index.csv
 //                     the actor alone at each evaluation (hipode-collect --policy actor:<file>)
 // Exit code: 0 done, 1 bad arguments or checkpoint, 2 other error, 4 interrupted (checkpointed).
@@ -25,6 +26,7 @@
 #include <hipode/tasks/task.hpp>
 
 #include "nn/learners/sac.hpp"
+#include "plot/plot.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -70,6 +72,30 @@ void truncate_index_after(const fs::path& file, std::int64_t step) {
   }
   in.close();
   std::ofstream(file, std::ios::trunc) << kept.str();
+}
+
+// returns.png: every evaluation in the actor index (step, mean return) beside D4RL's random and
+// expert reference returns of the task, redrawn after each evaluation.
+void write_returns_chart(const fs::path& png, const fs::path& index, const tasks::Task& task) {
+  plot::Series eval{"evaluation (deterministic, mean of the episodes)", {}, {}};
+  std::ifstream in(index);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string step, mean;
+    if (std::getline(fields, step, ',') && std::getline(fields, mean, ',')) {
+      eval.x.push_back(std::stod(step));
+      eval.y.push_back(std::stod(mean));
+    }
+  }
+  if (eval.x.empty()) return;
+  const auto refs = tasks::d4rl_reference_returns(task.facts().id);
+  const double first = eval.x.front(), last = eval.x.back();
+  const plot::Series expert{"D4RL expert reference", {first, last}, {refs.expert, refs.expert}};
+  const plot::Series random{"D4RL random reference", {first, last}, {refs.random, refs.random}};
+  plot::line_chart(png.string(), {eval, expert, random},
+                   {task.name() + ": SAC behaviour policy", "environment steps", "episode return"});
 }
 
 double mean_of_last(const std::vector<float>& v, std::size_t n) {
@@ -205,6 +231,11 @@ int main(int argc, char** argv) {
                              {t, eval.return_mean, eval.return_std, eval.episodes});
         std::ofstream(index, std::ios::app) << t << ',' << eval.return_mean << ',' << eval.return_std << ','
                                             << eval.length_mean << ',' << name << '\n';
+        try {
+          write_returns_chart(dir / "returns.png", index, *task);
+        } catch (const std::exception& e) {  // a chart is not worth stopping the run for
+          std::cerr << now_utc() << " returns.png not written: " << e.what() << "\n";
+        }
         const nn::Metrics& m = trainer.last_update();
         auto metric = [&](const char* key) { return m.count(key) ? m.at(key) : 0.0; };
         const nlohmann::json line = {{"step", t},

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -387,6 +388,31 @@ TEST(MakeDatasets, EveryRecipeOfTheFolderUnlessTasksAreNamed) {
                      "no-default");
   EXPECT_EQ(no_default.wait(30s).value_or(-1), 2);
   EXPECT_NE(no_default.stderr_text().find("has no 'default'"), std::string::npos) << no_default.stderr_text();
+}
+
+// The committed recipes (deploy/datasets/*.yaml) at a thousandth of D4RL's sizes: every kind of every
+// task is made from the committed actors (a missing or foreign actor file fails hipode-collect), and
+// the kinds rank as D4RL's do: random < medium-replay < medium < expert.
+TEST(MakeDatasets, CommittedRecipesMakeEveryKindInD4rlOrder) {
+  const std::string logs = make_log_dir(test_name()), out_dir = logs + "/data";
+  Process p(std::string(HIPODE_BIN_DIR) + "/hipode-make-datasets", {"--scale", "0.001", "--out-dir", out_dir, "--json"},
+            logs, "make");
+  ASSERT_EQ(p.wait(120s).value_or(-1), 0) << p.stderr_text();
+  const json made = json::parse(p.last_stdout_line());
+  std::map<std::string, std::map<std::string, double>> score;
+  for (const json& d : made.at("datasets"))
+    score[d.at("task").get<std::string>()][d.at("kind").get<std::string>()] =
+        d.at("normalized_mean_return").get<double>();
+  for (const char* task : {"hopper", "halfcheetah", "walker2d"}) {
+    ASSERT_EQ(score.count(task), 1u) << "no recipe for " << task;
+    auto& s = score[task];
+    for (const char* kind : {"random", "medium", "medium-replay", "expert", "medium-expert"})
+      EXPECT_EQ(s.count(kind), 1u) << task << " has no kind " << kind;
+    EXPECT_NEAR(s["random"], 0.0, 5.0) << task;
+    EXPECT_LT(s["random"], s["medium-replay"]) << task;
+    EXPECT_LT(s["medium-replay"], s["medium"]) << task;
+    EXPECT_LT(s["medium"], s["expert"]) << task;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
