@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 #include <opencv2/imgcodecs.hpp>
@@ -34,6 +35,15 @@ cv::Scalar colour(size_t i) { return kPalette[i % (sizeof(kPalette) / sizeof(kPa
 std::string format_tick(double v, double step) {
   char buf[32];
   if (std::abs(v) < step * 1e-6) v = 0;
+  // Round thousands and millions (steps, transitions) read as 50k, 1.5M; one style per axis.
+  if (step >= 1e5 && std::fmod(step, 1e5) == 0) {
+    std::snprintf(buf, sizeof buf, "%gM", v / 1e6);
+    return v == 0 ? "0" : buf;
+  }
+  if (step >= 1e3 && std::fmod(step, 1e3) == 0 && std::abs(v) < 1e9) {
+    std::snprintf(buf, sizeof buf, "%gk", v / 1e3);
+    return v == 0 ? "0" : buf;
+  }
   if (std::abs(v) >= 1e5 || (std::abs(v) < 1e-3 && v != 0))
     std::snprintf(buf, sizeof buf, "%.1e", v);
   else if (step >= 1)
@@ -99,14 +109,28 @@ Frame make_frame(const ChartOptions& o, double x0, double x1, double y0, double 
   return f;
 }
 
-void legend(Frame& f, const std::vector<std::string>& names) {
+// The legend goes in the corner of the plotting area that hides the fewest of `points` (the
+// drawn data, in pixels), top right when several tie.
+void legend(Frame& f, const std::vector<std::string>& names, const std::vector<cv::Point>& points = {}) {
   int widest = 0, base = 0;
   for (const auto& n : names)
     widest = std::max(widest, cv::getTextSize(n, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base).width);
-  const int x = f.area.x + f.area.width - widest - 44;
-  int y = f.area.y + 18;
-  if (!names.empty())
-    cv::rectangle(f.image, cv::Rect(x - 6, y - 16, widest + 46, int(names.size()) * 20 + 6), {255, 255, 255}, cv::FILLED);
+  const int box_w = widest + 46, box_h = int(names.size()) * 20 + 6;
+  const int left = f.area.x + 8, right = f.area.x + f.area.width - box_w - 2, top = f.area.y + 2,
+            bottom = f.area.y + f.area.height - box_h - 2;
+  cv::Rect box(right, top, box_w, box_h);
+  size_t fewest = SIZE_MAX;
+  for (const cv::Point corner : {cv::Point(right, top), cv::Point(left, top), cv::Point(right, bottom),
+                                 cv::Point(left, bottom)}) {
+    const cv::Rect candidate(corner.x, corner.y, box_w, box_h);
+    const auto hidden = size_t(std::count_if(points.begin(), points.end(), [&](const cv::Point& p) {
+      return candidate.contains(p);
+    }));
+    if (hidden < fewest) fewest = hidden, box = candidate;
+  }
+  const int x = box.x + 6;
+  int y = box.y + 16;
+  if (!names.empty()) cv::rectangle(f.image, box, {255, 255, 255}, cv::FILLED);
   for (size_t i = 0; i < names.size(); ++i, y += 20) {
     cv::line(f.image, {x, y - 4}, {x + 24, y - 4}, colour(i), 2, cv::LINE_AA);
     put(f.image, names[i], {x + 30, y}, 0.45);
@@ -140,6 +164,7 @@ void line_chart(const std::string& path, const std::vector<Series>& series, cons
   if (!std::isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
   Frame f = make_frame(options, x0, x1, y0, y1, options.log_y);
   std::vector<std::string> names;
+  std::vector<cv::Point> drawn;  // every pixel of every line, for the legend's placement
   for (size_t k = 0; k < series.size(); ++k) {
     const auto& s = series[k];
     names.push_back(s.name);
@@ -151,8 +176,13 @@ void line_chart(const std::string& path, const std::vector<Series>& series, cons
     if (pts.size() > 1) cv::polylines(f.image, pts, false, colour(k), 2, cv::LINE_AA);
     if (pts.size() <= 60)
       for (const auto& p : pts) cv::circle(f.image, p, 3, colour(k), cv::FILLED, cv::LINE_AA);
+    for (size_t i = 0; i + 1 < pts.size(); ++i) {
+      cv::LineIterator it(f.image, pts[i], pts[i + 1]);
+      for (int j = 0; j < it.count; ++j, ++it) drawn.push_back(it.pos());
+    }
+    if (pts.size() == 1) drawn.push_back(pts[0]);
   }
-  legend(f, names);
+  legend(f, names, drawn);
   write(path, f.image);
 }
 
