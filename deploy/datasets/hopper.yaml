@@ -26,9 +26,10 @@ kinds:
 
   medium-replay:
     description: >-
-      a replay buffer of training up to medium (D4RL hopper-medium-replay, ~400k): random
+      rollouts of the checkpoint sequence up to medium (D4RL hopper-medium-replay, ~400k): random
       exploration, then the 120k actor with heavy, then light exploration noise, then the 160k
-      medium actor sampled with a little noise
+      actor (the first at a third of expert) sampled with a little noise. It stops short of the
+      180k medium actor: it is the main job's embedded data, whose measured figures it keeps
     segments:
       - {name: random, policy: random, steps: 40000}
       - {name: weak, policy: "actor:deploy/behaviour/hopper/actor-s00120000.ckpt", steps: 120000, sample: 1, noise: 0.5}

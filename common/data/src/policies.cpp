@@ -1,8 +1,8 @@
-// Behaviour policies from their command-line spelling (see policies.hpp). The
-// seeds' xor constants are part of every dataset recipe's reproducibility: do
-// not change them.
-#include <algorithm>
+// Behaviour policies from their command-line spelling (see policies.hpp). The seeds' xor
+// constants are part of every dataset recipe's reproducibility: do not change them.
 #include <hipode/data/policies.hpp>
+
+#include <algorithm>
 #include <memory>
 
 #include "nn/checkpoint.hpp"
@@ -13,9 +13,8 @@
 namespace hipode::data {
 namespace {
 
-// The actor of a TD3+BC checkpoint acting on raw observations (normalized as in
-// training).
-Policy load_actor_policy(const std::string &path, const tasks::Task &task, const std::vector<int> &hidden,
+// The actor of a TD3+BC checkpoint acting on raw observations (normalized as in training).
+Policy load_actor_policy(const std::string& path, const tasks::Task& task, const std::vector<int>& hidden,
                          float max_action) {
   struct Actor {
     nn::ParamLayout layout;
@@ -33,7 +32,7 @@ Policy load_actor_policy(const std::string &path, const tasks::Task &task, const
     nn::CheckpointReader reader(path);
     reader.read_parameters("actor", a->params);
     a->normalizer.load(reader, "normalizer");
-  } catch (const nn::CheckpointError &e) {
+  } catch (const nn::CheckpointError& e) {
     throw PolicyError(std::string(e.what()) + " (is it a TD3+BC checkpoint of task '" + task.name() +
                       "'? --actor-hidden must list its hidden layer sizes)");
   }
@@ -41,15 +40,14 @@ Policy load_actor_policy(const std::string &path, const tasks::Task &task, const
   return [a](std::span<const double> observation, std::span<double> action) {
     for (size_t i = 0; i < observation.size(); ++i) a->obs(static_cast<Eigen::Index>(i), 0) = float(observation[i]);
     a->normalizer.apply(a->obs);
-    const nn::Matrix &out = a->actor.forward(a->params, a->workspace, a->obs);
+    const nn::Matrix& out = a->actor.forward(a->params, a->workspace, a->obs);
     for (size_t i = 0; i < action.size(); ++i) action[i] = out(static_cast<Eigen::Index>(i), 0);
   };
 }
 
-// The tanh-Gaussian policy of a hipode-train-behaviour actor file, sampled (a ~
-// pi(.|s), as SAC acted while it trained) with standard-normal noise from a
-// generator seeded by `seed`.
-Policy load_sampled_policy(const std::string &path, const tasks::Task &task, const std::vector<int> &hidden,
+// The tanh-Gaussian policy of a hipode-train-behaviour actor file, sampled (a ~ pi(.|s), as
+// SAC acted while it trained) with standard-normal noise from a generator seeded by `seed`.
+Policy load_sampled_policy(const std::string& path, const tasks::Task& task, const std::vector<int>& hidden,
                            float max_action, std::uint64_t seed) {
   struct Sampled {
     nn::LoadedPolicy loaded;
@@ -63,7 +61,7 @@ Policy load_sampled_policy(const std::string &path, const tasks::Task &task, con
     s->loaded = nn::load_policy_file(path, task.observation_dim(), task.action_dim(), hidden, max_action);
     s->normalizer = nn::StateNormalizer::identity(task.observation_dim());
     s->normalizer.load(nn::CheckpointReader(path), "normalizer");
-  } catch (const nn::CheckpointError &e) {
+  } catch (const nn::CheckpointError& e) {
     throw PolicyError(std::string(e.what()) + " (sample=1 needs an actor file of hipode-train-behaviour for task '" +
                       task.name() + "'; --actor-hidden must list its hidden layer sizes)");
   }
@@ -81,30 +79,27 @@ Policy load_sampled_policy(const std::string &path, const tasks::Task &task, con
 
 }  // namespace
 
-Policy make_policy(const std::string &spec, const tasks::Task &task, std::uint64_t seed,
-                   const std::vector<int> &actor_hidden, float max_action, bool sample) {
+Policy make_policy(const std::string& spec, const tasks::Task& task, std::uint64_t seed,
+                   const std::vector<int>& actor_hidden, float max_action, bool sample) {
   if (spec == "random") return uniform_random_policy(task, seed ^ 0x5DEECE66DULL);
   if (spec.rfind("actor:", 0) == 0 && spec.size() > 6) {
-    if (sample)
-      return load_sampled_policy(spec.substr(6), task, actor_hidden, max_action, seed ^ 0x2545F4914F6CDD1DULL);
+    if (sample) return load_sampled_policy(spec.substr(6), task, actor_hidden, max_action, seed ^ 0x2545F4914F6CDD1DULL);
     return load_actor_policy(spec.substr(6), task, actor_hidden, max_action);
   }
   throw PolicyError("unknown --policy '" + spec + "': use 'random' or 'actor:<TD3+BC checkpoint file>'");
 }
 
-// `policy` with N(0, noise^2) added to every action component, clipped to the
-// control range.
-Policy with_noise(Policy policy, const tasks::Task &task, double noise, std::uint64_t seed) {
+// `policy` with N(0, noise^2) added to every action component, clipped to the control range.
+Policy with_noise(Policy policy, const tasks::Task& task, double noise, std::uint64_t seed) {
   std::vector<std::pair<double, double>> ranges;
   for (int i = 0; i < task.action_dim(); ++i) ranges.emplace_back(task.ctrl_low(i), task.ctrl_high(i));
   if (noise <= 0) return policy;
   auto rng = std::make_shared<tasks::Rng>(seed);
-  return
-      [policy = std::move(policy), rng, ranges, noise](std::span<const double> observation, std::span<double> action) {
-        policy(observation, action);
-        for (size_t i = 0; i < action.size(); ++i)
-          action[i] = std::clamp(action[i] + noise * rng->normal(), ranges[i].first, ranges[i].second);
-      };
+  return [policy = std::move(policy), rng, ranges, noise](std::span<const double> observation, std::span<double> action) {
+    policy(observation, action);
+    for (size_t i = 0; i < action.size(); ++i)
+      action[i] = std::clamp(action[i] + noise * rng->normal(), ranges[i].first, ranges[i].second);
+  };
 }
 
 }  // namespace hipode::data
