@@ -1,6 +1,6 @@
 // hipode-make-datasets: makes the D4RL-style datasets of the recipe files (deploy/datasets/<task>.yaml;
-// all of them unless --task names some) with hipode-collect, into <out-dir>/<task>-<kind>[-x<scale>].hdf5; a file that exists and
-// matches its recipe (readable, the recipe's size, seed and segments in its metadata) is kept.
+// all of them unless --task names some) with hipode-collect, into <out-dir>/<task>-<kind>[-x<scale>].hdf5;
+// a file that exists and matches its recipe (readable, the recipe's size, seed and segments in its metadata) is kept.
 // Prints each dataset's size and episode returns (mean/min/max, over its episodes; an episode
 // cut off by the end of the file is left out when there are others).
 // Exit code: 0 done, 1 a dataset could not be made, 2 bad arguments or recipe.
@@ -272,6 +272,13 @@ int main(int argc, char** argv) {
   }
   // Paths in the recipe are relative to the repository root (two folders above the recipes).
   const fs::path root = fs::weakly_canonical(fs::absolute(recipes_dir) / ".." / "..");
+  for (const Job& j : jobs)
+    for (const SegmentRecipe& s : j.kind->segments)
+      if (s.policy.rfind("actor:", 0) == 0 && !fs::exists(s.policy.substr(6)) && !fs::exists(root / s.policy.substr(6))) {
+        std::cerr << "hipode-make-datasets: " << j.recipe->task << " " << j.kind->name << ": actor file "
+                  << s.policy.substr(6) << " not found (relative to " << root.string() << ")" << std::endl;
+        return 2;
+      }
   const auto file_of = [&](const Job& j) {
     return out_dir + "/" + j.recipe->task + "-" + j.kind->name + (j.scale == 1 ? "" : "-x" + scale_text(j.scale)) +
            ".hdf5";

@@ -388,6 +388,17 @@ TEST(MakeDatasets, EveryRecipeOfTheFolderUnlessTasksAreNamed) {
                      "no-default");
   EXPECT_EQ(no_default.wait(30s).value_or(-1), 2);
   EXPECT_NE(no_default.stderr_text().find("has no 'default'"), std::string::npos) << no_default.stderr_text();
+  // A recipe naming a missing actor file is refused before anything is made.
+  const std::string broken = logs + "/broken-recipes";
+  fs::create_directories(broken);
+  std::ofstream(broken + "/hopper.yaml") << "task: hopper\nkinds:\n  random:\n    segments:\n"
+                                            "      - {name: random, policy: random, steps: 100}\n  medium:\n"
+                                            "    segments:\n      - {name: m, policy: \"actor:no/such.ckpt\", steps: 100}\n";
+  Process missing_actor(tool, {"--recipes", broken, "--out-dir", logs + "/broken-data"}, logs, "missing-actor");
+  EXPECT_EQ(missing_actor.wait(30s).value_or(-1), 2);
+  EXPECT_NE(missing_actor.stderr_text().find("hopper medium: actor file no/such.ckpt not found"), std::string::npos)
+      << missing_actor.stderr_text();
+  EXPECT_FALSE(fs::exists(logs + "/broken-data/hopper-random.hdf5")) << "made a dataset before checking the recipe";
 }
 
 // The committed recipes (deploy/datasets/*.yaml) at a thousandth of D4RL's sizes: every kind of every
