@@ -397,19 +397,21 @@ TEST(LateLearner, ReceivesTheWholeStreamPublishedBeforeItStarted) {
 TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
   const std::string logs = make_log_dir(test_name());
   Process learner(kLearn,
-                  learn_args("fastdds", 168, "td3bc", logs + "/run", 600, 200, 1) +
+                  learn_args("fastdds", 168, "td3bc", logs + "/run", 600, 50, 1) +
                       std::vector<std::string>{"--min-real", "1000", "--poll-every", "5"},
                   logs, "learn");
   ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
-  // 20 batches of 250 at 10 batches/s: the stream takes 2 s.
-  auto real = produce("cyclone", 168, sources().real, logs, "produce-real", {"--wait-readers", "1", "--rate", "10"});
+  // 20 batches of 250 at 5 batches/s: the stream takes 4 s, and training starts after 0.8 s. The
+  // first evaluation (step 50) must come while it still flows, also on a loaded machine (a
+  // first evaluation at step 200 once missed the stream's end under two training jobs).
+  auto real = produce("cyclone", 168, sources().real, logs, "produce-real", {"--wait-readers", "1", "--rate", "5"});
   const auto rc = learner.wait(90s);
   ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
   EXPECT_EQ(*rc, 0) << learner.stderr_text();
   EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
   const json report = last_json(learner);
   EXPECT_EQ(report.value("real_received", 0), 5000);
-  check_run_folder(report, 3);
+  check_run_folder(report, 12);
   // The replay size at each evaluation, from evaluations.csv.
   std::ifstream csv(logs + "/run/evaluations.csv");
   std::string line;
@@ -422,7 +424,7 @@ TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
     ASSERT_EQ(fields.size(), 7u) << line;
     real_seen.push_back(std::stol(fields[5]));
   }
-  ASSERT_EQ(real_seen.size(), 3u);
+  ASSERT_EQ(real_seen.size(), 12u);
   EXPECT_GE(real_seen.front(), 1000);
   EXPECT_LT(real_seen.front(), 5000) << "training did not start before the stream was complete";
   EXPECT_TRUE(std::is_sorted(real_seen.begin(), real_seen.end()));
