@@ -7,7 +7,7 @@
 //                     every --checkpoint-every steps and on SIGINT/SIGTERM; a run started
 //                     again with the same --out resumes from it, bit for bit
 //   metrics.jsonl     one line per evaluation
-//   returns.png       the evaluations so far beside D4RL's reference returns
+//   returns.png       the evaluations so far beside D4RL's reference returns (after each, and on resume)
 //   actors/actor-s<step>.ckpt + actors/index.csv
 //                     the actor alone at each evaluation (hipode-collect --policy actor:<file>)
 // Exit code: 0 done, 1 bad arguments or checkpoint, 2 other error, 4 interrupted (checkpointed).
@@ -197,6 +197,11 @@ int main(int argc, char** argv) {
       }
       truncate_log_after(metrics, trainer.env_steps(), "step");
       truncate_index_after(index, trainer.env_steps());
+      try {  // also for runs made before the chart existed, and for a finished run run again
+        write_returns_chart(dir / "returns.png", index, *task);
+      } catch (const std::exception& e) {
+        std::cerr << now_utc() << " returns.png not written: " << e.what() << "\n";
+      }
       std::cerr << now_utc() << " resumed " << checkpoint.string() << " at step " << trainer.env_steps() << " ("
                 << trainer.episodes_started() << " episodes)\n";
     } else {
