@@ -401,12 +401,13 @@ TEST(MakeDatasets, EveryRecipeOfTheFolderUnlessTasksAreNamed) {
   EXPECT_FALSE(fs::exists(logs + "/broken-data/hopper-random.hdf5")) << "made a dataset before checking the recipe";
 }
 
-// The committed recipes (deploy/datasets/*.yaml) at a thousandth of D4RL's sizes: every kind of every
+// The committed recipes (deploy/datasets/*.yaml) at 1/250 of D4RL's sizes (4 000 rows for 1M: a few
+// whole 1 000-step expert episodes, not one cut short): every kind of every
 // task is made from the committed actors (a missing or foreign actor file fails hipode-collect), and
 // the kinds rank as D4RL's do: random < medium-replay < medium < expert.
 TEST(MakeDatasets, CommittedRecipesMakeEveryKindInD4rlOrder) {
   const std::string logs = make_log_dir(test_name()), out_dir = logs + "/data";
-  Process p(std::string(HIPODE_BIN_DIR) + "/hipode-make-datasets", {"--scale", "0.001", "--out-dir", out_dir, "--json"},
+  Process p(std::string(HIPODE_BIN_DIR) + "/hipode-make-datasets", {"--scale", "0.004", "--out-dir", out_dir, "--json"},
             logs, "make");
   ASSERT_EQ(p.wait(120s).value_or(-1), 0) << p.stderr_text();
   const json made = json::parse(p.last_stdout_line());
@@ -423,6 +424,7 @@ TEST(MakeDatasets, CommittedRecipesMakeEveryKindInD4rlOrder) {
     EXPECT_LT(s["random"], s["medium-replay"]) << task;
     EXPECT_LT(s["medium-replay"], s["medium"]) << task;
     EXPECT_LT(s["medium"], s["expert"]) << task;
+    EXPECT_GT(s["expert"], 75.0) << task << ": the expert scores below 75 normalized";
   }
 }
 
