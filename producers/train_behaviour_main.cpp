@@ -75,7 +75,7 @@ void truncate_index_after(const fs::path& file, std::int64_t step) {
 }
 
 // returns.png: every evaluation in the actor index (step, mean return) beside D4RL's random and
-// expert reference returns of the task, redrawn after each evaluation.
+// expert reference returns of the task, redrawn after each evaluation and on resume.
 void write_returns_chart(const fs::path& png, const fs::path& index, const tasks::Task& task) {
   plot::Series eval{"evaluation (deterministic, mean of the episodes)", {}, {}};
   std::ifstream in(index);
@@ -96,6 +96,15 @@ void write_returns_chart(const fs::path& png, const fs::path& index, const tasks
   const plot::Series random{"D4RL random reference", {first, last}, {refs.random, refs.random}};
   plot::line_chart(png.string(), {eval, expert, random},
                    {task.name() + ": SAC behaviour policy", "environment steps", "episode return"});
+}
+
+// A chart is not worth stopping the run for: a failure is logged and training goes on.
+void redraw_returns_chart(const fs::path& dir, const fs::path& index, const tasks::Task& task) {
+  try {
+    write_returns_chart(dir / "returns.png", index, task);
+  } catch (const std::exception& e) {
+    std::cerr << now_utc() << " returns.png not written: " << e.what() << "\n";
+  }
 }
 
 double mean_of_last(const std::vector<float>& v, std::size_t n) {
@@ -197,11 +206,7 @@ int main(int argc, char** argv) {
       }
       truncate_log_after(metrics, trainer.env_steps(), "step");
       truncate_index_after(index, trainer.env_steps());
-      try {  // also for runs made before the chart existed, and for a finished run run again
-        write_returns_chart(dir / "returns.png", index, *task);
-      } catch (const std::exception& e) {
-        std::cerr << now_utc() << " returns.png not written: " << e.what() << "\n";
-      }
+      redraw_returns_chart(dir, index, *task);  // also for runs made before the chart existed
       std::cerr << now_utc() << " resumed " << checkpoint.string() << " at step " << trainer.env_steps() << " ("
                 << trainer.episodes_started() << " episodes)\n";
     } else {
@@ -236,11 +241,7 @@ int main(int argc, char** argv) {
                              {t, eval.return_mean, eval.return_std, eval.episodes});
         std::ofstream(index, std::ios::app) << t << ',' << eval.return_mean << ',' << eval.return_std << ','
                                             << eval.length_mean << ',' << name << '\n';
-        try {
-          write_returns_chart(dir / "returns.png", index, *task);
-        } catch (const std::exception& e) {  // a chart is not worth stopping the run for
-          std::cerr << now_utc() << " returns.png not written: " << e.what() << "\n";
-        }
+        redraw_returns_chart(dir, index, *task);
         const nn::Metrics& m = trainer.last_update();
         auto metric = [&](const char* key) { return m.count(key) ? m.at(key) : 0.0; };
         const nlohmann::json line = {{"step", t},

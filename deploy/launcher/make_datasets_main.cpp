@@ -272,9 +272,14 @@ int main(int argc, char** argv) {
   }
   // Paths in the recipe are relative to the repository root (two folders above the recipes).
   const fs::path root = fs::weakly_canonical(fs::absolute(recipes_dir) / ".." / "..");
+  // An actor file as written if it exists from here, else under the repository root; "" if neither.
+  const auto resolve_actor = [&](const std::string& actor) -> std::string {
+    if (fs::exists(actor)) return actor;
+    return fs::exists(root / actor) ? (root / actor).string() : "";
+  };
   for (const Job& j : jobs)
     for (const SegmentRecipe& s : j.kind->segments)
-      if (s.policy.rfind("actor:", 0) == 0 && !fs::exists(s.policy.substr(6)) && !fs::exists(root / s.policy.substr(6))) {
+      if (s.policy.rfind("actor:", 0) == 0 && resolve_actor(s.policy.substr(6)).empty()) {
         std::cerr << "hipode-make-datasets: " << j.recipe->task << " " << j.kind->name << ": actor file "
                   << s.policy.substr(6) << " not found (relative to " << root.string() << ")" << std::endl;
         return 2;
@@ -309,10 +314,7 @@ int main(int argc, char** argv) {
     std::vector<SegmentRecipe> segments = kind->segments;
     for (SegmentRecipe& s : segments) {
       s.steps = std::max<uint64_t>(1, uint64_t(std::llround(double(s.steps) * job.scale)));
-      if (s.policy.rfind("actor:", 0) == 0) {
-        const std::string actor = s.policy.substr(6);
-        if (!fs::exists(actor) && fs::exists(root / actor)) s.policy = "actor:" + (root / actor).string();
-      }
+      if (s.policy.rfind("actor:", 0) == 0) s.policy = "actor:" + resolve_actor(s.policy.substr(6));
     }
     std::string made = "kept";
     const auto start = std::chrono::steady_clock::now();
