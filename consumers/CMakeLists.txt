@@ -8,15 +8,18 @@ add_executable(hipode-record record_main.cpp)
 target_link_libraries(hipode-record PRIVATE hipode_dataset_stream hipode_runtime)
 target_compile_options(hipode-record PRIVATE ${HIPODE_WARNINGS})
 
-# hipode_learn: the pieces of hipode-learn worth testing in process (mixed replay, learner
-# set-up, dims check, learning curve).
+# hipode_learn: hipode-learn's parts, testable in process (mixed replay, file input, learner
+# set-up, the checkpointed training run, dims check, learning curve).
 add_library(hipode_learn STATIC
   learn/mixed_replay.cpp
+  learn/file_input.cpp
   learn/learner_setup.cpp
+  learn/training_run.cpp
   learn/dims_check.cpp
   learn/learning_curve.cpp)
 target_include_directories(hipode_learn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners PRIVATE hipode_plot)
+target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners hipode::tasks
+                      PRIVATE hipode_dataset_stream hipode_plot xxhash::xxhash)
 target_compile_options(hipode_learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
 
 # hipode-learn: TD3+BC / IQL / CQL on the real + synthetic streams, evaluated in the task.

@@ -1,6 +1,11 @@
 #include "learn/mixed_replay.hpp"
 
+#include <xxhash.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <numeric>
 #include <stdexcept>
 
 namespace hipode::learn {
@@ -31,6 +36,80 @@ void MixedReplay::add(const msg::TransitionBatch& batch, DataSide side) {
   d.rewards.insert(d.rewards.end(), batch.rewards.begin(), batch.rewards.begin() + n);
   d.next_obs.insert(d.next_obs.end(), batch.next_obs.begin(), batch.next_obs.begin() + n * batch.obs_dim);
   for (std::size_t i = 0; i < n; ++i) d.terminals.push_back(batch.terminals[i] ? 1.0f : 0.0f);
+}
+
+namespace {
+
+// Row i of `d` as one contiguous record: obs, action, reward, next obs, terminal.
+void row_bytes(const nn::TransitionDataset& d, std::size_t i, std::vector<float>& out) {
+  const std::size_t od = std::size_t(d.obs_dim), ad = std::size_t(d.act_dim);
+  out.resize(2 * od + ad + 2);
+  float* p = out.data();
+  std::memcpy(p, d.obs.data() + i * od, od * sizeof(float));
+  std::memcpy(p + od, d.actions.data() + i * ad, ad * sizeof(float));
+  p[od + ad] = d.rewards[i];
+  std::memcpy(p + od + ad + 1, d.next_obs.data() + i * od, od * sizeof(float));
+  p[2 * od + ad + 1] = d.terminals[i];
+}
+
+void canonicalize_rows(nn::TransitionDataset& d) {
+  const std::size_t n = d.size(), od = std::size_t(d.obs_dim), ad = std::size_t(d.act_dim);
+  std::vector<std::uint64_t> hashes(n);
+  std::vector<float> row, other;
+  for (std::size_t i = 0; i < n; ++i) {
+    row_bytes(d, i, row);
+    hashes[i] = XXH3_64bits(row.data(), row.size() * sizeof(float));
+  }
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (hashes[a] != hashes[b]) return hashes[a] < hashes[b];
+    row_bytes(d, a, row);
+    row_bytes(d, b, other);
+    return std::memcmp(row.data(), other.data(), row.size() * sizeof(float)) < 0;
+  });
+  nn::TransitionDataset sorted;
+  sorted.obs_dim = d.obs_dim;
+  sorted.act_dim = d.act_dim;
+  sorted.reserve(n);
+  for (const std::size_t i : order)
+    sorted.add(d.obs.data() + i * od, d.actions.data() + i * ad, d.rewards[i], d.next_obs.data() + i * od,
+               d.terminals[i] != 0.0f);
+  d = std::move(sorted);
+}
+
+}  // namespace
+
+void MixedReplay::canonicalize() {
+  canonicalize_rows(real_);
+  canonicalize_rows(synthetic_);
+}
+
+void MixedReplay::limit_synthetic(std::size_t n) {
+  nn::TransitionDataset& d = synthetic_;
+  if (d.size() < n)
+    throw std::invalid_argument("MixedReplay: " + std::to_string(n) + " synthetic transitions asked for, " +
+                                std::to_string(d.size()) + " at hand");
+  const std::size_t od = std::size_t(d.obs_dim), ad = std::size_t(d.act_dim);
+  d.obs.resize(n * od);
+  d.actions.resize(n * ad);
+  d.rewards.resize(n);
+  d.next_obs.resize(n * od);
+  d.terminals.resize(n);
+}
+
+std::uint64_t MixedReplay::content_digest() const {
+  XXH3_state_t* state = XXH3_createState();
+  XXH3_64bits_reset(state);
+  for (const nn::TransitionDataset* d : {&real_, &synthetic_}) {
+    const std::uint64_t n = d->size();
+    XXH3_64bits_update(state, &n, sizeof n);
+    for (const std::vector<float>* a : {&d->obs, &d->actions, &d->rewards, &d->next_obs, &d->terminals})
+      XXH3_64bits_update(state, a->data(), a->size() * sizeof(float));
+  }
+  const std::uint64_t digest = XXH3_64bits_digest(state);
+  XXH3_freeState(state);
+  return digest;
 }
 
 int MixedReplay::synthetic_in_batch(int batch_size) const {

@@ -2,6 +2,9 @@
 // exactly round(synthetic_share * B) synthetic samples (HIPODE trains on a low, fixed synthetic
 // portion) and the rest real, each drawn uniformly with replacement from its side. Both sides
 // grow while training as batches keep arriving; sampling always sees everything added so far.
+// Once every stream is complete, canonicalize() puts each side in an order fixed by the data
+// alone, so the same transitions give the same run whatever vendors, shards or arrival order
+// brought them (a learner that trains while data still streams stays order-dependent).
 #pragma once
 
 #include <cstdint>
@@ -32,6 +35,15 @@ class MixedReplay {
   // Fills `batch` (reshaped only when B changes: no allocation in steady state): the first
   // B - k columns real, the last k synthetic; obs and next_obs normalized by `normalizer`.
   void sample(const nn::StateNormalizer& normalizer, int batch_size, nn::Rng& rng, nn::Batch& batch) const;
+
+  // Sorts each side's rows by (XXH3-64 of the row's bytes, then the bytes): an order that
+  // depends on the multiset of rows only. Identical rows are interchangeable, so ties need no rule.
+  void canonicalize();
+  // Keeps the first n synthetic rows (after canonicalize(): a subsample fixed by the data alone),
+  // so every condition can train on the same amount; std::invalid_argument if there are fewer.
+  void limit_synthetic(std::size_t n);
+  // XXH3-64 over both sides' rows in their current order (a resumed run checks it has the same data).
+  std::uint64_t content_digest() const;
 
   const nn::TransitionDataset& real() const { return real_; }
   const nn::TransitionDataset& synthetic() const { return synthetic_; }

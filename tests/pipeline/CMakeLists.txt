@@ -23,6 +23,17 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
 endif()
 
+# Reproducible learners: the canonical replay in process; checkpoint and resume, swapped vendors and
+# files against streams as whole processes (domains 180..183).
+if(TARGET hipode_learn AND TARGET hipode_data_rollout)
+  add_executable(hipode_reproducible_learn_test reproducible_learn_test.cpp)
+  target_link_libraries(hipode_reproducible_learn_test PRIVATE
+    hipode_learn hipode::data_rollout hipode_test_support GTest::gtest_main)
+  target_compile_options(hipode_reproducible_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+  add_dependencies(hipode_reproducible_learn_test hipode-learn hipode-produce)
+  gtest_discover_tests(hipode_reproducible_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 240)
+endif()
+
 # hipode-launch on a small pipeline of produce and record (domains 190..198), and the whole
 # pipeline at test size (tiny.yaml, domains 210..211).
 if(TARGET hipode-launch)

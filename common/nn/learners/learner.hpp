@@ -24,8 +24,17 @@ class Learner {
   // Evaluation action for RAW (unnormalized) observations, obs (obs_dim x B) -> (act_dim x B).
   virtual void act(ConstMatrixRef raw_obs, Matrix& actions) = 0;
   virtual const StateNormalizer& normalizer() const = 0;
-  virtual void save(const std::string& path) const = 0;
-  virtual void load(const std::string& path) = 0;
+  // Every record of the training state (networks, Adam moments, RNG, step count), names
+  // prefixed, so a learner can sit inside a larger checkpoint (hipode-learn's, the online trainer's).
+  virtual void save_to(CheckpointWriter& writer, const std::string& prefix) const = 0;
+  virtual void load_from(const CheckpointReader& reader, const std::string& prefix) = 0;
+  // The same records alone in a file (prefix "").
+  void save(const std::string& path) const {
+    CheckpointWriter writer;
+    save_to(writer, "");
+    writer.write(path);
+  }
+  void load(const std::string& path) { load_from(CheckpointReader(path), ""); }
 };
 
 // Weights, gradients and optimizer of one trained network.

@@ -195,14 +195,6 @@ void Sac::load_from(const CheckpointReader& reader, const std::string& prefix) {
   reader.read_parameters(prefix + "critic_target", critic_target_);
 }
 
-void Sac::save(const std::string& path) const {
-  CheckpointWriter writer;
-  save_to(writer, "");
-  writer.write(path);
-}
-
-void Sac::load(const std::string& path) { load_from(CheckpointReader(path), ""); }
-
 // ---- Policy files ---------------------------------------------------------------------------
 
 namespace {

@@ -79,11 +79,8 @@ class Sac final : public Learner {
   // Exploration action: a sample of the policy with the caller's standard-normal noise.
   void sample_action(ConstMatrixRef raw_obs, ConstMatrixRef noise, Matrix& actions);
   const StateNormalizer& normalizer() const override { return normalizer_; }
-  void save(const std::string& path) const override;
-  void load(const std::string& path) override;
-  // The same records, inside a larger checkpoint (the online trainer's), names prefixed.
-  void save_to(CheckpointWriter& writer, const std::string& prefix) const;
-  void load_from(const CheckpointReader& reader, const std::string& prefix);
+  void save_to(CheckpointWriter& writer, const std::string& prefix) const override;
+  void load_from(const CheckpointReader& reader, const std::string& prefix) override;
 
   const SacConfig& config() const { return config_; }
   std::int64_t total_steps() const { return total_it_; }
