@@ -1,0 +1,4 @@
+# hipode_stats: summaries, t tests, Holm's correction and rliable's bootstrap aggregates (standard library only).
+add_library(hipode_stats STATIC statistics.cpp)
+target_include_directories(hipode_stats PUBLIC ${PROJECT_SOURCE_DIR}/common)
+target_compile_options(hipode_stats PRIVATE ${HIPODE_WARNINGS})
