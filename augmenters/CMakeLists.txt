@@ -6,6 +6,20 @@ target_include_directories(hipode_augment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hipode_augment PUBLIC hipode_learners hipode::tasks PRIVATE spdlog::spdlog)
 target_compile_options(hipode_augment PRIVATE ${HIPODE_WARNINGS})
 
+# hipode_fidelity: transitions measured against the true simulator (fidelity/*); hipode-fidelity
+# is its executable, and hipode-augment adds its figures to diagnostics.json.
+add_library(hipode_fidelity STATIC fidelity/fidelity.cpp)
+target_include_directories(hipode_fidelity PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hipode_fidelity PUBLIC hipode::tasks hipode::data nlohmann_json::nlohmann_json
+  PRIVATE hipode_stats)
+target_compile_options(hipode_fidelity PRIVATE ${HIPODE_WARNINGS})
+
 add_executable(hipode-augment augment_main.cpp)
-target_link_libraries(hipode-augment PRIVATE hipode_augment hipode_dataset_stream hipode_plot hipode_runtime)
+target_link_libraries(hipode-augment PRIVATE hipode_augment hipode_fidelity hipode_dataset_stream hipode_plot
+  hipode_runtime)
 target_compile_options(hipode-augment PRIVATE ${HIPODE_WARNINGS})
+
+add_executable(hipode-fidelity fidelity_main.cpp)
+target_link_libraries(hipode-fidelity PRIVATE hipode_fidelity hipode_dataset_stream hipode_runtime CLI11::CLI11
+  spdlog::spdlog)
+target_compile_options(hipode-fidelity PRIVATE ${HIPODE_WARNINGS})

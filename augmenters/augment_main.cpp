@@ -25,6 +25,7 @@
 #include "bus/cli.hpp"
 #include "bus/status.hpp"
 #include "bus/stream.hpp"
+#include "fidelity/fidelity.hpp"
 #include "hipode/hipode_augmenter.hpp"
 #include "hipode/task_model.hpp"
 #include "plot/plot.hpp"
@@ -143,6 +144,37 @@ ShardData receive_stream_shard(bus::Participant& participant, const std::string&
     }
   }
   return out;
+}
+
+// Rows `rows` of d as D4RL rows (no time-outs, no infos), for hipode_fidelity.
+data::Dataset as_d4rl(const nn::TransitionDataset& d, const std::vector<size_t>& rows) {
+  data::Dataset out(data::DatasetShape{size_t(d.obs_dim), size_t(d.act_dim), 0, 0});
+  const size_t od = size_t(d.obs_dim), ad = size_t(d.act_dim);
+  for (const size_t r : rows)
+    out.append({{&d.obs[r * od], od}, {&d.actions[r * ad], ad}, d.rewards[r], d.terminals[r] > 0.5f, false,
+                {&d.next_obs[r * od], od}, {}, {}});
+  return out;
+}
+
+// The synthetic transitions against the true simulator, on up to 20000 evenly spaced ones, beside
+// as many of the shard's real transitions: those measure about 0, the measurement's own residual.
+// Errors in std units of the real shard's observations (estimated on 20000 of its rows).
+nlohmann::json fidelity_json(const std::shared_ptr<const tasks::Task>& task, const nn::TransitionDataset& real,
+                             const nn::TransitionDataset& synthetic) {
+  constexpr size_t kRows = 20000;
+  const data::Dataset real_rows = as_d4rl(real, fidelity::evenly_spaced_rows(real.size(), kRows));
+  const data::Dataset synthetic_rows = as_d4rl(synthetic, fidelity::evenly_spaced_rows(synthetic.size(), kRows));
+  const std::vector<float> real_std = fidelity::observation_std(real_rows);
+  const fidelity::FidelityReport s = fidelity::measure_fidelity(task, synthetic_rows, real_std, 0);
+  const fidelity::FidelityReport r = fidelity::measure_fidelity(task, real_rows, real_std, synthetic_rows.size());
+  spdlog::info("fidelity against the simulator, {} synthetic / {} real rows: state error median {:.4g} / {:.4g} std, "
+               "reward mean abs error {:.4g} / {:.4g}, false terminals {} / {}, missed {} / {} ({:.1f} s)",
+               s.rows_measured, r.rows_measured, s.restorable.state_error_median, r.restorable.state_error_median,
+               s.restorable.reward_mean_abs_error, r.restorable.reward_mean_abs_error,
+               s.restorable.rule_on_true_next.false_terminals, r.restorable.rule_on_true_next.false_terminals,
+               s.restorable.rule_on_true_next.missed_terminals, r.restorable.rule_on_true_next.missed_terminals,
+               s.seconds + r.seconds);
+  return {{"synthetic", s.to_json()}, {"real", r.to_json()}};
 }
 
 double mean_of(const std::vector<float>& v) {
@@ -630,6 +662,14 @@ int main(int argc, char** argv) {
                         {"input", input.input_report}};
     for (auto& [k, v] : diag.items())
       if (v.is_number_float() && !std::isfinite(v.get<double>())) v = nullptr;
+    if (task && count > 0) {
+      // A diagnostic: data that does not fit the task it names costs these figures, not the run.
+      try {
+        diag["fidelity"] = fidelity_json(task, input.data, synth.data);
+      } catch (const std::invalid_argument& e) {
+        spdlog::warn("fidelity not measured: {}", e.what());
+      }
+    }
     std::ofstream(dir / "diagnostics.json") << diag.dump(2) << "\n";
     const std::string title = fmt::format("{} {} shard {}/{}", input.task.empty() ? "data" : input.task,
                                           augment::to_string(c.method), shard, shards);

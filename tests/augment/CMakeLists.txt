@@ -16,3 +16,13 @@ if(TARGET hipode_data_rollout)
   gtest_discover_tests(hipode_augment_process_test TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
     PROPERTIES LABELS "augment;process" TIMEOUT 180)
 endif()
+
+# Fidelity against the true simulator (fidelity_test.cpp): real transitions of every task measure
+# about 0, planted errors are measured as planted; hipode-fidelity as a process (a few seconds).
+add_executable(hipode_fidelity_tests fidelity_test.cpp)
+target_link_libraries(hipode_fidelity_tests PRIVATE hipode_fidelity hipode::data_rollout hipode_test_support
+  GTest::gtest_main)
+target_compile_options(hipode_fidelity_tests PRIVATE ${HIPODE_WARNINGS})
+add_dependencies(hipode_fidelity_tests hipode-fidelity)
+gtest_discover_tests(hipode_fidelity_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
+  PROPERTIES LABELS "augment" TIMEOUT 120)
