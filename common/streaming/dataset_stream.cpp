@@ -140,6 +140,7 @@ void write_rows(H5::Group& group, const std::string& name, const H5::PredType& f
   const hsize_t max_size[1] = {H5S_UNLIMITED};
   H5::DataSpace space(1, size, max_size);
   H5::DSetCreatPropList properties;
+  H5Pset_obj_track_times(properties.getId(), false);  // the same rows make the same bytes, as data::write_d4rl
   const hsize_t chunk[1] = {std::max<hsize_t>(1, std::min<hsize_t>(values.size(), 4096))};
   properties.setChunk(1, chunk);
   properties.setDeflate(4);

@@ -74,9 +74,28 @@ H5::EnumType make_bool_type() {
   return type;
 }
 
+// Objects are created without modification times, so the same data makes the same bytes (an
+// experiment checks a remade synthetic file against its record's digest).
+H5::Group create_group(H5::Group& parent, const std::string& name) {
+  const hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+  H5Pset_obj_track_times(gcpl, false);
+  const hid_t id = H5Gcreate2(parent.getId(), name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  H5Pclose(gcpl);
+  if (id < 0) throw H5::GroupIException("create_group", "cannot create group " + name);
+  H5::Group group(id);
+  H5Gclose(id);  // the C++ object holds its own reference
+  return group;
+}
+
+H5::DSetCreatPropList untimed_dataset_properties() {
+  H5::DSetCreatPropList plist;
+  H5Pset_obj_track_times(plist.getId(), false);
+  return plist;
+}
+
 H5::Group open_or_create_group(H5::Group parent, const std::string& name) {
   if (H5Lexists(parent.getId(), name.c_str(), H5P_DEFAULT) > 0) return parent.openGroup(name);
-  return parent.createGroup(name);
+  return create_group(parent, name);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -88,7 +107,7 @@ H5::DataSet create_rows(H5::Group& where, const std::string& name, const H5::Dat
   const hsize_t dims[2] = {0, columns};
   const hsize_t max_dims[2] = {H5S_UNLIMITED, columns};
   const hsize_t chunk[2] = {std::max<hsize_t>(1, options.chunk_rows), std::max<hsize_t>(1, columns)};
-  H5::DSetCreatPropList plist;
+  H5::DSetCreatPropList plist = untimed_dataset_properties();
   plist.setChunk(rank, chunk);
   if (options.gzip_level > 0) plist.setDeflate(options.gzip_level);
   return where.createDataSet(name, file_type, H5::DataSpace(rank, dims, max_dims), plist);
@@ -113,12 +132,14 @@ void write_metadata_value(H5::Group& group, const std::string& name, const Metad
   if (const auto* s = std::get_if<std::string>(&value)) {
     H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
     type.setCset(H5T_CSET_UTF8);
-    group.createDataSet(name, type, scalar).write(*s, type);
+    group.createDataSet(name, type, scalar, untimed_dataset_properties()).write(*s, type);
   } else if (const auto* i = std::get_if<std::int64_t>(&value)) {
-    group.createDataSet(name, H5::PredType::STD_I64LE, scalar).write(i, H5::PredType::NATIVE_INT64);
+    group.createDataSet(name, H5::PredType::STD_I64LE, scalar, untimed_dataset_properties())
+        .write(i, H5::PredType::NATIVE_INT64);
   } else {
     const double d = std::get<double>(value);
-    group.createDataSet(name, H5::PredType::IEEE_F64LE, scalar).write(&d, H5::PredType::NATIVE_DOUBLE);
+    group.createDataSet(name, H5::PredType::IEEE_F64LE, scalar, untimed_dataset_properties())
+        .write(&d, H5::PredType::NATIVE_DOUBLE);
   }
 }
 
@@ -146,7 +167,7 @@ D4rlWriter::D4rlWriter(std::string path, DatasetShape shape, WriteOptions option
     i.next_observations =
         create_rows(root, "next_observations", H5::PredType::IEEE_F32LE, shape_.observation_dim, options_);
     if (shape_.qpos_dim || shape_.qvel_dim) {
-      H5::Group infos = root.createGroup("infos");
+      H5::Group infos = create_group(root, "infos");
       if (shape_.qpos_dim) i.qpos = create_rows(infos, "qpos", H5::PredType::IEEE_F64LE, shape_.qpos_dim, options_);
       if (shape_.qvel_dim) i.qvel = create_rows(infos, "qvel", H5::PredType::IEEE_F64LE, shape_.qvel_dim, options_);
     }
@@ -197,7 +218,8 @@ void D4rlWriter::close() {
   if (!impl_) return;
   try {
     if (!metadata_.empty()) {
-      H5::Group group = impl_->file.createGroup("metadata");
+      H5::Group root = impl_->file.openGroup("/");
+      H5::Group group = create_group(root, "metadata");
       for (const auto& [key, value] : metadata_) {
         // "policy/name" -> group policy, dataset name.
         H5::Group where = group;
