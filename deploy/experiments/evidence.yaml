@@ -1,0 +1,41 @@
+# The evidence experiment (issue: does HIPODE's synthetic data make offline learners better?).
+# Run:  build/bin/hipode-experiment run deploy/experiments/evidence.yaml --jobs 2
+#       build/bin/hipode-experiment status deploy/experiments/evidence.yaml
+#       build/bin/hipode-experiment report deploy/experiments/evidence.yaml
+# Schema: experiments/README.md. Records of finished runs land in results/evidence/ (committed);
+# datasets, synthetic files, run folders and checkpoints in work/evidence/ (ignored, remade on demand).
+name: evidence
+
+# D4RL-style datasets at D4RL's sizes, made from deploy/datasets/<task>.yaml when missing.
+# Listed in the order they are run: every condition and seed of one dataset before the next.
+# hopper-medium is the held-out tuning dataset: it is NOT part of this experiment.
+datasets:
+  - hopper-medium-replay
+  - walker2d-medium-replay
+  - halfcheetah-medium-replay
+  - hopper-random
+  - walker2d-random
+  - halfcheetah-random
+
+# What each augmented condition adds to the real data; every augmented condition gets the same
+# synthetic share per batch and the same amount of synthetic transitions (budget below).
+conditions:
+  real: {}                                       # real data only
+  hipode: {augment: []}                          # HIPODE, augmenter defaults
+  nov: {augment: [--selection, random]}          # a random candidate instead of argmax V
+
+learners:
+  td3bc: {algo: td3bc}                           # all datasets
+  iql: {algo: iql, datasets: [hopper-medium-replay, walker2d-medium-replay, halfcheetah-medium-replay]}
+
+seeds: [0, 1, 2, 3, 4]          # learner seeds, the same in every condition (paired comparisons)
+augment_seeds: [0]              # synthetic data made once per condition and augmenter seed;
+                                # learner seed s uses augment_seeds[s % count]
+
+budget:
+  learn_steps: 200000
+  eval_every: 10000
+  eval_episodes: 10
+  synthetic_share: 0.1          # synthetic samples per batch (HIPODE: "a low synthetic portion")
+  synthetic_amount: 0.5         # synthetic transitions per real one, the same for every condition
+  augment_steps: 20000          # gradient steps of every augmenter model

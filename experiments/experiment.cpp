@@ -1,0 +1,307 @@
+#include "experiment.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <set>
+#include <sstream>
+
+namespace hipode::experiment {
+
+namespace {
+
+[[noreturn]] void fail(const fs::path& file, const std::string& what) {
+  throw ExperimentError(file.string() + ": " + what);
+}
+
+template <class T>
+T read_scalar(const fs::path& file, const YAML::Node& node, const std::string& key) {
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    fail(file, "'" + key + "' is not a valid value (" + YAML::Dump(node) + ")");
+  }
+}
+
+std::vector<std::string> read_strings(const fs::path& file, const YAML::Node& node, const std::string& key) {
+  std::vector<std::string> out;
+  if (!node) return out;
+  if (!node.IsSequence()) fail(file, "'" + key + "' must be a list");
+  for (const auto& n : node) out.push_back(read_scalar<std::string>(file, n, key));
+  return out;
+}
+
+std::vector<std::uint64_t> read_seeds(const fs::path& file, const YAML::Node& node, const std::string& key) {
+  if (!node || !node.IsSequence() || node.size() == 0) fail(file, "'" + key + "' must be a non-empty list of seeds");
+  std::vector<std::uint64_t> out;
+  std::set<std::uint64_t> seen;
+  for (const auto& n : node) {
+    out.push_back(read_scalar<std::uint64_t>(file, n, key));
+    if (!seen.insert(out.back()).second) fail(file, "'" + key + "' names seed " + std::to_string(out.back()) + " twice");
+  }
+  return out;
+}
+
+// A dataset name is "<task>-<kind>" of a recipe in deploy/datasets/<task>.yaml.
+std::pair<std::string, std::string> split_dataset(const std::string& dataset) {
+  const auto dash = dataset.find('-');
+  return {dataset.substr(0, dash), dash == std::string::npos ? "" : dataset.substr(dash + 1)};
+}
+
+// Shortest text that reads back as the same double ("0.1", not "0.100000").
+std::string fmt_number(double v) {
+  char buffer[32];
+  for (int precision = 1; precision <= 17; ++precision) {
+    std::snprintf(buffer, sizeof buffer, "%.*g", precision, v);
+    if (std::strtod(buffer, nullptr) == v) break;
+  }
+  return buffer;
+}
+
+std::string seed_tag(char letter, std::uint64_t seed) { return std::string(1, letter) + std::to_string(seed); }
+
+}  // namespace
+
+const Condition& Experiment::condition(const std::string& condition_name) const {
+  for (const auto& c : conditions)
+    if (c.name == condition_name) return c;
+  throw ExperimentError("experiment " + name + " has no condition '" + condition_name + "'");
+}
+
+bool Experiment::learner_runs_on(const LearnerSpec& learner, const std::string& dataset) const {
+  return learner.datasets.empty() ||
+         std::find(learner.datasets.begin(), learner.datasets.end(), dataset) != learner.datasets.end();
+}
+
+fs::path Experiment::dataset_file(const std::string& dataset) const {
+  std::ostringstream scale;
+  scale << dataset_scale;  // hipode-make-datasets writes <task>-<kind>[-x<scale>].hdf5, the scale as ostream prints it
+  return data_dir / (dataset + (dataset_scale == 1 ? "" : "-x" + scale.str()) + ".hdf5");
+}
+
+std::uint64_t Experiment::augment_seed_for(std::uint64_t, std::size_t seed_index) const {
+  return augment_seeds[seed_index % augment_seeds.size()];
+}
+
+Experiment load_experiment(const fs::path& path, const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const YAML::Exception& e) {
+    fail(path, std::string("not a readable YAML file: ") + e.what());
+  }
+  if (!root.IsMap()) fail(path, "not a YAML mapping");
+  for (const auto& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos) throw ExperimentError("--set " + o + ": expected key=value");
+    const std::string key = o.substr(0, eq), value = o.substr(eq + 1);
+    if (key == "name") {
+      root["name"] = value;
+    } else if (key.rfind("budget.", 0) == 0) {
+      root["budget"][key.substr(7)] = YAML::Load(value);
+    } else if (key == "seeds" || key == "augment_seeds" || key == "datasets" || key == "dataset_scale" ||
+               key == "data_dir" || key == "work_dir" || key == "results_dir") {
+      root[key] = YAML::Load(value);
+    } else {
+      throw ExperimentError("--set " + o + ": only name, seeds, augment_seeds, datasets, dataset_scale, data_dir, "
+                            "work_dir, results_dir and budget.<key> can be set");
+    }
+  }
+  static const std::set<std::string> known{"name",   "datasets",      "conditions", "learners",    "seeds",
+                                           "augment_seeds", "budget", "dataset_scale", "data_dir", "work_dir",
+                                           "results_dir"};
+  for (const auto& kv : root)
+    if (!known.count(kv.first.as<std::string>())) fail(path, "unknown key '" + kv.first.as<std::string>() + "'");
+
+  Experiment e;
+  e.description = path;
+  if (!root["name"]) fail(path, "'name' is missing");
+  e.name = read_scalar<std::string>(path, root["name"], "name");
+  if (e.name.empty() || e.name.find('/') != std::string::npos) fail(path, "'name' must be a plain non-empty name");
+  e.datasets = read_strings(path, root["datasets"], "datasets");
+  if (e.datasets.empty()) fail(path, "'datasets' must list at least one dataset");
+  for (const auto& d : e.datasets) {
+    const auto [task, kind] = split_dataset(d);
+    if (task.empty() || kind.empty()) fail(path, "dataset '" + d + "' is not <task>-<kind>, e.g. hopper-medium-replay");
+    if (std::count(e.datasets.begin(), e.datasets.end(), d) > 1) fail(path, "dataset '" + d + "' is listed twice");
+  }
+
+  const YAML::Node conditions = root["conditions"];
+  if (!conditions || !conditions.IsMap() || conditions.size() == 0) fail(path, "'conditions' must map names to settings");
+  for (const auto& kv : conditions) {
+    Condition c;
+    c.name = kv.first.as<std::string>();
+    const YAML::Node body = kv.second;
+    if (!body.IsMap() && !body.IsNull()) fail(path, "condition '" + c.name + "' must be a mapping ({} for real only)");
+    if (body.IsMap()) {
+      for (const auto& field : body)
+        if (field.first.as<std::string>() != "augment")
+          fail(path, "condition '" + c.name + "': unknown key '" + field.first.as<std::string>() + "'");
+      if (body["augment"]) {
+        c.augmented = true;
+        c.augment_args = read_strings(path, body["augment"], "conditions." + c.name + ".augment");
+      }
+    }
+    e.conditions.push_back(std::move(c));
+  }
+
+  const YAML::Node learners = root["learners"];
+  if (!learners || !learners.IsMap() || learners.size() == 0) fail(path, "'learners' must map names to settings");
+  for (const auto& kv : learners) {
+    LearnerSpec l;
+    l.name = kv.first.as<std::string>();
+    const YAML::Node body = kv.second;
+    if (!body.IsMap() || !body["algo"]) fail(path, "learner '" + l.name + "' needs 'algo' (td3bc, iql or cql)");
+    for (const auto& field : body) {
+      const auto key = field.first.as<std::string>();
+      if (key != "algo" && key != "args" && key != "datasets")
+        fail(path, "learner '" + l.name + "': unknown key '" + key + "'");
+    }
+    l.algo = read_scalar<std::string>(path, body["algo"], "learners." + l.name + ".algo");
+    if (l.algo != "td3bc" && l.algo != "iql" && l.algo != "cql")
+      fail(path, "learner '" + l.name + "': algo '" + l.algo + "' is not td3bc, iql or cql");
+    l.args = read_strings(path, body["args"], "learners." + l.name + ".args");
+    l.datasets = read_strings(path, body["datasets"], "learners." + l.name + ".datasets");
+    for (const auto& d : l.datasets)
+      if (std::find(e.datasets.begin(), e.datasets.end(), d) == e.datasets.end())
+        fail(path, "learner '" + l.name + "' names dataset '" + d + "', which 'datasets' does not list");
+    e.learners.push_back(std::move(l));
+  }
+
+  e.seeds = read_seeds(path, root["seeds"], "seeds");
+  e.augment_seeds = root["augment_seeds"] ? read_seeds(path, root["augment_seeds"], "augment_seeds")
+                                          : std::vector<std::uint64_t>{0};
+  if (const YAML::Node b = root["budget"]) {
+    if (!b.IsMap()) fail(path, "'budget' must be a mapping");
+    for (const auto& kv : b) {
+      const auto key = kv.first.as<std::string>();
+      const std::string where = "budget." + key;
+      if (key == "learn_steps") e.budget.learn_steps = read_scalar<std::int64_t>(path, kv.second, where);
+      else if (key == "eval_every") e.budget.eval_every = read_scalar<std::int64_t>(path, kv.second, where);
+      else if (key == "eval_episodes") e.budget.eval_episodes = read_scalar<int>(path, kv.second, where);
+      else if (key == "synthetic_share") e.budget.synthetic_share = read_scalar<double>(path, kv.second, where);
+      else if (key == "synthetic_amount") e.budget.synthetic_amount = read_scalar<double>(path, kv.second, where);
+      else if (key == "augment_steps") e.budget.augment_steps = read_scalar<std::int64_t>(path, kv.second, where);
+      else fail(path, "unknown key '" + where + "'");
+    }
+  }
+  const Budget& b = e.budget;
+  if (b.learn_steps < 1 || b.eval_every < 1 || b.eval_episodes < 1 || b.augment_steps < 1)
+    fail(path, "budget: steps, eval_every, eval_episodes and augment_steps must be positive");
+  if (!(b.synthetic_share > 0 && b.synthetic_share < 1)) fail(path, "budget.synthetic_share must lie in (0, 1)");
+  if (!(b.synthetic_amount > 0)) fail(path, "budget.synthetic_amount must be positive");
+  if (root["dataset_scale"]) {
+    e.dataset_scale = read_scalar<double>(path, root["dataset_scale"], "dataset_scale");
+    if (!(e.dataset_scale > 0)) fail(path, "'dataset_scale' must be positive");
+  }
+  auto folder = [&](const char* key, fs::path fallback) {
+    return root[key] ? fs::path(read_scalar<std::string>(path, root[key], key)) : fallback;
+  };
+  e.data_dir = folder("data_dir", "data");
+  e.work_dir = folder("work_dir", "work") / e.name;
+  e.results_dir = folder("results_dir", "results") / e.name;
+  return e;
+}
+
+const char* to_string(JobKind kind) {
+  switch (kind) {
+    case JobKind::kDataset: return "dataset";
+    case JobKind::kAugment: return "augment";
+    case JobKind::kLearn: return "learn";
+  }
+  return "?";
+}
+
+std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
+  std::vector<Job> jobs;
+  auto exe = [&](const char* name) { return (bin_dir / name).string(); };
+  for (const auto& dataset : e.datasets) {
+    const auto [task, kind] = split_dataset(dataset);
+    const fs::path real_file = e.dataset_file(dataset);
+
+    Job data;
+    data.kind = JobKind::kDataset;
+    data.id = "dataset/" + dataset;
+    data.dataset = dataset;
+    data.run_dir = e.work_dir / "datasets" / dataset;
+    data.data_file = real_file;
+    data.record = e.results_dir / dataset / "real-fidelity.json";
+    std::ostringstream scale;
+    scale << e.dataset_scale;
+    data.commands.push_back({{exe("hipode-make-datasets"), "--task", task, "--kind", kind, "--scale", scale.str(),
+                              "--out-dir", e.data_dir.string(), "--bin-dir", bin_dir.string(), "--json"},
+                             data.run_dir / "make.out", data.run_dir / "make.err"});
+    data.commands.push_back({{exe("hipode-fidelity"), "--in", real_file.string(), "--json"},
+                             data.run_dir / "fidelity.json", data.run_dir / "fidelity.err"});
+    jobs.push_back(data);
+
+    for (const auto& c : e.conditions) {
+      if (!c.augmented) continue;
+      for (const auto a : e.augment_seeds) {
+        Job aug;
+        aug.kind = JobKind::kAugment;
+        aug.dataset = dataset;
+        aug.condition = c.name;
+        aug.seed = a;
+        aug.id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', a);
+        aug.run_dir = e.work_dir / "augment" / dataset / (c.name + "-" + seed_tag('a', a));
+        aug.data_file = e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', a) + ".hdf5");
+        aug.record = e.results_dir / dataset / "synthetic" / (c.name + "-" + seed_tag('a', a) + ".json");
+        aug.needs = {data.id};
+        std::vector<std::string> argv{exe("hipode-augment"), "--in", real_file.string(), "--out-file",
+                                      aug.data_file.string(), "--run-dir", aug.run_dir.string(), "--train-steps",
+                                      std::to_string(e.budget.augment_steps), "--seed", std::to_string(a), "--json"};
+        argv.insert(argv.end(), c.augment_args.begin(), c.augment_args.end());
+        aug.commands.push_back({argv, aug.run_dir / "augment.out", aug.run_dir / "augment.err"});
+        aug.commands.push_back({{exe("hipode-fidelity"), "--in", aug.data_file.string(), "--reference",
+                                 real_file.string(), "--json"},
+                                aug.run_dir / "fidelity.json", aug.run_dir / "fidelity.err"});
+        jobs.push_back(aug);
+      }
+    }
+
+    for (std::size_t si = 0; si < e.seeds.size(); ++si) {
+      const std::uint64_t seed = e.seeds[si];
+      for (const auto& l : e.learners) {
+        if (!e.learner_runs_on(l, dataset)) continue;
+        for (const auto& c : e.conditions) {
+          Job learn;
+          learn.kind = JobKind::kLearn;
+          learn.dataset = dataset;
+          learn.condition = c.name;
+          learn.learner = l.name;
+          learn.algo = l.algo;
+          learn.seed = seed;
+          learn.id = "learn/" + dataset + "/" + l.name + "/" + c.name + "/" + seed_tag('s', seed);
+          learn.run_dir = e.work_dir / "runs" / dataset / l.name / c.name / seed_tag('s', seed);
+          learn.record = e.results_dir / dataset / l.name / c.name / (seed_tag('s', seed) + ".json");
+          learn.needs = {data.id};
+          std::vector<std::string> argv{exe("hipode-learn"), "--algo", l.algo, "--name",
+                                        "experiment/" + e.name + "/" + learn.id, "--real-file", real_file.string(),
+                                        "--steps", std::to_string(e.budget.learn_steps), "--eval-every",
+                                        std::to_string(e.budget.eval_every), "--eval-episodes",
+                                        std::to_string(e.budget.eval_episodes), "--seed", std::to_string(seed),
+                                        "--run-dir", learn.run_dir.string(), "--progress-every", "60", "--json"};
+          if (c.augmented) {
+            learn.augment_seed = e.augment_seed_for(seed, si);
+            const std::string aug_id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', learn.augment_seed);
+            learn.needs.push_back(aug_id);
+            const fs::path synthetic =
+                e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', learn.augment_seed) + ".hdf5");
+            argv.insert(argv.end(), {"--synthetic-file", synthetic.string(), "--synthetic-share",
+                                     fmt_number(e.budget.synthetic_share), "--synthetic-amount",
+                                     fmt_number(e.budget.synthetic_amount)});
+          }
+          argv.insert(argv.end(), l.args.begin(), l.args.end());
+          learn.commands.push_back({argv, learn.run_dir / "learn.out", learn.run_dir / "learn.err"});
+          jobs.push_back(learn);
+        }
+      }
+    }
+  }
+  return jobs;
+}
+
+}  // namespace hipode::experiment

@@ -1,0 +1,103 @@
+// An experiment description (deploy/experiments/*.yaml, schema in experiments/README.md) and its
+// plan: every job the experiment needs, with the command that does it, what it makes and what it
+// waits for. Three kinds of job:
+//   dataset   makes data/<dataset>.hdf5 from its recipe when missing (hipode-make-datasets), and
+//             measures the real data's fidelity against the simulator (about 0: the yardstick);
+//   augment   makes one condition's synthetic file of a dataset with one augmenter seed
+//             (hipode-augment, then hipode-fidelity on the result);
+//   learn     trains one learner with one seed on the real file plus the condition's synthetic
+//             file (hipode-learn on files), and leaves a record.
+// Records (small JSON, committed) go under results/<name>/; everything bulky (synthetic files,
+// run folders, checkpoints, logs) under work/<name>/, ignored by git and remade on demand.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace hipode::experiment {
+
+namespace fs = std::filesystem;
+
+// A description that cannot be used: the message names the file and the key.
+struct ExperimentError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Condition {
+  std::string name;                       // e.g. real, hipode, nov
+  bool augmented = false;                 // false: real data only
+  std::vector<std::string> augment_args;  // hipode-augment options that make this condition
+};
+
+struct LearnerSpec {
+  std::string name;                       // e.g. td3bc
+  std::string algo;                       // hipode-learn --algo
+  std::vector<std::string> args;          // further hipode-learn options
+  std::vector<std::string> datasets;      // empty: every dataset of the experiment
+};
+
+struct Budget {
+  std::int64_t learn_steps = 200000;
+  std::int64_t eval_every = 10000;
+  int eval_episodes = 10;
+  double synthetic_share = 0.1;
+  double synthetic_amount = 0.5;          // synthetic transitions per real transition
+  std::int64_t augment_steps = 20000;
+};
+
+struct Experiment {
+  std::string name;
+  fs::path description;                   // the YAML file
+  std::vector<std::string> datasets;      // "<task>-<kind>", in run order
+  std::vector<Condition> conditions;
+  std::vector<LearnerSpec> learners;
+  std::vector<std::uint64_t> seeds;
+  std::vector<std::uint64_t> augment_seeds;
+  Budget budget;
+  double dataset_scale = 1;               // hipode-make-datasets --scale (1: D4RL sizes; tests use less)
+  // Where things go; relative to the working directory (the repository root).
+  fs::path data_dir = "data";
+  fs::path work_dir;                      // work/<name>
+  fs::path results_dir;                   // results/<name>
+
+  fs::path dataset_file(const std::string& dataset) const;  // as hipode-make-datasets names it
+
+  const Condition& condition(const std::string& name) const;
+  bool learner_runs_on(const LearnerSpec& learner, const std::string& dataset) const;
+  std::uint64_t augment_seed_for(std::uint64_t learner_seed, std::size_t seed_index) const;
+};
+
+// Reads and checks a description; `overrides` are "key=value" on budget keys and name
+// (e.g. budget.learn_steps=2000, name=smoke) for quick tries.
+Experiment load_experiment(const fs::path& path, const std::vector<std::string>& overrides = {});
+
+enum class JobKind { kDataset, kAugment, kLearn };
+const char* to_string(JobKind kind);
+
+struct Command {
+  std::vector<std::string> argv;  // program path first
+  fs::path stdout_path, stderr_path;
+};
+
+struct Job {
+  JobKind kind = JobKind::kDataset;
+  std::string id;                 // "dataset/hopper-random", "augment/hopper-random/hipode/a0",
+                                  // "learn/hopper-random/td3bc/hipode/s0"
+  std::string dataset, condition, learner, algo;
+  std::uint64_t seed = 0;         // learner seed (learn) or augmenter seed (augment)
+  std::uint64_t augment_seed = 0; // learn: the augmenter seed of its synthetic file
+  std::vector<Command> commands;  // run in order; the job fails at the first that fails
+  fs::path record;                // results/...json: the job is done once it exists
+  fs::path run_dir;               // work/... folder of its outputs and logs
+  fs::path data_file;             // dataset: the real file; augment: the synthetic file
+  std::vector<std::string> needs; // ids of jobs that must be done first
+};
+
+// Every job, in run order (dataset by dataset; within one: the data, its synthetic files, then
+// learner runs seed-major so that every finished block of seeds compares all conditions).
+std::vector<Job> plan(const Experiment& experiment, const fs::path& bin_dir);
+
+}  // namespace hipode::experiment

@@ -1,0 +1,334 @@
+#include "report.hpp"
+
+#include <xxhash.h>
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "plot/plot.hpp"
+#include "runner.hpp"
+#include "stats/statistics.hpp"
+
+namespace hipode::experiment {
+
+namespace {
+
+using Json = nlohmann::json;
+
+// The seed of a bootstrap, from what it is about: the same records give the same report.
+std::uint64_t seed_of(const std::string& label) { return XXH3_64bits(label.data(), label.size()); }
+
+std::string pm(const std::vector<double>& x) {
+  if (x.empty()) return "";
+  return x.size() > 1 ? fmt::format("{:.1f} ± {:.1f}", stats::mean(x), stats::sample_std(x))
+                      : fmt::format("{:.1f}", x[0]);
+}
+
+std::string p_text(double p) { return p < 0.001 ? "<0.001" : fmt::format("{:.3f}", p); }
+
+// Runs of one (dataset, learner, condition), by seed.
+using Runs = std::map<std::uint64_t, Json>;
+
+struct Comparison {
+  std::string dataset, learner, treatment, control;
+  std::size_t pairs = 0;
+  stats::Interval gain{0, 0, 0};
+  double p = 1, p_holm = 1;
+  bool tested = false;  // at least 2 pairs
+};
+
+std::vector<double> metric_of(const Runs& runs, const std::string& metric) {
+  std::vector<double> out;
+  for (const auto& [seed, r] : runs) out.push_back(r["summary"][metric].get<double>());
+  return out;
+}
+
+// A nested value by its keys, or NaN if absent.
+double number_at(const Json& j, std::initializer_list<const char*> keys) {
+  const Json* node = &j;
+  for (const char* key : keys) {
+    if (!node->is_object() || !node->contains(key)) return std::nan("");
+    node = &(*node)[key];
+  }
+  return node->is_number() ? node->get<double>() : std::nan("");
+}
+
+std::string number_text(double v, const char* format = "{:.4f}") {
+  return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : "n/a";
+}
+
+}  // namespace
+
+fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const ReportOptions& options) {
+  const fs::path out_dir = options.out_dir.empty() ? e.results_dir : options.out_dir;
+  const fs::path plots_dir = out_dir / "plots";
+  fs::create_directories(plots_dir);
+  const std::string primary = options.primary;
+  const std::map<std::string, std::string> metric_names{
+      {"last", "last evaluation"}, {"last_k_mean", "mean of the last 5 evaluations"}, {"best", "best evaluation"}};
+  if (!metric_names.count(primary)) throw ExperimentError("report: unknown primary metric '" + primary + "'");
+
+  // ---- The records -------------------------------------------------------------------------
+  std::map<std::tuple<std::string, std::string, std::string>, Runs> runs;  // (dataset, learner, condition)
+  std::map<std::string, Json> dataset_records;                            // dataset -> record
+  std::map<std::pair<std::string, std::string>, std::vector<Json>> synthetic_records;  // (dataset, condition)
+  std::size_t planned_learn = 0, missing = 0;
+  double learn_seconds = 0, other_seconds = 0;
+  std::set<std::string> commits;
+  for (const auto& j : jobs) {
+    if (j.kind == JobKind::kLearn) ++planned_learn;
+    if (!fs::exists(j.record)) {
+      if (j.kind == JobKind::kLearn) ++missing;
+      continue;
+    }
+    const Json r = read_json(j.record);
+    commits.insert(r.value("commit", "unknown"));
+    switch (j.kind) {
+      case JobKind::kDataset:
+        dataset_records[j.dataset] = r;
+        other_seconds += r.value("wall_seconds", 0.0);
+        break;
+      case JobKind::kAugment:
+        synthetic_records[{j.dataset, j.condition}].push_back(r);
+        other_seconds += r.value("wall_seconds", 0.0);
+        break;
+      case JobKind::kLearn:
+        if (!r.contains("summary") || !r["summary"].contains(primary))
+          throw ExperimentError(j.record.string() + ": no summary." + primary);
+        runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
+        learn_seconds += r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0);
+        break;
+    }
+  }
+  const Condition* real = nullptr;
+  for (const auto& c : e.conditions)
+    if (!c.augmented) real = &c;
+
+  std::ostringstream md;
+  md << "# Experiment `" << e.name << "`: report\n\n"
+     << "Made by `hipode-experiment report " << e.description.string() << "` from the records in `"
+     << e.results_dir.string() << "/` alone. " << (planned_learn - missing) << " of " << planned_learn
+     << " learner runs have a record" << (missing ? fmt::format(" ({} still to run)", missing) : "") << ". Budget: "
+     << e.budget.learn_steps << " gradient steps, evaluation every " << e.budget.eval_every << " steps over "
+     << e.budget.eval_episodes << " episodes; synthetic share " << e.budget.synthetic_share << " of every batch, "
+     << e.budget.synthetic_amount << " synthetic transitions per real one; augmenter models "
+     << e.budget.augment_steps << " steps each.\n\n"
+     << "Scores are D4RL normalized. **last** = the final evaluation, **last-5** = the mean of the last 5 "
+        "evaluations, **best** = the best evaluation (optimistic). Spreads are the standard deviation over seeds. "
+        "The tests and aggregates use **"
+     << metric_names.at(primary) << "** (chosen before any result). Compute: "
+     << fmt::format("{:.1f}", learn_seconds / 3600) << " core-hours of learners, "
+     << fmt::format("{:.1f}", other_seconds / 3600) << " of datasets and augmenters. Commits: ";
+  for (const auto& c : commits) md << "`" << c << "` ";
+  md << "\n\n";
+
+  // ---- Scores per dataset and learner ------------------------------------------------------
+  md << "## Scores\n\n";
+  for (const auto& dataset : e.datasets)
+    for (const auto& l : e.learners) {
+      if (!e.learner_runs_on(l, dataset)) continue;
+      md << "### " << dataset << ", " << l.name << "\n\n| condition | seeds | last | last-5 | best |\n|---|---:|---:|---:|---:|\n";
+      for (const auto& c : e.conditions) {
+        const auto it = runs.find({dataset, l.name, c.name});
+        if (it == runs.end()) {
+          md << "| " << c.name << " | 0 | | | |\n";
+          continue;
+        }
+        md << "| " << c.name << " | " << it->second.size() << " | " << pm(metric_of(it->second, "last")) << " | "
+           << pm(metric_of(it->second, "last_k_mean")) << " | " << pm(metric_of(it->second, "best")) << " |\n";
+      }
+      md << "\n";
+      // Learning curves: every condition's mean over seeds, band = 95% t interval of the mean.
+      std::vector<plot::Band> bands;
+      for (const auto& c : e.conditions) {
+        const auto it = runs.find({dataset, l.name, c.name});
+        if (it == runs.end()) continue;
+        std::map<std::int64_t, std::vector<double>> at_step;
+        for (const auto& [seed, r] : it->second)
+          for (const auto& ev : r["evaluations"]) at_step[ev["step"].get<std::int64_t>()].push_back(ev["score"].get<double>());
+        plot::Band band;
+        band.name = fmt::format("{} ({} seeds)", c.name, it->second.size());
+        for (const auto& [step, scores] : at_step) {
+          const double m = stats::mean(scores);
+          const double half = scores.size() > 1 ? stats::student_t_quantile(0.5 + options.confidence / 2,
+                                                                             double(scores.size() - 1)) *
+                                                      stats::sample_std(scores) / std::sqrt(double(scores.size()))
+                                                : 0.0;
+          band.x.push_back(double(step));
+          band.y.push_back(m);
+          band.low.push_back(m - half);
+          band.high.push_back(m + half);
+        }
+        bands.push_back(std::move(band));
+      }
+      if (!bands.empty()) {
+        const std::string png = "curves-" + dataset + "-" + l.name + ".png";
+        plot::ChartOptions chart;
+        chart.title = fmt::format("{} on {}: normalized score, mean over seeds and 95% CI", l.name, dataset);
+        chart.x_label = "gradient step";
+        chart.y_label = "D4RL normalized score";
+        plot::band_chart((plots_dir / png).string(), bands, chart);
+        md << "![" << dataset << " " << l.name << "](plots/" << png << ")\n\n";
+      }
+    }
+
+  // ---- Paired comparisons ------------------------------------------------------------------
+  // Every augmented condition against real only, and hipode against every other augmented one.
+  std::vector<std::pair<std::string, std::string>> contrasts;  // (treatment, control)
+  for (const auto& c : e.conditions)
+    if (c.augmented && real) contrasts.emplace_back(c.name, real->name);
+  for (const auto& c : e.conditions)
+    if (c.augmented && c.name != "hipode" && std::any_of(e.conditions.begin(), e.conditions.end(),
+                                                          [](const Condition& x) { return x.name == "hipode"; }))
+      contrasts.emplace_back("hipode", c.name);
+  std::vector<Comparison> comparisons;
+  for (const auto& l : e.learners)
+    for (const auto& [treatment, control] : contrasts) {
+      std::vector<std::size_t> family;  // one per dataset: Holm's correction runs over these
+      for (const auto& dataset : e.datasets) {
+        if (!e.learner_runs_on(l, dataset)) continue;
+        const auto t = runs.find({dataset, l.name, treatment}), c = runs.find({dataset, l.name, control});
+        if (t == runs.end() || c == runs.end()) continue;
+        std::vector<double> x, y, d;
+        for (const auto& [seed, r] : t->second)
+          if (c->second.count(seed)) {
+            x.push_back(r["summary"][primary].get<double>());
+            y.push_back(c->second.at(seed)["summary"][primary].get<double>());
+            d.push_back(x.back() - y.back());
+          }
+        if (d.empty()) continue;
+        Comparison cmp{dataset, l.name, treatment, control, d.size()};
+        cmp.gain = stats::bootstrap_mean_ci(d, options.confidence, options.resamples,
+                                            seed_of(dataset + l.name + treatment + control));
+        if (d.size() >= 2) {
+          cmp.p = stats::paired_t_test(x, y, options.confidence).p_value;
+          cmp.tested = true;
+          family.push_back(comparisons.size());
+        }
+        comparisons.push_back(cmp);
+      }
+      std::vector<double> ps;
+      for (const auto i : family) ps.push_back(comparisons[i].p);
+      const auto adjusted = stats::holm_adjust(ps);
+      for (std::size_t k = 0; k < family.size(); ++k) comparisons[family[k]].p_holm = adjusted[k];
+    }
+  md << "## Paired differences (" << metric_names.at(primary)
+     << ", same seed)\n\nGain = treatment - control per seed, averaged; CI = "
+     << fmt::format("{:.0f}", options.confidence * 100)
+     << "% percentile bootstrap of the mean difference; p = two-sided paired t-test; Holm = p corrected over the "
+        "datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05.\n\n"
+        "| learner | contrast | dataset | pairs | gain | CI | p | Holm p | |\n|---|---|---|---:|---:|---|---:|---:|---|\n";
+  for (const auto& c : comparisons)
+    md << "| " << c.learner << " | " << c.treatment << " - " << c.control << " | " << c.dataset << " | " << c.pairs
+       << " | " << fmt::format("{:+.1f}", c.gain.estimate) << " | "
+       << fmt::format("[{:+.1f}, {:+.1f}]", c.gain.low, c.gain.high) << " | " << (c.tested ? p_text(c.p) : "")
+       << " | " << (c.tested ? p_text(c.p_holm) : "") << " | "
+       << (c.tested && c.p_holm < 0.05 ? (c.gain.estimate > 0 ? "**gain**" : "**loss**") : "") << " |\n";
+  md << "\n";
+  for (const auto& l : e.learners) {
+    std::vector<plot::IntervalRow> rows;
+    std::vector<std::string> groups;
+    for (const auto& [treatment, control] : contrasts) groups.push_back(treatment + " - " + control);
+    for (const auto& c : comparisons) {
+      if (c.learner != l.name) continue;
+      const int group = int(std::find(groups.begin(), groups.end(), c.treatment + " - " + c.control) - groups.begin());
+      rows.push_back({c.dataset + "  " + c.treatment + " - " + c.control, c.gain.estimate, c.gain.low, c.gain.high, group});
+    }
+    if (rows.empty()) continue;
+    plot::IntervalChartOptions chart;
+    chart.chart.title = fmt::format("{}: paired gain in {} (normalized points), {:.0f}% bootstrap CI", l.name,
+                                    metric_names.at(primary), options.confidence * 100);
+    chart.chart.x_label = "gain over the control (same seed)";
+    chart.group_names = groups;
+    const std::string png = "forest-" + l.name + ".png";
+    plot::interval_chart((plots_dir / png).string(), rows, chart);
+    md << "![gains of " << l.name << "](plots/" << png << ")\n\n";
+  }
+
+  // ---- Aggregates over datasets (rliable) --------------------------------------------------
+  md << "## Aggregates over datasets (" << metric_names.at(primary)
+     << ")\n\nIQM and mean of all runs pooled over the datasets where every condition has runs, with stratified "
+        "bootstrap CIs (runs resampled within each dataset); P(> " << (real ? real->name : "real")
+     << ") = probability that a run of the condition beats a run of real only on the same dataset, averaged over "
+        "datasets (rliable).\n\n| learner | condition | datasets | runs | IQM | mean | P(> "
+     << (real ? real->name : "real") << ") |\n|---|---|---:|---:|---|---|---|\n";
+  for (const auto& l : e.learners) {
+    std::vector<std::string> common;  // datasets with runs of every condition
+    for (const auto& dataset : e.datasets) {
+      if (!e.learner_runs_on(l, dataset)) continue;
+      bool all = true;
+      for (const auto& c : e.conditions) all &= runs.count({dataset, l.name, c.name}) > 0;
+      if (all) common.push_back(dataset);
+    }
+    if (common.empty()) continue;
+    for (const auto& c : e.conditions) {
+      std::vector<std::vector<double>> x, y;
+      std::size_t n = 0;
+      for (const auto& dataset : common) {
+        x.push_back(metric_of(runs.at({dataset, l.name, c.name}), primary));
+        n += x.back().size();
+        if (real) y.push_back(metric_of(runs.at({dataset, l.name, real->name}), primary));
+      }
+      const std::string label = l.name + c.name;
+      const auto iqm = stats::aggregate_iqm(x, options.confidence, options.resamples, seed_of("iqm" + label));
+      const auto mean = stats::aggregate_mean(x, options.confidence, options.resamples, seed_of("mean" + label));
+      std::string poi;
+      if (real && c.augmented) {
+        const auto p = stats::probability_of_improvement(x, y, options.confidence, options.resamples, seed_of("poi" + label));
+        poi = fmt::format("{:.2f} [{:.2f}, {:.2f}]", p.estimate, p.low, p.high);
+      }
+      md << "| " << l.name << " | " << c.name << " | " << common.size() << " | " << n << " | "
+         << fmt::format("{:.1f} [{:.1f}, {:.1f}]", iqm.estimate, iqm.low, iqm.high) << " | "
+         << fmt::format("{:.1f} [{:.1f}, {:.1f}]", mean.estimate, mean.low, mean.high) << " | " << poi << " |\n";
+    }
+  }
+  md << "\n";
+
+  // ---- The synthetic data ------------------------------------------------------------------
+  md << "## The synthetic data and its fidelity against the simulator\n\n"
+        "State error: |s' - s'_true| / std of the real data, per row the mean over dimensions, where s'_true is "
+        "MuJoCo's next state from the row's (s, a); reward error against the task's reward rule; terminals against "
+        "the task's health rule on s'_true. Real data measures the yardstick (about 0).\n\n"
+        "Rows whose velocities the observation clipped cannot be restored exactly and are measured apart "
+        "(hipode-fidelity); the table gives the restorable rows.\n\n"
+        "| dataset | data | rows measured | clipped | accepted | value lift | state error median | p90 | rows > 0.1 | "
+        "reward MAE | false terminals | missed terminals |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const auto& dataset : e.datasets) {
+    auto row = [&](const std::string& data, const Json& fidelity, const Json& augment) {
+      md << "| " << dataset << " | " << data << " | " << number_text(number_at(fidelity, {"rows_measured"}), "{:.0f}")
+         << " | " << number_text(number_at(fidelity, {"clipped_rows"}), "{:.0f}") << " | "
+         << number_text(number_at(augment, {"acceptance_rate"}), "{:.3f}") << " | "
+         << number_text(number_at(augment, {"value_lift"}), "{:+.2f}") << " | "
+         << number_text(number_at(fidelity, {"restorable", "state", "median"})) << " | "
+         << number_text(number_at(fidelity, {"restorable", "state", "p90"})) << " | "
+         << number_text(number_at(fidelity, {"restorable", "state", "fraction_over_0.1"}), "{:.3f}") << " | "
+         << number_text(number_at(fidelity, {"restorable", "reward", "mean_abs_error"})) << " | "
+         << number_text(number_at(fidelity, {"restorable", "terminal", "false_terminals"}), "{:.0f}") << " | "
+         << number_text(number_at(fidelity, {"restorable", "terminal", "missed_terminals"}), "{:.0f}") << " |\n";
+    };
+    if (dataset_records.count(dataset)) row("real", dataset_records[dataset]["fidelity"], Json::object());
+    for (const auto& c : e.conditions) {
+      const auto it = synthetic_records.find({dataset, c.name});
+      if (it == synthetic_records.end()) continue;
+      for (const auto& r : it->second)
+        row(fmt::format("{} (a{})", c.name, r.value("augment_seed", 0)), r["fidelity"], r.value("augment", Json::object()));
+    }
+  }
+  md << "\n";
+
+  const fs::path report = out_dir / "report.md";
+  std::ofstream out(report);
+  out << md.str();
+  if (!out) throw ExperimentError("cannot write " + report.string());
+  return report;
+}
+
+}  // namespace hipode::experiment

@@ -1,0 +1,525 @@
+#include "runner.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/resource.h>
+#include <unistd.h>
+#include <xxhash.h>
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "runtime/child_process.hpp"
+
+namespace hipode::experiment {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+namespace {
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buffer;
+}
+
+// The commit the code was built from, "-dirty" if the work tree differs ("unknown" outside git).
+std::string current_commit() {
+  auto run = [](const char* command) {
+    std::string out;
+    if (FILE* p = popen(command, "r")) {
+      char buffer[256];
+      while (fgets(buffer, sizeof buffer, p)) out += buffer;
+      if (pclose(p) != 0) return std::string();
+    }
+    while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+    return out;
+  };
+  const std::string head = run("git rev-parse HEAD 2>/dev/null");
+  if (head.empty()) return "unknown";
+  const std::string changes = run("git status --porcelain --untracked-files=no 2>/dev/null");
+  return changes.empty() ? head : head + "-dirty";
+}
+
+std::string last_line(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  return last;
+}
+
+std::string tail_of(const fs::path& path, std::size_t lines) {
+  std::ifstream in(path);
+  std::vector<std::string> all;
+  std::string line;
+  while (std::getline(in, line)) all.push_back(line);
+  std::string out;
+  for (std::size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i) out += "    " + all[i] + "\n";
+  return out;
+}
+
+bool satisfied(const Job& job) {
+  return fs::exists(job.record) && (job.kind == JobKind::kLearn || fs::exists(job.data_file));
+}
+
+bool selected(const Job& job, const std::vector<std::string>& only) {
+  if (only.empty()) return true;
+  for (const auto& prefix : only)
+    if (job.id.rfind(prefix, 0) == 0) return true;
+  return false;
+}
+
+// The jobs this run must do: selected ones without a record, and whatever they need that is not
+// at hand (a synthetic file of a finished augment job is remade if a learner still needs it).
+std::set<std::string> required_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& only) {
+  std::map<std::string, const Job*> by_id;
+  for (const auto& j : jobs) by_id[j.id] = &j;
+  std::set<std::string> required;
+  std::vector<const Job*> stack;
+  for (const auto& j : jobs)
+    if (selected(j, only) && !fs::exists(j.record)) stack.push_back(&j);
+  while (!stack.empty()) {
+    const Job* j = stack.back();
+    stack.pop_back();
+    if (!required.insert(j->id).second) continue;
+    for (const auto& n : j->needs) {
+      const auto it = by_id.find(n);
+      if (it == by_id.end()) throw ExperimentError("job " + j->id + " needs " + n + ", which the plan lacks");
+      if (!satisfied(*it->second)) stack.push_back(it->second);
+    }
+  }
+  return required;
+}
+
+// The record of a finished job, from its outputs.
+nlohmann::json make_record(const Experiment& e, const Job& job, const std::string& commit, double wall_seconds) {
+  nlohmann::json r{{"experiment", e.name}, {"kind", to_string(job.kind)}, {"id", job.id},   {"dataset", job.dataset},
+                   {"commit", commit},     {"finished", now_utc()},       {"wall_seconds", wall_seconds}};
+  switch (job.kind) {
+    case JobKind::kDataset: {
+      r["file"] = job.data_file.string();
+      r["file_bytes"] = fs::file_size(job.data_file);
+      r["file_xxh3"] = fmt::format("{:016x}", file_digest(job.data_file));
+      r["fidelity"] = read_json(job.commands[1].stdout_path);
+      break;
+    }
+    case JobKind::kAugment: {
+      r["condition"] = job.condition;
+      r["augment_seed"] = job.seed;
+      r["command"] = job.commands[0].argv;
+      r["file"] = job.data_file.string();
+      r["file_bytes"] = fs::file_size(job.data_file);
+      r["file_xxh3"] = fmt::format("{:016x}", file_digest(job.data_file));
+      const std::string summary = last_line(job.commands[0].stdout_path);
+      const auto diagnostics = nlohmann::json::parse(summary, nullptr, false);
+      if (diagnostics.is_discarded())
+        throw ExperimentError(job.commands[0].stdout_path.string() + ": the last line is not hipode-augment's JSON");
+      r["augment"] = diagnostics;  // hipode-augment --json: acceptance, value lift, held-out errors, seconds
+      r["fidelity"] = read_json(job.commands[1].stdout_path);
+      break;
+    }
+    case JobKind::kLearn: {
+      r["learner"] = job.learner;
+      r["algo"] = job.algo;
+      r["condition"] = job.condition;
+      r["seed"] = job.seed;
+      if (e.condition(job.condition).augmented) r["augment_seed"] = job.augment_seed;
+      r["command"] = job.commands[0].argv;
+      const std::string summary = last_line(job.commands[0].stdout_path);
+      const auto learn = nlohmann::json::parse(summary, nullptr, false);
+      if (learn.is_discarded() || !learn.contains("evaluations"))
+        throw ExperimentError(job.commands[0].stdout_path.string() + ": the last line is not hipode-learn's JSON");
+      r["steps"] = learn["steps"];
+      r["real_transitions"] = learn["real_received"];
+      r["synthetic_transitions"] = learn["synthetic_received"];
+      r["train_seconds"] = learn["train_seconds"];
+      r["eval_seconds"] = learn["eval_seconds"];
+      r["resumed_from"] = learn["resumed_from"];
+      r["evaluations"] = learn["evaluations"];
+      r["summary"] = summarize_evaluations(learn["evaluations"]);
+      break;
+    }
+  }
+  return r;
+}
+
+struct Running {
+  const Job* job;
+  std::size_t command = 0;
+  std::unique_ptr<runtime::ChildProcess> child;
+  Clock::time_point started;
+  std::string started_utc;
+};
+
+class RunnerLock {
+ public:
+  explicit RunnerLock(const fs::path& path) {
+    fd_ = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw ExperimentError("cannot open " + path.string());
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw ExperimentError("another runner holds " + path.string() +
+                            " (hipode-experiment status names it; pause, resume or stop it there)");
+    }
+  }
+  ~RunnerLock() { ::close(fd_); }
+
+ private:
+  int fd_ = -1;
+};
+
+bool process_alive(int pid) { return pid > 0 && (::kill(pid, 0) == 0 || errno == EPERM); }
+
+std::string process_cmdline(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline");
+  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (auto& c : s)
+    if (c == '\0') c = ' ';
+  return s;
+}
+
+}  // namespace
+
+nlohmann::json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw ExperimentError("cannot read " + path.string());
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) throw ExperimentError(path.string() + ": not valid JSON");
+  return j;
+}
+
+void write_json_atomically(const fs::path& path, const nlohmann::json& j) {
+  fs::create_directories(path.parent_path());
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << j.dump(1) << "\n";
+    if (!out) throw ExperimentError("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+std::uint64_t file_digest(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ExperimentError("cannot read " + path.string());
+  XXH3_state_t* state = XXH3_createState();
+  XXH3_64bits_reset(state);
+  std::vector<char> buffer(1 << 20);
+  while (in) {
+    in.read(buffer.data(), std::streamsize(buffer.size()));
+    XXH3_64bits_update(state, buffer.data(), std::size_t(in.gcount()));
+  }
+  const std::uint64_t digest = XXH3_64bits_digest(state);
+  XXH3_freeState(state);
+  return digest;
+}
+
+nlohmann::json summarize_evaluations(const nlohmann::json& evaluations, std::size_t k) {
+  if (!evaluations.is_array() || evaluations.empty()) throw ExperimentError("a run without evaluations");
+  const std::size_t n = evaluations.size(), from = n > k ? n - k : 0;
+  double last_k = 0, best = -1e300;
+  std::int64_t best_step = 0;
+  for (std::size_t i = from; i < n; ++i) last_k += evaluations[i]["score"].get<double>() / double(n - from);
+  for (const auto& e : evaluations)
+    if (e["score"].get<double>() > best) {
+      best = e["score"].get<double>();
+      best_step = e["step"].get<std::int64_t>();
+    }
+  return {{"last", evaluations.back()["score"]},
+          {"last_step", evaluations.back()["step"]},
+          {"last_k_mean", last_k},
+          {"k", n - from},
+          {"best", best},
+          {"best_step", best_step}};
+}
+
+int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions& options) {
+  fs::create_directories(e.work_dir);
+  const RunnerLock lock(e.work_dir / "runner.lock");
+  const fs::path state_path = e.work_dir / "runner.json";
+  if (fs::exists(state_path)) {
+    // A runner that was killed (SIGKILL) leaves its jobs running: never start them twice.
+    const auto previous = nlohmann::json::parse(std::ifstream(state_path), nullptr, false);
+    if (!previous.is_discarded() && previous.contains("running"))
+      for (const auto& r : previous["running"]) {
+        const int pid = r.value("pid", 0);
+        if (process_alive(pid) && process_cmdline(pid).find(r.value("run_dir", "?")) != std::string::npos)
+          throw ExperimentError(fmt::format("job {} of an earlier runner still runs as pid {}; wait for it or kill it",
+                                            r.value("id", "?"), pid));
+      }
+  }
+  if (options.nice > getpriority(PRIO_PROCESS, 0)) setpriority(PRIO_PROCESS, 0, options.nice);
+  fs::remove(e.work_dir / "paused");
+  const std::string commit = current_commit();
+  const std::set<std::string> required = required_jobs(jobs, options.only);
+  std::map<std::string, const Job*> by_id;
+  for (const auto& j : jobs) by_id[j.id] = &j;
+
+  std::set<std::string> finished, failed;
+  std::vector<Running> running;
+  const std::size_t total = required.size();
+  spdlog::info("experiment {}: {} jobs to do of {} planned, {} at a time, commit {}", e.name, total, jobs.size(),
+               options.jobs, commit);
+
+  auto write_state = [&] {
+    nlohmann::json state{{"pid", ::getpid()}, {"started", now_utc()}, {"jobs", options.jobs}, {"commit", commit}};
+    state["running"] = nlohmann::json::array();
+    for (const auto& r : running)
+      state["running"].push_back({{"id", r.job->id},
+                                  {"pid", r.child->pid()},
+                                  {"run_dir", r.job->run_dir.string()},
+                                  {"started", r.started_utc},
+                                  {"command", r.command}});
+    write_json_atomically(state_path, state);
+  };
+  auto needs_met = [&](const Job& j) {
+    for (const auto& n : j.needs) {
+      if (failed.count(n)) return false;
+      if (!finished.count(n) && !satisfied(*by_id.at(n))) return false;
+    }
+    return true;
+  };
+  auto blocked = [&](const Job& j) {
+    for (const auto& n : j.needs)
+      if (failed.count(n)) return true;
+    return false;
+  };
+  auto start_command = [&](Running& r) {
+    const Command& c = r.job->commands[r.command];
+    fs::create_directories(c.stdout_path.parent_path());
+    if (!r.job->data_file.empty() && r.job->data_file.has_parent_path())
+      fs::create_directories(r.job->data_file.parent_path());
+    runtime::ChildOptions child_options;
+    child_options.own_process_group = true;  // Ctrl-C reaches the runner, which stops its jobs in order
+    r.child = std::make_unique<runtime::ChildProcess>(
+        c.argv[0], std::vector<std::string>(c.argv.begin() + 1, c.argv.end()), c.stdout_path.string(),
+        c.stderr_path.string(), r.job->id, child_options);
+  };
+  auto finish = [&](Running& r) {
+    const Job& j = *r.job;
+    try {
+      const nlohmann::json record = make_record(e, j, commit, seconds_since(r.started));
+      if (fs::exists(j.record)) {
+        // Remade on demand (a new machine): it must be the file the record describes.
+        const auto old = read_json(j.record);
+        if (old.value("file_xxh3", "") != record.value("file_xxh3", ""))
+          throw ExperimentError(fmt::format("{} was made again and differs from its record {} (xxh3 {} vs {}): "
+                                            "the same command no longer makes the same file",
+                                            j.data_file.string(), j.record.string(), record.value("file_xxh3", ""),
+                                            old.value("file_xxh3", "")));
+      } else {
+        write_json_atomically(j.record, record);
+      }
+      finished.insert(j.id);
+      spdlog::info("[{}/{}] done {} ({:.0f} s){}", finished.size() + failed.size(), total, j.id,
+                   seconds_since(r.started),
+                   j.kind == JobKind::kLearn
+                       ? fmt::format(": last {:.1f}, last-5 mean {:.1f}, best {:.1f}", record["summary"]["last"].get<double>(),
+                                     record["summary"]["last_k_mean"].get<double>(), record["summary"]["best"].get<double>())
+                       : "");
+    } catch (const std::exception& ex) {
+      failed.insert(j.id);
+      spdlog::error("job {} failed: {}", j.id, ex.what());
+    }
+  };
+
+  auto last_progress = Clock::now();
+  bool stopping = false;
+  for (;;) {
+    if (options.stop && options.stop->load() && !stopping) {
+      stopping = true;
+      spdlog::warn("stopping: SIGTERM to {} running jobs (they checkpoint; `run` again resumes them)", running.size());
+      for (auto& r : running) r.child->kill(SIGTERM);
+    }
+    // Start what is ready, in plan order.
+    if (!stopping)
+      for (const auto& j : jobs) {
+        if (int(running.size()) >= options.jobs) break;
+        if (!required.count(j.id) || finished.count(j.id) || failed.count(j.id)) continue;
+        bool already = false;
+        for (const auto& r : running) already |= r.job == &j;
+        if (already) continue;
+        if (blocked(j)) {
+          failed.insert(j.id);
+          spdlog::error("job {} skipped: a job it needs failed", j.id);
+          continue;
+        }
+        if (!needs_met(j)) continue;
+        Running r{&j, 0, nullptr, Clock::now(), now_utc()};
+        try {
+          start_command(r);
+        } catch (const std::exception& ex) {
+          failed.insert(j.id);
+          spdlog::error("job {} failed to start: {}", j.id, ex.what());
+          continue;
+        }
+        spdlog::info("start {}", j.id);
+        running.push_back(std::move(r));
+        write_state();
+      }
+    if (running.empty()) break;
+    std::this_thread::sleep_for(200ms);
+    for (std::size_t i = 0; i < running.size();) {
+      Running& r = running[i];
+      const auto code = r.child->poll();
+      if (!code) {
+        ++i;
+        continue;
+      }
+      const Command& c = r.job->commands[r.command];
+      if (*code != 0) {
+        if (!stopping) {
+          failed.insert(r.job->id);
+          spdlog::error("job {} failed: {} exited with {}; {}\n{}", r.job->id, fs::path(c.argv[0]).filename().string(),
+                        runtime::describe_exit(*code), c.stderr_path.string(), tail_of(c.stderr_path, 8));
+        }
+      } else if (++r.command < r.job->commands.size()) {
+        try {
+          start_command(r);
+          write_state();
+          ++i;
+          continue;
+        } catch (const std::exception& ex) {
+          failed.insert(r.job->id);
+          spdlog::error("job {} failed: {}", r.job->id, ex.what());
+        }
+      } else {
+        finish(r);
+      }
+      running.erase(running.begin() + std::ptrdiff_t(i));
+      write_state();
+    }
+    if (seconds_since(last_progress) >= options.progress_seconds) {
+      last_progress = Clock::now();
+      const Status s = experiment_status(e, jobs);
+      spdlog::info("progress: {} done, {} running, {} left, {} failed{}", s.done, s.running, s.left, s.failed,
+                   s.eta_seconds >= 0 ? fmt::format(", about {:.1f} h to go", s.eta_seconds / 3600) : "");
+    }
+  }
+  fs::remove(state_path);
+  if (stopping) {
+    spdlog::warn("stopped; {} jobs done this time, {} failed", finished.size(), failed.size());
+    return int(failed.size());
+  }
+  spdlog::info("experiment {}: {} jobs done, {} failed", e.name, finished.size(), failed.size());
+  return int(failed.size());
+}
+
+Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
+  Status s;
+  std::map<std::string, nlohmann::json> running;
+  int slots = 1;
+  const fs::path state_path = e.work_dir / "runner.json";
+  if (fs::exists(state_path)) {
+    const auto state = nlohmann::json::parse(std::ifstream(state_path), nullptr, false);
+    if (!state.is_discarded() && process_alive(state.value("pid", 0))) {
+      s.runner_pid = state.value("pid", 0);
+      slots = std::max(1, state.value("jobs", 1));
+      for (const auto& r : state["running"]) running[r.value("id", "")] = r;
+    }
+  }
+  s.paused = s.runner_pid && fs::exists(e.work_dir / "paused");
+  // Rates from finished records: seconds per job by kind (and learner algorithm).
+  std::map<std::string, std::pair<double, int>> seconds;  // key -> (sum, count)
+  auto key_of = [](const Job& j) { return std::string(to_string(j.kind)) + "/" + j.algo; };
+  for (const auto& j : jobs) {
+    if (!fs::exists(j.record)) continue;
+    try {
+      const auto r = read_json(j.record);
+      const double t = j.kind == JobKind::kLearn
+                           ? r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0)
+                           : r.value("wall_seconds", 0.0);
+      if (t > 0) {
+        seconds[key_of(j)].first += t;
+        seconds[key_of(j)].second += 1;
+      }
+    } catch (const std::exception&) {
+    }
+  }
+  double work_left = 0;
+  bool rate_missing = false;
+  for (const auto& j : jobs) {
+    StatusLine line{j.id, "left", ""};
+    if (fs::exists(j.record)) {
+      line.state = "done";
+      ++s.done;
+      if (j.kind == JobKind::kLearn) {
+        try {
+          const auto r = read_json(j.record);
+          line.detail = fmt::format("last {:.1f}, last-5 {:.1f}, best {:.1f}", r["summary"]["last"].get<double>(),
+                                    r["summary"]["last_k_mean"].get<double>(), r["summary"]["best"].get<double>());
+        } catch (const std::exception& ex) {
+          line.detail = ex.what();
+        }
+      }
+    } else {
+      double fraction_left = 1;
+      if (running.count(j.id)) {
+        line.state = "running";
+        ++s.running;
+        if (j.kind == JobKind::kLearn) {
+          // The last evaluation written so far.
+          const std::string last = last_line(j.run_dir / "evaluations.csv");
+          const auto comma = last.find(',');
+          if (comma != std::string::npos && std::isdigit(static_cast<unsigned char>(last[0]))) {
+            const double step = std::strtod(last.c_str(), nullptr);
+            fraction_left = std::max(0.0, 1 - step / double(e.budget.learn_steps));
+            line.detail = fmt::format("step {:.0f}/{}", step, e.budget.learn_steps);
+          }
+        }
+        line.detail += (line.detail.empty() ? "" : ", ") + std::string("since ") + running[j.id].value("started", "?");
+      } else {
+        ++s.left;
+      }
+      const auto it = seconds.find(key_of(j));
+      if (it != seconds.end())
+        work_left += fraction_left * it->second.first / it->second.second;
+      else
+        rate_missing = true;
+    }
+    s.lines.push_back(line);
+  }
+  if (!rate_missing || s.done > 0) s.eta_seconds = work_left / slots;
+  return s;
+}
+
+void signal_runner(const Experiment& e, int signal) {
+  const fs::path state_path = e.work_dir / "runner.json";
+  if (!fs::exists(state_path)) throw ExperimentError("no runner is running experiment " + e.name);
+  const auto state = read_json(state_path);
+  const int pid = state.value("pid", 0);
+  if (!process_alive(pid)) throw ExperimentError("the runner of " + e.name + " (pid " + std::to_string(pid) + ") is gone");
+  if (signal == SIGTERM) {
+    // The runner passes it on to its jobs (they checkpoint); a paused one must run to do so.
+    for (const auto& r : state["running"]) ::kill(-r.value("pid", 0), SIGCONT);
+    ::kill(pid, SIGCONT);
+    ::kill(pid, SIGTERM);
+    fs::remove(e.work_dir / "paused");
+    return;
+  }
+  // The runner stops first and goes on last, so it never sees a job of its own stopped.
+  if (signal == SIGSTOP) ::kill(pid, SIGSTOP);
+  for (const auto& r : state["running"]) ::kill(-r.value("pid", 0), signal);  // each job is its own group
+  if (signal != SIGSTOP) ::kill(pid, signal);
+  if (signal == SIGSTOP) std::ofstream(e.work_dir / "paused") << now_utc() << "\n";
+  if (signal == SIGCONT) fs::remove(e.work_dir / "paused");
+}
+
+}  // namespace hipode::experiment

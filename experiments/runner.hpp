@@ -1,0 +1,56 @@
+// Running an experiment's plan: jobs as child processes, a few at a time, niced, in plan order as
+// their needs are met; a finished job leaves its record; a stopped runner leaves checkpoints the
+// next `run` resumes from (hipode-learn and hipode-augment resume by themselves), and never redoes
+// a job whose record exists. One runner per experiment (work/<name>/runner.lock); its state for
+// `status`, `pause` and `resume` is work/<name>/runner.json.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "experiment.hpp"
+
+namespace hipode::experiment {
+
+struct RunOptions {
+  int jobs = 1;                    // jobs at a time
+  int nice = 19;                   // the runner's (and so its children's) niceness
+  std::vector<std::string> only;   // job id prefixes to run (and what they need); empty: all
+  const std::atomic<bool>* stop = nullptr;
+  double progress_seconds = 60;    // a status line every N seconds
+};
+
+// Runs what is left; returns the number of jobs that failed (their logs are named on stderr).
+int run_plan(const Experiment& experiment, const std::vector<Job>& jobs, const RunOptions& options);
+
+// What is done, running and left, with an ETA from the rates measured so far.
+struct StatusLine {
+  std::string id;
+  std::string state;     // done | running | waiting | failed | left
+  std::string detail;    // e.g. "step 120000/200000, 62.1"
+};
+struct Status {
+  std::size_t done = 0, running = 0, left = 0, failed = 0;
+  double eta_seconds = -1;         // -1: no rate measured yet
+  int runner_pid = 0;              // 0: no runner running
+  bool paused = false;
+  std::vector<StatusLine> lines;
+};
+Status experiment_status(const Experiment& experiment, const std::vector<Job>& jobs);
+
+// SIGSTOP / SIGCONT / SIGTERM to the running runner's process group (itself and its jobs).
+// Throws ExperimentError if no runner is running.
+void signal_runner(const Experiment& experiment, int signal);
+
+// Helpers shared with the report and the tests.
+nlohmann::json read_json(const fs::path& path);             // ExperimentError naming the file
+void write_json_atomically(const fs::path& path, const nlohmann::json& j);
+std::uint64_t file_digest(const fs::path& path);            // XXH3-64 of the whole file
+// The evaluation summary of a run: last, mean of the last `k` evaluations, best (by score).
+nlohmann::json summarize_evaluations(const nlohmann::json& evaluations, std::size_t k = 5);
+
+}  // namespace hipode::experiment

@@ -1,0 +1,259 @@
+// hipode-experiment: descriptions and plans in process, the report on hand-made records, and a
+// tiny experiment as whole processes (real datasets from the recipes at 1/200 size, a real
+// augmenter and real learners on files): run, stopped mid-way, run again without redoing
+// anything, reported.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "experiment.hpp"
+#include "report.hpp"
+#include "runner.hpp"
+#include "support/process.hpp"
+#include "support/stages.hpp"
+
+using namespace hipode;
+using namespace hipode::testing;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::string kExperiment = bin("hipode-experiment");
+
+std::string write_description(const std::string& dir, const std::string& text) {
+  fs::create_directories(dir);
+  const std::string path = dir + "/experiment.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// Two datasets, two conditions, a learner on one dataset only, two seeds.
+const char* kSmall = R"(name: small
+datasets: [hopper-random, walker2d-medium-replay]
+conditions:
+  real: {}
+  hipode: {augment: [--candidates, "4"]}
+learners:
+  td3bc: {algo: td3bc}
+  iql: {algo: iql, args: [--iql-beta, "3"], datasets: [walker2d-medium-replay]}
+seeds: [3, 7]
+budget: {learn_steps: 1000, eval_every: 500, augment_steps: 100}
+)";
+
+std::string text_of(const fs::path& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST(ExperimentPlan, EveryJobInDatasetOrderWithItsNeedsAndCommand) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(write_description(dir, kSmall));
+  const auto jobs = experiment::plan(e, "/bin-dir");
+  // Per dataset: 1 dataset job, 1 augment job (hipode, one augmenter seed), learners x conditions x seeds.
+  // hopper-random: td3bc 2 conditions x 2 seeds = 4; walker2d: (td3bc + iql) x 2 x 2 = 8.
+  ASSERT_EQ(jobs.size(), 2u + 2u + 4u + 8u);
+  EXPECT_EQ(jobs[0].id, "dataset/hopper-random");
+  EXPECT_EQ(jobs[1].id, "augment/hopper-random/hipode/a0");
+  EXPECT_EQ(jobs[2].id, "learn/hopper-random/td3bc/real/s3");
+  EXPECT_EQ(jobs[3].id, "learn/hopper-random/td3bc/hipode/s3");
+  EXPECT_EQ(jobs[4].id, "learn/hopper-random/td3bc/real/s7");  // seed-major: a finished seed compares all conditions
+  EXPECT_EQ(jobs[6].id, "dataset/walker2d-medium-replay");
+  EXPECT_EQ(jobs[1].needs, std::vector<std::string>{"dataset/hopper-random"});
+  EXPECT_EQ(jobs[3].needs, (std::vector<std::string>{"dataset/hopper-random", "augment/hopper-random/hipode/a0"}));
+  EXPECT_EQ(jobs[2].needs, std::vector<std::string>{"dataset/hopper-random"});
+  EXPECT_EQ(jobs[3].record, fs::path("results/small/hopper-random/td3bc/hipode/s3.json"));
+  const auto& argv = jobs[3].commands.at(0).argv;
+  EXPECT_EQ(argv[0], "/bin-dir/hipode-learn");
+  auto after = [&](const std::string& option) {
+    const auto it = std::find(argv.begin(), argv.end(), option);
+    return it == argv.end() || it + 1 == argv.end() ? std::string("<missing>") : *(it + 1);
+  };
+  EXPECT_EQ(after("--real-file"), "data/hopper-random.hdf5");
+  EXPECT_EQ(after("--synthetic-file"), "work/small/synthetic/hopper-random/hipode-a0.hdf5");
+  EXPECT_EQ(after("--synthetic-share"), "0.1");
+  EXPECT_EQ(after("--synthetic-amount"), "0.5");
+  EXPECT_EQ(after("--seed"), "3");
+  EXPECT_EQ(after("--steps"), "1000");
+  const auto& aug = jobs[1].commands.at(0).argv;
+  EXPECT_NE(std::find(aug.begin(), aug.end(), "--candidates"), aug.end());
+  EXPECT_EQ(std::find(jobs[2].commands[0].argv.begin(), jobs[2].commands[0].argv.end(), "--synthetic-file"),
+            jobs[2].commands[0].argv.end())
+      << "real only reads no synthetic file";
+  const auto& iql = jobs.back().commands.at(0).argv;
+  EXPECT_NE(std::find(iql.begin(), iql.end(), "--iql-beta"), iql.end());
+  // Overrides for quick tries.
+  const auto quick = experiment::load_experiment(dir + "/experiment.yaml",
+                                                 {"name=quick", "seeds=[1]", "budget.learn_steps=50", "dataset_scale=0.01"});
+  EXPECT_EQ(quick.work_dir, fs::path("work/quick"));
+  EXPECT_EQ(quick.budget.learn_steps, 50);
+  EXPECT_EQ(quick.dataset_file("hopper-random"), fs::path("data/hopper-random-x0.01.hdf5"));
+  EXPECT_EQ(experiment::plan(quick, "/b").size(), 2u + 2u + 2u + 4u);
+}
+
+TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
+  const std::string dir = make_log_dir(test_name());
+  auto refused = [&](const std::string& text, const std::string& expected) {
+    try {
+      experiment::load_experiment(write_description(dir, text));
+      ADD_FAILURE() << "accepted:\n" << text;
+    } catch (const experiment::ExperimentError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("experiment.yaml"), std::string::npos) << e.what();
+    }
+  };
+  const std::string base = "name: x\ndatasets: [hopper-random]\nconditions: {real: {}}\nlearners: {td3bc: {algo: td3bc}}\n";
+  refused(base + "seeds: [0, 0]\n", "seed 0 twice");
+  refused(base + "seeds: [0]\nbudget: {learn_step: 5}\n", "budget.learn_step");
+  refused(base + "seeds: [0]\ncolour: red\n", "unknown key 'colour'");
+  refused("name: x\ndatasets: [hopper]\nconditions: {real: {}}\nlearners: {a: {algo: td3bc}}\nseeds: [0]\n",
+          "<task>-<kind>");
+  refused("name: x\ndatasets: [hopper-random]\nconditions: {real: {}}\nlearners: {a: {algo: dqn}}\nseeds: [0]\n",
+          "dqn");
+  refused("name: x\ndatasets: [hopper-random]\nconditions: {real: {}}\n"
+          "learners: {a: {algo: iql, datasets: [walker2d-random]}}\nseeds: [0]\n",
+          "walker2d-random");
+  refused(base + "seeds: []\n", "'seeds'");
+  refused(base + "seeds: [0]\nbudget: {synthetic_share: 1.5}\n", "synthetic_share");
+}
+
+TEST(ExperimentSummary, LastMeanOfTheLastFiveAndBest) {
+  json evaluations = json::array();
+  // Scores 10, 50, 20, 30, 40, 35, 25 at steps 1..7: last 25; last five 20, 30, 40, 35, 25 -> 30; best 50 at 2.
+  const double scores[] = {10, 50, 20, 30, 40, 35, 25};
+  for (int i = 0; i < 7; ++i) evaluations.push_back({{"step", i + 1}, {"score", scores[i]}});
+  const json s = experiment::summarize_evaluations(evaluations);
+  EXPECT_DOUBLE_EQ(s["last"].get<double>(), 25);
+  EXPECT_DOUBLE_EQ(s["last_k_mean"].get<double>(), 30);
+  EXPECT_EQ(s["k"].get<int>(), 5);
+  EXPECT_DOUBLE_EQ(s["best"].get<double>(), 50);
+  EXPECT_EQ(s["best_step"].get<int>(), 2);
+  // Fewer than five: the mean of all.
+  const json short_run = experiment::summarize_evaluations(json::array({{{"step", 1}, {"score", 4.0}}, {{"step", 2}, {"score", 8.0}}}));
+  EXPECT_DOUBLE_EQ(short_run["last_k_mean"].get<double>(), 6);
+  EXPECT_THROW(experiment::summarize_evaluations(json::array()), experiment::ExperimentError);
+}
+
+// Records written by hand: the report's paired gain and its table follow from them alone.
+TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n";
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  const auto jobs = experiment::plan(e, "/b");
+  // hopper-random, td3bc: real scores by seed 3 -> 10, 7 -> 20; hipode 3 -> 14, 7 -> 21 (last-5 mean).
+  // Paired gains 4 and 1: mean 2.5. walker2d: no records (left out, counted).
+  auto learn_record = [&](const std::string& condition, int seed, double score) {
+    json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
+    json r{{"experiment", "small"}, {"kind", "learn"}, {"dataset", "hopper-random"}, {"learner", "td3bc"},
+           {"condition", condition}, {"seed", seed}, {"commit", "abc"}, {"train_seconds", 30.0}, {"eval_seconds", 6.0},
+           {"evaluations", evaluations}, {"summary", experiment::summarize_evaluations(evaluations)}};
+    experiment::write_json_atomically(e.results_dir / "hopper-random" / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+  };
+  learn_record("real", 3, 10);
+  learn_record("real", 7, 20);
+  learn_record("hipode", 3, 14);
+  learn_record("hipode", 7, 21);
+  experiment::ReportOptions options;
+  options.out_dir = dir + "/report";
+  options.resamples = 2000;
+  const fs::path report = experiment::write_report(e, jobs, options);
+  const std::string md = text_of(report);
+  EXPECT_NE(md.find("4 of 12 learner runs have a record (8 still to run)"), std::string::npos) << md;
+  EXPECT_NE(md.find("| real | 2 | 17.0 ± 7.1 | 15.0 ± 7.1 | 17.0 ± 7.1 |"), std::string::npos) << md;
+  // Gains 4 and 1: mean +2.5; bootstrap of two values lies in [1, 4]; t = 2.5 / (2.121 / sqrt 2) = 1.667, p = 0.344.
+  EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 | +2.5 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.344 | 0.344 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("[+1.0, +4.0]"), std::string::npos) << md;
+  for (const char* png : {"curves-hopper-random-td3bc.png", "forest-td3bc.png"}) {
+    const cv::Mat image = cv::imread((fs::path(options.out_dir) / "plots" / png).string());
+    EXPECT_FALSE(image.empty()) << png;
+    EXPECT_NE(md.find(std::string("plots/") + png), std::string::npos) << png;
+  }
+  // The same records, the same report, byte for byte (seeded bootstraps).
+  const std::string first = md;
+  experiment::write_report(e, jobs, options);
+  EXPECT_EQ(text_of(report), first);
+}
+
+// The whole thing on tiny budgets: the hopper-random recipe at 1/200 size (5 000 rows), a HIPODE
+// augmenter of 200 steps, TD3+BC 300 steps; two seeds, real only and HIPODE.
+TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = "name: tiny\n"
+                           "datasets: [hopper-random]\n"
+                           "dataset_scale: 0.005\n"
+                           "conditions: {real: {}, hipode: {augment: []}}\n"
+                           "learners: {td3bc: {algo: td3bc}}\n"
+                           "seeds: [0, 1]\n"
+                           "budget: {learn_steps: 300, eval_every: 100, eval_episodes: 1, augment_steps: 200,\n"
+                           "         synthetic_amount: 0.5}\n"
+                           "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n";
+  const std::string description = write_description(dir, text);
+  const auto e = experiment::load_experiment(description);
+  const auto jobs = experiment::plan(e, HIPODE_BIN_DIR);
+  ASSERT_EQ(jobs.size(), 6u);
+  {
+    // Stopped once the first learner run has its record.
+    Process runner(kExperiment, {"run", description, "--jobs", "2", "--nice", "0"}, dir, "run-1");
+    const fs::path first = jobs[2].record;
+    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    while (!fs::exists(first) && runner.running() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(20ms);
+    ASSERT_TRUE(fs::exists(first)) << runner.stderr_text();
+    Process status(kExperiment, {"status", description}, dir, "status-running");
+    EXPECT_EQ(status.wait(30s).value_or(-1), 0);
+    EXPECT_NE(status.stdout_text().find("runner pid"), std::string::npos) << status.stdout_text();
+    runner.kill(SIGTERM);
+    EXPECT_TRUE(runner.wait(60s).has_value()) << "the runner did not stop";
+  }
+  std::map<fs::path, fs::file_time_type> written;
+  for (const auto& j : jobs)
+    if (fs::exists(j.record)) written[j.record] = fs::last_write_time(j.record);
+  ASSERT_GE(written.size(), 2u);  // the dataset and at least one learner run
+  Process again(kExperiment, {"run", description, "--jobs", "2", "--nice", "0"}, dir, "run-2");
+  ASSERT_EQ(again.wait(180s).value_or(-1), 0) << again.stderr_text();
+  for (const auto& j : jobs) EXPECT_TRUE(fs::exists(j.record)) << j.id << "\n" << again.stderr_text();
+  for (const auto& [record, time] : written) EXPECT_EQ(fs::last_write_time(record), time) << record << " was redone";
+  // A finished experiment does nothing more.
+  Process nothing(kExperiment, {"run", description}, dir, "run-3");
+  ASSERT_EQ(nothing.wait(60s).value_or(-1), 0) << nothing.stderr_text();
+  EXPECT_NE(nothing.stderr_text().find("0 jobs to do"), std::string::npos) << nothing.stderr_text();
+
+  const json learn = experiment::read_json(jobs[3].record);  // hipode, seed 0
+  EXPECT_EQ(learn["condition"], "hipode");
+  EXPECT_EQ(learn["steps"], 300);
+  EXPECT_EQ(learn["evaluations"].size(), 3u);
+  EXPECT_EQ(learn["real_transitions"], 5000);
+  EXPECT_EQ(learn["synthetic_transitions"], 2500);
+  EXPECT_FALSE(learn["commit"].get<std::string>().empty());
+  const json synthetic = experiment::read_json(jobs[1].record);
+  EXPECT_TRUE(synthetic["fidelity"].contains("rows_measured")) << synthetic.dump();
+  EXPECT_GT(synthetic["augment"].value("accepted", 0), 2500);
+  const json real = experiment::read_json(jobs[0].record);
+  EXPECT_LT(real["fidelity"]["restorable"]["state"]["median"].get<double>(), 1e-4) << real.dump();
+
+  // The synthetic file, deleted, is made again when a learner needs it, and must match its record.
+  fs::remove(jobs[1].data_file);
+  fs::remove(jobs[5].record);
+  Process remade(kExperiment, {"run", description, "--nice", "0"}, dir, "run-4");
+  ASSERT_EQ(remade.wait(180s).value_or(-1), 0) << remade.stderr_text();
+  EXPECT_TRUE(fs::exists(jobs[1].data_file));
+  EXPECT_EQ(fs::last_write_time(jobs[1].record), written.count(jobs[1].record) ? written[jobs[1].record]
+                                                                                 : fs::last_write_time(jobs[1].record));
+
+  Process report(kExperiment, {"report", description}, dir, "report");
+  ASSERT_EQ(report.wait(60s).value_or(-1), 0) << report.stderr_text();
+  const std::string md = text_of(e.results_dir / "report.md");
+  EXPECT_NE(md.find("4 of 4 learner runs have a record"), std::string::npos) << md;
+  EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 |"), std::string::npos) << md;
+  EXPECT_TRUE(fs::exists(e.results_dir / "plots" / "curves-hopper-random-td3bc.png"));
+}
