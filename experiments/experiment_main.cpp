@@ -19,17 +19,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string hours(double seconds) {
-  if (seconds < 0) return "unknown (no run finished yet)";
-  return fmt::format("{:.1f} h", seconds / 3600);
-}
 
 void print_status(const experiment::Experiment& e, const experiment::Status& s, bool all_lines) {
   const std::size_t total = s.done + s.running + s.left;
   std::cout << "experiment " << e.name << ": " << s.done << " done, " << s.running << " running, " << s.left
             << " left of " << total << "; runner "
             << (s.runner_pid ? fmt::format("pid {}{}", s.runner_pid, s.paused ? " (paused)" : "") : "not running")
-            << "; about " << hours(s.eta_seconds) << " to go\n";
+            << fmt::format("; about {:.1f} h to go{}\n", s.eta_seconds / 3600,
+                           s.eta_guessed ? " (partly guessed from the budget: some kinds of job have not finished once)" : "");
   if (isatty(STDOUT_FILENO) && total > 0) {
     const int width = 50, filled = int(width * double(s.done) / double(total));
     std::cout << "[" << std::string(std::size_t(filled), '#') << std::string(std::size_t(width - filled), '.') << "] "

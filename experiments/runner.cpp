@@ -410,7 +410,8 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
       last_progress = Clock::now();
       const Status s = experiment_status(e, jobs);
       spdlog::info("progress: {} done, {} running, {} left, {} failed{}", s.done, s.running, s.left, s.failed,
-                   s.eta_seconds >= 0 ? fmt::format(", about {:.1f} h to go", s.eta_seconds / 3600) : "");
+                   fmt::format(", about {:.1f} h to go{}", s.eta_seconds / 3600,
+                               s.eta_guessed ? " (partly guessed: some kinds of job have not finished once)" : ""));
     }
   }
   fs::remove(state_path);
@@ -454,7 +455,20 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     }
   }
   double work_left = 0;
-  bool rate_missing = false;
+  // Until a job of a kind has finished, its time is guessed from the budget and the rates this
+  // machine showed (docs/results.md: TD3+BC ~380, IQL ~300, CQL ~11 steps/s; HIPODE ~90 steps/s).
+  auto guess = [&](const Job& j) {
+    switch (j.kind) {
+      case JobKind::kDataset: return 180.0;
+      case JobKind::kAugment: return double(e.budget.augment_steps) / 90 + 60;
+      case JobKind::kLearn: {
+        const double rate = j.algo == "iql" ? 300 : j.algo == "cql" ? 11 : 380;
+        const double evals = double(e.budget.learn_steps / e.budget.eval_every) * e.budget.eval_episodes * 0.2;
+        return double(e.budget.learn_steps) / rate + evals;
+      }
+    }
+    return 0.0;
+  };
   for (const auto& j : jobs) {
     StatusLine line{j.id, "left", ""};
     if (fs::exists(j.record)) {
@@ -489,14 +503,16 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
         ++s.left;
       }
       const auto it = seconds.find(key_of(j));
-      if (it != seconds.end())
+      if (it != seconds.end()) {
         work_left += fraction_left * it->second.first / it->second.second;
-      else
-        rate_missing = true;
+      } else {
+        work_left += fraction_left * guess(j);
+        s.eta_guessed = true;
+      }
     }
     s.lines.push_back(line);
   }
-  if (!rate_missing || s.done > 0) s.eta_seconds = work_left / slots;
+  s.eta_seconds = work_left / slots;
   return s;
 }
 

@@ -35,7 +35,8 @@ struct StatusLine {
 };
 struct Status {
   std::size_t done = 0, running = 0, left = 0, failed = 0;
-  double eta_seconds = -1;         // -1: no rate measured yet
+  double eta_seconds = 0;          // at the runner's jobs at a time (1 if no runner runs)
+  bool eta_guessed = false;        // some kinds of job have no finished run to measure yet
   int runner_pid = 0;              // 0: no runner running
   bool paused = false;
   std::vector<StatusLine> lines;
