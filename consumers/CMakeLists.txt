@@ -5,17 +5,16 @@ target_compile_options(hipode-verify-stream PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-record: streams to a D4RL-format HDF5 file, with their accounting checked.
 add_executable(hipode-record record_main.cpp)
-target_link_libraries(hipode-record PRIVATE hipode_dataset_stream hipode_runtime)
+target_link_libraries(hipode-record PRIVATE hipode_dataset_stream hipode_bus hipode_runtime)
 target_compile_options(hipode-record PRIVATE ${HIPODE_WARNINGS})
 
 # hipode_learn: hipode-learn's parts, testable in process (mixed replay, file input, learner
-# set-up, the checkpointed training run, dims check, learning curve).
+# set-up, the checkpointed training run, learning curve).
 add_library(hipode_learn STATIC
   learn/mixed_replay.cpp
   learn/file_input.cpp
   learn/learner_setup.cpp
   learn/training_run.cpp
-  learn/dims_check.cpp
   learn/learning_curve.cpp)
 target_include_directories(hipode_learn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners hipode::tasks

@@ -25,9 +25,9 @@
 #include <hipode/tasks/task.hpp>
 
 #include "bus/cli.hpp"
+#include "bus/dims_check.hpp"
 #include "bus/status.hpp"
 #include "bus/stream.hpp"
-#include "learn/dims_check.hpp"
 #include "learn/file_input.hpp"
 #include "learn/learner_setup.hpp"
 #include "learn/learning_curve.hpp"
@@ -180,7 +180,7 @@ int main(int argc, char** argv) {
   std::vector<bus::StreamReport> reports;
   std::string normalizer_source;
   std::optional<tasks::TaskId> task_id;
-  learn::DimsCheck dims_check(streams);
+  bus::DimsCheck dims_check(streams);
   std::optional<learn::MixedReplay> replay;
   std::optional<msg::DatasetDescription> file_description;
   learn::TrainingOutcome outcome;

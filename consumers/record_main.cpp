@@ -15,6 +15,7 @@
 #include <hipode/data/d4rl_hdf5.hpp>
 
 #include "bus/cli.hpp"
+#include "bus/dims_check.hpp"
 #include "bus/stream.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
@@ -161,10 +162,17 @@ int main(int argc, char** argv) {
     for (size_t s = 0; s < readers.size() && !dims; ++s)
       if (!received[s].empty()) dims = {received[s].begin()->second.obs_dim, received[s].begin()->second.action_dim};
 
+    // Every stream must have the file's dims: a batch of others is not recorded, and counts as
+    // rejected in its stream's report (named with its seq).
+    bus::DimsCheck dims_check(streams, "the file's");
+    std::vector<std::vector<bool>> admitted(readers.size());
+    if (dims)
+      for (size_t s = 0; s < readers.size(); ++s)
+        for (const auto& [key, b] : received[s]) admitted[s].push_back(dims_check.admit(s, b, dims->first, dims->second));
     bool ok = !timed_out;
     std::vector<bus::StreamReport> reports;
-    for (const auto& r : readers) {
-      reports.push_back(r->report());
+    for (size_t s = 0; s < readers.size(); ++s) {
+      reports.push_back(dims_check.adjust(s, readers[s]->report()));
       spdlog::info("{}", reports.back().summary());
       if (!reports.back().complete || reports.back().batches_rejected) ok = false;
     }
@@ -202,11 +210,9 @@ int main(int argc, char** argv) {
         if (!description && !received[s].empty())
           spdlog::warn("stream '{}': no description arrived; the file has no task or statistics for it", streams[s]);
         std::pair<std::string, uint64_t> current_writer{"", 0};
+        size_t batch_index = 0;
         for (const auto& [key, b] : received[s]) {
-          if (b.obs_dim != shape.observation_dim || b.action_dim != shape.action_dim) {
-            if (!skipped)
-              spdlog::error("stream '{}' writer '{}': batch dims {}/{} differ from the file's {}/{}; not recorded",
-                            streams[s], b.writer_name, b.obs_dim, b.action_dim, shape.observation_dim, shape.action_dim);
+          if (!admitted[s][batch_index++]) {
             skipped += b.count;
             continue;
           }

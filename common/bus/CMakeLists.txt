@@ -8,6 +8,7 @@ add_library(hipode_bus STATIC
   digest.cpp
   validate.cpp
   stream.cpp
+  dims_check.cpp
   cli.cpp
   pattern.cpp
   status.cpp)

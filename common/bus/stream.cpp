@@ -380,7 +380,36 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
   else ++w.report.retransmissions;
   ++w.report.batches_received;
   w.digest_sum += batch.digest;
+  if (!dims_known() && (first_held_ns_ == 0 || now - first_held_ns_ < ms_to_ns(options_.description_grace))) {
+    if (first_held_ns_ == 0) first_held_ns_ = now;
+    held_.push_back(std::move(batch));
+    return;
+  }
+  deliver(w, batch, out, accepted);
+}
 
+bool StreamReader::dims_known() const {
+  const BatchExpectation e = expectation();
+  return e.obs_dim != 0 && e.action_dim != 0;
+}
+
+void StreamReader::release_held(std::vector<msg::TransitionBatch>& out, size_t& accepted, uint64_t now) {
+  if (held_.empty()) return;
+  if (!dims_known() && now - first_held_ns_ < ms_to_ns(options_.description_grace)) return;
+  if (!dims_known()) {
+    dims_unchecked_ = true;
+    spdlog::warn("stream '{}': no description within {} ms of its first batch; taking {} batches with their "
+                 "dimensions unchecked",
+                 options_.stream, options_.description_grace.count(), held_.size());
+  }
+  for (auto& batch : held_) deliver(track(batch.writer_id, batch.writer_name), batch, out, accepted);
+  held_.clear();
+}
+
+void StreamReader::deliver(WriterTrack& w, msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out,
+                           size_t& accepted) {
+  const uint64_t seq = batch.seq;
+  if (!dims_known()) dims_unchecked_ = true;
   const std::string problem = validate_batch(batch, expectation());
   if (!problem.empty()) {
     ++w.report.batches_rejected;
@@ -430,6 +459,7 @@ void StreamReader::send_feedback(WriterTrack& w, std::vector<msg::SeqRange> miss
 }
 
 void StreamReader::update_states(uint64_t now) {
+  if (!held_.empty()) return;  // their counts are not in yet; they wait description_grace at most
   for (auto& [id, w] : writers_) {
     WriterReport& r = w.report;
     if (r.state == WriterState::Complete) {
@@ -538,11 +568,7 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
   } else {
     data_.wait(timeout);
   }
-  incoming_.clear();
-  data_.take(incoming_);
-  streaming_ = !incoming_.empty();
-  for (auto& batch : incoming_) accept(batch, out, accepted);
-
+  // The control topics first, so a description that came with the data checks that data.
   std::vector<msg::DatasetDescription> descriptions;
   description_reader_.take(descriptions);
   for (auto& d : descriptions) {
@@ -569,6 +595,11 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
     w.last_heard_ns = steady_ns();
     w.end = std::move(e);
   }
+  incoming_.clear();
+  data_.take(incoming_);
+  streaming_ = !incoming_.empty();
+  for (auto& batch : incoming_) accept(batch, out, accepted);
+  release_held(out, accepted, steady_ns());
 
   const uint64_t now = steady_ns();
   if (now - last_check_ns_ > 20000000ull) {  // accounting every 20 ms, not every sample
@@ -628,6 +659,8 @@ StreamReport StreamReader::report() const {
     r.transitions_rejected += w.report.transitions_rejected;
   }
   r.foreign = foreign_;
+  r.batches_held = held_.size();
+  r.dims_unchecked = dims_unchecked_;
   r.errors = errors_;
   return r;
 }
@@ -643,6 +676,8 @@ nlohmann::json StreamReport::to_json() const {
   j["transitions_accepted"] = transitions_accepted;
   j["transitions_rejected"] = transitions_rejected;
   j["foreign"] = foreign;
+  j["batches_held"] = batches_held;
+  j["dims_unchecked"] = dims_unchecked;
   j["errors"] = errors;
   auto ranges = [](const std::vector<msg::SeqRange>& rs) {
     nlohmann::json a = nlohmann::json::array();
@@ -683,6 +718,8 @@ std::string StreamReport::summary() const {
   uint64_t repaired = 0;
   for (const auto& w : writers) repaired += w.retransmissions;
   if (repaired) s << ", " << repaired << " batches repaired by replay";
+  if (batches_held) s << ", " << batches_held << " batches waiting for the description";
+  if (dims_unchecked) s << ", dimensions unchecked (no description)";
   for (const auto& w : writers) {
     if (w.state == WriterState::Complete && w.digest_ok) continue;
     s << "; writer '" << w.writer_name << "' " << to_string(w.state);

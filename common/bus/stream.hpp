@@ -163,7 +163,12 @@ struct StreamReaderOptions {
   size_t errors_kept = 50;
   // While batches keep coming, let them gather this long before taking them:
   // one wake-up per batch costs more than the batch here (docs/bus.md).
-  std::chrono::microseconds gather{300};              // rejection messages kept in the report
+  std::chrono::microseconds gather{300};
+  // No batch is accepted before its dimensions can be checked: while neither these options nor a
+  // description give them, batches wait (counted, not yet accepted) for the description this long
+  // after the first of them came, and are checked then; past it they are taken unchecked (a
+  // stream nobody describes), the report saying so.
+  std::chrono::milliseconds description_grace{3000};
 };
 
 enum class WriterState { Receiving, Complete, Aborted, Lost };
@@ -200,6 +205,8 @@ struct StreamReport {
   uint64_t transitions_accepted = 0;
   uint64_t transitions_rejected = 0;
   uint64_t foreign = 0;                 // batches of other streams or unknown writers' garbage
+  uint64_t batches_held = 0;            // waiting for the description to check their dims
+  bool dims_unchecked = false;          // batches were taken without known dims (no description came)
   std::vector<std::string> errors;
   nlohmann::json to_json() const;
   std::string summary() const;          // one line for people
@@ -244,6 +251,10 @@ class StreamReader {
   };
 
   void accept(msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out, size_t& accepted);
+  // Validates a counted batch and hands it out (or counts it rejected).
+  void deliver(WriterTrack& w, msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out, size_t& accepted);
+  bool dims_known() const;
+  void release_held(std::vector<msg::TransitionBatch>& out, size_t& accepted, uint64_t now);
   WriterTrack& track(uint64_t writer_id, const std::string& name);
   void note_error(const std::string& message);
   void update_states(uint64_t now);
@@ -268,6 +279,9 @@ class StreamReader {
   uint64_t rejections_logged_ = 0;
   std::vector<std::string> errors_;
   std::vector<msg::TransitionBatch> incoming_;
+  std::vector<msg::TransitionBatch> held_;   // counted, waiting for the description (see description_grace)
+  uint64_t first_held_ns_ = 0;
+  bool dims_unchecked_ = false;
   uint64_t last_check_ns_ = 0;
   bool streaming_ = false;            // the last poll took data
 };

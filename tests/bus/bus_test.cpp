@@ -379,3 +379,94 @@ TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
   EXPECT_NE(errors.find("stream 'synthetic'"), std::string::npos) << errors;
   EXPECT_NE(errors.find("implausible seq"), std::string::npos) << errors;
 }
+
+// A writer built from the IDL alone: a description saying 11 / 3, and right after it a batch of
+// 17 / 3 with a valid digest and its end record. The reader takes the batch before the description
+// exists; the batch waits for it and is rejected. Five fresh streams, each in its own reader.
+TEST(StreamInProcess, ABatchIsNeverAcceptedBeforeItsDimsCanBeChecked) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 88));
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const std::string stream = "foreign" + std::to_string(attempt);
+    const auto topics = bus::StreamTopics::of(stream);
+    bus::StreamReaderOptions ro;
+    ro.stream = stream;
+    bus::StreamReader reader(*participant, ro);
+    auto data = participant->writer<msg::TransitionBatch>(topics.data, "stream_data");
+    auto description = participant->writer<msg::DatasetDescription>(topics.description, "stream_control");
+    auto end = participant->writer<msg::EndOfStream>(topics.end, "stream_control");
+    msg::DatasetDescription d;
+    d.stream = stream;
+    d.task = "hopper";
+    d.obs_dim = 11;
+    d.action_dim = 3;
+    d.writer_count = 1;
+    msg::TransitionBatch b;
+    bus::fill_pattern(b, 1, 0, 8, 17, 3);
+    b.stream = stream;
+    b.writer_id = 77;
+    b.writer_name = "foreign";
+    b.seq = 0;
+    b.digest = bus::payload_digest(b);
+    msg::EndOfStream e;
+    e.stream = stream;
+    e.writer_id = 77;
+    e.writer_name = "foreign";
+    e.status = msg::StreamStatus::Complete;
+    e.batch_count = 1;
+    e.transition_count = 8;
+    e.stream_digest = b.digest;
+    e.described = true;
+    // The data first, taken by the reader before any description exists; the description and the end
+    // record only after that (a reader of another vendor can see them in this order).
+    data.write(b);
+    std::vector<msg::TransitionBatch> got;
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    while (reader.report().writers.empty() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+    ASSERT_FALSE(reader.report().writers.empty()) << "the batch never arrived";
+    description.write(d);
+    end.write(e);
+    while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+    const bus::StreamReport report = reader.report();
+    EXPECT_TRUE(got.empty()) << "attempt " << attempt << ": a batch of 17 dims was accepted: " << report.summary();
+    EXPECT_EQ(report.batches_rejected, 1u) << report.to_json().dump(2);
+    EXPECT_FALSE(report.dims_unchecked);
+    EXPECT_TRUE(report.done) << report.summary();  // complete counts it too: every batch accounted, one rejected
+    const std::string errors = nlohmann::json(report.errors).dump();
+    EXPECT_NE(errors.find("batch 0 rejected"), std::string::npos) << errors;
+  }
+}
+
+// Nobody describes the stream: its batches wait out the grace, then are taken, the report saying
+// their dims went unchecked.
+TEST(StreamInProcess, AnUndescribedStreamIsTakenAfterTheGraceAndSaysSo) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::FastDDS, 89));
+  bus::StreamReaderOptions ro;
+  ro.stream = "undescribed";
+  ro.description_grace = 300ms;
+  bus::StreamReader reader(*participant, ro);
+  bus::StreamWriterOptions wo;
+  wo.stream = "undescribed";
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  bus::StreamWriter writer(*participant, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t i = 0; i < 4; ++i) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, 3, i * 8, 8, 11, 3);
+    writer.publish(std::move(b));
+  }
+  writer.finish();
+  std::vector<msg::TransitionBatch> got;
+  const auto start = std::chrono::steady_clock::now();
+  bool held_seen = false;
+  while (!reader.done() && std::chrono::steady_clock::now() < start + 10s) {
+    reader.poll(got, 20ms);
+    held_seen |= reader.report().batches_held > 0;
+  }
+  const bus::StreamReport report = reader.report();
+  EXPECT_TRUE(held_seen) << "the batches were never held";
+  EXPECT_TRUE(report.complete) << report.to_json().dump(2);
+  EXPECT_EQ(got.size(), 4u);
+  EXPECT_TRUE(report.dims_unchecked);
+  EXPECT_NE(report.summary().find("dimensions unchecked"), std::string::npos) << report.summary();
+}

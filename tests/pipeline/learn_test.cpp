@@ -19,8 +19,8 @@
 #include <hipode/data/rollout.hpp>
 #include <hipode/tasks/task.hpp>
 
+#include "bus/dims_check.hpp"
 #include "bus/status.hpp"
-#include "learn/dims_check.hpp"
 #include "learn/learning_curve.hpp"
 #include "learn/mixed_replay.hpp"
 #include "plot/plot.hpp"
@@ -164,7 +164,7 @@ TEST(MixedReplay, NormalizerComesFromTheRealDescriptionWithCorlsEpsilon) {
 }
 
 TEST(DimsCheck, RejectsOtherDimsAndMovesThemToRejectedInTheReport) {
-  learn::DimsCheck check({"real", "synthetic"});
+  bus::DimsCheck check({"real", "synthetic"});
   msg::TransitionBatch good = marked_batch(4, 11, 3, 0, 0), bad = marked_batch(8, 5, 3, 0, 0);
   bad.writer_name = "augment/0";
   bad.writer_id = 7;

@@ -299,6 +299,42 @@ TEST(RecordStreams, RejectedBatchMakesTheRecordFail) {
   EXPECT_EQ(data::read_d4rl(out).size(), 2304u);
 }
 
+// Two streams of different dims into one file: the second stream's batches (halfcheetah, 17 / 6)
+// are not recorded, count as rejected in its report with their seq named, and the record fails.
+TEST(RecordStreams, StreamsOfOtherDimsAreRejectedNamingTheBatch) {
+  const std::string logs = make_log_dir(test_name());
+  const std::string cheetah = logs + "/halfcheetah.hdf5", out = logs + "/mixed-dims.hdf5";
+  data::write_d4rl(cheetah, data::record_random_rows(tasks::Task::make("halfcheetah"), 1000, 3, false));
+  Process recorder(kRecord,
+                   bus_args("cyclone", 112) + std::vector<std::string>{"--stream", "real", "--stream", "synthetic", "--out",
+                                                                       out, "--timeout", "60", "--json"},
+                   logs, "record");
+  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  Process real(kProduce,
+               bus_args("fastdds", 112) + std::vector<std::string>{sources().hopper, "--wait-readers", "1",
+                                                                   "--expect-readers", "1"},
+               logs, "produce-real");
+  Process other(kProduce,
+                bus_args("fastdds", 112) + std::vector<std::string>{cheetah, "--stream", "synthetic", "--origin", "synthetic",
+                                                                    "--name", "augment/0", "--batch", "250",
+                                                                    "--wait-readers", "1", "--expect-readers", "1"},
+                logs, "produce-other");
+  EXPECT_EQ(recorder.wait(60s).value_or(-1), 1) << recorder.stderr_text();
+  real.wait(30s);
+  other.wait(30s);
+  const json report = last_json(recorder);
+  EXPECT_EQ(report.value("rows", 0), 3000);
+  EXPECT_EQ(report.value("rows_not_recorded", 0), 1000);
+  ASSERT_EQ(report["streams"].size(), 2u);
+  EXPECT_EQ(report["streams"][0].value("batches_rejected", -1), 0);
+  EXPECT_EQ(report["streams"][1].value("batches_rejected", 0), 4);
+  EXPECT_EQ(report["streams"][1].value("batches_accepted", -1), 0);
+  EXPECT_EQ(report["streams"][1].value("transitions_rejected", 0), 1000);
+  const std::string errors = report["streams"][1]["errors"].dump();
+  EXPECT_NE(errors.find("batch 0 rejected: dims obs 17 / action 6, the file's are 11 / 3"), std::string::npos) << errors;
+  EXPECT_EQ(data::read_d4rl(out).size(), 3000u);
+}
+
 // A recorder that starts after the producer finished gets the head of the stream by replay;
 // with 2 batches kept in memory, those batches are made again from the dataset, bit-exact.
 TEST(LateRecorder, GetsOldBatchesMadeAgainFromTheFile) {

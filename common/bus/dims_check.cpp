@@ -1,8 +1,8 @@
-#include "learn/dims_check.hpp"
+#include "bus/dims_check.hpp"
 
 #include <spdlog/spdlog.h>
 
-namespace hipode::learn {
+namespace hipode::bus {
 
 bool DimsCheck::admit(std::size_t stream, const msg::TransitionBatch& batch, uint32_t obs_dim, uint32_t action_dim) {
   if (batch.obs_dim == obs_dim && batch.action_dim == action_dim) return true;
@@ -13,9 +13,8 @@ bool DimsCheck::admit(std::size_t stream, const msg::TransitionBatch& batch, uin
   ++w.first;
   w.second += batch.count;
   const std::string message = fmt::format(
-      "stream '{}' writer '{}' ({:016x}) batch {} rejected: dims obs {} / action {}, the real stream's are {} / {}",
-      streams_[stream], batch.writer_name, batch.writer_id, batch.seq, batch.obs_dim, batch.action_dim, obs_dim,
-      action_dim);
+      "stream '{}' writer '{}' ({:016x}) batch {} rejected: dims obs {} / action {}, {} are {} / {}", streams_[stream],
+      batch.writer_name, batch.writer_id, batch.seq, batch.obs_dim, batch.action_dim, reference_, obs_dim, action_dim);
   constexpr std::size_t kErrorsKept = 50;
   if (r.errors.size() < kErrorsKept) r.errors.push_back(message);
   // Every rejection is counted; the log names the first ones of each stream, then every 1000th.
@@ -23,7 +22,7 @@ bool DimsCheck::admit(std::size_t stream, const msg::TransitionBatch& batch, uin
   return false;
 }
 
-bus::StreamReport DimsCheck::adjust(std::size_t stream, bus::StreamReport report) const {
+StreamReport DimsCheck::adjust(std::size_t stream, StreamReport report) const {
   const Rejected& r = rejected_.at(stream);
   if (!r.batches) return report;
   report.batches_accepted -= std::min(report.batches_accepted, r.batches);
@@ -42,4 +41,4 @@ bus::StreamReport DimsCheck::adjust(std::size_t stream, bus::StreamReport report
   return report;
 }
 
-}  // namespace hipode::learn
+}  // namespace hipode::bus
