@@ -44,6 +44,18 @@ std::string hex(uint64_t v) {
   return s.str();
 }
 uint64_t ms_to_ns(std::chrono::milliseconds ms) { return static_cast<uint64_t>(ms.count()) * 1000000ull; }
+
+// "; missing seqs 1..4, 6..7" (the first ten ranges), or "" for none.
+std::string describe_ranges(const std::vector<msg::SeqRange>& ranges) {
+  if (ranges.empty()) return "";
+  std::string out = "; missing seqs ";
+  for (std::size_t i = 0; i < ranges.size() && i < 10; ++i)
+    out += (i ? ", " : "") + (ranges[i].first == ranges[i].last
+                                  ? std::to_string(ranges[i].first)
+                                  : std::to_string(ranges[i].first) + ".." + std::to_string(ranges[i].last));
+  if (ranges.size() > 10) out += ", ... (" + std::to_string(ranges.size()) + " ranges)";
+  return out;
+}
 }  // namespace
 
 // ================================ writer ==========================================
@@ -507,20 +519,25 @@ void StreamReader::update_states(uint64_t now) {
       recoverable = std::move(kept);
     }
     r.missing = missing;
+    // What the end record says is known as soon as it is here, whatever comes of the writer.
+    if (w.end) {
+      r.expected_batches = w.end->batch_count;
+      r.expected_transitions = w.end->transition_count;
+      r.end_reason = w.end->reason;
+    }
 
     // A writer that published a description is complete only once it is here
     // too: a late description is repeated by the writer, a lost one is waited for.
     const bool description_pending = w.end && w.end->described && !description_;
     if (w.end && recoverable.empty() && !description_pending) {
-      r.expected_batches = w.end->batch_count;
-      r.expected_transitions = w.end->transition_count;
-      r.end_reason = w.end->reason;
       if (!r.unrecoverable.empty() || w.end->status == msg::StreamStatus::Aborted) {
         r.state = WriterState::Aborted;
-        spdlog::warn("stream '{}' writer '{}': ended incomplete ({}): {} batches received of {}", options_.stream,
-                     r.writer_name, w.end->status == msg::StreamStatus::Aborted ? "writer aborted: " + w.end->reason
-                                                                                : "batches the writer no longer keeps or cannot make again",
-                     r.batches_received, w.end->batch_count);
+        note_error(fmt::format("stream '{}' writer '{}': ended incomplete ({}): {} batches received of {}{}",
+                               options_.stream, r.writer_name,
+                               w.end->status == msg::StreamStatus::Aborted
+                                   ? "writer aborted: " + w.end->reason
+                                   : "batches the writer no longer keeps or cannot make again",
+                               r.batches_received, w.end->batch_count, describe_ranges(r.unrecoverable)));
         continue;
       }
       r.digest_ok = w.digest_sum == w.end->stream_digest &&
@@ -538,8 +555,10 @@ void StreamReader::update_states(uint64_t now) {
 
     if (now - w.last_heard_ns > ms_to_ns(options_.writer_timeout)) {
       r.state = WriterState::Lost;
-      spdlog::error("stream '{}' writer '{}': silent for {} ms, lost after {} batches; stream incomplete",
-                    options_.stream, r.writer_name, options_.writer_timeout.count(), r.batches_received);
+      note_error(fmt::format("stream '{}' writer '{}': silent for {} ms, lost after {} batches{}{}; stream incomplete",
+                             options_.stream, r.writer_name, options_.writer_timeout.count(), r.batches_received,
+                             w.end ? fmt::format(" of the {} its end record counts", w.end->batch_count) : "",
+                             describe_ranges(missing)));
       continue;
     }
 

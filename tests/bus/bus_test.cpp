@@ -470,3 +470,52 @@ TEST(StreamInProcess, AnUndescribedStreamIsTakenAfterTheGraceAndSaysSo) {
   EXPECT_TRUE(report.dims_unchecked);
   EXPECT_NE(report.summary().find("dimensions unchecked"), std::string::npos) << report.summary();
 }
+
+// A writer that jumps from seq 0 to 5, sends its end record (8 batches) and falls silent: the
+// report names what is missing and keeps the end record's counts.
+TEST(StreamInProcess, ASeqJumpThenSilenceIsReportedWithTheEndRecordsCounts) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 87));
+  bus::StreamReaderOptions ro;
+  ro.stream = "jump";
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.writer_timeout = 800ms;
+  bus::StreamReader reader(*participant, ro);
+  const auto topics = bus::StreamTopics::of("jump");
+  auto data = participant->writer<msg::TransitionBatch>(topics.data, "stream_data");
+  auto end = participant->writer<msg::EndOfStream>(topics.end, "stream_control");
+  uint64_t digests = 0;
+  for (uint64_t seq : {0, 5}) {
+    msg::TransitionBatch b;
+    bus::fill_pattern(b, 1, seq * 8, 8, 11, 3);
+    b.stream = "jump";
+    b.writer_id = 91;
+    b.writer_name = "jumper";
+    b.seq = seq;
+    b.digest = bus::payload_digest(b);
+    digests += b.digest;
+    data.write(b);
+  }
+  msg::EndOfStream e;
+  e.stream = "jump";
+  e.writer_id = 91;
+  e.writer_name = "jumper";
+  e.batch_count = 8;
+  e.transition_count = 64;
+  e.stream_digest = digests;
+  end.write(e);
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  const bus::StreamReport report = reader.report();
+  ASSERT_TRUE(report.done) << report.summary();
+  EXPECT_FALSE(report.complete);
+  ASSERT_EQ(report.writers.size(), 1u);
+  EXPECT_EQ(report.writers[0].state, bus::WriterState::Lost);
+  EXPECT_EQ(report.writers[0].expected_batches, std::optional<uint64_t>(8));
+  EXPECT_EQ(report.writers[0].expected_transitions, std::optional<uint64_t>(64));
+  const std::string errors = nlohmann::json(report.errors).dump();
+  EXPECT_NE(errors.find("lost after 2 batches of the 8 its end record counts; missing seqs 1..4, 6..7"), std::string::npos)
+      << errors;
+  EXPECT_EQ(report.to_json()["writers"][0]["expected_batches"], 8);
+}
