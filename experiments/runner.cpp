@@ -308,6 +308,7 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
       fs::create_directories(r.job->data_file.parent_path());
     runtime::ChildOptions child_options;
     child_options.own_process_group = true;  // Ctrl-C reaches the runner, which stops its jobs in order
+    child_options.stop_with_parent = true;   // a runner killed outright leaves no job running
     r.child = std::make_unique<runtime::ChildProcess>(
         c.argv[0], std::vector<std::string>(c.argv.begin() + 1, c.argv.end()), c.stdout_path.string(),
         c.stderr_path.string(), r.job->id, child_options);

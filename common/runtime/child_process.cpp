@@ -1,5 +1,7 @@
 #include "runtime/child_process.hpp"
 
+#include "runtime/process_setup.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -36,15 +38,19 @@ ChildProcess::ChildProcess(const std::string& program, const std::vector<std::st
   for (auto& a : argv_storage) argv.push_back(a.data());
   argv.push_back(nullptr);
 
+  std::vector<std::string> extra = options.environment;
+  // Always set or cleared, so a grandchild does not watch a grandparent it never knew.
+  extra.push_back(std::string(kStopWithParentVariable) + "=" +
+                  (options.stop_with_parent ? std::to_string(::getpid()) : std::string()));
   std::vector<std::string> env_storage;
   for (char** e = environ; *e; ++e) {
     const std::string entry(*e);
     bool overridden = false;
-    for (const std::string& o : options.environment)
+    for (const std::string& o : extra)
       if (o.substr(0, o.find('=') + 1) == entry.substr(0, entry.find('=') + 1)) overridden = true;
     if (!overridden) env_storage.push_back(entry);
   }
-  env_storage.insert(env_storage.end(), options.environment.begin(), options.environment.end());
+  env_storage.insert(env_storage.end(), extra.begin(), extra.end());
   std::vector<char*> envp;
   for (auto& e : env_storage) envp.push_back(e.data());
   envp.push_back(nullptr);

@@ -19,6 +19,14 @@ struct ChildOptions {
   bool own_process_group = false;
   // Extra environment entries "NAME=value" (override the parent's).
   std::vector<std::string> environment;
+  // The child (a hipode executable: runtime::prepare_process) gets SIGTERM when this process dies.
+  bool stop_with_parent = false;
+
+  static ChildOptions stopping_with_parent() {
+    ChildOptions o;
+    o.stop_with_parent = true;
+    return o;
+  }
 };
 
 class ChildProcess {

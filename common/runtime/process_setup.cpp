@@ -1,6 +1,7 @@
 #include "runtime/process_setup.hpp"
 
 #include <malloc.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -42,6 +43,16 @@ void prepare_process(int argc, char** argv) {
     execv("/proc/self/exe", argv);  // returns only on failure: carry on without huge pages
   }
   tune_malloc();
+  stop_with_parent_if_asked();
+}
+
+void stop_with_parent_if_asked() {
+  const char* parent = std::getenv(kStopWithParentVariable);
+  if (!parent || !*parent) return;
+  const pid_t expected = static_cast<pid_t>(std::strtol(parent, nullptr, 10));
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  // The parent may have died before the line above: then nobody would ever send the signal.
+  if (getppid() != expected) raise(SIGTERM);
 }
 
 }  // namespace hipode::runtime

@@ -13,7 +13,14 @@ namespace hipode::runtime {
 //    Measured on the bus writer: 35x fewer page faults, 1.6x less CPU per batch.
 // 2. Raises malloc's mmap and trim thresholds so buffers over 128 KiB are not
 //    mmapped and page-faulted again on every use (docs/bus.md, Throughput).
+// 3. stop_with_parent_if_asked().
 void prepare_process(int argc, char** argv);
+
+// A parent that must not leave its children running when it dies (hipode-launch, the experiment
+// runner: ChildOptions::stop_with_parent) puts its pid in this variable; the child then gets
+// SIGTERM when the parent dies, even by SIGKILL (prctl PR_SET_PDEATHSIG), and stops as on Ctrl-C.
+inline constexpr const char* kStopWithParentVariable = "HIPODE_STOP_WITH_PARENT";
+void stop_with_parent_if_asked();
 
 // Only step 2; for tests and libraries that cannot re-execute.
 bool tune_malloc();

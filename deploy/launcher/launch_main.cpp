@@ -430,7 +430,7 @@ int main(int argc, char** argv) {
     std::cerr << "hipode-launch: making dataset " << p.dataset << ": " << launch::shell_join(p.dataset_make) << std::endl;
     try {
       runtime::ChildProcess maker(program, make, logs + "/dataset.out", logs + "/dataset.err", "dataset",
-                                  {.own_process_group = true, .environment = {}});
+                                  {.own_process_group = true, .environment = {}, .stop_with_parent = true});
       std::optional<int> code;
       while (!(code = maker.wait(100ms))) {
         if (g_signal || timed_out()) {
@@ -587,7 +587,7 @@ int main(int argc, char** argv) {
         const std::vector<std::string> command = r.stage->command(bin_dir, p.domain, p.network);
         r.child = std::make_unique<runtime::ChildProcess>(
             command[0], std::vector<std::string>(command.begin() + 1, command.end()), base + ".out", base + ".err",
-            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = r.stage->environment});
+            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = r.stage->environment, .stop_with_parent = true});
       } catch (const std::exception& e) {
         r.state = RunState::Skipped;
         r.note = e.what();

@@ -349,7 +349,8 @@ int main(int argc, char** argv) {
       const std::string partial = file + ".partial";
       args.insert(args.end(), {"--out", partial});
       const std::string log = out_dir + "/logs/" + recipe.task + "-" + kind->name;
-      runtime::ChildProcess collect(bin_dir + "/hipode-collect", args, log + ".out", log + ".err", "collect");
+      runtime::ChildProcess collect(bin_dir + "/hipode-collect", args, log + ".out", log + ".err", "collect",
+                                    runtime::ChildOptions::stopping_with_parent());
       const int code = collect.wait(std::chrono::hours(24 * 365)).value_or(-1);
       if (code != 0) {
         std::cerr << "hipode-make-datasets: hipode-collect failed for " << file << " (" << runtime::describe_exit(code)

@@ -257,3 +257,50 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 |"), std::string::npos) << md;
   EXPECT_TRUE(fs::exists(e.results_dir / "plots" / "curves-hopper-random-td3bc.png"));
 }
+
+// A runner killed outright (SIGKILL) leaves no job running (each job gets SIGTERM when its parent
+// dies, and checkpoints); the next run resumes the learner from its checkpoint and finishes.
+TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = "name: killed\n"
+                           "datasets: [hopper-random]\n"
+                           "dataset_scale: 0.005\n"
+                           "conditions: {real: {}}\n"
+                           "learners: {td3bc: {algo: td3bc}}\n"
+                           "seeds: [0]\n"
+                           "budget: {learn_steps: 4000, eval_every: 200, eval_episodes: 1}\n"
+                           "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n";
+  const std::string description = write_description(dir, text);
+  const auto e = experiment::load_experiment(description);
+  const auto jobs = experiment::plan(e, HIPODE_BIN_DIR);
+  ASSERT_EQ(jobs.size(), 2u);
+  const fs::path checkpoint = jobs[1].run_dir / "checkpoint.ckpt";
+  int learner_pid = 0;
+  {
+    Process runner(kExperiment, {"run", description, "--nice", "0"}, dir, "run-1");
+    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    while (!fs::exists(checkpoint) && runner.running() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(20ms);
+    ASSERT_TRUE(fs::exists(checkpoint)) << runner.stderr_text();
+    const json state = experiment::read_json(e.work_dir / "runner.json");
+    ASSERT_EQ(state["running"].size(), 1u) << state.dump();
+    learner_pid = state["running"][0]["pid"].get<int>();
+    runner.kill(SIGKILL);
+    runner.wait(10s);
+  }
+  auto running = [](int pid) {
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string s((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    const auto close = s.rfind(')');
+    return !s.empty() && close != std::string::npos && close + 2 < s.size() && s[close + 2] != 'Z';
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (running(learner_pid) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
+  ASSERT_FALSE(running(learner_pid)) << "the learner outlived its runner";
+  Process again(kExperiment, {"run", description, "--nice", "0"}, dir, "run-2");
+  ASSERT_EQ(again.wait(120s).value_or(-1), 0) << again.stderr_text();
+  const json record = experiment::read_json(jobs[1].record);
+  EXPECT_GT(record["resumed_from"].get<int>(), 0) << record.dump();
+  EXPECT_EQ(record["steps"], 4000);
+  EXPECT_EQ(record["evaluations"].size(), 20u);
+}

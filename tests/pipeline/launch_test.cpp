@@ -2,7 +2,7 @@
 // on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
 // completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
 // launcher, --timeout, --dry-run, bad descriptions, the progress table from stages' status on
-// the bus. DDS domains 190..197, one per test.
+// the bus. DDS domains 190..198, one per test.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -193,6 +193,31 @@ TEST(Launch, SigintStopsEveryStageAndExitsNonZero) {
   const json summary = read_json(run + "/summary.json");
   EXPECT_EQ(summary.at("result"), "interrupted");
   expect_no_stage_running(summary);
+}
+
+// A launcher killed outright (SIGKILL: no handler runs) leaves no stage running: each stage was
+// started to get SIGTERM when its parent dies (runtime::stop_with_parent_if_asked).
+TEST(Launch, SigkillOfTheLauncherLeavesNoStageRunning) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, launch_args(run, 198, {"--set", "stages.produce.after=[record/a:done]"}), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int a = started_pid(launcher, "record/a", 30s), b = started_pid(launcher, "record/b", 30s);
+  ASSERT_GT(a, 0);
+  ASSERT_GT(b, 0);
+  std::this_thread::sleep_for(500ms);
+  launcher.kill(SIGKILL);
+  launcher.wait(10s);
+  // An orphan is reaped by init (or stays a zombie where nothing reaps): either way not running.
+  auto running = [](int pid) {
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    const auto close = text.rfind(')');
+    return !text.empty() && close != std::string::npos && close + 2 < text.size() && text[close + 2] != 'Z';
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 15s;
+  while ((running(a) || running(b)) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
+  EXPECT_FALSE(running(a)) << "record/a outlived its launcher";
+  EXPECT_FALSE(running(b)) << "record/b outlived its launcher";
 }
 
 TEST(Launch, TimeoutStopsEveryStage) {

@@ -1,6 +1,7 @@
 // Child processes for whole-process tests: start an executable with its
 // output in files, wait with a deadline, kill. Every child is killed when its
-// Process is destroyed, so a failing test leaves nothing running.
+// Process is destroyed, and stopped when the test binary dies, so a failing or
+// crashing test leaves nothing running.
 // The mechanics are common/runtime's ChildProcess (also used by hipode-launch).
 #pragma once
 
@@ -18,7 +19,8 @@ class Process : public runtime::ChildProcess {
   // `log_dir` named after `label`.
   Process(const std::string& program, const std::vector<std::string>& args, const std::string& log_dir,
           const std::string& label)
-      : ChildProcess(program, args, log_dir + "/" + label + ".out", log_dir + "/" + label + ".err", label) {}
+      : ChildProcess(program, args, log_dir + "/" + label + ".out", log_dir + "/" + label + ".err", label,
+                     runtime::ChildOptions::stopping_with_parent()) {}
 };
 
 // Prints the processes' stdout and stderr when the current test has failed,
