@@ -92,6 +92,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - read_start).count();
+  if (dataset.size() == 0) {
+    spdlog::error("{}: the file holds no transitions; not publishing: nothing was put on stream '{}'", file, stream);
+    return 1;
+  }
 
   try {
     const streaming::ShardPlan plan = streaming::plan_shard(dataset, shard, shards);

@@ -390,6 +390,14 @@ TEST_F(BadFile, MissingKeyIsNamed) {
   EXPECT_NE(err.find(file + ": missing key 'rewards'"), std::string::npos) << err;
 }
 
+TEST_F(BadFile, AFileWithoutTransitionsIsRefused) {
+  const std::string logs = make_log_dir(test_name());
+  const std::string file = logs + "/empty.hdf5";
+  data::write_d4rl(file, data::Dataset(sources().hopper_rows.shape));
+  const std::string err = produce_fails(file, logs);
+  EXPECT_NE(err.find(file + ": the file holds no transitions"), std::string::npos) << err;
+}
+
 TEST_F(BadFile, NaNIsLocatedToItsRowAndColumn) {
   const std::string logs = make_log_dir(test_name());
   const std::string file = logs + "/nan.hdf5";
