@@ -89,6 +89,8 @@ struct StageRun {
   bool stopped_by_launcher = false;
   Clock::time_point started, ended;
   std::string note;  // why it was skipped, what it waits for
+  int restarts = 0;  // times started again after a failure (RestartPolicy)
+  Clock::time_point not_before;  // a restart waits for its backoff
   std::optional<msg::ComponentStatus> status;
   std::optional<msg::LearnerReport> report;
   json result;  // the JSON object of its last stdout line, or null
@@ -537,6 +539,22 @@ int main(int argc, char** argv) {
         r.code = code;
         r.state = RunState::Exited;
         r.ended = Clock::now();
+        const launch::RestartPolicy& policy = r.stage->restart;
+        if (*code != 0 && policy.on_failure && r.restarts < policy.tries && !r.stopped_by_launcher) {
+          // The failed incarnation's logs stay beside the new ones: <stage>.err.1, .err.2, ...
+          const std::string base = logs + "/" + file_name(r.stage->name);
+          ++r.restarts;
+          for (const char* ext : {".out", ".err"})
+            fs::rename(base + ext, base + ext + "." + std::to_string(r.restarts), ec);
+          const double backoff = policy.backoff_s * double(1 << std::min(r.restarts - 1, 20));
+          r.state = RunState::Waiting;
+          r.not_before = Clock::now() + std::chrono::milliseconds(int64_t(backoff * 1000));
+          r.note = "restart " + std::to_string(r.restarts) + " of " + std::to_string(policy.tries);
+          std::cerr << "hipode-launch: " << r.stage->name << " failed (" << runtime::describe_exit(*code)
+                    << "); restarting it in " << fmt_number(backoff) << " s (restart " << r.restarts << " of "
+                    << policy.tries << "; logs of the failed run: " << base << ".err." << r.restarts << ")" << std::endl;
+          continue;
+        }
         if (*code == 0) {
           std::cerr << "hipode-launch: " << r.stage->name << " finished (exit code 0, "
                     << fmt_number(std::round(r.seconds() * 10) / 10) << " s)" << std::endl;
@@ -579,6 +597,7 @@ int main(int argc, char** argv) {
         }
         continue;
       }
+      if (Clock::now() < r.not_before) continue;  // a restart's backoff
       r.note = waiting.empty() ? "" : "for " + waiting;
       if (!startable) continue;
       const std::string base = logs + "/" + file_name(r.stage->name);
@@ -656,6 +675,7 @@ int main(int argc, char** argv) {
            {"exe", r.stage->exe},
            {"vendor", r.stage->vendor},
            {"required", r.stage->required},
+           {"restarts", r.restarts},
            {"state", r.process_state()},
            {"exit_code", r.code ? json(*r.code) : json(nullptr)},
            {"pid", r.child ? json(r.child->pid()) : json(nullptr)},

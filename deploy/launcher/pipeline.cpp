@@ -11,7 +11,8 @@ namespace {
 
 const std::set<std::string> kTopLevel{"name",    "domain",         "network", "run_root", "status_vendor", "timeout",
                                       "grace",   "progress_every", "dataset", "stages",   "vars"};
-const std::set<std::string> kStageKeys{"name", "role", "exe", "args", "vendor", "after", "required", "bus", "env"};
+const std::set<std::string> kStageKeys{"name", "role", "exe",  "args",   "vendor",
+                                       "after", "required", "bus", "env", "restart"};
 
 YAML::Node parse_value(const std::string& value) {
   try {
@@ -238,6 +239,28 @@ Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& 
     if (!roles.count(stage.role)) throw PipelineError(at + ": role must be producer, augmenter, consumer or tool");
     if (stage.vendor != "fastdds" && stage.vendor != "cyclone") throw PipelineError(at + ": vendor must be fastdds or cyclone");
     stage.required = boolean(s, "required", true, at);
+    // restart: never | on-failure, or {when: never | on-failure, tries: N, backoff: seconds}
+    if (const YAML::Node r = s["restart"]) {
+      const YAML::Node when = r.IsMap() ? r["when"] : r;
+      const std::string policy = when && when.IsScalar() ? when.as<std::string>() : "";
+      if (policy != "never" && policy != "on-failure")
+        throw PipelineError(at + ": restart must be never or on-failure (or {when: ..., tries: N, backoff: seconds})");
+      stage.restart.on_failure = policy == "on-failure";
+      if (r.IsMap()) {
+        for (const auto& kv : r)
+          if (kv.first.as<std::string>() != "when" && kv.first.as<std::string>() != "tries" &&
+              kv.first.as<std::string>() != "backoff")
+            throw PipelineError(at + ": restart has no key '" + kv.first.as<std::string>() + "' (when, tries, backoff)");
+        try {
+          if (r["tries"]) stage.restart.tries = r["tries"].as<int>();
+          if (r["backoff"]) stage.restart.backoff_s = r["backoff"].as<double>();
+        } catch (const YAML::Exception&) {
+          throw PipelineError(at + ": restart.tries must be an integer and restart.backoff a number of seconds");
+        }
+        if (stage.restart.tries < 1 || stage.restart.tries > 100 || !(stage.restart.backoff_s >= 0))
+          throw PipelineError(at + ": restart.tries must lie in 1..100 and restart.backoff be >= 0");
+      }
+    }
     stage.bus = boolean(s, "bus", true, at);
     std::map<std::string, std::string> stage_vars = vars;
     stage_vars["stage"] = stage.name;
@@ -308,6 +331,9 @@ Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& 
     n["role"] = s.role;
     n["vendor"] = s.vendor;
     n["required"] = s.required;
+    if (s.restart.on_failure)
+      n["restart"] = YAML::Load("{when: on-failure, tries: " + std::to_string(s.restart.tries) +
+                                ", backoff: " + std::to_string(s.restart.backoff_s) + "}");
     for (const Dependency& d : s.after) n["after"].push_back(d.stage + (d.until_done ? ":done" : ":ready"));
     n["command"] = s.command(bin_dir, p.domain, p.network);
     for (const std::string& e : s.environment) n["env"].push_back(e);

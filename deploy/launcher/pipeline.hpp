@@ -23,6 +23,16 @@ struct Dependency {
   bool until_done = false;
 };
 
+// What the launcher does when a stage exits non-zero (not stopped by the launcher): `never`
+// (the pipeline fails, the default) or `on-failure`: start it again, up to `tries` times, after
+// backoff_s, 2 backoff_s, 4 backoff_s, ... (the same command: learners and augmenters resume from
+// their checkpoints in the run folder).
+struct RestartPolicy {
+  bool on_failure = false;
+  int tries = 3;
+  double backoff_s = 1.0;
+};
+
 struct Stage {
   std::string name;   // e.g. produce, augment/shard0, learn/td3bc-real
   std::string role;   // producer | augmenter | consumer | tool
@@ -31,6 +41,7 @@ struct Stage {
   std::vector<std::string> args;  // after substitution
   std::vector<Dependency> after;
   bool required = true;
+  RestartPolicy restart;
   bool bus = true;     // false: the executable takes no bus options (--dds, --domain, --network)
   std::vector<std::string> environment;  // "NAME=value" entries added to the stage's environment
   // The whole command: program, bus options, args.

@@ -34,7 +34,7 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   gtest_discover_tests(hipode_reproducible_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 240)
 endif()
 
-# hipode-launch on a small pipeline of produce and record (domains 190..198), and the whole
+# hipode-launch on a small pipeline of produce and record (domains 190..200), and the whole
 # pipeline at test size (tiny.yaml, domains 210..211).
 if(TARGET hipode-launch)
   add_executable(hipode_launch_test launch_test.cpp)

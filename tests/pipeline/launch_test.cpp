@@ -2,7 +2,7 @@
 // on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
 // completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
 // launcher, --timeout, --dry-run, bad descriptions, the progress table from stages' status on
-// the bus. DDS domains 190..198, one per test.
+// the bus. DDS domains 190..200, one per test.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -218,6 +218,41 @@ TEST(Launch, SigkillOfTheLauncherLeavesNoStageRunning) {
   while ((running(a) || running(b)) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
   EXPECT_FALSE(running(a)) << "record/a outlived its launcher";
   EXPECT_FALSE(running(b)) << "record/b outlived its launcher";
+}
+
+// restart: on-failure. The learner, SIGKILLed after its first checkpoint, is started again by the
+// launcher, receives the stream again and resumes: its metrics equal those of a run never killed.
+TEST(Launch, ALearnerThatFailsIsRestartedAndResumesBitIdentically) {
+  const std::string logs = make_log_dir(test_name());
+  const std::string pipeline = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/restart-learner.yaml";
+  {
+    Process straight(kLaunch, {pipeline, "--run-dir", logs + "/straight", "--set", "readers=1"}, logs, "straight");
+    ASSERT_EQ(straight.wait(150s).value_or(-1), 0) << straight.stderr_text();
+  }
+  Process launcher(kLaunch, {pipeline, "--run-dir", logs + "/killed", "--set", "readers=2", "--set", "domain=200"}, logs,
+                   "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int first = started_pid(launcher, "learn", 30s);
+  ASSERT_GT(first, 0);
+  const auto deadline = std::chrono::steady_clock::now() + 90s;
+  while (!fs::exists(logs + "/killed/learn/checkpoint.ckpt") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(10ms);
+  ASSERT_TRUE(fs::exists(logs + "/killed/learn/checkpoint.ckpt")) << launcher.stderr_text();
+  ::kill(first, SIGKILL);
+  ASSERT_EQ(launcher.wait(150s).value_or(-1), 0) << launcher.stderr_text();
+  EXPECT_NE(launcher.stderr_text().find("restarting it in 0.5 s (restart 1 of 2"), std::string::npos);
+  const json summary = read_json(logs + "/killed/summary.json");
+  EXPECT_EQ(stage(summary, "learn").at("restarts"), 1);
+  EXPECT_TRUE(fs::exists(logs + "/killed/logs/learn.err.1"));
+  const json resumed = stage(summary, "learn").at("result");
+  EXPECT_GT(resumed.value("resumed_from", 0), 0) << resumed.dump();
+  for (const char* file : {"metrics.jsonl", "evaluations.csv", "policy.ckpt"}) {
+    std::ifstream a(logs + "/straight/learn/" + file, std::ios::binary), b(logs + "/killed/learn/" + file, std::ios::binary);
+    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+    EXPECT_FALSE(x.empty()) << file;
+    EXPECT_EQ(x, y) << file << " differs from the run never killed";
+  }
 }
 
 TEST(Launch, TimeoutStopsEveryStage) {
