@@ -35,7 +35,7 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
 endif()
 
 # hipode-launch on a small pipeline of produce and record (domains 190..200), and the whole
-# pipeline at test size (tiny.yaml, domains 210..211).
+# pipeline at test size (tiny.yaml, domains 210..213).
 if(TARGET hipode-launch)
   add_executable(hipode_launch_test launch_test.cpp)
   target_link_libraries(hipode_launch_test PRIVATE hipode_test_support hipode_bus nlohmann_json::nlohmann_json GTest::gtest_main)

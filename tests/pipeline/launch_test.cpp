@@ -490,7 +490,7 @@ TEST(MakeDatasets, CommittedRecipesMakeEveryKindInD4rlOrder) {
 
 // ---------------------------------------------------------------------------------------------
 // The whole pipeline (tests/pipeline/pipelines/tiny.yaml): producer, two augmenter shards on
-// both vendors, three learners. Domains 210..212.
+// both vendors, three learners. Domains 210..213.
 
 namespace {
 
@@ -550,6 +550,42 @@ TEST(WholePipeline, EveryLearnersAccountingReconcilesWithProducerAndAugmenters) 
   EXPECT_TRUE(fs::exists(run + "/augment/shard0/values.png"));
   EXPECT_TRUE(fs::exists(run + "/learn/td3bc-hipode/learning_curve.png"));
   expect_no_stage_running(summary);
+}
+
+// An augmenter shard with restart: on-failure, SIGKILLed mid-training: the launcher starts it
+// again, it takes the real stream again, resumes from its checkpoint and publishes what an
+// uninterrupted shard publishes (it had put nothing on the synthetic stream before it died), so
+// the mixing learner ends with byte-identical metrics.
+TEST(WholePipeline, AnAugmenterShardKilledMidTrainingIsRestartedAndTheLearnersEndTheSame) {
+  const std::string logs = make_log_dir(test_name());
+  const std::vector<std::string> common{"--set", "augment_steps=1600", "--set", "augment_checkpoint=200", "--set",
+                                        "stages.augment/shard0.restart={when: on-failure, tries: 1, backoff: 0.2}"};
+  {
+    Process straight(kLaunch, tiny_args(logs + "/straight", 212, common), logs, "straight");
+    ASSERT_EQ(straight.wait(150s).value_or(-1), 0) << straight.stderr_text();
+  }
+  std::vector<std::string> killed_args = common;
+  killed_args.insert(killed_args.end(), {"--set", "real_readers=6"});  // the restarted shard reads 'real' again
+  Process launcher(kLaunch, tiny_args(logs + "/killed", 213, killed_args), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int shard0 = started_pid(launcher, "augment/shard0", 30s);
+  ASSERT_GT(shard0, 0);
+  const std::string checkpoint = logs + "/killed/augment/shard0/augmenter.ckpt";
+  const auto deadline = std::chrono::steady_clock::now() + 90s;
+  while (!fs::exists(checkpoint) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  ASSERT_TRUE(fs::exists(checkpoint)) << launcher.stderr_text();
+  ::kill(shard0, SIGKILL);
+  ASSERT_EQ(launcher.wait(150s).value_or(-1), 0) << launcher.stderr_text();
+  const json summary = read_json(logs + "/killed/summary.json");
+  EXPECT_EQ(stage(summary, "augment/shard0").at("restarts"), 1);
+  EXPECT_GT(stage(summary, "augment/shard0").at("result").value("resumed_from", 0), 0);
+  for (const char* file : {"metrics.jsonl", "evaluations.csv"}) {
+    std::ifstream a(logs + "/straight/learn/td3bc-hipode/" + file), b(logs + "/killed/learn/td3bc-hipode/" + file);
+    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+    EXPECT_FALSE(x.empty()) << file;
+    EXPECT_EQ(x, y) << file << " of the mixing learner differs from the run never killed";
+  }
 }
 
 TEST(WholePipeline, KillingAnAugmenterShardFailsThePipelineNamingIt) {

@@ -13,6 +13,8 @@ progress_every: 2
 vars:
   transitions: 3000
   augment_steps: 200
+  augment_checkpoint: 2000  # hipode-augment's default; the restart test checkpoints more often
+  real_readers: 5           # complete readers hipode-produce waits for (a restarted shard is one more)
   small: "64,64"
 dataset:
   path: ${run_dir}/hopper-random.hdf5
@@ -24,14 +26,16 @@ stages:
     vendor: fastdds
     args: [--name, "${stage}", --shard, "0", --shards, "2", --train-steps, "${augment_steps}", --cvae-hidden, "${small}",
            --value-hidden, "${small}", --inverse-hidden, "${small}", --forward-hidden, "${small}", --forward-members, "2",
-           --expect-readers, "2", --linger, "60", --run-dir, "${run_dir}/augment/shard0", --json]
+           --checkpoint-every, "${augment_checkpoint}", --expect-readers, "2", --linger, "60",
+           --run-dir, "${run_dir}/augment/shard0", --json]
   - name: augment/shard1
     role: augmenter
     exe: hipode-augment
     vendor: cyclone
     args: [--name, "${stage}", --shard, "1", --shards, "2", --train-steps, "${augment_steps}", --cvae-hidden, "${small}",
            --value-hidden, "${small}", --inverse-hidden, "${small}", --forward-hidden, "${small}", --forward-members, "2",
-           --expect-readers, "2", --linger, "60", --run-dir, "${run_dir}/augment/shard1", --json]
+           --checkpoint-every, "${augment_checkpoint}", --expect-readers, "2", --linger, "60",
+           --run-dir, "${run_dir}/augment/shard1", --json]
   - name: learn/td3bc-real
     role: consumer
     exe: hipode-learn
@@ -59,4 +63,4 @@ stages:
     vendor: fastdds
     after: [augment/shard0, augment/shard1, learn/td3bc-real, learn/td3bc-hipode]
     # 5 readers of 'real' in the end; the late one joins after the producer has published
-    args: ["${dataset}", --stream, real, --wait-readers, "4", --expect-readers, "5", --linger, "90", --json]
+    args: ["${dataset}", --stream, real, --wait-readers, "4", --expect-readers, "${real_readers}", --linger, "90", --json]
