@@ -29,6 +29,7 @@
 #include "hipode/hipode_augmenter.hpp"
 #include "hipode/task_model.hpp"
 #include "plot/plot.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
 
@@ -83,14 +84,14 @@ ShardData read_file_shard(const std::string& path, uint32_t shard, uint32_t shar
 
 ShardData receive_stream_shard(bus::Participant& participant, const std::string& stream, const std::string& name,
                                uint32_t shard, uint32_t shards, uint32_t writers, double timeout_s,
-                               double writer_timeout_s, bus::StatusPublisher& status) {
+                               double writer_timeout_s, bus::StatusPublisher& status, bool json) {
   bus::StreamReaderOptions options;
   options.stream = stream;
   options.reader_name = name;
   options.expected_writers = writers;
   options.writer_timeout = std::chrono::milliseconds(int64_t(writer_timeout_s * 1000));
   bus::StreamReader reader(participant, options);
-  std::cout << "ready" << std::endl;
+  runtime::announce(json, "ready");
   spdlog::info("receiving stream '{}' (keeping episodes with id % {} == {})", stream, shards, shard);
   // Ordered by (writer, seq) so the shard's data, and so its checkpoint, do not depend on arrival order.
   std::map<std::tuple<std::string, uint64_t, uint64_t>, msg::TransitionBatch> batches;
@@ -385,8 +386,8 @@ int main(int argc, char** argv) {
     // ---- 1. the shard's data ----
     ShardData input = offline ? read_file_shard(in_file, shard, shards)
                               : receive_stream_shard(*participant, in_stream, name, shard, shards, input_writers,
-                                                     input_timeout_s, writer_timeout_s, *status);
-    if (offline) std::cout << "ready" << std::endl;
+                                                     input_timeout_s, writer_timeout_s, *status, json);
+    if (offline) runtime::announce(json, "ready");
     if (g_stop) throw std::runtime_error("interrupted while receiving the input");
     size_t shard_episodes = 0;
     for (size_t i = 0; i < input.episode_ids.size(); ++i)

@@ -33,6 +33,7 @@
 #include "learn/learning_curve.hpp"
 #include "learn/mixed_replay.hpp"
 #include "learn/training_run.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -214,7 +215,7 @@ int main(int argc, char** argv) {
     spdlog::info("{}: {} on file {}{}{}", name, learn::to_string(tc.algorithm), real_file,
                  synthetic_files.empty() ? "" : " + synthetic ", fmt::format("{}", fmt::join(synthetic_files, ", ")));
   }
-  std::cout << "ready" << std::endl;
+  runtime::announce(json, "ready");
   runtime::stop_on_signals();
 
   // ---- Receiving -----------------------------------------------------------------------------
@@ -471,7 +472,7 @@ int main(int argc, char** argv) {
         };
       }
       trained = true;
-      std::cout << "training" << std::endl;  // for launchers and tests: the data wait is over
+      runtime::announce(json, "training");  // for launchers and tests: the data wait is over
       outcome = run->run(hooks);
       interrupted = outcome.interrupted;
     } catch (const std::exception& e) {

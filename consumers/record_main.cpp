@@ -17,6 +17,7 @@
 #include "bus/cli.hpp"
 #include "bus/dims_check.hpp"
 #include "bus/stream.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
 
@@ -89,7 +90,7 @@ int main(int argc, char** argv) {
       readers.push_back(std::make_unique<bus::StreamReader>(*participant, options));
     }
     spdlog::info("recording stream(s) {} to {} ({})", fmt::join(streams, ", "), out, participant->config().describe());
-    std::cout << "ready" << std::endl;
+    runtime::announce(json, "ready");
 
     std::vector<std::map<BatchKey, msg::TransitionBatch>> received(streams.size());
     std::vector<msg::TransitionBatch> batches;

@@ -9,6 +9,7 @@
 #include "bus/cli.hpp"
 #include "bus/pattern.hpp"
 #include "bus/stream.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -54,7 +55,7 @@ int main(int argc, char** argv) {
     options.gather = std::chrono::microseconds(gather_us);
     options.writer_timeout = std::chrono::milliseconds(int64_t(writer_timeout_s * 1000));
     bus::StreamReader reader(*participant, options);
-    std::cout << "ready" << std::endl;
+    runtime::announce(json, "ready");
 
     std::vector<msg::TransitionBatch> batches;
     uint64_t pattern_errors = 0, bytes = 0, transitions = 0;

@@ -34,6 +34,7 @@
 #include <hipode/data/rollout.hpp>
 
 #include "bus/cli.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
 
@@ -306,7 +307,7 @@ int main(int argc, char** argv) {
       options.expect_readers = expect_readers;
       options.linger = std::chrono::milliseconds(int64_t(linger_s * 1000));
       options.stop = &g_stop;
-      options.on_start = [&](uint64_t transitions, uint64_t) { std::cout << "publishing " << transitions << std::endl; };
+      options.on_start = [&](uint64_t transitions, uint64_t) { runtime::announce(json, "publishing", transitions); };
       summary = streaming::publish_dataset(*participant, dataset, plan, description, options);
       if (summary.aborted) spdlog::error("stream '{}' ended as aborted: {}", publish, summary.abort_reason);
       else spdlog::info("published {} transitions on stream '{}' in {:.2f} s", summary.transitions, publish, summary.seconds);

@@ -15,6 +15,7 @@
 #include <hipode/data/d4rl_hdf5.hpp>
 
 #include "bus/cli.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
 
@@ -130,7 +131,7 @@ int main(int argc, char** argv) {
     options.on_start = [&](uint64_t transitions, uint64_t batches) {
       spdlog::info("publishing {} transitions in {} batches of {} on stream '{}' as '{}' ({})", transitions, batches,
                    batch, stream, name, participant->config().describe());
-      std::cout << "publishing " << transitions << std::endl;
+      runtime::announce(json, "publishing", transitions);
     };
     options.on_finished = [&](const streaming::PublishSummary& s) {
       if (s.aborted) {
@@ -139,7 +140,7 @@ int main(int argc, char** argv) {
       }
       spdlog::info("published {} transitions in {} batches in {:.2f} s ({:.0f} transitions/s)", s.transitions,
                    s.batches, s.seconds, s.transitions / std::max(s.seconds, 1e-9));
-      std::cout << "published " << s.batches << std::endl;
+      runtime::announce(json, "published", s.batches);
     };
     const streaming::PublishSummary summary = streaming::publish_dataset(*participant, dataset, plan, description, options);
     if (summary.replay_requests)

@@ -10,6 +10,7 @@
 #include "bus/cli.hpp"
 #include "bus/pattern.hpp"
 #include "bus/stream.hpp"
+#include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -99,7 +100,7 @@ int main(int argc, char** argv) {
     for (uint64_t b = 0; b < batches; ++b) {
       if (pause_after >= 0 && b == static_cast<uint64_t>(pause_after)) {
         spdlog::warn("pausing after {} batches as asked (--pause-after); waiting to be killed", b);
-        std::cout << "paused " << b << std::endl;
+        runtime::announce(json, "paused", b);
         for (;;) std::this_thread::sleep_for(1s);
       }
       const uint32_t count = static_cast<uint32_t>(std::min<uint64_t>(batch, transitions - b * batch));
@@ -120,7 +121,7 @@ int main(int argc, char** argv) {
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     writer.finish();
-    std::cout << "published " << writer.batches_published() << std::endl;
+    runtime::announce(json, "published", writer.batches_published());
     spdlog::info("published {} transitions in {:.2f} s ({:.0f} transitions/s)", writer.transitions_published(),
                  seconds, writer.transitions_published() / std::max(seconds, 1e-9));
 

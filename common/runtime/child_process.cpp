@@ -114,10 +114,14 @@ void ChildProcess::kill(int signal) {
 
 bool ChildProcess::running() { return !poll().has_value(); }
 
+bool ChildProcess::line_starts(const std::string& line, const std::string& prefix) {
+  return line.rfind(prefix, 0) == 0 || line.rfind("{\"event\":\"" + prefix, 0) == 0;
+}
+
 bool ChildProcess::has_line(const std::string& prefix) const {
   std::istringstream lines(stdout_text());
   for (std::string line; std::getline(lines, line);)
-    if (line.rfind(prefix, 0) == 0) return true;
+    if (line_starts(line, prefix)) return true;
   return false;
 }
 
@@ -126,7 +130,7 @@ std::optional<std::string> ChildProcess::wait_for_line(const std::string& prefix
   for (;;) {
     std::istringstream lines(stdout_text());
     for (std::string line; std::getline(lines, line);)
-      if (line.rfind(prefix, 0) == 0) return line;
+      if (line_starts(line, prefix)) return line;
     if (!running() || std::chrono::steady_clock::now() > deadline) return std::nullopt;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }

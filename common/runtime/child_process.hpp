@@ -45,10 +45,12 @@ class ChildProcess {
   std::optional<int> poll() { return wait(std::chrono::milliseconds(0)); }
   void kill(int signal);
   bool running();
-  // Waits until stdout has a line starting with `prefix`; returns it.
+  // Waits until stdout has a line starting with `prefix`, or the JSON form of that event
+  // ({"event":"<prefix>...", runtime/announce.hpp); returns it.
   std::optional<std::string> wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout);
-  // Whether stdout has a line starting with `prefix` now.
+  // Whether stdout has such a line now.
   bool has_line(const std::string& prefix) const;
+  static bool line_starts(const std::string& line, const std::string& prefix);
 
   std::string stdout_text() const;
   std::string stderr_text() const;

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <numeric>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -312,7 +313,7 @@ TEST(RecordStreams, StreamsOfOtherDimsAreRejectedNamingTheBatch) {
   ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
   Process real(kProduce,
                bus_args("fastdds", 112) + std::vector<std::string>{sources().hopper, "--wait-readers", "1",
-                                                                   "--expect-readers", "1"},
+                                                                   "--expect-readers", "1", "--json"},
                logs, "produce-real");
   Process other(kProduce,
                 bus_args("fastdds", 112) + std::vector<std::string>{cheetah, "--stream", "synthetic", "--origin", "synthetic",
@@ -333,6 +334,18 @@ TEST(RecordStreams, StreamsOfOtherDimsAreRejectedNamingTheBatch) {
   const std::string errors = report["streams"][1]["errors"].dump();
   EXPECT_NE(errors.find("batch 0 rejected: dims obs 17 / action 6, the file's are 11 / 3"), std::string::npos) << errors;
   EXPECT_EQ(data::read_d4rl(out).size(), 3000u);
+  // With --json every stdout line of a stage is JSON: its events, then its summary.
+  for (const Process* p : {&recorder, &real}) {
+    std::istringstream lines(p->stdout_text());
+    std::vector<json> parsed;
+    for (std::string line; std::getline(lines, line);) {
+      parsed.push_back(json::parse(line, nullptr, false));
+      EXPECT_FALSE(parsed.back().is_discarded()) << p->label() << " printed a line that is not JSON: " << line;
+    }
+    ASSERT_GE(parsed.size(), 2u) << p->stdout_text();
+    EXPECT_EQ(parsed.front().value("event", ""), p == &real ? "publishing" : "ready");
+    EXPECT_FALSE(parsed.back().contains("event")) << "the summary comes last";
+  }
 }
 
 // A recorder that starts after the producer finished gets the head of the stream by replay;
