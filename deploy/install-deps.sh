@@ -2,6 +2,7 @@
 # Installs the Debian packages hipode needs, skipping those already present.
 #   deploy/install-deps.sh          build, tests and the pipeline
 #   deploy/install-deps.sh --bench  also what the benchmarks compare against (PyTorch, OpenBLAS)
+#   deploy/install-deps.sh --fuzz   also clang with libFuzzer and the sanitizer runtimes (deploy/fuzz.sh)
 # Needs root (or sudo) and Debian 12's apt sources.
 set -euo pipefail
 
@@ -17,6 +18,9 @@ packages=(
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)
+fi
+if [[ "${1:-}" == "--fuzz" ]]; then
+  packages+=(clang libclang-rt-14-dev)
 fi
 
 missing=()

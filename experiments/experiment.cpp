@@ -85,7 +85,9 @@ std::uint64_t Experiment::augment_seed_for(std::uint64_t, std::size_t seed_index
   return augment_seeds[seed_index % augment_seeds.size()];
 }
 
-Experiment load_experiment(const fs::path& path, const std::vector<std::string>& overrides) {
+namespace {
+
+Experiment read_experiment(const fs::path& path, const std::vector<std::string>& overrides) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path.string());
@@ -203,6 +205,17 @@ Experiment load_experiment(const fs::path& path, const std::vector<std::string>&
   e.work_dir = folder("work_dir", "work") / e.name;
   e.results_dir = folder("results_dir", "results") / e.name;
   return e;
+}
+
+}  // namespace
+
+Experiment load_experiment(const fs::path& path, const std::vector<std::string>& overrides) {
+  try {
+    return read_experiment(path, overrides);
+  } catch (const YAML::Exception& e) {
+    // A value of the wrong shape anywhere (a map as a key, a list where a name belongs): named.
+    fail(path, e.what());
+  }
 }
 
 const char* to_string(JobKind kind) {

@@ -141,6 +141,12 @@ CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
         std::string view_name = cursor.get_string("view name");
         const auto rows = cursor.get<std::uint32_t>("view rows");
         const auto cols = cursor.get<std::uint32_t>("view cols");
+        // Sizes a network can have; anything else is damage (and would overflow the layout's ints).
+        constexpr std::uint32_t kMaxSide = 1u << 20;
+        if (rows == 0 || cols == 0 || rows > kMaxSide || cols > kMaxSide || std::uint64_t(rows) * cols > (1ull << 31))
+          fail("record " + name + " view '" + view_name + "' has an impossible shape " + std::to_string(rows) + " x " +
+               std::to_string(cols));
+        if (layout.find(view_name) >= 0) fail("record " + name + " names view '" + view_name + "' twice");
         layout.add(view_name, static_cast<int>(rows), static_cast<int>(cols));
       }
       record.views = layout.views();
@@ -148,6 +154,8 @@ CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
       if (record.count != layout.size())
         fail("record " + name + " holds " + std::to_string(record.count) + " floats but its views need " +
              std::to_string(layout.size()));
+      if (record.count > bytes_.size() / sizeof(float))  // before multiplying: no overflow past the check below
+        fail("truncated: record " + name + " claims " + std::to_string(record.count) + " floats");
       cursor.need(record.count * sizeof(float), ("data of " + name).c_str());
       record.data_offset = cursor.pos;
       cursor.pos += record.count * sizeof(float);

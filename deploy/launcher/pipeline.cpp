@@ -153,7 +153,9 @@ const Stage* Pipeline::find(const std::string& stage) const {
   return nullptr;
 }
 
-Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::string run_dir,
+namespace {
+
+Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::string run_dir,
                        const std::string& bin_dir) {
   YAML::Node root;
   try {
@@ -342,6 +344,18 @@ Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& 
   p.resolved = r;
   p.run_dir = run_dir;
   return p;
+}
+
+}  // namespace
+
+Pipeline load_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::string run_dir,
+                       const std::string& bin_dir) {
+  try {
+    return read_pipeline(path, overrides, std::move(run_dir), bin_dir);
+  } catch (const YAML::Exception& e) {
+    // A value of the wrong shape anywhere (a map where a string belongs, ...): named, not a crash.
+    throw PipelineError(path + ": " + e.what());
+  }
 }
 
 std::string shell_join(const std::vector<std::string>& command) {
