@@ -16,7 +16,7 @@ if [[ "${1:-}" == "--ci" ]]; then ci=1; shift; fi
 seconds="${1:-60}"
 shift || true
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_validate_batch fuzz_checkpoint fuzz_pipeline_yaml fuzz_experiment_yaml)
+[[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_validate_batch fuzz_checkpoint fuzz_pipeline_yaml fuzz_experiment_yaml fuzz_qos_yaml)
 command -v clang++ >/dev/null || { echo "fuzz: clang++ is missing (apt-get install clang)" >&2; exit 2; }
 CXX=clang++ cmake -S tests/fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build build-fuzz -j"$(nproc 2>/dev/null || echo 2)" --target "${targets[@]}" >/dev/null
@@ -26,6 +26,7 @@ seed() {  # target -> the files its corpus starts from
     fuzz_checkpoint) ls tests/nn/data/*.ckpt deploy/behaviour/*/actor-s*.ckpt 2>/dev/null | head -8 ;;
     fuzz_pipeline_yaml) ls deploy/pipelines/*.yaml tests/pipeline/pipelines/*.yaml ;;
     fuzz_experiment_yaml) ls deploy/experiments/*.yaml ;;
+    fuzz_qos_yaml) ls deploy/qos/*.yaml ;;
     *) ;;
   esac
 }
@@ -41,13 +42,16 @@ for t in "${targets[@]}"; do
   set +e
   if [[ $ci -eq 1 ]]; then
     case "$t" in fuzz_validate_batch) budget=(-runs=300000) ;; *) budget=(-runs=20000) ;; esac
-    budget+=(-seed=1)
+    budget+=(-seed=1 -reload=0)
     seconds="-"
   else
     budget=(-max_total_time="$seconds")
   fi
-  build-fuzz/$t "$corpus" "${budget[@]}" -artifact_prefix="$findings/" -max_len=65536 -print_final_stats=1 \
-    > "$log" 2>&1
+  # CI: no address randomization either (libFuzzer's compare tables hash addresses), so the run repeats.
+  runner=()
+  [[ $ci -eq 1 ]] && command -v setarch >/dev/null && runner=(setarch "$(uname -m)" -R)
+  "${runner[@]}" build-fuzz/$t "$corpus" "${budget[@]}" -artifact_prefix="$findings/" -max_len=65536 \
+    -print_final_stats=1 > "$log" 2>&1
   rc=$?
   set -e
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")

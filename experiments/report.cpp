@@ -62,7 +62,7 @@ double number_at(const Json& j, std::initializer_list<const char*> keys) {
 }
 
 std::string number_text(double v, const char* format = "{:.4f}") {
-  return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : "n/a";
+  return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : "-";
 }
 
 }  // namespace
@@ -307,10 +307,10 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
          << " | " << number_text(number_at(fidelity, {"clipped_rows"}), "{:.0f}") << " | "
          << number_text(number_at(augment, {"acceptance_rate"}), "{:.3f}") << " | "
          << number_text(number_at(augment, {"value_lift"}), "{:+.2f}") << " | "
-         << number_text(number_at(fidelity, {"restorable", "state", "median"})) << " | "
-         << number_text(number_at(fidelity, {"restorable", "state", "p90"})) << " | "
+         << number_text(number_at(fidelity, {"restorable", "state", "median"}), "{:.3g}") << " | "
+         << number_text(number_at(fidelity, {"restorable", "state", "p90"}), "{:.3g}") << " | "
          << number_text(number_at(fidelity, {"restorable", "state", "fraction_over_0.1"}), "{:.3f}") << " | "
-         << number_text(number_at(fidelity, {"restorable", "reward", "mean_abs_error"})) << " | "
+         << number_text(number_at(fidelity, {"restorable", "reward", "mean_abs_error"}), "{:.3g}") << " | "
          << number_text(number_at(fidelity, {"restorable", "terminal", "false_terminals"}), "{:.0f}") << " | "
          << number_text(number_at(fidelity, {"restorable", "terminal", "missed_terminals"}), "{:.0f}") << " |\n";
     };

@@ -81,14 +81,20 @@ QosProfiles load_qos_yaml(const std::string& path) {
     throw BusError("cannot read QoS file " + path + ": " + e.what() +
                    " (set --qos-dir or HIPODE_QOS_DIR to the folder holding it)");
   }
+  if (!root.IsMap()) throw BusError(path + ": not a YAML map with a 'profiles' map");
   const YAML::Node profiles = root["profiles"];
   if (!profiles || !profiles.IsMap()) throw BusError(path + ": no 'profiles' map");
   QosProfiles result;
-  for (const auto& entry : profiles) {
-    const auto name = entry.first.as<std::string>();
-    const std::string where = path + ": profile '" + name + "'";
-    result[name] = QosProfile{parse_policy(entry.second["writer"], where + " writer"),
-                              parse_policy(entry.second["reader"], where + " reader")};
+  try {
+    for (const auto& entry : profiles) {
+      const auto name = entry.first.as<std::string>();
+      const std::string where = path + ": profile '" + name + "'";
+      if (!entry.second.IsMap()) throw BusError(where + " must be a map with 'writer' and 'reader'");
+      result[name] = QosProfile{parse_policy(entry.second["writer"], where + " writer"),
+                                parse_policy(entry.second["reader"], where + " reader")};
+    }
+  } catch (const YAML::Exception& e) {
+    throw BusError(path + ": " + e.what());  // a key or value of the wrong shape
   }
   for (const char* name : kProfileNames) {
     if (!result.count(name)) throw BusError(path + ": required profile '" + std::string(name) + "' is missing");

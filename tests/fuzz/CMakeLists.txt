@@ -33,3 +33,6 @@ target_link_libraries(fuzz_pipeline_yaml PRIVATE yaml-cpp)
 # Experiment descriptions (hipode-experiment).
 fuzz_target(fuzz_experiment_yaml fuzz_experiment_yaml.cpp ${ROOT}/experiments/experiment.cpp)
 target_link_libraries(fuzz_experiment_yaml PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+# QoS profiles (both vendors' settings are checked against this file's).
+fuzz_target(fuzz_qos_yaml fuzz_qos_yaml.cpp ${ROOT}/common/bus/qos.cpp)
+target_link_libraries(fuzz_qos_yaml PRIVATE yaml-cpp)

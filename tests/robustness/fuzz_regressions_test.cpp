@@ -4,6 +4,8 @@
 
 #include <filesystem>
 
+#include "bus/bus.hpp"
+#include "bus/qos.hpp"
 #include "experiment.hpp"
 #include "nn/checkpoint.hpp"
 #include "pipeline.hpp"
@@ -53,4 +55,8 @@ TEST(FuzzRegressions, PipelineInputsArePipelineErrors) {
 TEST(FuzzRegressions, ExperimentInputsAreExperimentErrors) {
   expect_refused<experiment::ExperimentError>(
       "fuzz_experiment_yaml", [](const std::string& f) { (void)experiment::plan(experiment::load_experiment(f), "/b"); });
+}
+
+TEST(FuzzRegressions, QosInputsAreBusErrors) {
+  expect_refused<bus::BusError>("fuzz_qos_yaml", [](const std::string& f) { (void)bus::load_qos_yaml(f); });
 }
