@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
       if (!reports.back().complete || reports.back().batches_rejected) ok = false;
     }
 
-    uint64_t rows = 0, skipped = 0;
+    uint64_t rows = 0, skipped = 0, episodes_cut = 0;
     const auto write_start = std::chrono::steady_clock::now();
     nlohmann::json stream_notes = nlohmann::json::array();
     if (!dims) {
@@ -228,6 +228,18 @@ int main(int argc, char** argv) {
             for (const auto& wr : reports[s].writers)
               if (wr.writer_id == b.writer_id) writer.set_metadata(w + "state", std::string(bus::to_string(wr.state)));
           }
+          // An episode cut off where one writer's rows end and the next's begin (a shard's last episode,
+          // cut by the end of its source file) is flagged a timeout, so no reader pairs it with the row
+          // after it (D4RL's qlearning_dataset would).
+          if (chunk.size() > 0 && b.count > 0) {
+            const size_t last = chunk.size() - 1;
+            const bool next_is_other_episode =
+                provenance.writer.back() != writer_index || provenance.episode_id.back() != b.episode_ids[0];
+            if (next_is_other_episode && !chunk.terminals[last] && !chunk.timeouts[last]) {
+              chunk.timeouts[last] = 1;
+              ++episodes_cut;
+            }
+          }
           streaming::append_batch(b, chunk);
           for (uint32_t i = 0; i < b.count; ++i) {
             provenance.origin.push_back(static_cast<int8_t>(b.origin));
@@ -236,9 +248,9 @@ int main(int argc, char** argv) {
             provenance.writer.push_back(writer_index);
           }
           stream_rows += b.count;
-          if (chunk.size() >= 65536) {
-            writer.append(chunk);
-            chunk = data::Dataset(shape);
+          if (chunk.size() >= 65536) {  // the last row stays: the next batch may have to flag it
+            writer.append(chunk.slice(0, chunk.size() - 1));
+            chunk = chunk.slice(chunk.size() - 1, chunk.size());
           }
         }
         // A count of 0 means the writers do not know the total (e.g. augmenter shards).
@@ -261,6 +273,9 @@ int main(int argc, char** argv) {
       writer.set_metadata("source", std::string("hipode-record"));
       writer.set_metadata("record/streams", fmt::format("{}", fmt::join(streams, ",")));
       writer.set_metadata("record/complete", int64_t(ok ? 1 : 0));
+      writer.set_metadata("record/episodes_cut", int64_t(episodes_cut));
+      if (episodes_cut)
+        spdlog::info("{} episodes ended unflagged where another writer's rows begin: flagged as timeouts", episodes_cut);
       writer.close();
       streaming::write_row_provenance(out, provenance);
       if (skipped) ok = false;
@@ -276,6 +291,7 @@ int main(int argc, char** argv) {
       nlohmann::json j{{"out", out},
                        {"rows", rows},
                        {"rows_not_recorded", skipped},
+                       {"episodes_cut", episodes_cut},
                        {"vendor", bus_options.vendor},
                        {"timed_out", timed_out},
                        {"ok", ok},

@@ -1,5 +1,5 @@
 # Pipeline tests: hipode-produce, hipode-record and hipode-collect as whole processes over
-# loopback DDS (domains 101..112), and hipode-send-pattern for a bad batch, plus the hipode_dataset_stream library in process;
+# loopback DDS (domains 101..113), and hipode-send-pattern for a bad batch, plus the hipode_dataset_stream library in process;
 # hipode-collect's segments (no DDS).
 if(TARGET hipode_data_rollout AND TARGET hipode_learners)
   add_executable(hipode_pipeline_test pipeline_test.cpp)

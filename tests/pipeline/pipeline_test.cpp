@@ -211,12 +211,29 @@ TEST_P(RoundTrip, RecordedRowsEqualTheSourceBitForBit) {
   EXPECT_EQ(data::to_string(got.metadata.at("writers/0/name")), "produce/shard0");
   EXPECT_TRUE(std::all_of(provenance.origin.begin(), provenance.origin.end(), [](int8_t o) { return o == 0; }));
 
+  // The source's last episode is cut off by the end of the file (no flag). Recorded by shards, its
+  // rows end where the next shard's begin unless its shard comes last: then it is flagged a timeout.
+  const auto steps = episode_steps(src.hopper_rows);
+  const int64_t shard_count = int64_t(c.producer_vendors.size());
+  data::Dataset want = src.hopper_rows;
+  const bool last_unflagged = !want.terminals.back() && !want.timeouts.back();
+  const bool cut_expected = last_unflagged && steps.back().first % shard_count != shard_count - 1;
+  if (cut_expected) want.timeouts.back() = 1;
+  EXPECT_EQ(report.value("episodes_cut", -1), cut_expected ? 1 : 0);
+  // D4RL-valid: wherever the episode or the writer changes, the row before is a terminal or a timeout,
+  // so D4RL-style segmentation finds the source's episodes and nothing spans two.
+  for (size_t i = 1; i < got.size(); ++i)
+    if (provenance.episode_id[i] != provenance.episode_id[i - 1] || provenance.writer[i] != provenance.writer[i - 1])
+      ASSERT_TRUE(got.terminals[i - 1] || got.timeouts[i - 1]) << "unflagged episode boundary before row " << i;
+  const auto ranges = data::segment_episodes(got);
+  EXPECT_EQ(ranges.size(), size_t(steps.back().first + 1));
+  for (const auto& r : ranges)
+    ASSERT_EQ(provenance.episode_id[r.begin], provenance.episode_id[r.end - 1]) << "an episode spans two";
   // In source order (by episode and step) every row is the source's, bit for bit.
   const auto order = source_order(provenance);
-  const auto steps = episode_steps(src.hopper_rows);
   for (size_t i = 0; i < order.size(); ++i) {
     ASSERT_EQ(std::pair(provenance.episode_id[order[i]], provenance.step_id[order[i]]), steps[i]) << "row " << i;
-    ASSERT_TRUE(same_row(got, order[i], src.hopper_rows, i)) << "source row " << i;
+    ASSERT_TRUE(same_row(got, order[i], want, i)) << "source row " << i;
   }
   // The file's own order is (writer, seq): shard 0's episodes first, in file order.
   for (size_t i = 1; i < provenance.size(); ++i) {
@@ -234,7 +251,11 @@ INSTANTIATE_TEST_SUITE_P(Vendors, RoundTrip,
                          ::testing::Values(RoundTripCase{{"fastdds"}, "cyclone", 101},
                                            RoundTripCase{{"cyclone"}, "fastdds", 102},
                                            RoundTripCase{{"fastdds", "cyclone"}, "fastdds", 103},
-                                           RoundTripCase{{"fastdds", "cyclone"}, "cyclone", 104}),
+                                           RoundTripCase{{"fastdds", "cyclone"}, "cyclone", 104},
+                                           // five shards: the source's cut-off last episode (131 of 132) is
+                                           // shard 1's, whose rows shard 2's follow: it must be flagged
+                                           RoundTripCase{{"fastdds", "cyclone", "fastdds", "cyclone", "fastdds"},
+                                                         "cyclone", 113}),
                          round_trip_name);
 
 // Two streams into one file: rows of the streams in the order given, origin and generator kept.
@@ -263,11 +284,17 @@ TEST(RecordStreams, RealAndSyntheticStreamsGoToOneFileWithTheirOrigin) {
   const data::Dataset got = data::read_d4rl(out);
   const streaming::RowProvenance p = streaming::read_row_provenance(out);
   ASSERT_EQ(got.size(), 6000u);
+  // The source's last episode is cut off by the end of the file: where the first stream's rows end
+  // it is flagged a timeout (no reader pairs it with the second stream's first row).
+  data::Dataset first_stream = src.hopper_rows;
+  ASSERT_FALSE(first_stream.terminals.back() || first_stream.timeouts.back()) << "the test needs a cut-off episode";
+  first_stream.timeouts.back() = 1;
   for (size_t i = 0; i < 6000; ++i) {
     ASSERT_EQ(p.origin[i], i < 3000 ? 1 : 0) << i;  // --stream synthetic was given first
     ASSERT_EQ(p.writer[i], i < 3000 ? 0 : 1) << i;
-    ASSERT_TRUE(same_row(got, i, src.hopper_rows, i % 3000)) << i;
+    ASSERT_TRUE(same_row(got, i, i < 3000 ? first_stream : src.hopper_rows, i % 3000)) << i;
   }
+  EXPECT_EQ(data::to_string(got.metadata.at("record/episodes_cut")), "1");
   EXPECT_EQ(data::to_string(got.metadata.at("writers/0/origin")), "synthetic");
   EXPECT_EQ(data::to_string(got.metadata.at("writers/0/generator_id")), "hipode/test-gen");
   EXPECT_EQ(data::to_string(got.metadata.at("writers/0/name")), "augment/0");
