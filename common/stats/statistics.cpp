@@ -1,5 +1,7 @@
 #include "stats/statistics.hpp"
 
+#include "nn/rng.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -126,44 +128,13 @@ void check_dof(double dof, const char* function) {
 
 double two_sided_p(double t, double dof) { return std::min(1.0, 2 * upper_tail(std::abs(t), dof)); }
 
-// xoshiro256** seeded through splitmix64 (as nn::Rng, kept here so the library stands alone).
-class Generator {
- public:
-  explicit Generator(std::uint64_t seed) {
-    for (auto& word : state_) word = splitmix64(seed);
-  }
-
-  // Uniform index in [0, n) (Lemire's multiply-shift; bias < n / 2^64).
-  std::size_t below(std::size_t n) {
-    return static_cast<std::size_t>((static_cast<unsigned __int128>(next()) * n) >> 64);
-  }
-
- private:
-  std::uint64_t next() {
-    const std::uint64_t result = rotl(state_[1] * 5, 7) * 9;
-    const std::uint64_t t = state_[1] << 17;
-    state_[2] ^= state_[0];
-    state_[3] ^= state_[1];
-    state_[1] ^= state_[2];
-    state_[0] ^= state_[3];
-    state_[2] ^= t;
-    state_[3] = rotl(state_[3], 45);
-    return result;
-  }
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  static std::uint64_t splitmix64(std::uint64_t& x) {
-    std::uint64_t z = (x += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
-
-  std::uint64_t state_[4];
-};
+// The project's one generator (xoshiro256** through splitmix64), so a bootstrap seed means the
+// same stream here as everywhere else.
+using Generator = nn::Rng;
 
 // Appends n draws with replacement from x.
 void resample_into(std::span<const double> x, Generator& generator, std::vector<double>& out) {
-  for (std::size_t i = 0; i < x.size(); ++i) out.push_back(x[generator.below(x.size())]);
+  for (std::size_t i = 0; i < x.size(); ++i) out.push_back(x[std::size_t(generator.below(x.size()))]);
 }
 
 // Percentile interval: the (1 -+ confidence) / 2 quantiles of the bootstrap statistics.
