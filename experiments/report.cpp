@@ -224,14 +224,18 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << ", same seed)\n\nGain = treatment - control per seed, averaged; CI = "
      << fmt::format("{:.0f}", options.confidence * 100)
      << "% percentile bootstrap of the mean difference; p = two-sided paired t-test; Holm = p corrected over the "
-        "datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05.\n\n"
+        "datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05, said only once every planned seed "
+        "is in (before that a row is interim: a t-test on two or three pairs means little).\n\n"
         "| learner | contrast | dataset | pairs | gain | CI | p | Holm p | |\n|---|---|---|---:|---:|---|---:|---:|---|\n";
   for (const auto& c : comparisons)
     md << "| " << c.learner << " | " << c.treatment << " - " << c.control << " | " << c.dataset << " | " << c.pairs
        << " | " << fmt::format("{:+.1f}", c.gain.estimate) << " | "
        << fmt::format("[{:+.1f}, {:+.1f}]", c.gain.low, c.gain.high) << " | " << (c.tested ? p_text(c.p) : "")
        << " | " << (c.tested ? p_text(c.p_holm) : "") << " | "
-       << (c.tested && c.p_holm < 0.05 ? (c.gain.estimate > 0 ? "**gain**" : "**loss**") : "") << " |\n";
+       << (c.pairs < e.seeds.size() ? fmt::format("interim: {} of {} seeds", c.pairs, e.seeds.size())
+           : c.tested && c.p_holm < 0.05 ? (c.gain.estimate > 0 ? "**gain**" : "**loss**")
+                                         : "")
+       << " |\n";
   md << "\n";
   for (const auto& l : e.learners) {
     std::vector<plot::IntervalRow> rows;
