@@ -288,15 +288,9 @@ TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes)
     runner.kill(SIGKILL);
     runner.wait(10s);
   }
-  auto running = [](int pid) {
-    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-    std::string s((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
-    const auto close = s.rfind(')');
-    return !s.empty() && close != std::string::npos && close + 2 < s.size() && s[close + 2] != 'Z';
-  };
   const auto deadline = std::chrono::steady_clock::now() + 20s;
-  while (running(learner_pid) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
-  ASSERT_FALSE(running(learner_pid)) << "the learner outlived its runner";
+  while (process_running(learner_pid) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
+  ASSERT_FALSE(process_running(learner_pid)) << "the learner outlived its runner";
   Process again(kExperiment, {"run", description, "--nice", "0"}, dir, "run-2");
   ASSERT_EQ(again.wait(120s).value_or(-1), 0) << again.stderr_text();
   const json record = experiment::read_json(jobs[1].record);

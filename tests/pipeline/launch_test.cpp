@@ -207,17 +207,12 @@ TEST(Launch, SigkillOfTheLauncherLeavesNoStageRunning) {
   std::this_thread::sleep_for(500ms);
   launcher.kill(SIGKILL);
   launcher.wait(10s);
-  // An orphan is reaped by init (or stays a zombie where nothing reaps): either way not running.
-  auto running = [](int pid) {
-    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
-    const auto close = text.rfind(')');
-    return !text.empty() && close != std::string::npos && close + 2 < text.size() && text[close + 2] != 'Z';
-  };
   const auto deadline = std::chrono::steady_clock::now() + 15s;
-  while ((running(a) || running(b)) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
-  EXPECT_FALSE(running(a)) << "record/a outlived its launcher";
-  EXPECT_FALSE(running(b)) << "record/b outlived its launcher";
+  using hipode::testing::process_running;
+  while ((process_running(a) || process_running(b)) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(50ms);
+  EXPECT_FALSE(process_running(a)) << "record/a outlived its launcher";
+  EXPECT_FALSE(process_running(b)) << "record/b outlived its launcher";
 }
 
 // restart: on-failure. The learner, SIGKILLed after its first checkpoint, is started again by the

@@ -1,7 +1,9 @@
 #include "support/process.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 
 #include <gtest/gtest.h>
 
@@ -13,6 +15,13 @@ DumpOnFailure::~DumpOnFailure() {
     std::cerr << "----- " << p->label() << " stdout -----\n" << p->stdout_text() << "----- " << p->label()
               << " stderr -----\n" << p->stderr_text() << "-----\n";
   }
+}
+
+bool process_running(int pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  const std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');  // the state follows the command name in parentheses
+  return close != std::string::npos && close + 2 < text.size() && text[close + 2] != 'Z';
 }
 
 std::string make_log_dir(const std::string& test_name) {

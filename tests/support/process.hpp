@@ -34,6 +34,10 @@ class DumpOnFailure {
   std::vector<const runtime::ChildProcess*> processes_;
 };
 
+// Whether `pid` is a process that still runs: an orphan reaped by init, or left a zombie where
+// nothing reaps, is not running (kill(pid, 0) would say it is).
+bool process_running(int pid);
+
 // A fresh folder under the build tree for one test's logs.
 std::string make_log_dir(const std::string& test_name);
 
