@@ -44,12 +44,15 @@ BusConfig BusConfig::from_environment() {
   }
   const char* dir = std::getenv("HIPODE_QOS_DIR");
   config.qos_dir = dir && *dir ? dir : HIPODE_DEFAULT_QOS_DIR;
+  if (const char* v = std::getenv("HIPODE_SECURITY")) config.security_dir = v;
+  if (const char* v = std::getenv("HIPODE_SECURITY_IDENTITY")) config.identity = v;
   return config;
 }
 
 std::string BusConfig::describe() const {
   std::ostringstream s;
   s << to_string(vendor) << " domain " << domain_id << " (" << to_string(network) << ")";
+  if (!security_dir.empty()) s << " secured";
   return s.str();
 }
 

@@ -48,6 +48,11 @@ struct BusConfig {
   Network network = Network::Loopback;// HIPODE_DDS_NETWORK (loopback|any)
   std::string qos_dir;                // HIPODE_QOS_DIR, else the source tree's deploy/qos
   std::string participant_name = "hipode";
+  // DDS Security (bus/security.hpp): a folder made by deploy/make-security.sh, empty for none
+  // (HIPODE_SECURITY), and the identity in it (HIPODE_SECURITY_IDENTITY; empty: the participant
+  // name with '/' as '.').
+  std::string security_dir;
+  std::string identity;
 
   // Defaults from the environment variables above.
   static BusConfig from_environment();

@@ -16,6 +16,8 @@ void BusOptions::add_to(CLI::App& app) {
   domain_id = defaults.domain_id;
   network = to_string(defaults.network);
   qos_dir = defaults.qos_dir;
+  security_dir = defaults.security_dir;
+  identity = defaults.identity;
   app.add_option("--dds", vendor, "DDS vendor: fastdds or cyclone (env HIPODE_DDS)")
       ->check(CLI::IsMember({"fastdds", "cyclone"}))
       ->capture_default_str();
@@ -28,6 +30,12 @@ void BusOptions::add_to(CLI::App& app) {
       ->capture_default_str();
   app.add_option("--qos-dir", qos_dir, "folder of the QoS files fastdds.xml, cyclone-*.xml/yaml (env HIPODE_QOS_DIR)")
       ->capture_default_str();
+  app.add_option("--security", security_dir,
+                 "DDS Security: a folder made by deploy/make-security.sh; join only secured participants of its CA "
+                 "(env HIPODE_SECURITY)");
+  app.add_option("--identity", identity,
+                 "identity under --security's identities/ (default: the participant name, '/' as '.'; "
+                 "env HIPODE_SECURITY_IDENTITY)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
       ->capture_default_str();
@@ -40,6 +48,8 @@ BusConfig BusOptions::config(const std::string& participant_name) const {
   c.network = *parse_network(network);
   c.qos_dir = qos_dir;
   c.participant_name = participant_name;
+  c.security_dir = security_dir;
+  c.identity = identity;
   return c;
 }
 

@@ -1,6 +1,7 @@
 // Command-line options every hipode executable shares: which DDS vendor, which
-// domain, which network, where the QoS files are. Defaults come from the
-// environment (HIPODE_DDS, HIPODE_DDS_DOMAIN, HIPODE_DDS_NETWORK, HIPODE_QOS_DIR).
+// domain, which network, where the QoS files are, DDS Security. Defaults come from the
+// environment (HIPODE_DDS, HIPODE_DDS_DOMAIN, HIPODE_DDS_NETWORK, HIPODE_QOS_DIR, HIPODE_SECURITY,
+// HIPODE_SECURITY_IDENTITY).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -16,9 +17,11 @@ struct BusOptions {
   uint32_t domain_id = 0;
   std::string network;
   std::string qos_dir;
+  std::string security_dir;
+  std::string identity;
   std::string log_level = "info";
 
-  // Registers --dds, --domain, --network, --qos-dir and --log-level.
+  // Registers --dds, --domain, --network, --qos-dir, --security, --identity and --log-level.
   void add_to(CLI::App& app);
   // The configuration these options name; throws CLI::ValidationError style messages as BusError.
   BusConfig config(const std::string& participant_name) const;

@@ -14,7 +14,12 @@
 
 #include "bus/bus.hpp"
 #include "bus/qos.hpp"
+#include "bus/security.hpp"
 #include "cyclone/hipode.h"
+
+#ifndef HIPODE_CYCLONE_SECURITY_DIR
+#define HIPODE_CYCLONE_SECURITY_DIR ""
+#endif
 
 namespace hipode::bus {
 namespace {
@@ -258,16 +263,44 @@ const QosProfiles& cyclone_profiles(const BusConfig& config) {
   return it->second;
 }
 
+// The builtin plugins (dds_security_auth, _ac, _crypto) on the files of config's identity, as
+// participant properties: per participant, unlike the domain XML's <Security>, which a process
+// can give once. Cyclone loads the plugins by path (found at build time, common/bus/CMakeLists.txt).
+void add_security(const BusConfig& config, dds_qos_t* qos) {
+  const SecurityFiles files = security_files(config);
+  const std::string plugins = HIPODE_CYCLONE_SECURITY_DIR;
+  if (plugins.empty())
+    throw BusError("Cyclone DDS: built without its security plugins (libdds_security_auth.so was not found at "
+                   "build time; apt-get install libddsc0debian and rebuild)");
+  const auto plugin = [&](const char* kind, const std::string& library, const std::string& what) {
+    dds_qset_prop(qos, (std::string("dds.sec.") + kind + ".library.path").c_str(), (plugins + "/" + library).c_str());
+    dds_qset_prop(qos, (std::string("dds.sec.") + kind + ".library.init").c_str(), ("init_" + what).c_str());
+    dds_qset_prop(qos, (std::string("dds.sec.") + kind + ".library.finalize").c_str(), ("finalize_" + what).c_str());
+  };
+  plugin("auth", "libdds_security_auth.so", "authentication");
+  plugin("access", "libdds_security_ac.so", "access_control");
+  plugin("crypto", "libdds_security_crypto.so", "crypto");
+  dds_qset_prop(qos, "dds.sec.auth.identity_ca", file_uri(files.identity_ca).c_str());
+  dds_qset_prop(qos, "dds.sec.auth.identity_certificate", file_uri(files.identity_certificate).c_str());
+  dds_qset_prop(qos, "dds.sec.auth.private_key", file_uri(files.private_key).c_str());
+  dds_qset_prop(qos, "dds.sec.access.permissions_ca", file_uri(files.permissions_ca).c_str());
+  dds_qset_prop(qos, "dds.sec.access.governance", file_uri(files.governance).c_str());
+  dds_qset_prop(qos, "dds.sec.access.permissions", file_uri(files.permissions).c_str());
+}
+
 class CycloneParticipant final : public Participant {
  public:
   explicit CycloneParticipant(const BusConfig& config) : Participant(config), profiles_(cyclone_profiles(config)) {
     ensure_domain(config);
     QosPtr qos(dds_create_qos());
     dds_qset_entity_name(qos.get(), config.participant_name.c_str());
+    if (!config.security_dir.empty()) add_security(config, qos.get());
     participant_ = dds_create_participant(config.domain_id, qos.get(), nullptr);
     if (participant_ < 0)
-      throw BusError("Cyclone DDS: cannot create a participant on domain " + std::to_string(config.domain_id) + ": " +
-                     cyclone_error(participant_));
+      throw BusError("Cyclone DDS: cannot create a participant on domain " + std::to_string(config.domain_id) +
+                     (config.security_dir.empty() ? "" : " with security from " + config.security_dir) + ": " +
+                     cyclone_error(participant_) +
+                     (config.security_dir.empty() ? "" : " (Cyclone's log above says which check failed)"));
   }
   ~CycloneParticipant() override { dds_delete(participant_); }
 
@@ -300,6 +333,7 @@ class CycloneParticipant final : public Participant {
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
     const dds_entity_t created = dds_create_topic(participant_, CycloneTypes<Msg>::descriptor(), name.c_str(), nullptr, nullptr);
+    if (created == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused("use", name);
     if (created < 0) throw BusError("Cyclone DDS: cannot create topic '" + name + "': " + cyclone_error(created));
     topics_[name] = created;
     return created;
@@ -309,6 +343,7 @@ class CycloneParticipant final : public Participant {
   std::unique_ptr<RawWriter> make_typed_writer(const std::string& topic_name, const std::string& profile_name) {
     QosPtr qos = to_dds_qos(profile(profile_name).writer);
     const dds_entity_t writer = dds_create_writer(participant_, topic<Msg>(topic_name), qos.get(), nullptr);
+    if (writer == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused("publish", topic_name);
     if (writer < 0)
       throw BusError("Cyclone DDS: no writer for topic '" + topic_name + "' with profile '" + profile_name +
                      "': " + cyclone_error(writer));
@@ -319,10 +354,16 @@ class CycloneParticipant final : public Participant {
   std::unique_ptr<RawReader> make_typed_reader(const std::string& topic_name, const std::string& profile_name) {
     QosPtr qos = to_dds_qos(profile(profile_name).reader);
     const dds_entity_t reader = dds_create_reader(participant_, topic<Msg>(topic_name), qos.get(), nullptr);
+    if (reader == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused("subscribe", topic_name);
     if (reader < 0)
       throw BusError("Cyclone DDS: no reader for topic '" + topic_name + "' with profile '" + profile_name +
                      "': " + cyclone_error(reader));
     return std::make_unique<CycloneReader<Msg>>(participant_, reader);
+  }
+
+  [[noreturn]] void refused(const std::string& action, const std::string& topic_name) const {
+    throw BusError("Cyclone DDS: identity '" + security_files(config_).identity + "' may not " + action + " '" +
+                   topic_name + "' (DDS Security: not allowed by its permissions.xml)");
   }
 
   const QosProfiles& profiles_;

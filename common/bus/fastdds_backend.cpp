@@ -2,6 +2,7 @@
 #include <fastdds/dds/core/policy/QosPolicies.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -10,6 +11,9 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
+#include <cctype>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <type_traits>
@@ -18,6 +22,7 @@
 
 #include "bus/bus.hpp"
 #include "bus/qos.hpp"
+#include "bus/security.hpp"
 #include "fastdds/hipodePubSubTypes.h"
 
 namespace hipode::bus {
@@ -178,6 +183,70 @@ class FastReader final : public RawReader {
 
 // ---- participant ----------------------------------------------------------------
 
+// Fast DDS's own log goes to stderr through spdlog (its default consumer writes to stdout, which
+// `--json` keeps for JSON), and its last errors are kept: when a participant cannot be created
+// (a bad security setup), the reason is only in the log.
+class LogToSpdlog final : public fdds::LogConsumer {
+ public:
+  void Consume(const fdds::Log::Entry& entry) override {
+    std::string message = entry.message;
+    while (!message.empty() && std::isspace(static_cast<unsigned char>(message.back()))) message.pop_back();
+    const std::string text = std::string(entry.context.category ? entry.context.category : "") + ": " + message;
+    if (entry.kind == fdds::Log::Kind::Error) {
+      spdlog::warn("Fast DDS {}", text);
+      std::lock_guard lock(mutex());
+      if (std::find(errors().begin(), errors().end(), text) != errors().end()) return;
+      errors().push_back(text);
+      if (errors().size() > 4) errors().pop_front();
+    } else {
+      spdlog::debug("Fast DDS {}", text);
+    }
+  }
+  // The errors logged since the last call (after flushing Fast DDS's log thread), joined by "; ".
+  static std::string take_errors() {
+    fdds::Log::Flush();
+    std::lock_guard lock(mutex());
+    std::string joined;
+    for (const auto& e : errors()) joined += (joined.empty() ? "" : "; ") + e;
+    errors().clear();
+    return joined;
+  }
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static std::deque<std::string>& errors() {
+    static std::deque<std::string> e;
+    return e;
+  }
+};
+
+void route_log_once() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    fdds::Log::ClearConsumers();
+    fdds::Log::RegisterConsumer(std::make_unique<LogToSpdlog>());
+  });
+}
+
+// The builtin plugins (PKI-DH, Access-Permissions, AES-GCM-GMAC) on the files of config's identity.
+void add_security(const BusConfig& config, fdds::DomainParticipantQos& qos) {
+  const SecurityFiles files = security_files(config);
+  auto& properties = qos.properties().properties();
+  const auto add = [&](const std::string& name, const std::string& value) { properties.emplace_back(name, value); };
+  add("dds.sec.auth.plugin", "builtin.PKI-DH");
+  add("dds.sec.auth.builtin.PKI-DH.identity_ca", file_uri(files.identity_ca));
+  add("dds.sec.auth.builtin.PKI-DH.identity_certificate", file_uri(files.identity_certificate));
+  add("dds.sec.auth.builtin.PKI-DH.private_key", file_uri(files.private_key));
+  add("dds.sec.access.plugin", "builtin.Access-Permissions");
+  add("dds.sec.access.builtin.Access-Permissions.permissions_ca", file_uri(files.permissions_ca));
+  add("dds.sec.access.builtin.Access-Permissions.governance", file_uri(files.governance));
+  add("dds.sec.access.builtin.Access-Permissions.permissions", file_uri(files.permissions));
+  add("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
 std::string profiles_path(const BusConfig& config) { return config.qos_dir + "/fastdds.xml"; }
 
 void load_profiles_once(const BusConfig& config) {
@@ -196,6 +265,7 @@ void load_profiles_once(const BusConfig& config) {
 class FastParticipant final : public Participant {
  public:
   explicit FastParticipant(const BusConfig& config) : Participant(config) {
+    route_log_once();
     load_profiles_once(config);
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     const std::string profile = config.network == Network::Loopback ? "hipode_loopback" : "hipode_any";
@@ -203,8 +273,15 @@ class FastParticipant final : public Participant {
     if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
       throw BusError("Fast DDS: participant profile '" + profile + "' not found in " + profiles_path(config));
     qos.name(config.participant_name);
+    if (!config.security_dir.empty()) add_security(config, qos);
+    LogToSpdlog::take_errors();
     participant_ = factory->create_participant(config.domain_id, qos);
-    if (!participant_) throw BusError("Fast DDS: cannot create a participant on domain " + std::to_string(config.domain_id));
+    if (!participant_) {
+      const std::string why = LogToSpdlog::take_errors();
+      throw BusError("Fast DDS: cannot create a participant on domain " + std::to_string(config.domain_id) +
+                     (config.security_dir.empty() ? "" : " with security from " + config.security_dir) +
+                     (why.empty() ? "" : ": " + why));
+    }
     publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
     if (!publisher_ || !subscriber_) throw BusError("Fast DDS: cannot create publisher/subscriber");
@@ -285,19 +362,32 @@ class FastParticipant final : public Participant {
   template <class Msg>
   std::unique_ptr<RawWriter> make_typed_writer(const std::string& topic_name, const std::string& profile) {
     fdds::DataWriter* writer = publisher_->create_datawriter_with_profile(topic<Msg>(topic_name), profile + "_writer");
-    if (!writer)
+    if (!writer) {
+      if (!config_.security_dir.empty()) refused("publish", topic_name);
       throw BusError("Fast DDS: no writer for topic '" + topic_name + "' with profile '" + profile + "_writer' of " +
                      profiles_path(config_) + " (missing profile, or resource limits that do not fit)");
+    }
     return std::make_unique<FastWriter<Msg>>(publisher_, writer);
   }
 
   template <class Msg>
   std::unique_ptr<RawReader> make_typed_reader(const std::string& topic_name, const std::string& profile) {
     fdds::DataReader* reader = subscriber_->create_datareader_with_profile(topic<Msg>(topic_name), profile + "_reader");
-    if (!reader)
+    if (!reader) {
+      if (!config_.security_dir.empty()) refused("subscribe", topic_name);
       throw BusError("Fast DDS: no reader for topic '" + topic_name + "' with profile '" + profile + "_reader' of " +
                      profiles_path(config_));
+    }
     return std::make_unique<FastReader<Msg>>(subscriber_, reader);
+  }
+
+  // A secured participant's endpoint that Fast DDS would not create: its log says why (most often
+  // access control: the identity's permissions do not grant the topic).
+  [[noreturn]] void refused(const std::string& action, const std::string& topic_name) {
+    const std::string why = LogToSpdlog::take_errors();
+    throw BusError("Fast DDS: identity '" + security_files(config_).identity + "' may not " + action + " '" +
+                   topic_name + "' (DDS Security refused the endpoint" + (why.empty() ? "" : ": " + why) +
+                   "; the grants are in its permissions.xml)");
   }
 
   fdds::DomainParticipant* participant_ = nullptr;

@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -76,6 +77,57 @@ std::string file_name(const std::string& stage) {
   for (char& c : out)
     if (c == ' ' || c == '\\') c = '_';
   return out;
+}
+
+// Runs a command that makes something the stages need (the dataset, security identities), logs in
+// logs/<what>.{out,err}. 0 when it succeeded, else the launcher's exit code (after saying why):
+// 1 failed, 3 timed out, 4 interrupted.
+int run_make_step(std::vector<std::string> make, const std::string& what, const std::string& logs,
+                  const std::string& bin_dir, double grace_s, const std::function<bool()>& timed_out) {
+  const std::string program = find_program(make[0], bin_dir);
+  make.erase(make.begin());
+  try {
+    runtime::ChildProcess maker(program, make, logs + "/" + what + ".out", logs + "/" + what + ".err", what,
+                                {.own_process_group = true, .environment = {}, .stop_with_parent = true});
+    std::optional<int> code;
+    while (!(code = maker.wait(100ms))) {
+      if (g_signal || timed_out()) {
+        ::kill(-maker.pid(), SIGTERM);
+        if (!maker.wait(std::chrono::milliseconds(int64_t(grace_s * 1000)))) ::kill(-maker.pid(), SIGKILL);
+        maker.wait(5s);
+        std::cerr << "hipode-launch: " << (g_signal ? "interrupted" : "timed out") << " while making the " << what
+                  << std::endl;
+        return g_signal ? 4 : 3;
+      }
+    }
+    if (*code != 0) {
+      std::cerr << "hipode-launch: making the " << what << " failed (" << runtime::describe_exit(*code) << "; log "
+                << logs << "/" << what << ".err):\n"
+                << maker.stderr_tail(15) << std::endl;
+      return 1;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "hipode-launch: cannot make the " << what << ": " << e.what() << std::endl;
+    return 1;
+  }
+  return 0;
+}
+
+// NAME=ROLE of every participant of a secured pipeline (its bus stages and the launcher) that has
+// no identity in the security folder yet.
+std::vector<std::string> missing_identities(const launch::Pipeline& p) {
+  std::vector<std::string> missing;
+  if (p.security_dir.empty()) return missing;
+  const auto check = [&](const std::string& name, const std::string& role) {
+    const std::string entry = name + "=" + role;
+    if (!fs::exists(p.security_dir + "/identities/" + name + "/cert.pem") &&
+        std::find(missing.begin(), missing.end(), entry) == missing.end())
+      missing.push_back(entry);
+  };
+  check(launch::kLauncherIdentity, "launcher");
+  for (const launch::Stage& s : p.stages)
+    if (s.bus) check(s.identity(), s.security_role());
+  return missing;
 }
 
 enum class RunState { Waiting, Running, Exited, Skipped };
@@ -362,6 +414,10 @@ int main(int argc, char** argv) {
   if (quiet) p.progress_every_s = 0;
   if (!status_vendor.empty()) p.status_vendor = status_vendor;
   run_dir = p.run_dir;
+  if (const std::string why = p.security_problem(); !why.empty()) {
+    std::cerr << "hipode-launch: " << pipeline_path << ": " << why << std::endl;
+    return 2;
+  }
 
   if (dry_run) {
     std::cout << "# pipeline " << p.name << " (" << pipeline_path << "), domain " << p.domain << ", run dir " << run_dir
@@ -374,12 +430,23 @@ int main(int argc, char** argv) {
         std::cout << launch::shell_join(make) << "\n";
       }
     }
+    if (!p.security_dir.empty()) {
+      const std::vector<std::string> missing = missing_identities(p);
+      std::cout << "# DDS Security from " << p.security_dir
+                << (missing.empty() ? "" : ", missing identities " + launch::shell_join(missing)) << "\n";
+      if (!missing.empty() && !p.security_make.empty()) {
+        std::vector<std::string> make = p.security_make;
+        make.push_back(p.security_dir);
+        make.insert(make.end(), missing.begin(), missing.end());
+        std::cout << launch::shell_join(make) << "\n";
+      }
+    }
     for (const launch::Stage& s : p.stages) {
       std::cout << "# stage " << s.name << " (" << s.role << ", " << s.vendor << (s.required ? "" : ", optional");
       for (const launch::Dependency& d : s.after) std::cout << ", after " << d.stage << (d.until_done ? " is done" : " is ready");
       std::cout << ")\n";
       for (const std::string& e : s.environment) std::cout << launch::shell_join({e}) << " ";
-      std::cout << launch::shell_join(s.command(bin_dir, p.domain, p.network)) << "\n";
+      std::cout << launch::shell_join(s.command(bin_dir, p)) << "\n";
     }
     return 0;
   }
@@ -426,35 +493,36 @@ int main(int argc, char** argv) {
                 << std::endl;
       return 1;
     }
-    std::vector<std::string> make = p.dataset_make;
-    const std::string program = find_program(make[0], bin_dir);
-    make.erase(make.begin());
     std::cerr << "hipode-launch: making dataset " << p.dataset << ": " << launch::shell_join(p.dataset_make) << std::endl;
-    try {
-      runtime::ChildProcess maker(program, make, logs + "/dataset.out", logs + "/dataset.err", "dataset",
-                                  {.own_process_group = true, .environment = {}, .stop_with_parent = true});
-      std::optional<int> code;
-      while (!(code = maker.wait(100ms))) {
-        if (g_signal || timed_out()) {
-          ::kill(-maker.pid(), SIGTERM);
-          if (!maker.wait(std::chrono::milliseconds(int64_t(p.grace_s * 1000)))) ::kill(-maker.pid(), SIGKILL);
-          maker.wait(5s);
-          std::cerr << "hipode-launch: " << (g_signal ? "interrupted" : "timed out") << " while making the dataset" << std::endl;
-          return g_signal ? 4 : 3;
-        }
-      }
-      if (*code != 0 || !fs::exists(p.dataset)) {
-        std::cerr << "hipode-launch: making the dataset failed (" << runtime::describe_exit(*code) << "; "
-                  << (fs::exists(p.dataset) ? "" : p.dataset + " not made; ") << "log " << logs << "/dataset.err):\n"
-                  << maker.stderr_tail(15) << std::endl;
-        return 1;
-      }
-    } catch (const std::exception& e) {
-      std::cerr << "hipode-launch: cannot make the dataset: " << e.what() << std::endl;
+    if (const int code = run_make_step(p.dataset_make, "dataset", logs, bin_dir, p.grace_s, timed_out); code != 0)
+      return code;
+    if (!fs::exists(p.dataset)) {
+      std::cerr << "hipode-launch: making the dataset exited 0 but did not make " << p.dataset << " (log " << logs
+                << "/dataset.err)" << std::endl;
       return 1;
     }
     std::cerr << "hipode-launch: dataset made in " << fmt_number(std::round(seconds_since(start) * 10) / 10) << " s"
               << std::endl;
+  }
+
+  // DDS Security: the identities that are missing, made if the description says how.
+  if (const std::vector<std::string> missing = missing_identities(p); !missing.empty()) {
+    if (p.security_make.empty()) {
+      std::cerr << "hipode-launch: no DDS Security identity for " << launch::shell_join(missing) << " in "
+                << p.security_dir << " (make them: deploy/make-security.sh " << p.security_dir << " "
+                << launch::shell_join(missing) << ", or give the description's security a make command)" << std::endl;
+      return 1;
+    }
+    std::vector<std::string> make = p.security_make;
+    make.push_back(p.security_dir);
+    make.insert(make.end(), missing.begin(), missing.end());
+    std::cerr << "hipode-launch: making DDS Security identities: " << launch::shell_join(make) << std::endl;
+    if (const int code = run_make_step(make, "security", logs, bin_dir, p.grace_s, timed_out); code != 0) return code;
+    if (const std::vector<std::string> still = missing_identities(p); !still.empty()) {
+      std::cerr << "hipode-launch: security.make exited 0 but made no identity for " << launch::shell_join(still)
+                << " (log " << logs << "/security.err)" << std::endl;
+      return 1;
+    }
   }
 
   // The launcher's own participant: status and learner reports of every stage.
@@ -468,6 +536,10 @@ int main(int argc, char** argv) {
       config.domain_id = p.domain;
       if (!p.network.empty()) config.network = *bus::parse_network(p.network);
       config.participant_name = "hipode-launch";
+      if (!p.security_dir.empty()) {
+        config.security_dir = p.security_dir;
+        config.identity = launch::kLauncherIdentity;
+      }
       participant = bus::make_participant(config);
       status_reader = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
       report_reader = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
@@ -603,7 +675,7 @@ int main(int argc, char** argv) {
       const std::string base = logs + "/" + file_name(r.stage->name);
       fs::create_directories(fs::path(base).parent_path(), ec);
       try {
-        const std::vector<std::string> command = r.stage->command(bin_dir, p.domain, p.network);
+        const std::vector<std::string> command = r.stage->command(bin_dir, p);
         r.child = std::make_unique<runtime::ChildProcess>(
             command[0], std::vector<std::string>(command.begin() + 1, command.end()), base + ".out", base + ".err",
             r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = r.stage->environment, .stop_with_parent = true});
@@ -680,7 +752,7 @@ int main(int argc, char** argv) {
            {"exit_code", r.code ? json(*r.code) : json(nullptr)},
            {"pid", r.child ? json(r.child->pid()) : json(nullptr)},
            {"seconds", r.seconds()},
-           {"command", r.stage->command(bin_dir, p.domain, p.network)},
+           {"command", r.stage->command(bin_dir, p)},
            {"stdout", logs + "/" + file_name(r.stage->name) + ".out"},
            {"stderr", logs + "/" + file_name(r.stage->name) + ".err"},
            {"result", r.result}};

@@ -10,7 +10,8 @@ namespace hipode::launch {
 namespace {
 
 const std::set<std::string> kTopLevel{"name",    "domain",         "network", "run_root", "status_vendor", "timeout",
-                                      "grace",   "progress_every", "dataset", "stages",   "vars"};
+                                      "grace",   "progress_every", "dataset", "stages",   "vars",
+                                      "security"};
 const std::set<std::string> kStageKeys{"name", "role", "exe",  "args",   "vendor",
                                        "after", "required", "bus", "env", "restart"};
 
@@ -137,14 +138,45 @@ std::string Stage::program(const std::string& bin_dir) const {
   return exe.find('/') == std::string::npos ? bin_dir + "/" + exe : exe;
 }
 
-std::vector<std::string> Stage::command(const std::string& bin_dir, uint32_t domain, const std::string& network) const {
+std::vector<std::string> Stage::command(const std::string& bin_dir, const Pipeline& pipeline) const {
   std::vector<std::string> out{program(bin_dir)};
   if (bus) {
-    out.insert(out.end(), {"--dds", vendor, "--domain", std::to_string(domain)});
-    if (!network.empty()) out.insert(out.end(), {"--network", network});
+    out.insert(out.end(), {"--dds", vendor, "--domain", std::to_string(pipeline.domain)});
+    if (!pipeline.network.empty()) out.insert(out.end(), {"--network", pipeline.network});
+    if (!pipeline.security_dir.empty())
+      out.insert(out.end(), {"--security", pipeline.security_dir, "--identity", identity()});
   }
   out.insert(out.end(), args.begin(), args.end());
   return out;
+}
+
+std::string Stage::identity() const {
+  std::string id = name;
+  for (char& c : id)
+    if (c == '/') c = '.';
+  return id;
+}
+
+std::string Stage::security_role() const { return role == "tool" ? "consumer" : role; }
+
+std::string Pipeline::security_problem() const {
+  if (security_dir.empty()) return "";
+  std::map<std::string, std::vector<std::string>> by_vendor;
+  by_vendor[status_vendor].push_back("the launcher (status_vendor)");
+  for (const Stage& s : stages)
+    if (s.bus) by_vendor[s.vendor].push_back(s.name);
+  if (by_vendor.size() == 1) return "";
+  std::string who;
+  for (const auto& [vendor, names] : by_vendor) {
+    who += (who.empty() ? "" : "; ") + vendor + ": ";
+    for (size_t i = 0; i < names.size(); ++i) who += (i ? ", " : "") + names[i];
+  }
+  return "a secured pipeline must run on one DDS vendor, and this one mixes them (" + who +
+         "). The DDS Security handshake does not complete between Fast DDS 2.9 and Cyclone DDS 0.10 (Cyclone: "
+         "\"Failed to convert octet sequence to ASN1 integer\": the two encode the key agreement's public key "
+         "differently, eProsima/Fast-DDS#3802), so such participants would never match. Set every stage's vendor "
+         "and status_vendor (or hipode-launch --dds) to one vendor, e.g. --set stages.<stage>.vendor=fastdds, "
+         "or run it without security.";
 }
 
 const Stage* Pipeline::find(const std::string& stage) const {
@@ -213,6 +245,20 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
     }
   }
   vars["dataset"] = p.dataset;
+  // security: DIR, or {dir: DIR, make: [command...]}
+  if (const YAML::Node sec = root["security"]) {
+    if (sec.IsScalar()) {
+      p.security_dir = substitute(sec.as<std::string>(), vars, path + ": security");
+    } else if (sec.IsMap()) {
+      for (const auto& kv : sec)
+        if (kv.first.as<std::string>() != "dir" && kv.first.as<std::string>() != "make")
+          throw PipelineError(path + ": security has no key '" + kv.first.as<std::string>() + "' (dir, make)");
+      p.security_dir = substitute(scalar(sec, "dir"), vars, path + ": security.dir");
+      for (const std::string& a : string_list(sec["make"], path + ": security.make"))
+        p.security_make.push_back(substitute(a, vars, path + ": security.make"));
+    }
+    if (p.security_dir.empty()) throw PipelineError(path + ": security must name a folder (security: DIR or {dir: DIR})");
+  }
 
   const YAML::Node stages = root["stages"];
   if (!stages || !stages.IsSequence() || stages.size() == 0) throw PipelineError(path + ": 'stages' must be a non-empty list");
@@ -326,6 +372,10 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
     r["dataset"]["path"] = p.dataset;
     if (!p.dataset_make.empty()) r["dataset"]["make"] = p.dataset_make;
   }
+  if (!p.security_dir.empty()) {
+    r["security"]["dir"] = p.security_dir;
+    if (!p.security_make.empty()) r["security"]["make"] = p.security_make;
+  }
   for (const std::string& o : overrides) r["overrides"].push_back(o);
   for (const Stage& s : p.stages) {
     YAML::Node n(YAML::NodeType::Map);
@@ -337,7 +387,7 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
       n["restart"] = YAML::Load("{when: on-failure, tries: " + std::to_string(s.restart.tries) +
                                 ", backoff: " + std::to_string(s.restart.backoff_s) + "}");
     for (const Dependency& d : s.after) n["after"].push_back(d.stage + (d.until_done ? ":done" : ":ready"));
-    n["command"] = s.command(bin_dir, p.domain, p.network);
+    n["command"] = s.command(bin_dir, p);
     for (const std::string& e : s.environment) n["env"].push_back(e);
     r["stages"].push_back(n);
   }

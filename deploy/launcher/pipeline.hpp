@@ -33,6 +33,8 @@ struct RestartPolicy {
   double backoff_s = 1.0;
 };
 
+struct Pipeline;
+
 struct Stage {
   std::string name;   // e.g. produce, augment/shard0, learn/td3bc-real
   std::string role;   // producer | augmenter | consumer | tool
@@ -44,8 +46,12 @@ struct Stage {
   RestartPolicy restart;
   bool bus = true;     // false: the executable takes no bus options (--dds, --domain, --network)
   std::vector<std::string> environment;  // "NAME=value" entries added to the stage's environment
-  // The whole command: program, bus options, args.
-  std::vector<std::string> command(const std::string& bin_dir, uint32_t domain, const std::string& network) const;
+  // The whole command: program, bus options (vendor, domain, network, security), args.
+  std::vector<std::string> command(const std::string& bin_dir, const Pipeline& pipeline) const;
+  // Its DDS Security identity: the name with '/' as '.' (as bus::identity_name maps it), and the
+  // role its permissions grant (deploy/make-security.sh: a tool reads streams as a consumer does).
+  std::string identity() const;
+  std::string security_role() const;
   std::string program(const std::string& bin_dir) const;
 };
 
@@ -60,13 +66,21 @@ struct Pipeline {
   double progress_every_s = 5;
   std::string dataset;             // path ("" if none)
   std::vector<std::string> dataset_make;  // command that makes it when missing
+  std::string security_dir;        // DDS Security folder ("" if none): every stage gets --security, --identity
+  std::vector<std::string> security_make;  // makes missing identities: run with DIR NAME=ROLE... appended
   std::map<std::string, std::string> vars;
   std::vector<Stage> stages;
   std::string run_dir;
   YAML::Node resolved;             // the description after overrides and substitutions
 
   const Stage* find(const std::string& stage) const;
+  // Why this pipeline cannot run secured ("" if it can): its participants (stages and the
+  // launcher's own, on status_vendor) must all be of one vendor.
+  std::string security_problem() const;
 };
+
+// The launcher's own identity in a secured pipeline (role launcher).
+inline constexpr const char* kLauncherIdentity = "hipode-launch";
 
 // Reads `path`, applies `overrides` ("key=value", see deploy/README.md) and substitutes
 // ${run_dir}, ${dataset}, ${domain}, ${name}, ${bin_dir}, ${stage} and the `vars`.
