@@ -26,7 +26,8 @@ options:
   --synthetic PATTERN   stream names augmenters write (default: synthetic*)
   --days N              validity of the identities' certificates and permissions (default 3650)
   --expired             issue the named identities with a certificate that expired in 2021 (for tests)
-  --not-permitted-for T leave topic T out of the named identities' grants (repeatable; for tests)
+  --not-permitted-for T leave topic T, as the grants write it (e.g. 'hipode/real*/end'), out of the
+                        named identities' grants (repeatable; for tests)
   -h, --help            this text
 example:
   deploy/make-security.sh runs/security produce=producer augment.shard0=augmenter learn.td3bc=consumer launch=launcher

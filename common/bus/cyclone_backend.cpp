@@ -327,13 +327,14 @@ class CycloneParticipant final : public Participant {
     return it->second;
   }
 
+  // `action` (publish, subscribe) names what the topic is for when DDS Security refuses it.
   template <class Msg>
-  dds_entity_t topic(const std::string& name) {
+  dds_entity_t topic(const std::string& name, const char* action) {
     std::lock_guard lock(mutex_);
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
     const dds_entity_t created = dds_create_topic(participant_, CycloneTypes<Msg>::descriptor(), name.c_str(), nullptr, nullptr);
-    if (created == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused("use", name);
+    if (created == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused(action, name);
     if (created < 0) throw BusError("Cyclone DDS: cannot create topic '" + name + "': " + cyclone_error(created));
     topics_[name] = created;
     return created;
@@ -342,7 +343,7 @@ class CycloneParticipant final : public Participant {
   template <class Msg>
   std::unique_ptr<RawWriter> make_typed_writer(const std::string& topic_name, const std::string& profile_name) {
     QosPtr qos = to_dds_qos(profile(profile_name).writer);
-    const dds_entity_t writer = dds_create_writer(participant_, topic<Msg>(topic_name), qos.get(), nullptr);
+    const dds_entity_t writer = dds_create_writer(participant_, topic<Msg>(topic_name, "publish"), qos.get(), nullptr);
     if (writer == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused("publish", topic_name);
     if (writer < 0)
       throw BusError("Cyclone DDS: no writer for topic '" + topic_name + "' with profile '" + profile_name +
@@ -353,7 +354,7 @@ class CycloneParticipant final : public Participant {
   template <class Msg>
   std::unique_ptr<RawReader> make_typed_reader(const std::string& topic_name, const std::string& profile_name) {
     QosPtr qos = to_dds_qos(profile(profile_name).reader);
-    const dds_entity_t reader = dds_create_reader(participant_, topic<Msg>(topic_name), qos.get(), nullptr);
+    const dds_entity_t reader = dds_create_reader(participant_, topic<Msg>(topic_name, "subscribe"), qos.get(), nullptr);
     if (reader == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) refused("subscribe", topic_name);
     if (reader < 0)
       throw BusError("Cyclone DDS: no reader for topic '" + topic_name + "' with profile '" + profile_name +
