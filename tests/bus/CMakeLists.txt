@@ -21,4 +21,4 @@ target_compile_options(hipode_security_test PRIVATE ${HIPODE_WARNINGS})
 target_compile_definitions(hipode_security_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(hipode_security_test hipode-send-pattern hipode-verify-stream hipode-launch hipode-produce
   hipode-augment hipode-learn hipode-collect)
-gtest_discover_tests(hipode_security_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "bus;process;security" TIMEOUT 180)
+gtest_discover_tests(hipode_security_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS security TIMEOUT 180)
