@@ -22,6 +22,17 @@ if(HIPODE_NATIVE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
+# Sanitized builds (deploy/test.sh --sanitize, --tsan; each in its own build folder): every target
+# of ours instrumented, the system libraries (DDS vendors, MuJoCo, HDF5) as Debian ships them.
+set(HIPODE_SANITIZE "" CACHE STRING "sanitizers for our code: empty, address,undefined, or thread")
+if(HIPODE_SANITIZE)
+  add_compile_options(-fsanitize=${HIPODE_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${HIPODE_SANITIZE})
+  if(HIPODE_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)  # a finding fails the test that met it
+  endif()
+endif()
+
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

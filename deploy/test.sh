@@ -1,13 +1,43 @@
 #!/usr/bin/env bash
 # Runs hipode's test suite: installs what is missing, builds, runs ctest.
+#   ./deploy/test.sh [ctest args]              the suite on the normal build (build/)
+#   ./deploy/test.sh --sanitize [ctest args]   the suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
+#   ./deploy/test.sh --tsan [ctest args]       the bus tests under ThreadSanitizer (build-tsan/; default -L bus)
 # Extra arguments go to ctest, e.g.  ./deploy/test.sh -R Interop   or   -L bus
+# Suppressions, each with its reason: deploy/sanitizers/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+mode=""
+case "${1:-}" in
+  --sanitize|--tsan) mode="$1"; shift ;;
+esac
 ./deploy/install-deps.sh
-mkdir -p build
-./deploy/build.sh
 # Two at a time: each process test uses its own DDS domain. A test that fails is run once more
 # (--repeat until-pass:2): whole-process DDS tests on a loaded 2-core machine have failed once
 # in about ten full runs (docs/results.md, "Flakes"); the first failure and its output stay in
 # the log, so a flake is reported, and a test that fails twice fails the suite.
-ctest --test-dir build --output-on-failure -j2 --timeout 600 --repeat until-pass:2 "$@"
+if [[ -z "$mode" ]]; then
+  mkdir -p build
+  ./deploy/build.sh
+  exec ctest --test-dir build --output-on-failure -j2 --timeout 600 --repeat until-pass:2 "$@"
+fi
+
+supp="$PWD/deploy/sanitizers"
+if [[ "$mode" == "--sanitize" ]]; then
+  dir=build-asan
+  sanitizers="address,undefined"
+  export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0"
+  export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp"
+  args=("$@")
+else
+  dir=build-tsan
+  sanitizers="thread"
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+  args=("$@")
+  [[ ${#args[@]} -eq 0 ]] && args=(-L bus)
+fi
+cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DHIPODE_SANITIZE="$sanitizers"
+cmake --build "$dir" -j"$(nproc 2>/dev/null || echo 2)"
+# No reruns here: a sanitizer finding is never a flake. Sanitized code runs 2-5 times slower.
+exec ctest --test-dir "$dir" --output-on-failure -j2 --timeout 1200 "${args[@]}"

@@ -160,6 +160,35 @@ TEST_F(D4rlHdf5Test, AppendingWriterEqualsOneShotWrite) {
   EXPECT_THROW(D4rlWriter(path("x.hdf5"), {3, 1, 0, 0}).append(original), std::invalid_argument);
 }
 
+// A file at the path is always whole: rows go to <path>.partial until close(); a writer given up
+// on (destroyed without close, as when an error unwinds) leaves neither file, and an older file at
+// the path stays as it was until the new one is finished.
+TEST_F(D4rlHdf5Test, AWriterLeavesNoPartialFileBehind) {
+  const Dataset original = sample_dataset(300), older = sample_dataset(50);
+  write_d4rl(path("kept.hdf5"), older);
+  {
+    D4rlWriter writer(path("kept.hdf5"), original.shape);
+    writer.append(original);
+    EXPECT_TRUE(std::filesystem::exists(path("kept.hdf5.partial")));
+    expect_equal(older, read_d4rl(path("kept.hdf5")));  // untouched while the new one is written
+  }
+  EXPECT_FALSE(std::filesystem::exists(path("kept.hdf5.partial")));
+  expect_equal(older, read_d4rl(path("kept.hdf5")));
+  {
+    D4rlWriter writer(path("never.hdf5"), original.shape);
+    writer.append(original.slice(0, 100));
+  }
+  EXPECT_FALSE(std::filesystem::exists(path("never.hdf5")));
+  EXPECT_FALSE(std::filesystem::exists(path("never.hdf5.partial")));
+  {
+    D4rlWriter writer(path("kept.hdf5"), original.shape);
+    writer.append(original);
+    writer.close();
+  }
+  EXPECT_FALSE(std::filesystem::exists(path("kept.hdf5.partial")));
+  expect_equal(original, read_d4rl(path("kept.hdf5")));
+}
+
 TEST_F(D4rlHdf5Test, EmptyDatasetRoundTrips) {
   const Dataset empty(DatasetShape{11, 3, 0, 0});
   write_d4rl(path("empty.hdf5"), empty);

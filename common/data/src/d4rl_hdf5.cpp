@@ -3,6 +3,9 @@
 #include <H5Cpp.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <cmath>
 #include <sstream>
 
@@ -156,7 +159,7 @@ D4rlWriter::D4rlWriter(std::string path, DatasetShape shape, WriteOptions option
   install_hdf5_error_capture();
   try {
     impl_ = std::make_unique<Impl>();
-    impl_->file = H5::H5File(path_, H5F_ACC_TRUNC);
+    impl_->file = H5::H5File(partial_path(), H5F_ACC_TRUNC);
     H5::Group root = impl_->file.openGroup("/");
     auto& i = *impl_;
     i.observations = create_rows(root, "observations", H5::PredType::IEEE_F32LE, shape_.observation_dim, options_);
@@ -172,17 +175,24 @@ D4rlWriter::D4rlWriter(std::string path, DatasetShape shape, WriteOptions option
       if (shape_.qvel_dim) i.qvel = create_rows(infos, "qvel", H5::PredType::IEEE_F64LE, shape_.qvel_dim, options_);
     }
   } catch (const H5::Exception& e) {
-    impl_.reset();
+    abandon();
     throw DatasetError(path_, "", std::nullopt, "cannot create the file: " + hdf5_error_detail(e));
   }
 }
 
-D4rlWriter::~D4rlWriter() {
+D4rlWriter::~D4rlWriter() { abandon(); }
+
+std::string D4rlWriter::partial_path() const { return path_ + ".partial"; }
+
+void D4rlWriter::abandon() {
+  if (!impl_) return;
   try {
-    close();
+    impl_->file.close();
   } catch (...) {
-    // Destructors must not throw; close() explicitly to see the error.
+    // The file is removed anyway.
   }
+  impl_.reset();
+  std::remove(partial_path().c_str());
 }
 
 void D4rlWriter::append(const Dataset& rows) {
@@ -233,10 +243,15 @@ void D4rlWriter::close() {
     }
     impl_->file.close();
   } catch (const H5::Exception& e) {
-    impl_.reset();
+    abandon();
     throw DatasetError(path_, "metadata", std::nullopt, "cannot finish the file: " + hdf5_error_detail(e));
   }
   impl_.reset();
+  if (std::rename(partial_path().c_str(), path_.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(partial_path().c_str());
+    throw DatasetError(path_, "", std::nullopt, "cannot move the finished " + partial_path() + " into place: " + why);
+  }
 }
 
 void write_d4rl(const std::string& path, const Dataset& dataset, const WriteOptions& options) {

@@ -44,17 +44,20 @@ struct ReadOptions {
   std::size_t expected_action_dim = 0;       // 0 = any
 };
 
-// Writes a whole dataset (truncates an existing file). next_observations must be present.
+// Writes a whole dataset (an existing file is replaced once the new one is whole). next_observations
+// must be present.
 void write_d4rl(const std::string& path, const Dataset& dataset, const WriteOptions& options = {});
 
 // Reads and validates; throws DatasetError naming the file, the key and, where it applies, the row.
 Dataset read_d4rl(const std::string& path, const ReadOptions& options = {});
 
-// Appending writer for producers: episodes (or any row blocks) go to disk as they come.
+// Appending writer for producers: episodes (or any row blocks) go to disk as they come, into
+// <path>.partial; close() finishes the file and moves it to <path>. A writer destroyed without
+// close() (an error on the way) removes its partial file: a file at <path> is always whole.
 class D4rlWriter {
  public:
   D4rlWriter(std::string path, DatasetShape shape, WriteOptions options = {});
-  ~D4rlWriter();  // closes; call close() to see errors
+  ~D4rlWriter();  // abandons the file unless close() was called
   D4rlWriter(const D4rlWriter&) = delete;
   D4rlWriter& operator=(const D4rlWriter&) = delete;
 
@@ -66,6 +69,8 @@ class D4rlWriter {
 
  private:
   struct Impl;
+  std::string partial_path() const;
+  void abandon();  // closes the handles, removes the partial file
   std::string path_;
   DatasetShape shape_;
   WriteOptions options_;
