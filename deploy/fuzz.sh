@@ -16,9 +16,10 @@ if [[ "${1:-}" == "--ci" ]]; then ci=1; shift; fi
 seconds="${1:-60}"
 shift || true
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_validate_batch fuzz_checkpoint fuzz_pipeline_yaml fuzz_experiment_yaml fuzz_qos_yaml)
+[[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_validate_batch fuzz_checkpoint fuzz_pipeline_yaml fuzz_experiment_yaml fuzz_qos_yaml
+                                    fuzz_d4rl_reader)
 command -v clang++ >/dev/null || { echo "fuzz: clang++ is missing (apt-get install clang)" >&2; exit 2; }
-CXX=clang++ cmake -S tests/fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+CC=clang CXX=clang++ cmake -S tests/fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build build-fuzz -j"$(nproc 2>/dev/null || echo 2)" --target "${targets[@]}" >/dev/null
 
 seed() {  # target -> the files its corpus starts from
@@ -41,7 +42,11 @@ for t in "${targets[@]}"; do
   log=build-fuzz/$t.log
   set +e
   if [[ $ci -eq 1 ]]; then
-    case "$t" in fuzz_validate_batch) budget=(-runs=300000) ;; *) budget=(-runs=20000) ;; esac
+    case "$t" in
+      fuzz_validate_batch) budget=(-runs=300000) ;;
+      fuzz_d4rl_reader) budget=(-runs=2500) ;;   # each input writes an HDF5 file: about 100 a second
+      *) budget=(-runs=20000) ;;
+    esac
     budget+=(-seed=1 -reload=0)
     seconds="-"
   else

@@ -2,7 +2,7 @@
 # sanitized build compiles only the sources each target needs: deploy/fuzz.sh configures it into
 # build-fuzz/, builds it and runs every target for a bounded time. Not part of the main build.
 cmake_minimum_required(VERSION 3.25)
-project(hipode_fuzz CXX)
+project(hipode_fuzz C CXX)  # C: FindHDF5 probes with the C compiler
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../..)
@@ -36,3 +36,9 @@ target_link_libraries(fuzz_experiment_yaml PRIVATE yaml-cpp nlohmann_json::nlohm
 # QoS profiles (both vendors' settings are checked against this file's).
 fuzz_target(fuzz_qos_yaml fuzz_qos_yaml.cpp ${ROOT}/common/bus/qos.cpp)
 target_link_libraries(fuzz_qos_yaml PRIVATE yaml-cpp)
+# D4RL HDF5 files (every producer, the learners' --real-file, hipode-fidelity): files of any
+# structure written with the HDF5 library, read by data::read_d4rl.
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+fuzz_target(fuzz_d4rl_reader fuzz_d4rl_reader.cpp ${ROOT}/common/data/src/d4rl_hdf5.cpp ${ROOT}/common/data/src/dataset.cpp)
+target_include_directories(fuzz_d4rl_reader PRIVATE ${ROOT}/common/data/include)
+target_link_libraries(fuzz_d4rl_reader PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
