@@ -42,3 +42,8 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 fuzz_target(fuzz_d4rl_reader fuzz_d4rl_reader.cpp ${ROOT}/common/data/src/d4rl_hdf5.cpp ${ROOT}/common/data/src/dataset.cpp)
 target_include_directories(fuzz_d4rl_reader PRIVATE ${ROOT}/common/data/include)
 target_link_libraries(fuzz_d4rl_reader PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
+# The stream reader's accept path (every stage that reads a stream) on an in-memory participant.
+find_package(spdlog REQUIRED)
+fuzz_target(fuzz_stream_reader fuzz_stream_reader.cpp ${ROOT}/common/bus/stream.cpp ${ROOT}/common/bus/validate.cpp
+            ${ROOT}/common/bus/digest.cpp ${ROOT}/common/bus/bus.cpp)
+target_link_libraries(fuzz_stream_reader PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
