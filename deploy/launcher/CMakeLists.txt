@@ -9,8 +9,12 @@ target_link_libraries(hipode-launch PRIVATE hipode_pipeline hipode_bus hipode_ru
 target_compile_options(hipode-launch PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-make-datasets: the D4RL-style datasets of deploy/datasets/<task>.yaml, made by hipode-collect.
+add_library(hipode_recipe STATIC recipe.cpp)
+target_include_directories(hipode_recipe PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hipode_recipe PUBLIC yaml-cpp)
+target_compile_options(hipode_recipe PRIVATE ${HIPODE_WARNINGS})
 add_executable(hipode-make-datasets make_datasets_main.cpp)
-target_link_libraries(hipode-make-datasets PRIVATE hipode::data hipode::tasks hipode_runtime yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hipode-make-datasets PRIVATE hipode_recipe hipode::data hipode::tasks hipode_runtime CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(hipode-make-datasets PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode-make-datasets hipode-collect)
 target_compile_definitions(hipode-make-datasets PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

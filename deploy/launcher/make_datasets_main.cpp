@@ -21,83 +21,18 @@
 #include <hipode/data/d4rl_hdf5.hpp>
 #include <hipode/tasks/task.hpp>
 
+#include "recipe.hpp"
 #include "runtime/child_process.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using namespace hipode;
+using launch::Kind;
+using launch::Recipe;
+using launch::SegmentRecipe;
 using namespace std::chrono_literals;
 
 namespace {
-
-struct SegmentRecipe {
-  std::string name, policy;
-  uint64_t steps = 0;
-  double noise = 0;
-  bool sample = false;
-};
-
-struct Kind {
-  std::string name, description;
-  std::vector<SegmentRecipe> segments;
-};
-
-struct Recipe {
-  std::string task;
-  uint64_t seed = 0;
-  std::vector<int> actor_hidden{256, 256};
-  std::vector<Kind> kinds;
-  std::string default_kind;
-  double default_scale = 1;
-};
-
-struct RecipeError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-Recipe read_recipe(const std::string& path) {
-  Recipe r;
-  try {
-    const YAML::Node root = YAML::LoadFile(path);
-    r.task = root["task"].as<std::string>();
-    if (root["seed"]) r.seed = root["seed"].as<uint64_t>();
-    if (root["actor_hidden"]) r.actor_hidden = root["actor_hidden"].as<std::vector<int>>();
-    if (!root["kinds"] || !root["kinds"].IsMap()) throw RecipeError(path + ": 'kinds' must be a map");
-    for (const auto& kv : root["kinds"]) {
-      Kind k;
-      k.name = kv.first.as<std::string>();
-      if (kv.second["description"]) k.description = kv.second["description"].as<std::string>();
-      const YAML::Node segs = kv.second["segments"];
-      if (!segs || !segs.IsSequence() || segs.size() == 0)
-        throw RecipeError(path + ": kind '" + k.name + "' needs a non-empty list 'segments'");
-      for (const auto& s : segs) {
-        SegmentRecipe seg;
-        for (const auto& f : s) {
-          const std::string key = f.first.as<std::string>();
-          if (key == "name") seg.name = f.second.as<std::string>();
-          else if (key == "policy") seg.policy = f.second.as<std::string>();
-          else if (key == "steps") seg.steps = f.second.as<uint64_t>();
-          else if (key == "noise") seg.noise = f.second.as<double>();
-          else if (key == "sample") seg.sample = f.second.as<std::string>() == "1" || f.second.as<std::string>() == "true";
-          else throw RecipeError(path + ": kind '" + k.name + "': unknown segment key '" + key + "'");
-        }
-        if (seg.policy.empty() || seg.steps == 0)
-          throw RecipeError(path + ": kind '" + k.name + "': every segment needs policy and steps");
-        if (seg.name.find_first_of(",=") != std::string::npos || seg.policy.find(',') != std::string::npos)
-          throw RecipeError(path + ": kind '" + k.name + "': names and policies cannot hold ',' or '='");
-        k.segments.push_back(seg);
-      }
-      r.kinds.push_back(k);
-    }
-    if (root["default"]) {
-      r.default_kind = root["default"]["kind"].as<std::string>();
-      if (root["default"]["scale"]) r.default_scale = root["default"]["scale"].as<double>();
-    }
-  } catch (const YAML::Exception& e) {
-    throw RecipeError(path + ": " + e.what());
-  }
-  return r;
-}
 
 std::string scale_text(double scale) {
   std::ostringstream s;
@@ -231,7 +166,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     try {
-      recipes.push_back(read_recipe(recipe_path));
+      recipes.push_back(launch::read_recipe(recipe_path));
     } catch (const std::exception& e) {
       std::cerr << "hipode-make-datasets: " << e.what() << std::endl;
       return 2;
@@ -255,15 +190,14 @@ int main(int argc, char** argv) {
     if (names.empty())
       for (const Kind& k : recipe.kinds) names.push_back(k.name);
     for (const std::string& name : names) {
-      const auto it =
-          std::find_if(recipe.kinds.begin(), recipe.kinds.end(), [&](const Kind& k) { return k.name == name; });
-      if (it == recipe.kinds.end()) {
+      const Kind* kind = recipe.find(name);
+      if (!kind) {
         std::cerr << "hipode-make-datasets: " << recipe_path << " has no kind '" << name << "' (kinds:";
         for (const Kind& k : recipe.kinds) std::cerr << " " << k.name;
         std::cerr << ")" << std::endl;
         return 2;
       }
-      jobs.push_back({&recipe, &*it, job_scale});
+      jobs.push_back({&recipe, kind, job_scale});
     }
   }
   if (jobs.empty()) {

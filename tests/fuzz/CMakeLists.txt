@@ -47,3 +47,6 @@ find_package(spdlog REQUIRED)
 fuzz_target(fuzz_stream_reader fuzz_stream_reader.cpp ${ROOT}/common/bus/stream.cpp ${ROOT}/common/bus/validate.cpp
             ${ROOT}/common/bus/digest.cpp ${ROOT}/common/bus/bus.cpp)
 target_link_libraries(fuzz_stream_reader PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
+# Dataset recipes (hipode-make-datasets).
+fuzz_target(fuzz_recipe_yaml fuzz_recipe_yaml.cpp ${ROOT}/deploy/launcher/recipe.cpp)
+target_link_libraries(fuzz_recipe_yaml PRIVATE yaml-cpp)

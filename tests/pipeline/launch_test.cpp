@@ -454,6 +454,18 @@ TEST(MakeDatasets, EveryRecipeOfTheFolderUnlessTasksAreNamed) {
   EXPECT_NE(missing_actor.stderr_text().find("hopper medium: actor file no/such.ckpt not found"), std::string::npos)
       << missing_actor.stderr_text();
   EXPECT_FALSE(fs::exists(logs + "/broken-data/hopper-random.hdf5")) << "made a dataset before checking the recipe";
+  // A default naming a kind the recipe does not have is refused when the recipe is read.
+  const std::string wrong_default = logs + "/wrong-default";
+  fs::create_directories(wrong_default);
+  std::ofstream(wrong_default + "/hopper.yaml") << "task: hopper\nkinds:\n  random:\n    segments:\n"
+                                                   "      - {name: random, policy: random, steps: 100}\n"
+                                                   "default: {kind: medium, scale: 0.5}\n";
+  Process bad_default(tool, {"--recipes", wrong_default, "--out-dir", logs + "/wrong-data"}, logs, "wrong-default");
+  EXPECT_EQ(bad_default.wait(30s).value_or(-1), 2);
+  EXPECT_NE(bad_default.stderr_text().find("default kind 'medium' is not one of its kinds (kinds: random)"),
+            std::string::npos)
+      << bad_default.stderr_text();
+  EXPECT_FALSE(fs::exists(logs + "/wrong-data/hopper-random.hdf5"));
 }
 
 // The committed recipes (deploy/datasets/*.yaml) at 1/250 of D4RL's sizes (4 000 rows for 1M: a few
