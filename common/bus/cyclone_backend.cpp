@@ -363,7 +363,7 @@ class CycloneParticipant final : public Participant {
   }
 
   [[noreturn]] void refused(const std::string& action, const std::string& topic_name) const {
-    throw BusError("Cyclone DDS: identity '" + security_files(config_).identity + "' may not " + action + " '" +
+    throw BusError("Cyclone DDS: identity '" + identity_of(config_) + "' may not " + action + " '" +
                    topic_name + "' (DDS Security: not allowed by its permissions.xml)");
   }
 

@@ -385,7 +385,7 @@ class FastParticipant final : public Participant {
   // access control: the identity's permissions do not grant the topic).
   [[noreturn]] void refused(const std::string& action, const std::string& topic_name) {
     const std::string why = LogToSpdlog::take_errors();
-    throw BusError("Fast DDS: identity '" + security_files(config_).identity + "' may not " + action + " '" +
+    throw BusError("Fast DDS: identity '" + identity_of(config_) + "' may not " + action + " '" +
                    topic_name + "' (DDS Security refused the endpoint" + (why.empty() ? "" : ": " + why) +
                    "; the grants are in its permissions.xml)");
   }

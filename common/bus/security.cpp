@@ -95,6 +95,10 @@ std::string identity_name(const std::string& participant_name) {
   return name;
 }
 
+std::string identity_of(const BusConfig& config) {
+  return config.identity.empty() ? identity_name(config.participant_name) : config.identity;
+}
+
 SecurityFiles security_files(const BusConfig& config) {
   namespace fs = std::filesystem;
   // OpenSSL must not clean itself up at exit: its atexit handler runs while Cyclone DDS's threads
@@ -108,7 +112,7 @@ SecurityFiles security_files(const BusConfig& config) {
     throw BusError("security: " + dir.string() + " is not a folder (make one with deploy/make-security.sh " +
                    config.security_dir + " NAME=ROLE...)");
   SecurityFiles files;
-  files.identity = config.identity.empty() ? identity_name(config.participant_name) : config.identity;
+  files.identity = identity_of(config);
   const fs::path own = dir / "identities" / files.identity;
   const auto need = [&](const fs::path& path, const std::string& what) {
     if (!fs::is_regular_file(path))

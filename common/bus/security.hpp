@@ -30,6 +30,8 @@ SecurityFiles security_files(const BusConfig& config);
 
 // The identity name a participant name maps to ("augment/shard0" -> "augment.shard0").
 std::string identity_name(const std::string& participant_name);
+// config's identity: BusConfig::identity, else identity_name(participant_name).
+std::string identity_of(const BusConfig& config);
 
 // "file://" + path (an absolute path: "file:///..."), as both vendors' plugins want them.
 std::string file_uri(const std::string& path);
