@@ -222,9 +222,11 @@ TEST_P(RoundTrip, RecordedRowsEqualTheSourceBitForBit) {
   EXPECT_EQ(report.value("episodes_cut", -1), cut_expected ? 1 : 0);
   // D4RL-valid: wherever the episode or the writer changes, the row before is a terminal or a timeout,
   // so D4RL-style segmentation finds the source's episodes and nothing spans two.
-  for (size_t i = 1; i < got.size(); ++i)
-    if (provenance.episode_id[i] != provenance.episode_id[i - 1] || provenance.writer[i] != provenance.writer[i - 1])
+  for (size_t i = 1; i < got.size(); ++i) {
+    if (provenance.episode_id[i] != provenance.episode_id[i - 1] || provenance.writer[i] != provenance.writer[i - 1]) {
       ASSERT_TRUE(got.terminals[i - 1] || got.timeouts[i - 1]) << "unflagged episode boundary before row " << i;
+    }
+  }
   const auto ranges = data::segment_episodes(got);
   EXPECT_EQ(ranges.size(), size_t(steps.back().first + 1));
   for (const auto& r : ranges)
