@@ -26,6 +26,7 @@ supp="$PWD/deploy/sanitizers"
 if [[ "$mode" == "--sanitize" ]]; then
   dir=build-asan
   sanitizers="address,undefined"
+  targets=()
   export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0"
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp"
@@ -35,9 +36,13 @@ else
   sanitizers="thread"
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
   args=("$@")
-  [[ ${#args[@]} -eq 0 ]] && args=(-L bus)
+  targets=()
+  if [[ ${#args[@]} -eq 0 ]]; then  # the bus tests and the executables they start: all they need built
+    args=(-L bus)
+    targets=(--target hipode_bus_test hipode_stream_process_test hipode-send-pattern hipode-verify-stream)
+  fi
 fi
 cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DHIPODE_SANITIZE="$sanitizers"
-cmake --build "$dir" -j"$(nproc 2>/dev/null || echo 2)"
+cmake --build "$dir" -j"$(nproc 2>/dev/null || echo 2)" "${targets[@]+"${targets[@]}"}"
 # No reruns here: a sanitizer finding is never a flake. Sanitized code runs 2-5 times slower.
 exec ctest --test-dir "$dir" --output-on-failure -j2 --timeout 1200 "${args[@]}"

@@ -143,12 +143,14 @@ TEST_P(Security, APipelineReconcilesWhileAnUncertifiedParticipantListensAndInjec
   auto synthetic = intruder->reader<msg::TransitionBatch>("hipode/synthetic/transitions", "stream_data");
   auto descriptions = intruder->reader<msg::DatasetDescription>("hipode/real/description", "stream_control");
   auto statuses = intruder->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
+  auto reports = intruder->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");  // only learners write it
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> secured_batches{0}, secured_other{0}, max_matched{0};
   std::thread listen([&] {
     std::vector<msg::TransitionBatch> batches;
     std::vector<msg::DatasetDescription> ds;
     std::vector<msg::ComponentStatus> ss;
+    std::vector<msg::LearnerReport> rs;
     while (!stop) {
       real.wait(50ms);
       batches.clear();
@@ -160,11 +162,14 @@ TEST_P(Security, APipelineReconcilesWhileAnUncertifiedParticipantListensAndInjec
       ss.clear();
       descriptions.take(ds);
       statuses.take(ss);
+      rs.clear();
+      reports.take(rs);
+      secured_other += rs.size();
       for (const auto& d : ds)
         if (d.transition_count == 3000) ++secured_other;  // the pipeline's dataset (the injector's is 1000000)
       for (const auto& st : ss)
         if (st.component_name.rfind("intruder", 0) != 0) ++secured_other;
-      max_matched = std::max<uint64_t>({max_matched.load(), statuses.matched_writers()});
+      max_matched = std::max<uint64_t>(max_matched.load(), reports.matched_writers());
     }
   });
 
@@ -216,8 +221,8 @@ TEST_P(Security, APipelineReconcilesWhileAnUncertifiedParticipantListensAndInjec
   EXPECT_EQ(result_count(stage_of(summary, "learn/late"), "synthetic_received"), synthetic_published);
 
   EXPECT_EQ(secured_batches.load(), 0u) << "the uncertified reader received the pipeline's batches";
-  EXPECT_EQ(secured_other.load(), 0u) << "the uncertified reader received the pipeline's descriptions or status";
-  EXPECT_EQ(max_matched.load(), 0u) << "the uncertified reader matched a secured status writer";
+  EXPECT_EQ(secured_other.load(), 0u) << "the uncertified reader received the pipeline's descriptions, status or reports";
+  EXPECT_EQ(max_matched.load(), 0u) << "the uncertified reader matched a learner's report writer";
 
   // Every stage ran with its own identity, made by the launcher.
   const std::string resolved = read_text(run + "/pipeline.resolved.yaml");
