@@ -27,7 +27,9 @@ if [[ "$mode" == "--sanitize" ]]; then
   dir=build-asan
   sanitizers="address,undefined"
   targets=()
-  export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0"
+  # new_delete_type_mismatch=0: Fast DDS 2.9 deletes its StatisticsReaderImpl (64 bytes) through
+  # RTPSReader's destructor (56) whenever a participant goes; ASan has no per-library switch for it.
+  export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:new_delete_type_mismatch=0"
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp"
   args=("$@")
