@@ -438,8 +438,8 @@ int main(int argc, char** argv) {
     try {
       learn::TrainingRun::Hooks hooks;
       hooks.stop = &g_stop;
+      auto next_status = Clock::now();  // outlives the hooks that capture it (they run in run() below)
       if (!from_files) {
-        auto next_status = Clock::now();
         hooks.between_steps = [&](int64_t step) {
           poll_all(0ms);
           // The status is sent 4 times a second at most: build its text only then.
