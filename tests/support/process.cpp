@@ -1,5 +1,6 @@
 #include "support/process.hpp"
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -15,6 +16,15 @@ DumpOnFailure::~DumpOnFailure() {
     std::cerr << "----- " << p->label() << " stdout -----\n" << p->stdout_text() << "----- " << p->label()
               << " stderr -----\n" << p->stderr_text() << "-----\n";
   }
+}
+
+int time_scale() {
+  static const int scale = [] {
+    const char* v = std::getenv("HIPODE_TEST_TIME_SCALE");
+    const int n = v ? std::atoi(v) : 1;
+    return n >= 1 && n <= 100 ? n : 1;
+  }();
+  return scale;
 }
 
 bool process_running(int pid) {

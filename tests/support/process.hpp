@@ -5,13 +5,19 @@
 // The mechanics are common/runtime's ChildProcess (also used by hipode-launch).
 #pragma once
 
+#include <chrono>
 #include <initializer_list>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "runtime/child_process.hpp"
 
 namespace hipode::testing {
+
+// HIPODE_TEST_TIME_SCALE (a whole number, default 1; deploy/test.sh --sanitize sets it): how much
+// longer than written a whole-process test waits for its processes.
+int time_scale();
 
 class Process : public runtime::ChildProcess {
  public:
@@ -21,6 +27,12 @@ class Process : public runtime::ChildProcess {
           const std::string& label)
       : ChildProcess(program, args, log_dir + "/" + label + ".out", log_dir + "/" + label + ".err", label,
                      runtime::ChildOptions::stopping_with_parent()) {}
+  // The deadlines a test gives, times time_scale(): sanitized builds run 2-5 times slower.
+  std::optional<int> wait(std::chrono::milliseconds timeout) { return ChildProcess::wait(timeout * time_scale()); }
+  std::optional<int> poll() { return ChildProcess::wait(std::chrono::milliseconds(0)); }
+  std::optional<std::string> wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout) {
+    return ChildProcess::wait_for_line(prefix, timeout * time_scale());
+  }
 };
 
 // Prints the processes' stdout and stderr when the current test has failed,
