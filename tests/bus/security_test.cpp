@@ -166,7 +166,7 @@ TEST_P(Security, APipelineReconcilesWhileAnUncertifiedParticipantListensAndInjec
       reports.take(rs);
       secured_other += rs.size();
       for (const auto& d : ds)
-        if (d.transition_count == 3000) ++secured_other;  // the pipeline's dataset (the injector's is 1000000)
+        if (d.transition_count == 3000) ++secured_other;  // the pipeline's dataset (the injectors' are 100000000)
       for (const auto& st : ss)
         if (st.component_name.rfind("intruder", 0) != 0) ++secured_other;
       max_matched = std::max<uint64_t>(max_matched.load(), reports.matched_writers());
@@ -179,7 +179,7 @@ TEST_P(Security, APipelineReconcilesWhileAnUncertifiedParticipantListensAndInjec
         kBin + "/hipode-send-pattern",
         bus_args(vendor(), domain_id) + std::vector<std::string>{"--stream", stream, "--name",
                                                                  std::string("intruder-") + stream, "--transitions",
-                                                                 "1000000", "--rate", "40", "--linger", "0"},
+                                                                 "100000000", "--rate", "40", "--linger", "0"},
         logs, std::string("inject-") + stream));
 
   std::vector<std::string> args{kTiny, "--run-dir", run, "--set", "domain=" + std::to_string(domain_id), "--set",
