@@ -32,7 +32,7 @@ if [[ "$mode" == "--sanitize" ]]; then
   export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:new_delete_type_mismatch=0"
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp"
-  export HIPODE_TEST_TIME_SCALE=3   # tests/support/process.hpp: whole-process tests wait 3 times longer
+  export HIPODE_TEST_TIME_SCALE=3   # tests/support/process.hpp: whole-process tests wait 3 times longer (ctest 4 times: tests/CMakeLists.txt)
   args=("$@")
 else
   dir=build-tsan

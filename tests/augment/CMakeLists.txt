@@ -5,7 +5,7 @@ add_executable(hipode_augment_tests augmenter_test.cpp)
 target_link_libraries(hipode_augment_tests PRIVATE hipode_augment hipode::data_rollout GTest::gtest_main)
 target_include_directories(hipode_augment_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/nn)
 target_compile_options(hipode_augment_tests PRIVATE ${HIPODE_WARNINGS})
-gtest_discover_tests(hipode_augment_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "augment" TIMEOUT 120)
+gtest_discover_tests(hipode_augment_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "augment" TIMEOUT ${HIPODE_TIMEOUT_120})
 
 if(TARGET hipode_data_rollout)
   add_executable(hipode_augment_process_test augment_process_test.cpp)
@@ -14,7 +14,7 @@ if(TARGET hipode_data_rollout)
   target_compile_options(hipode_augment_process_test PRIVATE ${HIPODE_WARNINGS})
   add_dependencies(hipode_augment_process_test hipode-augment hipode-produce hipode-record)
   gtest_discover_tests(hipode_augment_process_test TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
-    PROPERTIES LABELS "augment;process" TIMEOUT 180)
+    PROPERTIES LABELS "augment;process" TIMEOUT ${HIPODE_TIMEOUT_180})
 endif()
 
 # Fidelity against the true simulator (fidelity_test.cpp): real transitions of every task measure
@@ -25,4 +25,4 @@ target_link_libraries(hipode_fidelity_tests PRIVATE hipode_fidelity hipode::data
 target_compile_options(hipode_fidelity_tests PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode_fidelity_tests hipode-fidelity)
 gtest_discover_tests(hipode_fidelity_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
-  PROPERTIES LABELS "augment" TIMEOUT 120)
+  PROPERTIES LABELS "augment" TIMEOUT ${HIPODE_TIMEOUT_120})

@@ -1,17 +1,17 @@
 # Bus tests: in-process (bus_test) and whole processes over loopback (stream_process_test).
 add_executable(hipode_bus_test bus_test.cpp)
 target_link_libraries(hipode_bus_test PRIVATE hipode_bus hipode_test_support GTest::gtest_main)
-gtest_discover_tests(hipode_bus_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS bus TIMEOUT 120)
+gtest_discover_tests(hipode_bus_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS bus TIMEOUT ${HIPODE_TIMEOUT_120})
 
 add_executable(hipode_stream_process_test stream_process_test.cpp)
 target_link_libraries(hipode_stream_process_test PRIVATE hipode_bus hipode_test_support GTest::gtest_main)
 add_dependencies(hipode_stream_process_test hipode-send-pattern hipode-verify-stream)
-gtest_discover_tests(hipode_stream_process_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "bus;process" TIMEOUT 300)
+gtest_discover_tests(hipode_stream_process_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "bus;process" TIMEOUT ${HIPODE_TIMEOUT_300})
 
 # Two hosts on one machine (network namespaces), cross-vendor, --network any.
 add_test(NAME Bus.TwoHostsOverVeth
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_BINARY_DIR}/test-logs/two-hosts)
-set_tests_properties(Bus.TwoHostsOverVeth PROPERTIES LABELS "bus;process" TIMEOUT 240 SKIP_RETURN_CODE 77)
+set_tests_properties(Bus.TwoHostsOverVeth PROPERTIES LABELS "bus;process" TIMEOUT ${HIPODE_TIMEOUT_240} SKIP_RETURN_CODE 77)
 
 # DDS Security on each vendor: secured pipeline with an uncertified intruder, another CA, missing
 # permissions, tampered permissions, an expired certificate, mixed vendors refused (domains 220..229).
@@ -21,4 +21,4 @@ target_compile_options(hipode_security_test PRIVATE ${HIPODE_WARNINGS})
 target_compile_definitions(hipode_security_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(hipode_security_test hipode-send-pattern hipode-verify-stream hipode-launch hipode-produce
   hipode-augment hipode-learn hipode-collect)
-gtest_discover_tests(hipode_security_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS security TIMEOUT 180)
+gtest_discover_tests(hipode_security_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS security TIMEOUT ${HIPODE_TIMEOUT_180})

@@ -6,4 +6,4 @@ target_include_directories(hipode_experiment_test PRIVATE ${OpenCV_INCLUDE_DIRS}
 target_compile_options(hipode_experiment_test PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode_experiment_test hipode-experiment hipode-make-datasets hipode-collect hipode-augment hipode-fidelity
                  hipode-learn)
-gtest_discover_tests(hipode_experiment_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "experiment;process" TIMEOUT 300)
+gtest_discover_tests(hipode_experiment_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "experiment;process" TIMEOUT ${HIPODE_TIMEOUT_300})

@@ -8,7 +8,7 @@ if(TARGET hipode_data_rollout AND TARGET hipode_learners)
   target_compile_options(hipode_pipeline_test PRIVATE ${HIPODE_WARNINGS})
   add_dependencies(hipode_pipeline_test hipode-produce hipode-record hipode-collect hipode-send-pattern)
   target_compile_definitions(hipode_pipeline_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
+  gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_120})
 endif()
 
 # hipode-learn: mixed replay, dims check and learning curve in process; the learner as a whole
@@ -20,7 +20,7 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   target_include_directories(hipode_learn_test PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_compile_options(hipode_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
   add_dependencies(hipode_learn_test hipode-learn hipode-produce hipode-send-pattern)
-  gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 120)
+  gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_120})
 endif()
 
 # Reproducible learners: the canonical replay in process; checkpoint and resume, swapped vendors and
@@ -31,7 +31,7 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
     hipode_learn hipode::data_rollout hipode_test_support GTest::gtest_main)
   target_compile_options(hipode_reproducible_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
   add_dependencies(hipode_reproducible_learn_test hipode-learn hipode-produce)
-  gtest_discover_tests(hipode_reproducible_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT 240)
+  gtest_discover_tests(hipode_reproducible_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_240})
 endif()
 
 # hipode-launch on a small pipeline of produce and record (domains 190..200), and the whole
@@ -43,5 +43,5 @@ if(TARGET hipode-launch)
   target_compile_definitions(hipode_launch_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(hipode_launch_test hipode-launch hipode-make-datasets hipode-produce hipode-record hipode-collect
     hipode-augment hipode-learn)
-  gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT 120)
+  gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT ${HIPODE_TIMEOUT_120})
 endif()

@@ -5,4 +5,4 @@ target_link_libraries(hipode_producers_test PRIVATE hipode_test_support hipode::
   GTest::gtest_main)
 target_compile_options(hipode_producers_test PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode_producers_test hipode-train-behaviour)
-gtest_discover_tests(hipode_producers_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS producers TIMEOUT 300)
+gtest_discover_tests(hipode_producers_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS producers TIMEOUT ${HIPODE_TIMEOUT_300})

@@ -33,5 +33,5 @@ if(TARGET hipode-render)
             --steps 60 --width 160 --height 120 -o ${CMAKE_CURRENT_BINARY_DIR}/render-policy-episode.mp4)
   set_tests_properties(RenderCommand.PolicyEpisodeToMp4 PROPERTIES
     PASS_REGULAR_EXPRESSION "episode of 60 steps, return [0-9.]+.*render-policy-episode.mp4: 60 frames"
-    SKIP_REGULAR_EXPRESSION "EGL:" LABELS tasks TIMEOUT 120 ${HIPODE_RENDER_TEST_ENV})
+    SKIP_REGULAR_EXPRESSION "EGL:" LABELS tasks TIMEOUT ${HIPODE_TIMEOUT_120} ${HIPODE_RENDER_TEST_ENV})
 endif()
