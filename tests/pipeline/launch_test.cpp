@@ -37,6 +37,9 @@ std::string test_name() {
   return std::string(info->test_suite_name()) + "." + info->name();
 }
 
+// A description's own `timeout` (seconds) for this build: longer in sanitized ones (time_scale).
+std::string scaled(int seconds) { return std::to_string(seconds * hipode::testing::time_scale()); }
+
 std::vector<std::string> launch_args(const std::string& run_dir, int domain, std::vector<std::string> more = {}) {
   std::vector<std::string> args{kPipeline, "--run-dir", run_dir, "--set", "domain=" + std::to_string(domain),
                                 "--progress-every", "1"};
@@ -221,11 +224,13 @@ TEST(Launch, ALearnerThatFailsIsRestartedAndResumesBitIdentically) {
   const std::string logs = make_log_dir(test_name());
   const std::string pipeline = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/restart-learner.yaml";
   {
-    Process straight(kLaunch, {pipeline, "--run-dir", logs + "/straight", "--set", "readers=1"}, logs, "straight");
+    Process straight(kLaunch, {pipeline, "--run-dir", logs + "/straight", "--set", "readers=1", "--timeout", scaled(180)},
+                     logs, "straight");
     ASSERT_EQ(straight.wait(150s).value_or(-1), 0) << straight.stderr_text();
   }
-  Process launcher(kLaunch, {pipeline, "--run-dir", logs + "/killed", "--set", "readers=2", "--set", "domain=200"}, logs,
-                   "launch");
+  Process launcher(kLaunch, {pipeline, "--run-dir", logs + "/killed", "--set", "readers=2", "--set", "domain=200",
+                             "--timeout", scaled(180)},
+                   logs, "launch");
   hipode::testing::DumpOnFailure dump{&launcher};
   const int first = started_pid(launcher, "learn", 30s);
   ASSERT_GT(first, 0);
@@ -504,7 +509,8 @@ namespace {
 const std::string kTiny = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/tiny.yaml";
 
 std::vector<std::string> tiny_args(const std::string& run_dir, int domain, std::vector<std::string> more = {}) {
-  std::vector<std::string> args{kTiny, "--run-dir", run_dir, "--set", "domain=" + std::to_string(domain)};
+  std::vector<std::string> args{kTiny, "--run-dir", run_dir, "--set", "domain=" + std::to_string(domain), "--timeout",
+                                scaled(150)};
   args.insert(args.end(), more.begin(), more.end());
   return args;
 }
