@@ -2,8 +2,9 @@
 # Makes what a DDS Security deployment of hipode needs (OMG DDS Security 1.1, builtin plugins),
 # with openssl:
 #   DIR/ca.pem, DIR/ca.key           the CA that signs identities, governance and permissions
-#   DIR/governance.xml, .p7s         every domain 0..230 (Cyclone reads no higher id): authenticated participants only,
-#                                    encrypted discovery, liveliness and data, access control on
+#   DIR/governance.xml, .p7s         every domain 0..230 (Cyclone reads no higher id): authenticated
+#                                    participants only, encrypted discovery, liveliness and data,
+#                                    access control on
 #   DIR/identities/NAME/cert.pem     one identity per stage (CN=NAME), its key.pem,
 #   DIR/identities/NAME/permissions.xml, .p7s   what its role may publish and subscribe
 # An existing CA is kept, so identities can be added later; an existing identity is remade.
