@@ -15,7 +15,8 @@
 #include <iostream>
 #include <map>
 #include <numeric>
-#include <tuple>
+#include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -93,8 +94,9 @@ ShardData receive_stream_shard(bus::Participant& participant, const std::string&
   bus::StreamReader reader(participant, options);
   runtime::announce(json, "ready");
   spdlog::info("receiving stream '{}' (keeping episodes with id % {} == {})", stream, shards, shard);
-  // Ordered by (writer, seq) so the shard's data, and so its checkpoint, do not depend on arrival order.
-  std::map<std::tuple<std::string, uint64_t, uint64_t>, msg::TransitionBatch> batches;
+  // Ordered by (writer name, seq) so the shard's data, and so its checkpoint, depend neither on arrival
+  // order nor on a restarted producer (a name's seqs are one stream, docs/bus.md).
+  std::map<std::pair<std::string, uint64_t>, msg::TransitionBatch> batches;
   std::vector<msg::TransitionBatch> got;
   uint64_t received = 0;
   const auto start = Clock::now();
@@ -104,7 +106,7 @@ ShardData receive_stream_shard(bus::Participant& participant, const std::string&
     reader.poll(got, 50ms);
     for (auto& b : got) {
       received += b.count;
-      batches.emplace(std::tuple{b.writer_name, b.writer_id, b.seq}, std::move(b));
+      batches.emplace(std::pair{b.writer_name, b.seq}, std::move(b));
     }
     status.running(fmt::format("receiving '{}': {} transitions", stream, received), received, 0);
     if (Clock::now() > next_log) {
@@ -285,7 +287,7 @@ int main(int argc, char** argv) {
                        selection = "argmax-value", negatives = "gaussian", value_target = "return", reward = "learned", termination = "learned";
   uint32_t shard = 0, shards = 1, input_writers = 0, batch = 256, expect_readers = 0;
   int64_t checkpoint_every = 2000;
-  double input_timeout_s = 600, writer_timeout_s = 10, linger_s = 60;
+  double input_timeout_s = 600, writer_timeout_s = 10, linger_s = 60, publish_rate = 0;
   bool json = false, fresh = false, no_forward_check = false, publish_offline = false;
 
   app.add_option("--in", in_file, "offline: D4RL HDF5 file to learn from (instead of --stream)");
@@ -308,6 +310,9 @@ int main(int argc, char** argv) {
   app.add_option("--expect-readers", expect_readers, "after publishing, wait until this many readers have it all")
       ->capture_default_str();
   app.add_option("--linger", linger_s, "seconds to wait for those readers")->capture_default_str();
+  app.add_option("--publish-rate", publish_rate, "synthetic batches per second, 0 for as fast as the bus takes them")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "print a JSON summary as the last line of stdout");
   // The method's options (defaults and reasons: hipode_augmenter.hpp, augmenters/README.md).
   auto* m = app.add_option_group("HIPODE", "the method's options");
@@ -578,7 +583,11 @@ int main(int argc, char** argv) {
         desc.obs_std = input.description->obs_std;
       }
       writer.describe(desc);
+      const auto publish_start = std::chrono::steady_clock::now();
       for (size_t first = 0; first < count && !g_stop; first += batch) {
+        if (publish_rate > 0)
+          std::this_thread::sleep_until(publish_start +
+                                        std::chrono::microseconds(int64_t(double(batches_published) * 1e6 / publish_rate)));
         const uint32_t k = uint32_t(std::min<size_t>(batch, count - first));
         msg::TransitionBatch b = writer.recycled_batch();
         b.resize(k, uint32_t(od), uint32_t(ad));

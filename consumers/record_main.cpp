@@ -8,7 +8,7 @@
 
 #include <iostream>
 #include <map>
-#include <tuple>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -32,8 +32,9 @@ std::string join_floats(const std::vector<float>& values) {
   return out;
 }
 
-// Accepted batches of one stream, ordered by (writer name, writer id, seq).
-using BatchKey = std::tuple<std::string, uint64_t, uint64_t>;
+// Accepted batches of one stream, ordered by (writer name, seq): a writer's seqs are its name's, whichever
+// incarnation sent them (docs/bus.md), so a restarted shard's rows land where they would have.
+using BatchKey = std::pair<std::string, uint64_t>;
 
 }  // namespace
 
@@ -128,7 +129,7 @@ int main(int argc, char** argv) {
         for (auto& b : batches) {
           transitions += b.count;
           bytes += b.payload_bytes();
-          BatchKey key{b.writer_name, b.writer_id, b.seq};
+          BatchKey key{b.writer_name, b.seq};
           received[s].emplace(std::move(key), std::move(b));
         }
       }
@@ -210,15 +211,15 @@ int main(int argc, char** argv) {
         writer.set_metadata(prefix + "batches_rejected", int64_t(reports[s].batches_rejected));
         if (!description && !received[s].empty())
           spdlog::warn("stream '{}': no description arrived; the file has no task or statistics for it", streams[s]);
-        std::pair<std::string, uint64_t> current_writer{"", 0};
+        std::string current_writer;
         size_t batch_index = 0;
         for (const auto& [key, b] : received[s]) {
           if (!admitted[s][batch_index++]) {
             skipped += b.count;
             continue;
           }
-          if (std::pair{std::get<0>(key), std::get<1>(key)} != current_writer || writer_index < 0) {
-            current_writer = {std::get<0>(key), std::get<1>(key)};
+          if (key.first != current_writer || writer_index < 0) {
+            current_writer = key.first;
             ++writer_index;
             const std::string w = "writers/" + std::to_string(writer_index) + "/";
             writer.set_metadata(w + "name", b.writer_name);
@@ -226,7 +227,8 @@ int main(int argc, char** argv) {
             writer.set_metadata(w + "origin", std::string(msg::to_string(b.origin)));
             writer.set_metadata(w + "generator_id", b.generator_id);
             for (const auto& wr : reports[s].writers)
-              if (wr.writer_id == b.writer_id) writer.set_metadata(w + "state", std::string(bus::to_string(wr.state)));
+              if (wr.writer_name == b.writer_name && wr.state != bus::WriterState::Superseded)
+                writer.set_metadata(w + "state", std::string(bus::to_string(wr.state)));
           }
           // An episode cut off where one writer's rows end and the next's begin (a shard's last episode,
           // cut by the end of its source file) is flagged a timeout, so no reader pairs it with the row

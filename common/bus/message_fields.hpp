@@ -4,7 +4,7 @@
 #pragma once
 
 #define HIPODE_FIELDS_TransitionBatch(F)                                              \
-  F(stream) F(writer_id) F(writer_name) F(seq) F(first_index) F(retransmission) F(digest) F(origin)  \
+  F(stream) F(writer_id) F(writer_name) F(incarnation) F(seq) F(first_index) F(retransmission) F(digest) F(origin)  \
   F(generator_id) F(obs_dim) F(action_dim) F(count) F(obs) F(actions) F(rewards)      \
   F(next_obs) F(terminals) F(timeouts) F(episode_ids) F(step_ids)
 
@@ -13,11 +13,11 @@
   F(episode_count) F(writer_count) F(obs_mean) F(obs_std) F(reward_mean) F(reward_std)
 
 #define HIPODE_FIELDS_EndOfStream(F)                                                  \
-  F(stream) F(writer_id) F(writer_name) F(status) F(reason) F(batch_count)            \
-  F(transition_count) F(stream_digest) F(described)
+  F(stream) F(writer_id) F(writer_name) F(incarnation) F(status) F(reason) F(batch_count)            \
+  F(transition_count) F(stream_digest) F(described) F(restartable)
 
 #define HIPODE_FIELDS_Heartbeat(F)                                                    \
-  F(stream) F(writer_id) F(writer_name) F(batches_published) F(transitions_published) \
+  F(stream) F(writer_id) F(writer_name) F(incarnation) F(batches_published) F(transitions_published) \
   F(replay_floor) F(time_ns) F(complete_readers) F(unavailable)
 
 #define HIPODE_FIELDS_SeqRange(F) F(first) F(last)

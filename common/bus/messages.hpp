@@ -25,6 +25,7 @@ struct TransitionBatch {
   std::string stream;
   uint64_t writer_id = 0;
   std::string writer_name;
+  uint64_t incarnation = 0;         // writer start, ns since the epoch: the newest of a name supersedes (docs/bus.md)
   uint64_t seq = 0;                 // 0, 1, 2, ... per writer
   uint64_t first_index = 0;         // index of transition 0 in the writer's stream
   bool retransmission = false;
@@ -69,12 +70,14 @@ struct EndOfStream {
   std::string stream;
   uint64_t writer_id = 0;           // key
   std::string writer_name;
+  uint64_t incarnation = 0;
   StreamStatus status = StreamStatus::Complete;
   std::string reason;
   uint64_t batch_count = 0;
   uint64_t transition_count = 0;
   uint64_t stream_digest = 0;       // sum of batch digests mod 2^64
   bool described = false;           // a DatasetDescription was published: readers wait for it
+  bool restartable = false;         // aborted, but its stage restarts: readers wait for the next incarnation
 };
 
 struct SeqRange {
@@ -87,6 +90,7 @@ struct Heartbeat {
   std::string stream;
   uint64_t writer_id = 0;           // key
   std::string writer_name;
+  uint64_t incarnation = 0;
   uint64_t batches_published = 0;
   uint64_t transitions_published = 0;
   uint64_t replay_floor = 0;

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <random>
 #include <sstream>
 
@@ -30,6 +31,11 @@ uint64_t random_id() {
   uint64_t id = 0;
   while (id == 0) id = rng();
   return id;
+}
+
+bool restarts_left_from_environment() {
+  const char* left = std::getenv("HIPODE_RESTARTS_LEFT");
+  return left && std::atoi(left) > 0;
 }
 
 uint64_t steady_ns() {
@@ -61,7 +67,13 @@ std::string describe_ranges(const std::vector<msg::SeqRange>& ranges) {
 // ================================ writer ==========================================
 
 StreamWriter::StreamWriter(Participant& participant, StreamWriterOptions options)
-    : options_(std::move(options)), topics_(StreamTopics::of(options_.stream)), writer_id_(random_id()) {
+    : options_(std::move(options)),
+      topics_(StreamTopics::of(options_.stream)),
+      writer_id_(random_id()),
+      incarnation_(options_.incarnation ? options_.incarnation
+                                        : uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                       std::chrono::system_clock::now().time_since_epoch())
+                                                       .count())) {
   if (options_.obs_dim == 0 || options_.action_dim == 0)
     throw BusError("stream '" + options_.stream + "': a writer needs obs_dim and action_dim");
   data_ = participant.writer<msg::TransitionBatch>(topics_.data, "stream_data");
@@ -112,6 +124,7 @@ void StreamWriter::publish(msg::TransitionBatch batch) {
   batch.stream = options_.stream;
   batch.writer_id = writer_id_;
   batch.writer_name = options_.writer_name;
+  batch.incarnation = incarnation_;
   batch.seq = batches_published_;
   batch.first_index = transitions_published_;
   batch.retransmission = false;
@@ -154,7 +167,9 @@ void StreamWriter::finish(msg::StreamStatus status, const std::string& reason) {
   end.stream = options_.stream;
   end.writer_id = writer_id_;
   end.writer_name = options_.writer_name;
+  end.incarnation = incarnation_;
   end.status = status;
+  end.restartable = status == msg::StreamStatus::Aborted && options_.restartable;
   end.reason = reason;
   end.batch_count = batches_published_;
   end.transition_count = transitions_published_;
@@ -190,6 +205,7 @@ void StreamWriter::publish_heartbeat() {
   beat.stream = options_.stream;
   beat.writer_id = writer_id_;
   beat.writer_name = options_.writer_name;
+  beat.incarnation = incarnation_;
   beat.batches_published = batches_published_;
   beat.transitions_published = transitions_published_;
   {
@@ -264,6 +280,7 @@ void StreamWriter::resend_pending() {
       copy.stream = options_.stream;
       copy.writer_id = writer_id_;
       copy.writer_name = options_.writer_name;
+      copy.incarnation = incarnation_;
       copy.seq = seq;
       copy.first_index = made.first_index;
       copy.origin = options_.origin;
@@ -315,6 +332,7 @@ const char* to_string(WriterState state) {
     case WriterState::Complete: return "complete";
     case WriterState::Aborted: return "aborted";
     case WriterState::Lost: return "lost";
+    case WriterState::Superseded: return "superseded";
   }
   return "?";
 }
@@ -328,16 +346,83 @@ StreamReader::StreamReader(Participant& participant, StreamReaderOptions options
   feedback_ = participant.writer<msg::ReaderFeedback>(topics_.feedback, "stream_feedback");
 }
 
-StreamReader::WriterTrack& StreamReader::track(uint64_t writer_id, const std::string& name) {
+StreamReader::WriterTrack& StreamReader::track(uint64_t writer_id, const std::string& name, uint64_t incarnation) {
   auto [it, inserted] = writers_.try_emplace(writer_id);
   WriterTrack& w = it->second;
-  if (inserted) {
-    w.report.writer_id = writer_id;
-    w.last_heard_ns = steady_ns();
-    spdlog::debug("stream '{}': writer '{}' ({}) appeared", options_.stream, name, hex(writer_id));
+  if (!inserted) return w;
+  w.report.writer_id = writer_id;
+  w.report.writer_name = name;
+  w.report.incarnation = incarnation;
+  w.last_heard_ns = steady_ns();
+  spdlog::debug("stream '{}': writer '{}' ({}, incarnation {}) appeared", options_.stream, name, hex(writer_id),
+                incarnation);
+  // One name, one stream: of two incarnations the newer (incarnation, then writer_id) carries it on.
+  auto [newest, first] = newest_.try_emplace(name, writer_id);
+  if (first) return w;
+  WriterTrack& other = writers_.at(newest->second);
+  const bool newer = std::pair(incarnation, writer_id) > std::pair(other.report.incarnation, other.report.writer_id);
+  if (newer) {
+    supersede(other, w);
+    newest->second = writer_id;
+  } else {
+    supersede(w, other);
   }
-  if (w.report.writer_name.empty()) w.report.writer_name = name;
   return w;
+}
+
+StreamReader::WriterTrack& StreamReader::current(WriterTrack& w) {
+  WriterTrack* t = &w;
+  while (t->report.superseded_by) t = &writers_.at(t->report.superseded_by);
+  return *t;
+}
+
+void StreamReader::supersede(WriterTrack& older, WriterTrack& newer) {
+  WriterReport& o = older.report;
+  WriterReport& n = newer.report;
+  spdlog::info("stream '{}': writer '{}' incarnation {} ({}) supersedes incarnation {} ({}), keeping its {} batches",
+               options_.stream, n.writer_name, n.incarnation, hex(n.writer_id), o.incarnation, hex(o.writer_id),
+               o.batches_received);
+  // `newer` was made just now or is the name's newest: merge what each holds (the seqs are the name's).
+  if (newer.have.size() < older.have.size()) {
+    newer.have.resize(older.have.size(), 0);
+    newer.digests.resize(older.have.size(), 0);
+  }
+  for (uint64_t seq = 0; seq < older.have.size(); ++seq) {
+    if (!older.have[seq]) continue;
+    if (newer.have[seq]) {
+      ++n.duplicates;
+      if (newer.digests[seq] != older.digests[seq]) ++n.conflicts;
+      continue;
+    }
+    newer.have[seq] = 1;
+    newer.digests[seq] = older.digests[seq];
+    newer.digest_sum += older.digests[seq];
+  }
+  while (newer.prefix < newer.have.size() && newer.have[newer.prefix]) ++newer.prefix;
+  n.inherited_batches += o.batches_received;  // its own and what it had inherited
+  n.batches_received += o.batches_received;
+  n.batches_accepted += o.batches_accepted;
+  n.batches_rejected += o.batches_rejected;
+  n.retransmissions += o.retransmissions;
+  n.transitions_accepted += o.transitions_accepted;
+  n.transitions_rejected += o.transitions_rejected;
+  n.conflicts += o.conflicts;
+  if (!older.conflict.empty() && newer.conflict.empty()) newer.conflict = older.conflict;
+  o.batches_received = o.batches_accepted = o.batches_rejected = o.retransmissions = 0;
+  o.transitions_accepted = o.transitions_rejected = o.inherited_batches = o.conflicts = 0;
+  o.missing.clear();
+  o.unrecoverable.clear();
+  o.state = WriterState::Superseded;
+  o.superseded_by = n.writer_id;
+  older.have.clear();
+  older.digests.clear();
+  // Tracks that pointed to `older` now reach `newer` through it (current()).
+}
+
+size_t StreamReader::live_writers() const {
+  size_t n = 0;
+  for (const auto& [id, w] : writers_) n += w.report.state != WriterState::Superseded;
+  return n;
 }
 
 void StreamReader::note_error(const std::string& message) {
@@ -370,9 +455,12 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
                hex(batch.writer_id) + ")");
     return;
   }
-  WriterTrack& w = track(batch.writer_id, batch.writer_name);
+  WriterTrack& sender = track(batch.writer_id, batch.writer_name, batch.incarnation);
   const uint64_t now = steady_ns();
-  w.last_heard_ns = w.last_data_ns = now;
+  sender.last_heard_ns = sender.last_data_ns = now;
+  // A superseded incarnation's batches count for the name's newest (the same stream, checked by digest).
+  WriterTrack& w = current(sender);
+  w.last_data_ns = now;
   const uint64_t seq = batch.seq;
   constexpr uint64_t kMaxSeqJump = uint64_t{1} << 24;  // batches beyond what was seen: garbage, not a gap
   if (seq >= known_end(w) + kMaxSeqJump) {
@@ -383,10 +471,24 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
   }
   if (seq < w.have.size() && w.have[seq]) {
     ++w.report.duplicates;
+    if (w.digests[seq] != batch.digest) {
+      ++w.report.conflicts;
+      if (w.conflict.empty()) {
+        w.conflict = fmt::format("batch {} from incarnation {} ({}) differs from the one received before (digest "
+                                 "{} vs {}): its incarnations do not make the same stream",
+                                 seq, batch.incarnation, hex(batch.writer_id), hex(batch.digest), hex(w.digests[seq]));
+        note_error("stream '" + options_.stream + "' writer '" + w.report.writer_name + "': " + w.conflict);
+      }
+    }
     return;
   }
-  if (seq >= w.have.size()) w.have.resize(std::max<uint64_t>(seq + 1, w.have.size() * 2), 0);
+  if (seq >= w.have.size()) {
+    const uint64_t size = std::max<uint64_t>(seq + 1, w.have.size() * 2);
+    w.have.resize(size, 0);
+    w.digests.resize(size, 0);
+  }
   w.have[seq] = 1;
+  w.digests[seq] = batch.digest;
   while (w.prefix < w.have.size() && w.have[w.prefix]) ++w.prefix;
   if (!batch.retransmission) w.next_live = std::max(w.next_live, seq + 1);
   else ++w.report.retransmissions;
@@ -414,7 +516,8 @@ void StreamReader::release_held(std::vector<msg::TransitionBatch>& out, size_t& 
                  "dimensions unchecked",
                  options_.stream, options_.description_grace.count(), held_.size());
   }
-  for (auto& batch : held_) deliver(track(batch.writer_id, batch.writer_name), batch, out, accepted);
+  for (auto& batch : held_)
+    deliver(current(track(batch.writer_id, batch.writer_name, batch.incarnation)), batch, out, accepted);
   held_.clear();
 }
 
@@ -484,7 +587,13 @@ void StreamReader::update_states(uint64_t now) {
       }
       continue;
     }
-    if (r.state == WriterState::Lost || r.state == WriterState::Aborted) continue;
+    if (r.state == WriterState::Lost || r.state == WriterState::Aborted || r.state == WriterState::Superseded)
+      continue;
+    if (!w.conflict.empty()) {
+      r.state = WriterState::Aborted;
+      r.end_reason = w.conflict;
+      continue;
+    }
 
     const uint64_t end = known_end(w);
     std::vector<msg::SeqRange> missing = missing_ranges(w, end);
@@ -531,6 +640,8 @@ void StreamReader::update_states(uint64_t now) {
     const bool description_pending = w.end && w.end->described && !description_;
     if (w.end && recoverable.empty() && !description_pending) {
       if (!r.unrecoverable.empty() || w.end->status == msg::StreamStatus::Aborted) {
+        // Its stage restarts: the next incarnation supersedes it, or it is aborted once silent.
+        if (w.end->restartable && now - w.last_heard_ns <= ms_to_ns(options_.writer_timeout)) continue;
         r.state = WriterState::Aborted;
         note_error(fmt::format("stream '{}' writer '{}': ended incomplete ({}): {} batches received of {}{}",
                                options_.stream, r.writer_name,
@@ -597,7 +708,7 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
   heartbeat_.take(beats);
   for (const auto& b : beats) {
     if (b.stream != options_.stream) continue;
-    WriterTrack& w = track(b.writer_id, b.writer_name);
+    WriterTrack& w = track(b.writer_id, b.writer_name, b.incarnation);
     w.last_heard_ns = steady_ns();
     w.published = std::max(w.published, b.batches_published);
     w.replay_floor = b.replay_floor;
@@ -609,8 +720,7 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
   end_.take(ends);
   for (auto& e : ends) {
     if (e.stream != options_.stream) continue;
-    WriterTrack& w = track(e.writer_id, e.writer_name);
-    w.report.writer_name = e.writer_name;
+    WriterTrack& w = track(e.writer_id, e.writer_name, e.incarnation);
     w.last_heard_ns = steady_ns();
     w.end = std::move(e);
   }
@@ -646,9 +756,10 @@ bool StreamReader::settle(std::chrono::milliseconds timeout) {
 
 bool StreamReader::complete() const {
   const uint32_t expected = expected_writers();
-  if (writers_.empty() || writers_.size() < expected) return false;
+  if (writers_.empty() || live_writers() < expected) return false;
   for (const auto& [id, w] : writers_)
-    if (w.report.state != WriterState::Complete || !w.report.digest_ok) return false;
+    if (w.report.state != WriterState::Superseded && (w.report.state != WriterState::Complete || !w.report.digest_ok))
+      return false;
   return true;
 }
 
@@ -657,7 +768,7 @@ bool StreamReader::done() const {
   for (const auto& [id, w] : writers_)
     if (w.report.state == WriterState::Receiving) return false;
   const uint32_t expected = expected_writers();
-  if (writers_.size() >= expected) return true;
+  if (live_writers() >= expected) return true;
   // Fewer writers than expected: give the others writer_timeout to show up.
   uint64_t last = 0;
   for (const auto& [id, w] : writers_) last = std::max(last, w.last_heard_ns);
@@ -672,6 +783,7 @@ StreamReport StreamReader::report() const {
   r.expected_writers = expected_writers();
   for (const auto& [id, w] : writers_) {
     r.writers.push_back(w.report);
+    r.superseded += w.report.state == WriterState::Superseded;
     r.batches_accepted += w.report.batches_accepted;
     r.batches_rejected += w.report.batches_rejected;
     r.transitions_accepted += w.report.transitions_accepted;
@@ -694,6 +806,7 @@ nlohmann::json StreamReport::to_json() const {
   j["batches_rejected"] = batches_rejected;
   j["transitions_accepted"] = transitions_accepted;
   j["transitions_rejected"] = transitions_rejected;
+  j["superseded"] = superseded;
   j["foreign"] = foreign;
   j["batches_held"] = batches_held;
   j["dims_unchecked"] = dims_unchecked;
@@ -708,7 +821,11 @@ nlohmann::json StreamReport::to_json() const {
     nlohmann::json x;
     x["writer_id"] = hex(w.writer_id);
     x["writer_name"] = w.writer_name;
+    x["incarnation"] = w.incarnation;
     x["state"] = to_string(w.state);
+    x["superseded_by"] = w.superseded_by ? nlohmann::json(hex(w.superseded_by)) : nlohmann::json();
+    x["inherited_batches"] = w.inherited_batches;
+    x["conflicts"] = w.conflicts;
     x["batches_received"] = w.batches_received;
     x["batches_accepted"] = w.batches_accepted;
     x["batches_rejected"] = w.batches_rejected;
@@ -732,15 +849,16 @@ nlohmann::json StreamReport::to_json() const {
 std::string StreamReport::summary() const {
   std::ostringstream s;
   s << "stream '" << stream << "': " << (complete ? "complete" : done ? "INCOMPLETE" : "receiving") << ", "
-    << writers.size() << " writer(s), " << transitions_accepted << " transitions accepted in " << batches_accepted
+    << writers.size() - superseded << " writer(s), " << transitions_accepted << " transitions accepted in " << batches_accepted
     << " batches, " << batches_rejected << " batches rejected";
   uint64_t repaired = 0;
   for (const auto& w : writers) repaired += w.retransmissions;
   if (repaired) s << ", " << repaired << " batches repaired by replay";
+  if (superseded) s << ", " << superseded << " superseded incarnation(s)";
   if (batches_held) s << ", " << batches_held << " batches waiting for the description";
   if (dims_unchecked) s << ", dimensions unchecked (no description)";
   for (const auto& w : writers) {
-    if (w.state == WriterState::Complete && w.digest_ok) continue;
+    if ((w.state == WriterState::Complete && w.digest_ok) || w.state == WriterState::Superseded) continue;
     s << "; writer '" << w.writer_name << "' " << to_string(w.state);
     if (!w.missing.empty()) {
       uint64_t n = 0;

@@ -44,11 +44,18 @@ struct StreamTopics {
 };
 
 uint64_t random_id();   // 64 random bits for writer and reader incarnations
+bool restarts_left_from_environment();  // HIPODE_RESTARTS_LEFT > 0
 uint64_t steady_ns();   // monotonic clock, nanoseconds
 
 struct StreamWriterOptions {
   std::string stream = "real";
-  std::string writer_name = "writer";     // people's name for it, e.g. "produce/shard0"
+  // People's name for it, e.g. "produce/shard0", and the identity of the stream it writes: a writer
+  // of the same name and a newer incarnation (a restarted shard) supersedes this one (docs/bus.md).
+  std::string writer_name = "writer";
+  uint64_t incarnation = 0;                // 0: the time of construction, ns since the epoch
+  // Its process is restarted if it fails (the launcher's restart policy sets HIPODE_RESTARTS_LEFT): an
+  // aborted end record says so, and readers wait writer_timeout for the next incarnation.
+  bool restartable = restarts_left_from_environment();
   msg::Origin origin = msg::Origin::Real;
   std::string generator_id;                // for synthetic data: who made it
   uint32_t obs_dim = 0;
@@ -99,6 +106,7 @@ class StreamWriter {
   bool wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout);
 
   uint64_t writer_id() const { return writer_id_; }
+  uint64_t incarnation() const { return incarnation_; }
   uint64_t batches_published() const { return batches_published_; }
   uint64_t transitions_published() const { return transitions_published_; }
   uint64_t batches_resent() const { return batches_resent_; }
@@ -115,6 +123,7 @@ class StreamWriter {
   StreamWriterOptions options_;
   StreamTopics topics_;
   uint64_t writer_id_;
+  uint64_t incarnation_;
   Writer<msg::TransitionBatch> data_;
   Writer<msg::EndOfStream> end_;
   Writer<msg::DatasetDescription> description_;
@@ -171,13 +180,18 @@ struct StreamReaderOptions {
   std::chrono::milliseconds description_grace{3000};
 };
 
-enum class WriterState { Receiving, Complete, Aborted, Lost };
+// Superseded: a newer incarnation of the same writer name took over its stream and what it had received.
+enum class WriterState { Receiving, Complete, Aborted, Lost, Superseded };
 const char* to_string(WriterState state);
 
 struct WriterReport {
   uint64_t writer_id = 0;
   std::string writer_name;
+  uint64_t incarnation = 0;
   WriterState state = WriterState::Receiving;
+  uint64_t superseded_by = 0;           // writer_id of the incarnation that took over, once superseded
+  uint64_t inherited_batches = 0;       // batches received from the older incarnations it superseded
+  uint64_t conflicts = 0;               // batches of an incarnation that differ from the same seq already held
   uint64_t batches_received = 0;        // distinct seqs, accepted or rejected
   uint64_t batches_accepted = 0;
   uint64_t batches_rejected = 0;
@@ -204,6 +218,7 @@ struct StreamReport {
   uint64_t batches_rejected = 0;
   uint64_t transitions_accepted = 0;
   uint64_t transitions_rejected = 0;
+  uint64_t superseded = 0;              // writer incarnations replaced by a newer one of the same name
   uint64_t foreign = 0;                 // batches of other streams or unknown writers' garbage
   uint64_t batches_held = 0;            // waiting for the description to check their dims
   bool dims_unchecked = false;          // batches were taken without known dims (no description came)
@@ -233,9 +248,12 @@ class StreamReader {
   uint64_t reader_id() const { return reader_id_; }
 
  private:
+  // One per writer incarnation. Once superseded, its received seqs, digests and counts belong to its
+  // successor, and its later batches are counted there: the seq space is the writer name's.
   struct WriterTrack {
     WriterReport report;
     std::vector<uint8_t> have;          // (seq) 1 once received
+    std::vector<uint64_t> digests;      // (seq) digest of the batch received, to check later copies
     uint64_t prefix = 0;                // every seq below is received
     uint64_t next_live = 0;             // highest non-retransmitted seq seen + 1
     uint64_t published = 0;             // per the latest heartbeat
@@ -248,6 +266,7 @@ class StreamReader {
     uint64_t last_complete_notice_ns = 0;
     bool completion_acknowledged = false;  // the writer's heartbeat lists this reader
     std::optional<msg::EndOfStream> end;
+    std::string conflict;               // why its incarnations cannot make one stream, once they differ
   };
 
   void accept(msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out, size_t& accepted);
@@ -255,7 +274,13 @@ class StreamReader {
   void deliver(WriterTrack& w, msg::TransitionBatch& batch, std::vector<msg::TransitionBatch>& out, size_t& accepted);
   bool dims_known() const;
   void release_held(std::vector<msg::TransitionBatch>& out, size_t& accepted, uint64_t now);
-  WriterTrack& track(uint64_t writer_id, const std::string& name);
+  // The track of a writer incarnation, made (and ordered against its name's other incarnations) on
+  // first sight.
+  WriterTrack& track(uint64_t writer_id, const std::string& name, uint64_t incarnation);
+  // The newest incarnation of w's name: w itself unless superseded.
+  WriterTrack& current(WriterTrack& w);
+  void supersede(WriterTrack& older, WriterTrack& newer);
+  size_t live_writers() const;          // tracks not superseded
   void note_error(const std::string& message);
   void update_states(uint64_t now);
   std::vector<msg::SeqRange> missing_ranges(const WriterTrack& w, uint64_t end) const;
@@ -274,6 +299,7 @@ class StreamReader {
   Writer<msg::ReaderFeedback> feedback_;
 
   std::map<uint64_t, WriterTrack> writers_;
+  std::map<std::string, uint64_t> newest_;   // writer name -> writer_id of its newest incarnation
   std::optional<msg::DatasetDescription> description_;
   uint64_t foreign_ = 0;
   uint64_t rejections_logged_ = 0;

@@ -676,9 +676,13 @@ int main(int argc, char** argv) {
       fs::create_directories(fs::path(base).parent_path(), ec);
       try {
         const std::vector<std::string> command = r.stage->command(bin_dir, p);
+        std::vector<std::string> environment = r.stage->environment;
+        // A stream writer that fails says it will be back, so its readers wait for its next incarnation.
+        if (r.stage->restart.on_failure)
+          environment.push_back("HIPODE_RESTARTS_LEFT=" + std::to_string(r.stage->restart.tries - r.restarts));
         r.child = std::make_unique<runtime::ChildProcess>(
             command[0], std::vector<std::string>(command.begin() + 1, command.end()), base + ".out", base + ".err",
-            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = r.stage->environment, .stop_with_parent = true});
+            r.stage->name, runtime::ChildOptions{.own_process_group = true, .environment = environment, .stop_with_parent = true});
       } catch (const std::exception& e) {
         r.state = RunState::Skipped;
         r.note = e.what();

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -175,6 +176,7 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   msg::TransitionBatch b = pattern_batch(77, 5);
   b.writer_id = 0xfeedfacecafebeefull;
   b.writer_name = "augment/shard1";
+  b.incarnation = 1765900000123456789ull;
   b.seq = 12;
   b.retransmission = true;
   b.origin = msg::Origin::Synthetic;
@@ -184,6 +186,7 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(got.writer_id, b.writer_id);
   EXPECT_EQ(got.seq, 12u);
   EXPECT_EQ(got.writer_name, "augment/shard1");
+  EXPECT_EQ(got.incarnation, b.incarnation);
   EXPECT_TRUE(got.retransmission);
   EXPECT_EQ(got.origin, msg::Origin::Synthetic);
   EXPECT_EQ(got.generator_id, "hipode/shard1/v3");
@@ -200,9 +203,10 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(gd.obs_std, d.obs_std);
   EXPECT_EQ(gd.reward_std, 0.9f);
 
-  msg::EndOfStream e{"real", 99, "produce/shard0", msg::StreamStatus::Aborted, "file truncated at row 512", 7, 1792, 123456789, true};
+  msg::EndOfStream e{"real", 99, "produce/shard0", 1765900000000000042ull, msg::StreamStatus::Aborted, "file truncated at row 512", 7, 1792, 123456789, true};
   msg::EndOfStream ge = roundtrip(*w, rp, "t/end", "stream_control", e);
   EXPECT_EQ(ge.status, msg::StreamStatus::Aborted);
+  EXPECT_EQ(ge.incarnation, e.incarnation);
   EXPECT_EQ(ge.reason, e.reason);
   EXPECT_EQ(ge.stream_digest, 123456789u);
   EXPECT_TRUE(ge.described);
@@ -223,9 +227,10 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(gcs.state, msg::ComponentState::Running);
   EXPECT_EQ(gcs.detail, "epoch 3");
 
-  msg::Heartbeat hb{"real", 99, "x", 10, 2560, 3, 42, {7, 8}, {{4, 6}}};
+  msg::Heartbeat hb{"real", 99, "x", 1765900000000000007ull, 10, 2560, 3, 42, {7, 8}, {{4, 6}}};
   msg::Heartbeat ghb = roundtrip(*w, rp, "t/heartbeat", "heartbeat", hb);
   EXPECT_EQ(ghb.transitions_published, 2560u);
+  EXPECT_EQ(ghb.incarnation, hb.incarnation);
   EXPECT_EQ(ghb.replay_floor, 3u);
   EXPECT_EQ(ghb.complete_readers, (std::vector<uint64_t>{7, 8}));
   EXPECT_EQ(ghb.unavailable, (std::vector<msg::SeqRange>{{4, 6}}));
@@ -349,6 +354,186 @@ TEST(StreamInProcess, ABatchTheSourceCannotMakeAgainIsReportedNotWaitedFor) {
   ASSERT_EQ(run.report.writers[0].unrecoverable.size(), 1u);
   EXPECT_EQ(run.report.writers[0].unrecoverable[0], (msg::SeqRange{3, 3}));
   EXPECT_EQ(run.report.transitions_accepted, 11u * 4u);
+}
+
+// ---- a restarted writer: a newer incarnation of the same name supersedes the old one ------
+
+// Publishes pattern batches 0..count-1 (8 transitions each, pattern `seed`) as incarnation `incarnation`
+// of the writer "produce/shard0"; `finish` ends the stream, else the writer goes as a failing process's
+// does (an aborted end record, saying its stage restarts).
+void publish_incarnation(bus::Participant& participant, uint64_t incarnation, uint64_t count, bool finish,
+                         uint64_t seed, bus::StreamReader& reader, std::vector<msg::TransitionBatch>& got,
+                         uint64_t* writer_id = nullptr) {
+  bus::StreamWriterOptions wo;
+  wo.writer_name = "produce/shard0";
+  wo.incarnation = incarnation;
+  wo.restartable = true;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  bus::StreamWriter writer(participant, wo);
+  if (writer_id) *writer_id = writer.writer_id();
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t seq = 0; seq < count; ++seq) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, seed, seq * 8, 8, 11, 3);
+    writer.publish(std::move(b));
+  }
+  if (finish) writer.finish();
+  // Until the reader has what this incarnation sent (or 10 s): the old one's batches are in before it goes.
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    reader.poll(got, 20ms);
+    if (finish ? reader.done() : reader.report().transitions_accepted >= count * 8) break;
+  }
+}
+
+std::map<uint64_t, int> seq_counts(const std::vector<msg::TransitionBatch>& got) {
+  std::map<uint64_t, int> n;
+  for (const auto& b : got) ++n[b.seq];
+  return n;
+}
+
+TEST(StreamInProcess, ARestartedWriterSupersedesItsOldIncarnationNothingTwiceNothingMissing) {
+  auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, 114));
+  auto cyclone = bus::make_participant(config_for(bus::Vendor::Cyclone, 114));
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.expected_writers = 1;
+  bus::StreamReader reader(*cyclone, ro);
+  std::vector<msg::TransitionBatch> got;
+  uint64_t old_id = 0, new_id = 0;
+  publish_incarnation(*fast, 100, 25, false, 3, reader, got, &old_id);  // fails after 25 of 40
+  ASSERT_EQ(got.size(), 25u);
+  // Its aborted end record says it restarts: the reader waits for the next incarnation.
+  for (int i = 0; i < 10; ++i) reader.poll(got, 20ms);
+  EXPECT_FALSE(reader.done()) << reader.report().summary();
+  // The restarted writer makes its stream again from the start, as a producer re-reading its file does.
+  publish_incarnation(*fast, 200, 40, true, 3, reader, got, &new_id);
+  const bus::StreamReport report = reader.report();
+  ASSERT_TRUE(report.complete) << report.to_json().dump(2);
+  EXPECT_EQ(report.transitions_accepted, 320u);
+  EXPECT_EQ(report.superseded, 1u);
+  const std::map<uint64_t, int> n = seq_counts(got);
+  EXPECT_EQ(n.size(), 40u);
+  for (const auto& [seq, times] : n) EXPECT_EQ(times, 1) << "seq " << seq;
+  for (const auto& b : got) EXPECT_EQ(bus::check_pattern(b, 3), "") << "seq " << b.seq;
+  ASSERT_EQ(report.writers.size(), 2u);
+  for (const auto& w : report.writers) {
+    if (w.writer_id == old_id) {
+      EXPECT_EQ(w.state, bus::WriterState::Superseded);
+      EXPECT_EQ(w.superseded_by, new_id);
+      EXPECT_EQ(w.batches_accepted, 0u) << "its batches count for the new incarnation";
+    } else {
+      EXPECT_EQ(w.writer_id, new_id);
+      EXPECT_EQ(w.state, bus::WriterState::Complete);
+      EXPECT_TRUE(w.digest_ok);
+      EXPECT_EQ(w.inherited_batches, 25u);
+      EXPECT_EQ(w.batches_accepted, 40u);
+      EXPECT_GE(w.duplicates, 25u);  // the new incarnation sent them again; they were not handed out twice
+      EXPECT_EQ(w.conflicts, 0u);
+    }
+  }
+  EXPECT_NE(report.summary().find("1 writer(s)"), std::string::npos) << report.summary();
+}
+
+// The old incarnation's batches come after the new one was seen (a slow path, a late joiner): they are
+// the name's stream too, counted once, and the older writer never becomes the current one.
+TEST(StreamInProcess, AnOlderIncarnationSeenLateIsSupersededAtOnce) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 115));
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.expected_writers = 1;
+  bus::StreamReader reader(*participant, ro);
+  std::vector<msg::TransitionBatch> got;
+  // A raw writer stands for the dead old incarnation: its batches 0..9 written after the new one's first.
+  auto raw = participant->writer<msg::TransitionBatch>(bus::StreamTopics::of("real").data, "stream_data");
+  bus::StreamWriterOptions wo;
+  wo.writer_name = "produce/shard0";
+  wo.incarnation = 200;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  for (uint64_t seq = 0; seq < 10; ++seq) wo.drop_first_send.insert(seq);  // the new one's first ten come by repair
+  bus::StreamWriter writer(*participant, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t seq = 0; seq < 20; ++seq) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, 3, seq * 8, 8, 11, 3);
+    writer.publish(std::move(b));
+  }
+  auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (reader.report().writers.empty() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  for (uint64_t seq = 0; seq < 10; ++seq) {
+    msg::TransitionBatch b;
+    bus::fill_pattern(b, 3, seq * 8, 8, 11, 3);
+    b.stream = "real";
+    b.writer_id = 4242;
+    b.writer_name = "produce/shard0";
+    b.incarnation = 100;
+    b.seq = seq;
+    b.first_index = seq * 8;
+    b.digest = bus::payload_digest(b);
+    raw.write(b);
+  }
+  writer.finish();
+  deadline = std::chrono::steady_clock::now() + 20s;
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  const bus::StreamReport report = reader.report();
+  ASSERT_TRUE(report.complete) << report.to_json().dump(2);
+  EXPECT_EQ(report.transitions_accepted, 160u);
+  const std::map<uint64_t, int> n = seq_counts(got);
+  EXPECT_EQ(n.size(), 20u);
+  for (const auto& [seq, times] : n) EXPECT_EQ(times, 1) << "seq " << seq;
+  for (const auto& w : report.writers)
+    if (w.writer_id == 4242) EXPECT_EQ(w.state, bus::WriterState::Superseded);
+}
+
+// A writer that failed and said it restarts, but no next incarnation comes: aborted once it has been
+// silent for writer_timeout, not before, and never a hang.
+TEST(StreamInProcess, ARestartableWriterThatDoesNotComeBackIsAbortedAfterTheTimeout) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 117));
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.expected_writers = 1;
+  ro.writer_timeout = 2s;
+  bus::StreamReader reader(*participant, ro);
+  std::vector<msg::TransitionBatch> got;
+  publish_incarnation(*participant, 100, 10, false, 3, reader, got);
+  const auto gone = std::chrono::steady_clock::now();
+  while (!reader.done() && std::chrono::steady_clock::now() - gone < 10s) reader.poll(got, 20ms);
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - gone).count();
+  const bus::StreamReport report = reader.report();
+  EXPECT_TRUE(report.done);
+  EXPECT_FALSE(report.complete);
+  EXPECT_GE(waited, 1.5) << "aborted before the next incarnation had its chance";
+  EXPECT_LT(waited, 6.0);
+  ASSERT_EQ(report.writers.size(), 1u);
+  EXPECT_EQ(report.writers[0].state, bus::WriterState::Aborted);
+}
+
+// Incarnations that make different batches under one seq cannot be one stream: said, never completed.
+TEST(StreamInProcess, IncarnationsThatDifferAreAConflictNotAStream) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::FastDDS, 116));
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.expected_writers = 1;
+  bus::StreamReader reader(*participant, ro);
+  std::vector<msg::TransitionBatch> got;
+  publish_incarnation(*participant, 100, 10, false, 3, reader, got);
+  publish_incarnation(*participant, 200, 20, true, 4, reader, got);  // another pattern: other data
+  const bus::StreamReport report = reader.report();
+  EXPECT_TRUE(report.done);
+  EXPECT_FALSE(report.complete) << report.to_json().dump(2);
+  const std::string errors = nlohmann::json(report.errors).dump();
+  EXPECT_NE(errors.find("incarnations do not make the same stream"), std::string::npos) << errors;
+  for (const auto& w : report.writers)
+    if (w.state != bus::WriterState::Superseded) {
+      EXPECT_EQ(w.state, bus::WriterState::Aborted);
+      EXPECT_GE(w.conflicts, 1u);
+    }
 }
 
 TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {

@@ -124,14 +124,18 @@ class Bytes {
 };
 
 constexpr uint32_t kObs = 3, kAct = 2;
+// Writers 22 and 33 are two incarnations of one name (a restarted shard), so supersession is exercised.
 const uint64_t kWriters[] = {11, 22, 33};
+const char* const kNames[] = {"w0", "w1", "w1"};
+const uint64_t kIncarnations[] = {1, 1, 2};
 
 msg::TransitionBatch make_batch(Bytes& in, const std::string& stream) {
   msg::TransitionBatch b;
   b.stream = in.below(16) == 0 ? "other" : stream;
   const uint32_t w = in.below(3);
   b.writer_id = kWriters[w];
-  b.writer_name = "w" + std::to_string(w);
+  b.writer_name = kNames[w];
+  b.incarnation = kIncarnations[w];
   b.seq = in.below(12);
   b.retransmission = in.below(4) == 0;
   b.origin = in.flag() ? msg::Origin::Real : msg::Origin::Synthetic;
@@ -184,7 +188,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const bus::StreamTopics topics = bus::StreamTopics::of(options.stream);
 
   std::optional<std::pair<uint32_t, uint32_t>> described;  // the dims of the last description sent
-  std::set<std::pair<uint64_t, uint64_t>> handed_out;
+  std::set<std::pair<std::string, uint64_t>> handed_out;  // (writer name, seq): a name's seqs are one stream
   uint64_t accepted_batches = 0, accepted_transitions = 0;
   std::vector<msg::TransitionBatch> out;
   const auto poll = [&] {
@@ -197,7 +201,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     else if (auto d = reader.description()) dims = {d->obs_dim, d->action_dim};
     for (const auto& b : out) {
       if (b.stream != options.stream) __builtin_trap();
-      if (!handed_out.insert({b.writer_id, b.seq}).second) __builtin_trap();  // handed out twice
+      if (!handed_out.insert({b.writer_name, b.seq}).second) __builtin_trap();  // handed out twice
       bus::BatchExpectation expect;
       expect.stream = options.stream;
       expect.check_digest = options.check_digest;
@@ -237,7 +241,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         e.stream = options.stream;
         const uint32_t w = in.below(3);
         e.writer_id = kWriters[w];
-        e.writer_name = "w" + std::to_string(w);
+        e.writer_name = kNames[w];
+        e.incarnation = kIncarnations[w];
         e.status = in.below(4) == 0 ? msg::StreamStatus::Aborted : msg::StreamStatus::Complete;
         e.batch_count = in.below(14);
         e.transition_count = in.below(60);
@@ -251,7 +256,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         h.stream = options.stream;
         const uint32_t w = in.below(3);
         h.writer_id = kWriters[w];
-        h.writer_name = "w" + std::to_string(w);
+        h.writer_name = kNames[w];
+        h.incarnation = kIncarnations[w];
         h.batches_published = in.below(14);
         h.replay_floor = in.below(14);
         for (uint32_t i = 0, k = in.below(3); i < k; ++i) {

@@ -2,7 +2,7 @@
 // on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
 // completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
 // launcher, --timeout, --dry-run, bad descriptions, the progress table from stages' status on
-// the bus. DDS domains 190..200, one per test.
+// the bus, a producer restarted mid-stream. DDS domains 190..200 and 118..120, one per test.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -19,6 +19,7 @@
 
 #include "bus/bus.hpp"
 #include "bus/status.hpp"
+#include "bus/stream.hpp"
 #include "support/process.hpp"
 
 using hipode::testing::make_log_dir;
@@ -253,6 +254,65 @@ TEST(Launch, ALearnerThatFailsIsRestartedAndResumesBitIdentically) {
     EXPECT_FALSE(x.empty()) << file;
     EXPECT_EQ(x, y) << file << " differs from the run never killed";
   }
+}
+
+// restart: on-failure for the producer, SIGKILLed mid-stream (no end record): started again, it
+// publishes its file again as a new incarnation of the same writer, which supersedes the dead one
+// (docs/bus.md, "Restarted writers"): both recorders end complete, every row exactly once, the
+// batches bit-exact against the new incarnation's end record.
+TEST(Launch, AProducerKilledMidStreamIsRestartedAndItsRecordersEndComplete) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch,
+                   launch_args(run, 118,
+                               {"--set", "stages.produce.restart={when: on-failure, tries: 2, backoff: 0.5}", "--set",
+                                "stages.produce.args=[\"${dataset}\", --stream, real, --batch, \"100\", --rate, \"10\", "
+                                "--wait-readers, \"2\", --expect-readers, \"2\", --json]",
+                                "--timeout", scaled(120)}),
+                   logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int first = started_pid(launcher, "produce", 60s);
+  ASSERT_GT(first, 0);
+  // Kill it once the recorders hold part of the stream: the test reads the stream too (it sends no
+  // completion the producer waits for: --expect-readers counts two, and it is the third).
+  hipode::bus::BusConfig config = hipode::bus::BusConfig::from_environment();
+  config.vendor = hipode::bus::Vendor::Cyclone;
+  config.domain_id = 118;
+  config.network = hipode::bus::Network::Loopback;
+  config.participant_name = "launch-test";
+  auto participant = hipode::bus::make_participant(config);
+  hipode::bus::StreamReaderOptions ro;
+  ro.stream = "real";
+  ro.reader_name = "launch-test";
+  hipode::bus::StreamReader reader(*participant, ro);
+  std::vector<hipode::msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 60s * hipode::testing::time_scale();
+  while (reader.report().transitions_accepted < 800 && std::chrono::steady_clock::now() < deadline)
+    reader.poll(got, 20ms);
+  ASSERT_GE(reader.report().transitions_accepted, 800u) << launcher.stderr_text();
+  ASSERT_LT(reader.report().transitions_accepted, 3000u) << "the stream ended before the kill: no test";
+  ASSERT_EQ(::kill(first, SIGKILL), 0);
+  ASSERT_EQ(launcher.wait(120s).value_or(-1), 0) << launcher.stderr_text();
+  EXPECT_NE(launcher.stderr_text().find("produce failed (killed by SIGKILL); restarting it in 0.5 s"), std::string::npos);
+  const json summary = read_json(run + "/summary.json");
+  EXPECT_EQ(stage(summary, "produce").at("restarts"), 1);
+  EXPECT_EQ(stage(summary, "produce").at("result").at("transitions"), 3000);
+  for (const std::string r : {"record/a", "record/b"}) {
+    const json& result = stage(summary, r).at("result");
+    EXPECT_EQ(result.at("ok"), true) << r;
+    EXPECT_EQ(result.at("rows"), 3000) << r << ": a row missing or recorded twice";
+    const json& stream = result.at("streams").at(0);
+    EXPECT_EQ(stream.at("complete"), true) << stream.dump();
+    EXPECT_EQ(stream.at("superseded"), 1) << stream.dump();
+    EXPECT_EQ(stream.at("transitions_accepted"), 3000) << stream.dump();
+    for (const json& w : stream.at("writers")) {
+      if (w.at("state") == "superseded") continue;
+      EXPECT_EQ(w.at("state"), "complete") << w.dump();
+      EXPECT_EQ(w.at("digest_ok"), true) << w.dump();
+      EXPECT_GE(w.at("inherited_batches").get<int>(), 8) << w.dump();
+      EXPECT_EQ(w.at("conflicts"), 0) << w.dump();
+    }
+  }
+  expect_no_stage_running(summary);
 }
 
 TEST(Launch, TimeoutStopsEveryStage) {
@@ -502,7 +562,7 @@ TEST(MakeDatasets, CommittedRecipesMakeEveryKindInD4rlOrder) {
 
 // ---------------------------------------------------------------------------------------------
 // The whole pipeline (tests/pipeline/pipelines/tiny.yaml): producer, two augmenter shards on
-// both vendors, three learners. Domains 210..213.
+// both vendors, three learners. Domains 210..213, 119..120.
 
 namespace {
 
@@ -592,6 +652,70 @@ TEST(WholePipeline, AnAugmenterShardKilledMidTrainingIsRestartedAndTheLearnersEn
   const json summary = read_json(logs + "/killed/summary.json");
   EXPECT_EQ(stage(summary, "augment/shard0").at("restarts"), 1);
   EXPECT_GT(stage(summary, "augment/shard0").at("result").value("resumed_from", 0), 0);
+  for (const char* file : {"metrics.jsonl", "evaluations.csv"}) {
+    std::ifstream a(logs + "/straight/learn/td3bc-hipode/" + file), b(logs + "/killed/learn/td3bc-hipode/" + file);
+    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+    EXPECT_FALSE(x.empty()) << file;
+    EXPECT_EQ(x, y) << file << " of the mixing learner differs from the run never killed";
+  }
+}
+
+// The same shard SIGKILLed while it publishes (batches of 32 at 20 a second, so the kill lands
+// mid-stream): its restart resumes from the checkpoint, makes the same synthetic stream and
+// publishes it as a new incarnation, which supersedes the dead one: the mixing learners count every
+// synthetic transition once and end byte-identical to a run never killed.
+TEST(WholePipeline, AnAugmenterShardKilledWhilePublishingIsSupersededByItsRestart) {
+  const std::string logs = make_log_dir(test_name());
+  const std::vector<std::string> common{"--set", "augment_batch=32", "--set", "publish_rate=20", "--set",
+                                        "stages.augment/shard0.restart={when: on-failure, tries: 1, backoff: 0.2}"};
+  {
+    Process straight(kLaunch, tiny_args(logs + "/straight", 119, common), logs, "straight");
+    ASSERT_EQ(straight.wait(150s).value_or(-1), 0) << straight.stderr_text();
+  }
+  std::vector<std::string> killed_args = common;
+  killed_args.insert(killed_args.end(), {"--set", "real_readers=6"});  // the restarted shard reads 'real' again
+  Process launcher(kLaunch, tiny_args(logs + "/killed", 120, killed_args), logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  const int shard0 = started_pid(launcher, "augment/shard0", 30s);
+  ASSERT_GT(shard0, 0);
+  // The shard's own status says how far it has published.
+  hipode::bus::BusConfig config = hipode::bus::BusConfig::from_environment();
+  config.vendor = hipode::bus::Vendor::Cyclone;
+  config.domain_id = 120;
+  config.network = hipode::bus::Network::Loopback;
+  config.participant_name = "launch-test";
+  auto participant = hipode::bus::make_participant(config);
+  auto status = participant->reader<hipode::msg::ComponentStatus>(hipode::bus::kStatusTopic, "status");
+  uint64_t published = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 120s * hipode::testing::time_scale();
+  std::vector<hipode::msg::ComponentStatus> got;
+  while (published < 128 && std::chrono::steady_clock::now() < deadline) {
+    status.wait(50ms);
+    got.clear();
+    status.take(got);
+    for (const auto& s : got)
+      if (s.component_name == "augment/shard0" && s.detail.rfind("publishing", 0) == 0) published = s.items_out;
+  }
+  ASSERT_GE(published, 128u) << launcher.stderr_text();
+  ASSERT_EQ(::kill(shard0, SIGKILL), 0);
+  ASSERT_EQ(launcher.wait(150s).value_or(-1), 0) << launcher.stderr_text();
+  const json summary = read_json(logs + "/killed/summary.json");
+  EXPECT_EQ(stage(summary, "augment/shard0").at("restarts"), 1);
+  const json& restarted = stage(summary, "augment/shard0").at("result");
+  const json& straight = read_json(logs + "/straight/summary.json");
+  EXPECT_EQ(restarted.at("synthetic_published"),
+            stage(straight, "augment/shard0").at("result").at("synthetic_published"));
+  for (const char* learner : {"learn/td3bc-hipode", "learn/late"}) {
+    const json& l = stage(summary, learner).at("result");
+    EXPECT_EQ(l.at("complete"), true) << learner;
+    for (const json& stream : l.at("streams")) {
+      if (stream.at("stream") != "synthetic") continue;
+      EXPECT_EQ(stream.at("complete"), true) << stream.dump();
+      // The late learner may join after the dead incarnation's last sign of life, and never see it.
+      if (std::string(learner) == "learn/td3bc-hipode") EXPECT_EQ(stream.at("superseded"), 1) << stream.dump();
+    }
+  }
   for (const char* file : {"metrics.jsonl", "evaluations.csv"}) {
     std::ifstream a(logs + "/straight/learn/td3bc-hipode/" + file), b(logs + "/killed/learn/td3bc-hipode/" + file);
     const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());

@@ -15,6 +15,8 @@ vars:
   augment_steps: 200
   augment_checkpoint: 2000  # hipode-augment's default; the restart test checkpoints more often
   real_readers: 5           # complete readers hipode-produce waits for (a restarted shard is one more)
+  augment_batch: 256        # synthetic transitions per batch, and batches per second (0: no limit): the
+  publish_rate: 0           # restart tests stretch the publishing out to kill a shard in the middle of it
   small: "64,64"
 dataset:
   path: ${run_dir}/hopper-random.hdf5
@@ -27,6 +29,7 @@ stages:
     args: [--name, "${stage}", --shard, "0", --shards, "2", --train-steps, "${augment_steps}", --cvae-hidden, "${small}",
            --value-hidden, "${small}", --inverse-hidden, "${small}", --forward-hidden, "${small}", --forward-members, "2",
            --checkpoint-every, "${augment_checkpoint}", --expect-readers, "2", --linger, "60",
+           --batch, "${augment_batch}", --publish-rate, "${publish_rate}",
            --run-dir, "${run_dir}/augment/shard0", --json]
   - name: augment/shard1
     role: augmenter
@@ -35,6 +38,7 @@ stages:
     args: [--name, "${stage}", --shard, "1", --shards, "2", --train-steps, "${augment_steps}", --cvae-hidden, "${small}",
            --value-hidden, "${small}", --inverse-hidden, "${small}", --forward-hidden, "${small}", --forward-members, "2",
            --checkpoint-every, "${augment_checkpoint}", --expect-readers, "2", --linger, "60",
+           --batch, "${augment_batch}", --publish-rate, "${publish_rate}",
            --run-dir, "${run_dir}/augment/shard1", --json]
   - name: learn/td3bc-real
     role: consumer
