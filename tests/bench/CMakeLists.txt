@@ -30,3 +30,10 @@ if(TARGET hipode_data_rollout)
   add_dependencies(hipode-bench-augment hipode-augment)
   target_compile_options(hipode-bench-augment PRIVATE ${HIPODE_WARNINGS})
 endif()
+
+# --- hipode-bench-soak (bus): memory of producer, shard and learner readers over a long stream ---
+add_executable(hipode-bench-soak bench_soak.cpp)
+target_link_libraries(hipode-bench-soak PRIVATE hipode_bus hipode_plot hipode_test_support CLI11::CLI11
+  nlohmann_json::nlohmann_json spdlog::spdlog)
+add_dependencies(hipode-bench-soak hipode-send-pattern)
+target_compile_options(hipode-bench-soak PRIVATE ${HIPODE_WARNINGS})
