@@ -725,7 +725,7 @@ size_t StreamReader::poll(std::vector<msg::TransitionBatch>& out, std::chrono::m
     w.end = std::move(e);
   }
   incoming_.clear();
-  data_.take(incoming_);
+  data_.take(incoming_, options_.max_take);
   streaming_ = !incoming_.empty();
   for (auto& batch : incoming_) accept(batch, out, accepted);
   release_held(out, accepted, steady_ns());

@@ -173,6 +173,11 @@ struct StreamReaderOptions {
   // While batches keep coming, let them gather this long before taking them:
   // one wake-up per batch costs more than the batch here (docs/bus.md).
   std::chrono::microseconds gather{300};
+  // Batches taken per poll. Without a bound a reader slower than its writer never leaves take(): the
+  // writer refills the DDS cache as fast as it is drained, and everything received piles up in this
+  // process (hipode-bench-soak: 3.6 GB after 30M transitions). With it the rest waits in the DDS
+  // reader cache, whose max_samples (deploy/qos) holds the writer back.
+  size_t max_take = 512;
   // No batch is accepted before its dimensions can be checked: while neither these options nor a
   // description give them, batches wait (counted, not yet accepted) for the description this long
   // after the first of them came, and are checked then; past it they are taken unchecked (a

@@ -715,7 +715,9 @@ TEST(WholePipeline, AnAugmenterShardKilledWhilePublishingIsSupersededByItsRestar
       if (stream.at("stream") != "synthetic") continue;
       EXPECT_EQ(stream.at("complete"), true) << stream.dump();
       // The late learner may join after the dead incarnation's last sign of life, and never see it.
-      if (std::string(learner) == "learn/td3bc-hipode") EXPECT_EQ(stream.at("superseded"), 1) << stream.dump();
+      if (std::string(learner) == "learn/td3bc-hipode") {
+        EXPECT_EQ(stream.at("superseded"), 1) << stream.dump();
+      }
     }
   }
   for (const char* file : {"metrics.jsonl", "evaluations.csv"}) {
