@@ -1,6 +1,11 @@
 #include "bus/bus.hpp"
 
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <sys/socket.h>
+
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 #ifndef HIPODE_DEFAULT_QOS_DIR
@@ -10,7 +15,21 @@
 namespace hipode::bus {
 
 const char* to_string(Vendor vendor) { return vendor == Vendor::FastDDS ? "fastdds" : "cyclone"; }
-const char* to_string(Network network) { return network == Network::Loopback ? "loopback" : "any"; }
+const char* to_string(Network network) {
+  switch (network) {
+    case Network::Loopback: return "loopback";
+    case Network::Any: return "any";
+    case Network::Peers: return "peers";
+    case Network::DiscoveryServer: return "discovery-server";
+  }
+  return "?";
+}
+
+std::string to_string(const NetworkProfile& network) {
+  std::string s = to_string(network.kind);
+  for (size_t i = 0; i < network.addresses.size(); ++i) s += (i ? "," : "=") + network.addresses[i];
+  return s;
+}
 
 std::optional<Vendor> parse_vendor(std::string_view text) {
   if (text == "fastdds" || text == "fast") return Vendor::FastDDS;
@@ -18,10 +37,62 @@ std::optional<Vendor> parse_vendor(std::string_view text) {
   return std::nullopt;
 }
 
-std::optional<Network> parse_network(std::string_view text) {
+namespace {
+const char* const kNetworkForms =
+    "loopback, any (multicast discovery), peers=ADDR[,ADDR...] (unicast discovery, no multicast) or "
+    "discovery-server=ADDR:PORT[,ADDR:PORT...] (Fast DDS only)";
+}
+
+std::string resolve_ipv4(const std::string& host) {
+  in_addr a{};
+  if (::inet_pton(AF_INET, host.c_str(), &a) == 1) return host;
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  addrinfo* found = nullptr;
+  const int rc = ::getaddrinfo(host.c_str(), nullptr, &hints, &found);
+  if (rc != 0 || !found)
+    throw BusError("network: cannot resolve host '" + host + "' to an IPv4 address (" + ::gai_strerror(rc) +
+                   "); give its address instead");
+  char text[INET_ADDRSTRLEN] = {};
+  ::inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(found->ai_addr)->sin_addr, text, sizeof text);
+  ::freeaddrinfo(found);
+  return text;
+}
+
+std::pair<std::string, uint16_t> parse_server_address(const std::string& text) {
+  const size_t colon = text.rfind(':');
+  const std::string port_text = colon == std::string::npos ? "" : text.substr(colon + 1);
+  char* end = nullptr;
+  const long port = port_text.empty() ? 0 : std::strtol(port_text.c_str(), &end, 10);
+  if (colon == 0 || port_text.empty() || *end != '\0' || port < 1 || port > 65535)
+    throw BusError("network: discovery server '" + text + "' is not ADDR:PORT (e.g. 10.0.0.1:11811, the address "
+                   "and port given to `fastdds discovery -l ADDR -p PORT`)");
+  return {resolve_ipv4(text.substr(0, colon)), uint16_t(port)};
+}
+
+NetworkProfile parse_network(std::string_view text) {
   if (text == "loopback" || text == "lo") return Network::Loopback;
-  if (text == "any") return Network::Any;
-  return std::nullopt;
+  if (text == "any" || text == "multicast") return Network::Any;
+  const size_t eq = text.find('=');
+  const std::string_view kind = text.substr(0, eq);
+  NetworkProfile p;
+  if (kind == "peers") {
+    p.kind = Network::Peers;
+  } else if (kind == "discovery-server") {
+    p.kind = Network::DiscoveryServer;
+  } else {
+    throw BusError("network '" + std::string(text) + "' is none of " + kNetworkForms);
+  }
+  if (eq == std::string_view::npos || eq + 1 == text.size())
+    throw BusError("network '" + std::string(text) + "': " + std::string(kind) + " needs its list, e.g. " +
+                   (p.kind == Network::Peers ? "peers=10.0.0.1,10.0.0.2" : "discovery-server=10.0.0.1:11811"));
+  std::istringstream items{std::string(text.substr(eq + 1))};
+  for (std::string item; std::getline(items, item, ',');) {
+    if (item.empty()) throw BusError("network '" + std::string(text) + "': an empty entry in the list");
+    if (p.kind == Network::DiscoveryServer) parse_server_address(item);  // checked now, not at start-up
+    p.addresses.push_back(item);
+  }
+  return p;
 }
 
 BusConfig BusConfig::from_environment() {
@@ -38,9 +109,11 @@ BusConfig BusConfig::from_environment() {
     config.domain_id = static_cast<uint32_t>(id);
   }
   if (const char* v = std::getenv("HIPODE_DDS_NETWORK"); v && *v) {
-    auto network = parse_network(v);
-    if (!network) throw BusError(std::string("HIPODE_DDS_NETWORK='") + v + "' is not loopback or any");
-    config.network = *network;
+    try {
+      config.network = parse_network(v);
+    } catch (const BusError& e) {
+      throw BusError(std::string("HIPODE_DDS_NETWORK: ") + e.what());
+    }
   }
   const char* dir = std::getenv("HIPODE_QOS_DIR");
   config.qos_dir = dir && *dir ? dir : HIPODE_DEFAULT_QOS_DIR;

@@ -19,6 +19,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "bus/message_fields.hpp"
@@ -28,14 +29,32 @@ namespace hipode::bus {
 
 enum class Vendor { FastDDS, Cyclone };
 enum class Network {
-  Loopback,  // 127.0.0.1 only, unicast discovery: tests and single-host pipelines
-  Any        // every interface, multicast discovery: pipelines across machines
+  Loopback,        // 127.0.0.1 only, unicast discovery: tests and single-host pipelines
+  Any,             // every interface, multicast discovery: pipelines across machines
+  Peers,           // every interface, no multicast: unicast discovery of the listed hosts (both vendors)
+  DiscoveryServer  // Fast DDS only: a client of `fastdds discovery` servers, no multicast
+};
+
+// A network profile (--network, HIPODE_DDS_NETWORK): loopback, any, peers=ADDR[,ADDR...] or
+// discovery-server=ADDR:PORT[,ADDR:PORT...] (the i-th server has id i, as ROS_DISCOVERY_SERVER).
+struct NetworkProfile {
+  Network kind = Network::Loopback;
+  std::vector<std::string> addresses;  // peers: host names or IPv4 addresses; servers: ADDR:PORT
+  NetworkProfile() = default;
+  NetworkProfile(Network k) : kind(k) {}  // NOLINT: a bare kind is a profile without addresses
+  bool operator==(Network k) const { return kind == k; }
 };
 
 const char* to_string(Vendor vendor);
 const char* to_string(Network network);
+std::string to_string(const NetworkProfile& network);  // the text parse_network reads back
 std::optional<Vendor> parse_vendor(std::string_view text);
-std::optional<Network> parse_network(std::string_view text);
+// Throws BusError saying what is wrong with `text` and what is accepted.
+NetworkProfile parse_network(std::string_view text);
+// An IPv4 address of `host` (an address or a name); throws BusError naming it.
+std::string resolve_ipv4(const std::string& host);
+// "ADDR:PORT" -> {IPv4 address, port}; throws BusError naming it.
+std::pair<std::string, uint16_t> parse_server_address(const std::string& text);
 
 // Errors of the bus itself (bad configuration, a vendor call that failed).
 struct BusError : std::runtime_error {
@@ -45,7 +64,7 @@ struct BusError : std::runtime_error {
 struct BusConfig {
   Vendor vendor = Vendor::FastDDS;    // HIPODE_DDS (fastdds|cyclone)
   uint32_t domain_id = 0;             // HIPODE_DDS_DOMAIN
-  Network network = Network::Loopback;// HIPODE_DDS_NETWORK (loopback|any)
+  NetworkProfile network;             // HIPODE_DDS_NETWORK (loopback|any|peers=...|discovery-server=...)
   std::string qos_dir;                // HIPODE_QOS_DIR, else the source tree's deploy/qos
   std::string participant_name = "hipode";
   // DDS Security (bus/security.hpp): a folder made by deploy/make-security.sh, empty for none

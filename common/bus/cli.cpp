@@ -25,8 +25,17 @@ void BusOptions::add_to(CLI::App& app) {
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
   app.add_option("--network", network,
-                 "loopback: this host only; any: every interface, to reach other machines (env HIPODE_DDS_NETWORK)")
-      ->check(CLI::IsMember({"loopback", "any"}))
+                 "loopback: this host only; any: every interface, multicast discovery; peers=ADDR[,ADDR...]: every "
+                 "interface, unicast discovery of those hosts (no multicast; both vendors); "
+                 "discovery-server=ADDR:PORT[,...]: Fast DDS client of `fastdds discovery` servers (env HIPODE_DDS_NETWORK)")
+      ->check([](const std::string& text) {
+        try {
+          parse_network(text);
+          return std::string();
+        } catch (const BusError& e) {
+          return std::string(e.what());
+        }
+      })
       ->capture_default_str();
   app.add_option("--qos-dir", qos_dir, "folder of the QoS files fastdds.xml, cyclone-*.xml/yaml (env HIPODE_QOS_DIR)")
       ->capture_default_str();
@@ -45,7 +54,7 @@ BusConfig BusOptions::config(const std::string& participant_name) const {
   BusConfig c;
   c.vendor = *parse_vendor(vendor);
   c.domain_id = domain_id;
-  c.network = *parse_network(network);
+  c.network = parse_network(network);
   c.qos_dir = qos_dir;
   c.participant_name = participant_name;
   c.security_dir = security_dir;

@@ -243,9 +243,25 @@ void ensure_domain(const BusConfig& config) {
   static std::set<uint32_t> created;
   std::lock_guard lock(mutex);
   if (created.count(config.domain_id)) return;
+  const Network kind = config.network.kind;
+  if (kind == Network::DiscoveryServer)
+    throw BusError("Cyclone DDS cannot use a Fast DDS discovery server (--network " + to_string(config.network) +
+                   "): Cyclone has no discovery-server client. Use --network peers=ADDR[,ADDR...] with the hosts' "
+                   "addresses (unicast discovery without multicast, which Fast DDS speaks too), or run this stage "
+                   "on Fast DDS (--dds fastdds)");
   const std::string path =
-      config.qos_dir + (config.network == Network::Loopback ? "/cyclone-loopback.xml" : "/cyclone-any.xml");
-  const std::string xml = read_file(path);
+      config.qos_dir + (kind == Network::Loopback ? "/cyclone-loopback.xml"
+                        : kind == Network::Any    ? "/cyclone-any.xml"
+                                                  : "/cyclone-peers.xml");
+  std::string xml = read_file(path);
+  if (kind == Network::Peers) {
+    // The file's ${peers} becomes one <Peer> per listed host.
+    std::string peers;
+    for (const std::string& host : config.network.addresses) peers += "<Peer address=\"" + resolve_ipv4(host) + "\"/>";
+    const size_t at = xml.find("${peers}");
+    if (at == std::string::npos) throw BusError(path + " has no ${peers} for the peer list of --network peers=...");
+    xml.replace(at, 8, peers);
+  }
   const dds_entity_t domain = dds_create_domain(config.domain_id, xml.c_str());
   if (domain < 0 && domain != DDS_RETCODE_PRECONDITION_NOT_MET)
     throw BusError("Cyclone DDS: cannot create domain " + std::to_string(config.domain_id) + " from " + path + ": " +

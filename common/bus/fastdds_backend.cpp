@@ -10,6 +10,8 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastrtps/utils/IPLocator.h>
 
 #include <algorithm>
 #include <cctype>
@@ -262,16 +264,53 @@ void load_profiles_once(const BusConfig& config) {
   loaded[path] = true;
 }
 
+// The participant profile of config's network, with the peers or discovery servers it lists.
+fdds::DomainParticipantQos participant_qos(const BusConfig& config) {
+  namespace rtps = eprosima::fastrtps::rtps;
+  const Network kind = config.network.kind;
+  const std::string profile = kind == Network::Loopback ? "hipode_loopback"
+                              : kind == Network::Any    ? "hipode_any"
+                                                        : "hipode_peers";
+  fdds::DomainParticipantQos qos;
+  if (fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile(profile, qos) !=
+      ReturnCode_t::RETCODE_OK)
+    throw BusError("Fast DDS: participant profile '" + profile + "' not found in " + profiles_path(config));
+  auto& builtin = qos.wire_protocol().builtin;
+  if (kind == Network::Peers) {
+    // Port 0: Fast DDS probes the well-known ports of the first maxInitialPeersRange participants.
+    for (const std::string& host : config.network.addresses) {
+      rtps::Locator_t peer;
+      rtps::IPLocator::setIPv4(peer, resolve_ipv4(host));
+      builtin.initialPeersList.push_back(peer);
+    }
+  } else if (kind == Network::DiscoveryServer) {
+    builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+    int id = 0;
+    for (const std::string& text : config.network.addresses) {
+      const auto [address, port] = parse_server_address(text);
+      rtps::RemoteServerAttributes server;
+      // The i-th server is `fastdds discovery -i i`: its GUID prefix is the default of that id.
+      if (!rtps::get_server_client_default_guidPrefix(id, server.guidPrefix))
+        throw BusError("Fast DDS: no default GUID prefix for discovery server id " + std::to_string(id) +
+                       " (at most 256 servers)");
+      rtps::Locator_t locator;
+      rtps::IPLocator::setIPv4(locator, address);
+      locator.port = port;
+      server.metatrafficUnicastLocatorList.push_back(locator);
+      builtin.discovery_config.m_DiscoveryServers.push_back(server);
+      ++id;
+    }
+  }
+  return qos;
+}
+
 class FastParticipant final : public Participant {
  public:
   explicit FastParticipant(const BusConfig& config) : Participant(config) {
     route_log_once();
     load_profiles_once(config);
     auto* factory = fdds::DomainParticipantFactory::get_instance();
-    const std::string profile = config.network == Network::Loopback ? "hipode_loopback" : "hipode_any";
-    fdds::DomainParticipantQos qos;
-    if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
-      throw BusError("Fast DDS: participant profile '" + profile + "' not found in " + profiles_path(config));
+    fdds::DomainParticipantQos qos = participant_qos(config);
     qos.name(config.participant_name);
     if (!config.security_dir.empty()) add_security(config, qos);
     LogToSpdlog::take_errors();
@@ -279,6 +318,7 @@ class FastParticipant final : public Participant {
     if (!participant_) {
       const std::string why = LogToSpdlog::take_errors();
       throw BusError("Fast DDS: cannot create a participant on domain " + std::to_string(config.domain_id) +
+                     " (network " + to_string(config.network) + ")" +
                      (config.security_dir.empty() ? "" : " with security from " + config.security_dir) +
                      (why.empty() ? "" : ": " + why));
     }

@@ -115,7 +115,8 @@ int run_make_step(std::vector<std::string> make, const std::string& what, const 
 
 // NAME=ROLE of every participant of a secured pipeline (its bus stages and the launcher) that has
 // no identity in the security folder yet.
-std::vector<std::string> missing_identities(const launch::Pipeline& p) {
+// With hosts, only `host`'s stages: each host keeps its own identities.
+std::vector<std::string> missing_identities(const launch::Pipeline& p, const std::string& host) {
   std::vector<std::string> missing;
   if (p.security_dir.empty()) return missing;
   const auto check = [&](const std::string& name, const std::string& role) {
@@ -126,7 +127,7 @@ std::vector<std::string> missing_identities(const launch::Pipeline& p) {
   };
   check(launch::kLauncherIdentity, "launcher");
   for (const launch::Stage& s : p.stages)
-    if (s.bus) check(s.identity(), s.security_role());
+    if (s.bus && (p.hosts.empty() || s.host == host)) check(s.identity(), s.security_role());
   return missing;
 }
 
@@ -134,6 +135,9 @@ enum class RunState { Waiting, Running, Exited, Skipped };
 
 struct StageRun {
   const launch::Stage* stage = nullptr;
+  bool remote = false;  // runs on another host: its state comes from that host's launcher
+  int32_t remote_pid = 0;
+  bool failure_seen = false;  // a remote optional stage's failure, said once
   std::unique_ptr<runtime::ChildProcess> child;
   RunState state = RunState::Waiting;
   std::optional<int> code;
@@ -152,6 +156,10 @@ struct StageRun {
     return std::chrono::duration<double>((state == RunState::Exited ? ended : Clock::now()) - started).count();
   }
   std::string process_state() const {
+    if (remote) return "on " + stage->host + ": " + local_state();
+    return local_state();
+  }
+  std::string local_state() const {
     switch (state) {
       case RunState::Waiting: return "waiting" + (note.empty() ? "" : " (" + note + ")");
       case RunState::Skipped: return "not started";
@@ -162,6 +170,67 @@ struct StageRun {
     }
     return "?";
   }
+};
+
+// ---- hosts: launchers tell each other their stages' process states on hipode/status ------------
+// Component "hipode-launch/<host>" (role launcher) is a launcher itself, republished every second
+// (its liveness); "hipode-launch/<host>/<stage>" a stage's process state, detail "<kind>|<text>":
+// kind waiting, running, exited, stopped or skipped; items_in 1 once ready; items_out the exit code.
+
+constexpr const char* kLauncherPrefix = "hipode-launch/";
+
+msg::ComponentStatus proxy_status(const StageRun& r) {
+  msg::ComponentStatus s;
+  s.component_name = kLauncherPrefix + r.stage->host + "/" + r.stage->name;
+  s.role = "launcher";
+  s.vendor = r.stage->vendor;
+  s.pid = r.child ? r.child->pid() : 0;
+  std::string kind;
+  switch (r.state) {
+    case RunState::Waiting: kind = "waiting", s.state = msg::ComponentState::Starting; break;
+    case RunState::Running: kind = "running", s.state = msg::ComponentState::Running; break;
+    case RunState::Skipped: kind = "skipped", s.state = msg::ComponentState::Failed; break;
+    case RunState::Exited:
+      kind = *r.code == 0 ? "exited" : r.stopped_by_launcher ? "stopped" : "exited";
+      s.state = *r.code == 0 ? msg::ComponentState::Done : msg::ComponentState::Failed;
+      s.items_out = uint64_t(*r.code);
+      break;
+  }
+  s.items_in = r.ready ? 1 : 0;
+  s.detail = kind + "|" + (r.state == RunState::Skipped ? r.note : r.local_state());
+  return s;
+}
+
+// Applies another host's report of one of its stages; false if it is not one.
+void apply_proxy(StageRun& r, const msg::ComponentStatus& s) {
+  const size_t bar = s.detail.find('|');
+  const std::string kind = s.detail.substr(0, bar), text = bar == std::string::npos ? "" : s.detail.substr(bar + 1);
+  r.remote_pid = s.pid;
+  if (s.items_in) r.ready = true;
+  if (kind == "waiting") {
+    r.state = RunState::Waiting;
+    r.note = text;
+  } else if (kind == "running") {
+    if (r.state != RunState::Running) r.started = Clock::now();
+    r.state = RunState::Running;
+  } else if (kind == "exited" || kind == "stopped") {
+    if (r.state != RunState::Exited) r.ended = Clock::now();
+    if (r.state == RunState::Waiting) r.started = r.ended;
+    r.state = RunState::Exited;
+    r.code = int(s.items_out);
+    r.stopped_by_launcher = kind == "stopped";
+  } else if (kind == "skipped") {
+    r.state = RunState::Skipped;
+    r.note = text;
+  }
+}
+
+// What this launcher knows of another host's launcher.
+struct HostSeen {
+  bool seen = false;
+  bool final = false;            // it published Done/Failed: it has ended
+  Clock::time_point last;        // when its last status arrived
+  std::string detail;
 };
 
 // ---- tables -------------------------------------------------------------------------------
@@ -285,11 +354,12 @@ Table summary_table(const std::vector<StageRun>& runs) {
       if (cell(j, "ok") != "-") notes += "ok " + cell(j, "ok");
     }
     if (score == "-" && r.report) score = score_text(r.report->normalized_score, r.report->best_normalized_score);
-    if (!j.is_object()) notes += (notes.empty() ? "" : ", ") + std::string("no JSON result");
+    if (r.remote) notes += (notes.empty() ? "" : ", ") + std::string("results on host ") + r.stage->host;
+    else if (!j.is_object()) notes += (notes.empty() ? "" : ", ") + std::string("no JSON result");
     const std::string result = r.state == RunState::Exited ? (*r.code == 0 ? "ok" : r.process_state())
                                : r.state == RunState::Skipped ? "not started" + (r.note.empty() ? "" : " (" + r.note + ")")
                                                               : r.process_state();
-    t.rows.push_back({r.stage->name, role, r.stage->vendor, result, fmt_number(std::round(r.seconds() * 10) / 10), sent,
+    t.rows.push_back({r.stage->name + (r.remote ? " @" + r.stage->host : ""), role, r.stage->vendor, result, fmt_number(std::round(r.seconds() * 10) / 10), sent,
                       received, synthetic, score, notes.empty() ? "-" : notes});
   }
   return t;
@@ -298,7 +368,7 @@ Table summary_table(const std::vector<StageRun>& runs) {
 Table progress_table(const std::vector<StageRun>& runs, const std::map<std::string, msg::ComponentStatus>& others) {
   Table t{{"stage", "vendor", "pid", "process", "seconds", "bus state", "in", "out", "score last/best", "detail"}, {}};
   for (const StageRun& r : runs) {
-    const std::string pid = r.child ? std::to_string(r.child->pid()) : "-";
+    const std::string pid = r.child ? std::to_string(r.child->pid()) : r.remote_pid ? std::to_string(r.remote_pid) : "-";
     std::string bus = "-", in = "-", out = "-", detail = "-", score = "-";
     if (r.status) {
       bus = msg::to_string(r.status->state);
@@ -307,8 +377,9 @@ Table progress_table(const std::vector<StageRun>& runs, const std::map<std::stri
       detail = shorten(r.status->detail, 60);
     }
     if (r.report) score = score_text(r.report->normalized_score, r.report->best_normalized_score);
-    const std::string secs = r.child ? fmt_number(std::round(r.seconds())) : "-";
-    t.rows.push_back({r.stage->name, r.stage->vendor, pid, r.process_state(), secs, bus, in, out, score, detail});
+    const std::string secs = r.child || r.remote ? fmt_number(std::round(r.seconds())) : "-";
+    t.rows.push_back({r.stage->name + (r.remote ? " @" + r.stage->host : ""), r.stage->vendor, pid, r.process_state(), secs,
+                      bus, in, out, score, detail});
   }
   for (const auto& [name, s] : others)
     t.rows.push_back({name + " (not launched)", s.vendor, std::to_string(s.pid), "-", "-", msg::to_string(s.state),
@@ -329,7 +400,7 @@ struct Outcome {
 void stop_all(std::vector<StageRun>& runs, double grace_s) {
   bool any = false;
   for (StageRun& r : runs)
-    if (r.state == RunState::Running && r.child->running()) {
+    if (r.child && r.state == RunState::Running && r.child->running()) {
       r.stopped_by_launcher = true;
       ::kill(-r.child->pid(), SIGTERM);
       r.child->kill(SIGTERM);
@@ -342,12 +413,12 @@ void stop_all(std::vector<StageRun>& runs, double grace_s) {
   for (;;) {
     bool left = false;
     for (StageRun& r : runs)
-      if (r.state == RunState::Running && r.child->running()) left = true;
+      if (r.child && r.state == RunState::Running && r.child->running()) left = true;
     if (!left) break;
     // A second signal to the launcher skips the grace period.
     if (!escalated && (Clock::now() > deadline || g_signal_count.load() >= 2)) {
       for (StageRun& r : runs)
-        if (r.state == RunState::Running && r.child->running()) {
+        if (r.child && r.state == RunState::Running && r.child->running()) {
           std::cerr << "hipode-launch: " << r.stage->name << " did not stop; SIGKILL" << std::endl;
           ::kill(-r.child->pid(), SIGKILL);
           r.child->kill(SIGKILL);
@@ -357,7 +428,7 @@ void stop_all(std::vector<StageRun>& runs, double grace_s) {
     std::this_thread::sleep_for(20ms);
   }
   for (StageRun& r : runs)
-    if (r.state == RunState::Running) {
+    if (r.child && r.state == RunState::Running) {
       r.code = r.child->wait(5s);
       if (!r.code) r.code = 128 + SIGKILL;
       r.state = RunState::Exited;
@@ -380,7 +451,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Run a hipode pipeline: every stage of the description (deploy/pipelines/*.yaml) as its own process, a progress "
       "table of the whole pipeline from the bus, a summary of every stage's results at the end."};
-  std::string pipeline_path, run_dir, bin_dir = self_dir(), status_vendor;
+  std::string pipeline_path, run_dir, bin_dir = self_dir(), status_vendor, host;
   std::vector<std::string> overrides;
   bool dry_run = false, no_bus = false, quiet = false;
   double timeout_s = -1, grace_s = -1, progress_s = -1;
@@ -397,7 +468,10 @@ int main(int argc, char** argv) {
   app.add_option("--bin-dir", bin_dir, "where the stages' executables are")->capture_default_str();
   app.add_option("--dds", status_vendor, "vendor of the launcher's own participant (default: the description's status_vendor)")
       ->check(CLI::IsMember({"fastdds", "cyclone"}));
-  app.add_flag("--no-bus", no_bus, "do not join the bus (progress from process states only)");
+  app.add_flag("--no-bus", no_bus, "do not join the bus (progress from process states only; not with --host)");
+  app.add_option("--host", host,
+                 "this machine's name in the description's hosts: start its stages only, follow the others' on the "
+                 "bus, end when the whole pipeline has ended (run one launcher per host)");
   app.add_flag("--quiet,-q", quiet, "no progress tables");
   CLI11_PARSE(app, argc, argv);
 
@@ -414,6 +488,38 @@ int main(int argc, char** argv) {
   if (quiet) p.progress_every_s = 0;
   if (!status_vendor.empty()) p.status_vendor = status_vendor;
   run_dir = p.run_dir;
+  // Hosts: one launcher per host, each with --host; all of them follow the whole pipeline on the bus.
+  if (!p.hosts.empty()) {
+    std::string names;
+    for (const launch::Host& h : p.hosts) names += (names.empty() ? "" : ", ") + h.name;
+    if (host.empty() && !dry_run) {
+      std::cerr << "hipode-launch: " << pipeline_path << " places its stages on hosts (" << names
+                << "): run `hipode-launch " << pipeline_path << " --host NAME` on each of them (--dry-run without "
+                << "--host prints every host's commands)" << std::endl;
+      return 2;
+    }
+    if (!host.empty() && !p.find_host(host)) {
+      std::cerr << "hipode-launch: --host " << host << " is none of the hosts of " << pipeline_path << " (" << names
+                << ")" << std::endl;
+      return 2;
+    }
+    if (no_bus && !dry_run) {
+      std::cerr << "hipode-launch: --no-bus with hosts: the launchers of the hosts follow each other on the bus"
+                << std::endl;
+      return 2;
+    }
+  } else if (!host.empty()) {
+    std::cerr << "hipode-launch: --host " << host << ", but " << pipeline_path
+              << " has no hosts (add hosts: {NAME: ADDRESS, ...} and host: NAME to every stage)" << std::endl;
+    return 2;
+  }
+  if (p.network.rfind("discovery-server=", 0) == 0 && p.status_vendor != "fastdds") {
+    std::cerr << "hipode-launch: " << pipeline_path << ": the launcher's participant (status_vendor or --dds "
+              << p.status_vendor << ") cannot join a Fast DDS discovery server; use status_vendor: fastdds (or --dds "
+              << "fastdds), or network: peers" << std::endl;
+    return 2;
+  }
+  const auto is_local = [&](const launch::Stage& s) { return p.hosts.empty() || s.host == host; };
   if (const std::string why = p.security_problem(); !why.empty()) {
     std::cerr << "hipode-launch: " << pipeline_path << ": " << why << std::endl;
     return 2;
@@ -431,7 +537,7 @@ int main(int argc, char** argv) {
       }
     }
     if (!p.security_dir.empty()) {
-      const std::vector<std::string> missing = missing_identities(p);
+      const std::vector<std::string> missing = missing_identities(p, host);
       std::cout << "# DDS Security from " << p.security_dir
                 << (missing.empty() ? "" : ", missing identities " + launch::shell_join(missing)) << "\n";
       if (!missing.empty() && !p.security_make.empty()) {
@@ -441,8 +547,17 @@ int main(int argc, char** argv) {
         std::cout << launch::shell_join(make) << "\n";
       }
     }
+    if (!p.network.empty()) std::cout << "# network " << p.network << "\n";
+    for (const launch::Host& h : p.hosts) {
+      if (!host.empty() && h.name != host) continue;
+      std::cout << "# host " << h.name << " (" << h.address << "): hipode-launch " << pipeline_path << " --host " << h.name
+                << "\n";
+      if (h.name == p.discovery_host) std::cout << launch::shell_join(p.discovery_command()) << "\n";
+    }
     for (const launch::Stage& s : p.stages) {
-      std::cout << "# stage " << s.name << " (" << s.role << ", " << s.vendor << (s.required ? "" : ", optional");
+      if (!host.empty() && s.host != host) continue;
+      std::cout << "# stage " << s.name << " (" << (s.host.empty() ? "" : "on " + s.host + ", ") << s.role << ", "
+                << s.vendor << (s.required ? "" : ", optional");
       for (const launch::Dependency& d : s.after) std::cout << ", after " << d.stage << (d.until_done ? " is done" : " is ready");
       std::cout << ")\n";
       for (const std::string& e : s.environment) std::cout << launch::shell_join({e}) << " ";
@@ -452,7 +567,7 @@ int main(int argc, char** argv) {
   }
 
   for (const launch::Stage& s : p.stages)
-    if (::access(s.program(bin_dir).c_str(), X_OK) != 0) {
+    if (is_local(s) && ::access(s.program(bin_dir).c_str(), X_OK) != 0) {
       std::cerr << "hipode-launch: stage '" << s.name << "': no executable " << s.program(bin_dir)
                 << " (build it: cmake --build build --target " << s.exe << ")" << std::endl;
       return 2;
@@ -484,10 +599,15 @@ int main(int argc, char** argv) {
   const auto timed_out = [&] { return p.timeout_s > 0 && seconds_since(start) > p.timeout_s; };
   Outcome outcome;
   std::cerr << "hipode-launch: pipeline '" << p.name << "', " << p.stages.size() << " stages, domain " << p.domain
+            << (host.empty() ? "" : ", host " + host) << (p.network.empty() ? "" : ", network " + p.network)
             << ", run folder " << run_dir << std::endl;
 
-  // The dataset, made if missing.
-  if (!p.dataset.empty() && !fs::exists(p.dataset)) {
+  // The dataset, made if missing: with hosts, only where a stage names it in its args.
+  bool dataset_here = p.hosts.empty();
+  for (const launch::Stage& s : p.stages)
+    if (is_local(s))
+      for (const std::string& a : s.args) dataset_here |= !p.dataset.empty() && a.find(p.dataset) != std::string::npos;
+  if (dataset_here && !p.dataset.empty() && !fs::exists(p.dataset)) {
     if (p.dataset_make.empty()) {
       std::cerr << "hipode-launch: dataset " << p.dataset << " does not exist and the description has no dataset.make"
                 << std::endl;
@@ -506,7 +626,7 @@ int main(int argc, char** argv) {
   }
 
   // DDS Security: the identities that are missing, made if the description says how.
-  if (const std::vector<std::string> missing = missing_identities(p); !missing.empty()) {
+  if (const std::vector<std::string> missing = missing_identities(p, host); !missing.empty()) {
     if (p.security_make.empty()) {
       std::cerr << "hipode-launch: no DDS Security identity for " << launch::shell_join(missing) << " in "
                 << p.security_dir << " (make them: deploy/make-security.sh " << p.security_dir << " "
@@ -518,24 +638,50 @@ int main(int argc, char** argv) {
     make.insert(make.end(), missing.begin(), missing.end());
     std::cerr << "hipode-launch: making DDS Security identities: " << launch::shell_join(make) << std::endl;
     if (const int code = run_make_step(make, "security", logs, bin_dir, p.grace_s, timed_out); code != 0) return code;
-    if (const std::vector<std::string> still = missing_identities(p); !still.empty()) {
+    if (const std::vector<std::string> still = missing_identities(p, host); !still.empty()) {
       std::cerr << "hipode-launch: security.make exited 0 but made no identity for " << launch::shell_join(still)
                 << " (log " << logs << "/security.err)" << std::endl;
       return 1;
     }
   }
 
+  // The Fast DDS discovery server the description places on this host, before any participant.
+  std::unique_ptr<runtime::ChildProcess> discovery;
+  if (!host.empty() && host == p.discovery_host) {
+    std::vector<std::string> command = p.discovery_command();
+    const std::string program = find_program(command[0], bin_dir);
+    command.erase(command.begin());
+    try {
+      discovery = std::make_unique<runtime::ChildProcess>(
+          program, command, logs + "/discovery-server.out", logs + "/discovery-server.err", "discovery-server",
+          runtime::ChildOptions{.own_process_group = true, .environment = {}, .stop_with_parent = true});
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-launch: cannot start the discovery server (" << program << ", Debian package fastdds-tools): "
+                << e.what() << std::endl;
+      return 1;
+    }
+    if (const auto code = discovery->wait(500ms)) {
+      std::cerr << "hipode-launch: the discovery server `" << launch::shell_join(p.discovery_command()) << "` exited at once ("
+                << runtime::describe_exit(*code) << "; is the address on this host, the port free?):\n"
+                << discovery->stderr_tail(15) << discovery->stdout_text() << std::endl;
+      return 1;
+    }
+    std::cerr << "hipode-launch: started the discovery server (pid " << discovery->pid() << "): "
+              << launch::shell_join(p.discovery_command()) << std::endl;
+  }
+
   // The launcher's own participant: status and learner reports of every stage.
   std::unique_ptr<bus::Participant> participant;
   bus::Reader<msg::ComponentStatus> status_reader;
   bus::Reader<msg::LearnerReport> report_reader;
+  bus::Writer<msg::ComponentStatus> proxy_writer;  // with hosts: this host's stages, for the others
   if (!no_bus) {
     try {
       bus::BusConfig config = bus::BusConfig::from_environment();
       config.vendor = *bus::parse_vendor(p.status_vendor);
       config.domain_id = p.domain;
-      if (!p.network.empty()) config.network = *bus::parse_network(p.network);
-      config.participant_name = "hipode-launch";
+      if (!p.network.empty()) config.network = bus::parse_network(p.network);
+      config.participant_name = host.empty() ? "hipode-launch" : "hipode-launch/" + host;
       if (!p.security_dir.empty()) {
         config.security_dir = p.security_dir;
         config.identity = launch::kLauncherIdentity;
@@ -543,7 +689,13 @@ int main(int argc, char** argv) {
       participant = bus::make_participant(config);
       status_reader = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
       report_reader = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
+      if (!host.empty()) proxy_writer = participant->writer<msg::ComponentStatus>(bus::kStatusTopic, "status");
     } catch (const std::exception& e) {
+      if (!host.empty()) {
+        std::cerr << "hipode-launch: cannot join the bus, which a launcher with --host needs to follow the other "
+                  << "hosts: " << e.what() << std::endl;
+        return 1;
+      }
       std::cerr << "hipode-launch: not on the bus (" << e.what() << "); progress from process states only" << std::endl;
       participant.reset();
     }
@@ -553,8 +705,48 @@ int main(int argc, char** argv) {
   std::map<std::string, size_t> by_name;
   for (size_t i = 0; i < p.stages.size(); ++i) {
     runs[i].stage = &p.stages[i];
+    runs[i].remote = !is_local(p.stages[i]);
     by_name[p.stages[i].name] = i;
   }
+  // The other hosts' launchers (those with stages, and the discovery server's).
+  std::map<std::string, HostSeen> hosts_seen;
+  for (const launch::Stage& s : p.stages)
+    if (!is_local(s)) hosts_seen[s.host];
+  if (!p.discovery_host.empty() && p.discovery_host != host) hosts_seen[p.discovery_host];
+  std::map<std::string, msg::ComponentStatus> published;  // the proxies as last written
+  std::string launcher_state = "starting";
+  auto next_self = Clock::now();
+  const std::string self_name = kLauncherPrefix + host;
+  const auto publish_proxies = [&](bool final_word, msg::ComponentState self_state) {
+    if (!proxy_writer) return;
+    try {
+      for (const StageRun& r : runs) {
+        if (r.remote) continue;
+        msg::ComponentStatus s = proxy_status(r);
+        auto it = published.find(s.component_name);
+        if (it != published.end() && it->second.state == s.state && it->second.detail == s.detail &&
+            it->second.items_in == s.items_in && it->second.pid == s.pid)
+          continue;
+        s.time_ns = uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
+        proxy_writer.write(s);
+        published[s.component_name] = s;
+      }
+      if (final_word || Clock::now() >= next_self) {
+        msg::ComponentStatus self;
+        self.component_name = self_name;
+        self.role = "launcher";
+        self.vendor = p.status_vendor;
+        self.pid = int32_t(::getpid());
+        self.state = self_state;
+        self.detail = launcher_state;
+        self.time_ns = uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
+        proxy_writer.write(self);
+        next_self = Clock::now() + 1s;
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-launch: cannot publish this host's stage states: " << e.what() << std::endl;
+    }
+  };
   std::map<std::string, msg::ComponentStatus> others;    // components on the bus we did not start
   std::map<std::string, msg::LearnerReport> reports;      // by learner name
   std::map<std::string, std::string> component_stage;     // component name -> stage name
@@ -566,8 +758,33 @@ int main(int argc, char** argv) {
     statuses.clear();
     status_reader.take(statuses);
     for (msg::ComponentStatus& s : statuses) {
+      if (s.role == "launcher" && s.component_name.rfind(kLauncherPrefix, 0) == 0) {
+        // Another host's launcher: itself (hipode-launch/<host>) or one of its stages (.../<stage>).
+        const std::string rest = s.component_name.substr(std::string(kLauncherPrefix).size());
+        const size_t slash = rest.find('/');
+        const std::string from = rest.substr(0, slash);
+        if (from == host || !hosts_seen.count(from)) {
+          if (from == host && slash == std::string::npos && s.pid != int32_t(::getpid()) && !host.empty())
+            std::cerr << "hipode-launch: another launcher (pid " << s.pid << ") says it is host " << host
+                      << " too; only one may run per host" << std::endl;
+          continue;
+        }
+        HostSeen& seen = hosts_seen[from];
+        seen.seen = true;
+        seen.last = Clock::now();
+        if (slash == std::string::npos) {
+          seen.final = s.state == msg::ComponentState::Done || s.state == msg::ComponentState::Failed;
+          seen.detail = s.detail;
+        } else if (const auto it = by_name.find(rest.substr(slash + 1));
+                   it != by_name.end() && runs[it->second].remote && runs[it->second].stage->host == from) {
+          apply_proxy(runs[it->second], s);
+        }
+        continue;
+      }
       std::optional<size_t> match;
-      for (size_t i = 0; i < runs.size(); ++i)
+      // A remote stage by name first: its pid means nothing here (and may be a local child's).
+      if (by_name.count(s.component_name) && runs[by_name[s.component_name]].remote) match = by_name[s.component_name];
+      for (size_t i = 0; !match && i < runs.size(); ++i)
         if (runs[i].child && runs[i].child->pid() == s.pid) match = i;
       if (!match && by_name.count(s.component_name)) match = by_name[s.component_name];
       if (match) {
@@ -605,7 +822,7 @@ int main(int argc, char** argv) {
     if (check_ready) next_ready_check = Clock::now() + 200ms;
     // Exits.
     for (StageRun& r : runs) {
-      if (r.state != RunState::Running) continue;
+      if (r.remote || r.state != RunState::Running) continue;
       if (check_ready && !r.ready && r.child->has_line("ready")) r.ready = true;
       if (const auto code = r.child->poll()) {
         r.code = code;
@@ -642,10 +859,57 @@ int main(int argc, char** argv) {
         }
       }
     }
+    // Other hosts: a required stage that failed there fails the pipeline here too; a launcher
+    // that never came or fell silent (longer than host_timeout: a link cut shorter goes unnoticed).
+    for (StageRun& r : runs) {
+      if (!r.remote || outcome.exit_code) continue;
+      const bool failed = (r.state == RunState::Exited && *r.code != 0) || r.state == RunState::Skipped;
+      if (!failed || r.failure_seen) continue;
+      if (r.stage->required) {
+        outcome = {1, "failed",
+                   "stage '" + r.stage->name + "' on host " + r.stage->host + " " +
+                       (r.state == RunState::Skipped ? "did not start (" + r.note + ")"
+                                                     : (r.stopped_by_launcher ? "was stopped (" : "failed (") +
+                                                           runtime::describe_exit(*r.code) + ")") +
+                       "; its log is on " + r.stage->host + " under its launcher's run folder, logs/" +
+                       file_name(r.stage->name) + ".err",
+                   r.stage->name};
+      } else {
+        std::cerr << "hipode-launch: optional stage " << r.stage->name << " on host " << r.stage->host
+                  << " failed; going on" << std::endl;
+        r.failure_seen = true;
+      }
+    }
+    for (auto& [name, seen] : hosts_seen) {
+      if (outcome.exit_code || seen.final) continue;
+      bool unfinished = name == p.discovery_host;
+      for (const StageRun& r : runs)
+        unfinished |= r.remote && r.stage->host == name && r.state != RunState::Exited && r.state != RunState::Skipped;
+      if (!unfinished) continue;
+      const double silent = seconds_since(seen.seen ? seen.last : start);
+      if (silent > p.host_timeout_s) {
+        const launch::Host* h = p.find_host(name);
+        outcome = {1, "failed",
+                   seen.seen ? "host " + name + "'s launcher has been silent for " + fmt_number(std::round(silent)) +
+                                   " s (host_timeout " + fmt_number(p.host_timeout_s) + " s): it died, or the network to " +
+                                   h->address + " is down"
+                             : "host " + name + "'s launcher did not appear on the bus within host_timeout (" +
+                                   fmt_number(p.host_timeout_s) + " s): start `hipode-launch " + pipeline_path +
+                                   " --host " + name + "` on " + h->address +
+                                   " (same description, domain and network), or check that this host reaches it",
+                   ""};
+      }
+    }
+    if (discovery && !outcome.exit_code)
+      if (const auto code = discovery->poll())
+        outcome = {1, "failed",
+                   "the discovery server exited (" + runtime::describe_exit(*code) + "); the tail of " +
+                       discovery->err_path() + ":\n" + discovery->stderr_tail(15),
+                   ""};
     if (outcome.exit_code) break;
     // Starts.
     for (StageRun& r : runs) {
-      if (r.state != RunState::Waiting) continue;
+      if (r.remote || r.state != RunState::Waiting) continue;
       bool startable = true;
       std::string blocked, waiting;
       for (const launch::Dependency& d : r.stage->after) {
@@ -696,6 +960,8 @@ int main(int argc, char** argv) {
     if (outcome.exit_code) break;
     bool all_finished = true;
     for (const StageRun& r : runs) all_finished &= r.state == RunState::Exited || r.state == RunState::Skipped;
+    launcher_state = "running";
+    publish_proxies(false, msg::ComponentState::Running);
     if (all_finished) break;
     if (p.progress_every_s > 0 && Clock::now() >= next_progress) {
       std::cerr << "\n== " << p.name << " at " << fmt_number(std::round(seconds_since(start))) << " s ==\n"
@@ -717,6 +983,28 @@ int main(int argc, char** argv) {
       r.note = outcome.result;
     }
   take_bus();
+  // The last word to the other hosts (acknowledged before the participant goes), and the discovery
+  // server kept until the other launchers have ended: they still discover through it.
+  if (proxy_writer) {
+    launcher_state = outcome.result;
+    publish_proxies(true, outcome.exit_code == 0 ? msg::ComponentState::Done : msg::ComponentState::Failed);
+    proxy_writer.wait_for_acknowledgments(5s);
+  }
+  if (discovery) {
+    const auto deadline = Clock::now() + std::chrono::milliseconds(int64_t(p.host_timeout_s * 1000));
+    for (;;) {
+      take_bus();
+      bool left = false;
+      for (const auto& [name, seen] : hosts_seen)
+        left |= !seen.final && seen.seen && seconds_since(seen.last) < p.host_timeout_s;
+      if (!left || Clock::now() > deadline || g_signal_count.load() >= 2) break;
+      std::this_thread::sleep_for(100ms);
+    }
+    ::kill(-discovery->pid(), SIGTERM);
+    if (!discovery->wait(std::chrono::milliseconds(int64_t(p.grace_s * 1000)))) ::kill(-discovery->pid(), SIGKILL);
+    discovery->wait(5s);
+  }
+  proxy_writer = {};
   // Endpoints before their participant (Fast DDS crashes otherwise).
   status_reader = {};
   report_reader = {};
@@ -731,6 +1019,8 @@ int main(int argc, char** argv) {
   std::sort(plots.begin(), plots.end());
 
   json summary{{"pipeline", p.name},
+               {"host", host.empty() ? json(nullptr) : json(host)},
+               {"network", p.network},
                {"description", pipeline_path},
                {"run_dir", run_dir},
                {"domain", p.domain},
@@ -742,10 +1032,13 @@ int main(int argc, char** argv) {
                {"plots", plots},
                {"stages", json::array()}};
   for (const StageRun& r : runs) {
+    // A remote stage's command, logs and result are in its own host's summary.
     json s{{"name", r.stage->name},
            {"role", r.stage->role},
            {"exe", r.stage->exe},
            {"vendor", r.stage->vendor},
+           {"host", r.stage->host.empty() ? json(nullptr) : json(r.stage->host)},
+           {"remote", r.remote},
            {"required", r.stage->required},
            {"restarts", r.restarts},
            {"state", r.process_state()},

@@ -1,5 +1,6 @@
 #include "pipeline.hpp"
 
+#include <cctype>
 #include <chrono>
 #include <ctime>
 #include <set>
@@ -11,9 +12,48 @@ namespace {
 
 const std::set<std::string> kTopLevel{"name",    "domain",         "network", "run_root", "status_vendor", "timeout",
                                       "grace",   "progress_every", "dataset", "stages",   "vars",
-                                      "security"};
+                                      "security", "hosts",         "host_timeout"};
 const std::set<std::string> kStageKeys{"name", "role", "exe",  "args",   "vendor",
-                                       "after", "required", "bus", "env", "restart"};
+                                       "after", "required", "bus", "env", "restart", "host"};
+
+// A host name: also a file and DDS-friendly word.
+bool good_host_name(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (char c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') return false;
+  return true;
+}
+
+// "ADDR:PORT" with a port in 1..65535 (the address is resolved by the bus at start-up).
+bool good_server_address(const std::string& text) {
+  const size_t colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == text.size()) return false;
+  const std::string port = text.substr(colon + 1);
+  if (port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos) return false;
+  const long n = std::stol(port);
+  return n >= 1 && n <= 65535;
+}
+
+// The syntax of a --network value (the bus checks it again; this reader must not depend on it).
+std::string network_problem(const std::string& n) {
+  if (n == "loopback" || n == "any" || n == "multicast") return "";
+  const size_t eq = n.find('=');
+  const std::string kind = n.substr(0, eq), list = eq == std::string::npos ? "" : n.substr(eq + 1);
+  if ((kind == "peers" || kind == "discovery-server") && !list.empty()) {
+    std::istringstream items(list);
+    size_t count = 0;
+    for (std::string item; std::getline(items, item, ',');) {
+      ++count;
+      if (item.empty()) return "'network: " + n + "' has an empty entry";
+      if (kind == "discovery-server" && !good_server_address(item))
+        return "'network: " + n + "': '" + item + "' is not ADDR:PORT";
+    }
+    if (count && list.back() != ',') return "";
+    return "'network: " + n + "' has an empty entry";
+  }
+  return "'network' must be loopback, any (multicast), peers (the hosts' addresses), peers=ADDR[,ADDR...], "
+         "discovery-server=ADDR:PORT[,...] or {discovery_server: HOST, port: PORT}, not '" + n + "'";
+}
 
 YAML::Node parse_value(const std::string& value) {
   try {
@@ -185,6 +225,19 @@ const Stage* Pipeline::find(const std::string& stage) const {
   return nullptr;
 }
 
+const Host* Pipeline::find_host(const std::string& host) const {
+  for (const Host& h : hosts)
+    if (h.name == host) return &h;
+  return nullptr;
+}
+
+std::vector<std::string> Pipeline::discovery_command() const {
+  const Host* h = find_host(discovery_host);
+  if (!h) return {};
+  // Server id 0: the clients derive its GUID prefix from the id (bus/fastdds_backend.cpp).
+  return {"fastdds", "discovery", "-i", "0", "-l", h->address, "-p", std::to_string(discovery_port)};
+}
+
 namespace {
 
 Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::string run_dir,
@@ -208,9 +261,57 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
     if (domain < 0 || domain > 232 || domain != double(uint32_t(domain)))
       throw PipelineError("'domain' must be an integer in 0..232");
     p.domain = uint32_t(domain);
-    p.network = scalar(root, "network");
-    if (!p.network.empty() && p.network != "loopback" && p.network != "any")
-      throw PipelineError("'network' must be loopback or any");
+    p.host_timeout_s = number(root, "host_timeout", p.host_timeout_s);
+    if (!(p.host_timeout_s > 0)) throw PipelineError("'host_timeout' must be a number of seconds > 0");
+    // hosts: {NAME: ADDRESS, ...} or {NAME: {address: ADDRESS}, ...}
+    if (const YAML::Node hosts = root["hosts"]) {
+      if (!hosts.IsMap() || hosts.size() == 0) throw PipelineError("'hosts' must be a map of NAME: ADDRESS");
+      for (const auto& kv : hosts) {
+        Host h;
+        h.name = kv.first.as<std::string>();
+        if (!good_host_name(h.name))
+          throw PipelineError("host name '" + h.name + "' must be 1-64 letters, digits, '-', '_' or '.'");
+        if (kv.second.IsMap()) {
+          for (const auto& f : kv.second)
+            if (f.first.as<std::string>() != "address")
+              throw PipelineError("hosts." + h.name + " has no key '" + f.first.as<std::string>() + "' (address)");
+          h.address = scalar(kv.second, "address");
+        } else if (kv.second.IsScalar()) {
+          h.address = kv.second.as<std::string>();
+        }
+        if (h.address.empty() || h.address.find_first_of(" ,=:") != std::string::npos)
+          throw PipelineError("hosts." + h.name + " must be an address (e.g. 10.0.0.1), or {address: ADDRESS}");
+        p.hosts.push_back(h);
+      }
+    }
+    // network: loopback | any | peers | peers=... | discovery-server=... | {discovery_server: HOST, port: N}
+    if (const YAML::Node n = root["network"]; n && n.IsMap()) {
+      for (const auto& kv : n)
+        if (kv.first.as<std::string>() != "discovery_server" && kv.first.as<std::string>() != "port")
+          throw PipelineError("network has no key '" + kv.first.as<std::string>() + "' (discovery_server, port)");
+      p.discovery_host = scalar(n, "discovery_server");
+      const double port = number(n, "port", p.discovery_port);
+      if (port < 1 || port > 65535 || port != double(uint16_t(port)))
+        throw PipelineError("network.port must be a port number, 1..65535");
+      p.discovery_port = uint16_t(port);
+      const Host* h = p.find_host(p.discovery_host);
+      if (!h)
+        throw PipelineError("network.discovery_server must name a host of 'hosts' (the one whose launcher starts "
+                            "`fastdds discovery`), not '" + p.discovery_host + "'");
+      p.network = "discovery-server=" + h->address + ":" + std::to_string(p.discovery_port);
+    } else {
+      p.network = scalar(root, "network");
+      if (p.network == "peers") {
+        if (p.hosts.empty())
+          throw PipelineError("'network: peers' takes the peers from 'hosts', and there are none (add hosts, or "
+                              "write network: peers=ADDR[,ADDR...])");
+        p.network = "peers=";
+        for (size_t i = 0; i < p.hosts.size(); ++i) p.network += (i ? "," : "") + p.hosts[i].address;
+      }
+      if (p.network == "multicast") p.network = "any";
+      if (!p.network.empty())
+        if (const std::string why = network_problem(p.network); !why.empty()) throw PipelineError(why);
+    }
     p.run_root = scalar(root, "run_root", p.run_root);
     p.status_vendor = scalar(root, "status_vendor", p.status_vendor);
     p.timeout_s = number(root, "timeout", 0);
@@ -310,6 +411,21 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
       }
     }
     stage.bus = boolean(s, "bus", true, at);
+    stage.host = scalar(s, "host");
+    if (p.hosts.empty() && !stage.host.empty())
+      throw PipelineError(at + ": 'host: " + stage.host + "' but the description has no 'hosts' (add hosts: {" +
+                          stage.host + ": ADDRESS, ...})");
+    if (!p.hosts.empty() && !p.find_host(stage.host)) {
+      std::string names;
+      for (const Host& h : p.hosts) names += (names.empty() ? "" : ", ") + h.name;
+      throw PipelineError(at + (stage.host.empty() ? ": 'host' is required when the description has hosts ("
+                                                   : ": host '" + stage.host + "' is none of the hosts (") +
+                          names + ")");
+    }
+    if (p.network.rfind("discovery-server=", 0) == 0 && stage.bus && stage.vendor == "cyclone")
+      throw PipelineError(at + ": vendor cyclone cannot join a Fast DDS discovery server (Cyclone DDS has no "
+                          "discovery-server client); use network: peers (unicast discovery between the hosts, "
+                          "both vendors), or vendor fastdds");
     std::map<std::string, std::string> stage_vars = vars;
     stage_vars["stage"] = stage.name;
     stage_vars["vendor"] = stage.vendor;
@@ -362,6 +478,9 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
   r["source"] = path;
   r["domain"] = p.domain;
   if (!p.network.empty()) r["network"] = p.network;
+  for (const Host& h : p.hosts) r["hosts"][h.name] = h.address;
+  if (!p.discovery_host.empty()) r["discovery_server"] = p.discovery_command();
+  if (!p.hosts.empty()) r["host_timeout"] = p.host_timeout_s;
   r["run_dir"] = run_dir;
   r["status_vendor"] = p.status_vendor;
   r["timeout"] = p.timeout_s;
@@ -382,6 +501,7 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
     n["name"] = s.name;
     n["role"] = s.role;
     n["vendor"] = s.vendor;
+    if (!s.host.empty()) n["host"] = s.host;
     n["required"] = s.required;
     if (s.restart.on_failure)
       n["restart"] = YAML::Load("{when: on-failure, tries: " + std::to_string(s.restart.tries) +

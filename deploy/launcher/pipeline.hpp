@@ -46,6 +46,7 @@ struct Stage {
   RestartPolicy restart;
   bool bus = true;     // false: the executable takes no bus options (--dds, --domain, --network)
   std::vector<std::string> environment;  // "NAME=value" entries added to the stage's environment
+  std::string host;    // the host it runs on (a key of Pipeline::hosts); empty without hosts
   // The whole command: program, bus options (vendor, domain, network, security), args.
   std::vector<std::string> command(const std::string& bin_dir, const Pipeline& pipeline) const;
   // Its DDS Security identity: the name with '/' as '.' (as bus::identity_name maps it), and the
@@ -55,10 +56,22 @@ struct Stage {
   std::string program(const std::string& bin_dir) const;
 };
 
+// A machine of the pipeline: `hipode-launch --host NAME` runs there and starts its stages.
+struct Host {
+  std::string name;
+  std::string address;  // IPv4 address (or name) the other hosts reach it at
+};
+
 struct Pipeline {
   std::string name = "pipeline";
   uint32_t domain = 0;
-  std::string network;             // loopback | any; empty: the executables' default
+  // --network of every stage and the launcher: loopback | any | peers=A,B,... | discovery-server=A:P;
+  // empty: the executables' default. `peers` in the description becomes peers=<every host's address>.
+  std::string network;
+  std::vector<Host> hosts;         // empty: every stage runs where the launcher runs
+  std::string discovery_host;      // network {discovery_server: HOST}: its launcher runs `fastdds discovery`
+  uint16_t discovery_port = 11811;
+  double host_timeout_s = 60;      // a host's launcher unseen or silent this long fails the pipeline
   std::string run_root = "runs";
   std::string status_vendor = "fastdds";  // the launcher's own participant
   double timeout_s = 0;            // 0: none
@@ -74,6 +87,9 @@ struct Pipeline {
   YAML::Node resolved;             // the description after overrides and substitutions
 
   const Stage* find(const std::string& stage) const;
+  const Host* find_host(const std::string& host) const;
+  // The discovery server's command (`fastdds discovery -i 0 -l ADDR -p PORT`), empty if none.
+  std::vector<std::string> discovery_command() const;
   // Why this pipeline cannot run secured ("" if it can): its participants (stages and the
   // launcher's own, on status_vendor) must all be of one vendor.
   std::string security_problem() const;

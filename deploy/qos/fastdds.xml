@@ -27,6 +27,15 @@
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
+      <!-- No multicast (peers=, discovery-server=): the initial-peer range as on
+           loopback, so each listed host's first 32 participants are probed. -->
+      <transport_descriptor>
+        <transport_id>hipode_udp_peers</transport_id>
+        <type>UDPv4</type>
+        <maxInitialPeersRange>32</maxInitialPeersRange>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
       <transport_descriptor>
         <transport_id>hipode_udp_any</transport_id>
         <type>UDPv4</type>
@@ -62,6 +71,27 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
           <transport_id>hipode_udp_any</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
+    <!-- Networks without multicast: a unicast metatraffic locator and no multicast
+         one turn multicast off (SPDP goes to the initial peers only). The
+         backend adds the peers (peers=) or the discovery servers
+         (discovery-server=) from the command line. -->
+    <participant profile_name="hipode_peers">
+      <rtps>
+        <builtin>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4/></locator>
+          </metatrafficUnicastLocatorList>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>hipode_udp_peers</transport_id>
         </userTransports>
       </rtps>
     </participant>

@@ -1,0 +1,25 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Cyclone DDS domain settings for networks without multicast (--network peers=...):
+     Cyclone picks the interface, discovery by unicast to the listed hosts' first 32
+     participants (as fastdds.xml's hipode_peers). The backend puts one <Peer> per
+     host in place of ${peers}. -->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain Id="any">
+    <General>
+      <AllowMulticast>false</AllowMulticast>
+      <MaxMessageSize>65500B</MaxMessageSize>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>31</MaxAutoParticipantIndex>
+      <Peers>${peers}</Peers>
+    </Discovery>
+    <Internal>
+      <SocketReceiveBufferSize min="default" max="4MB"/>
+      <!-- As cyclone-any.xml. -->
+      <Watermarks><WhcHigh>32MB</WhcHigh><WhcHighInit>16MB</WhcHighInit></Watermarks>
+      <HeartbeatInterval min="1ms" minsched="2ms">10ms</HeartbeatInterval>
+      <AckDelay>0ms</AckDelay>
+    </Internal>
+  </Domain>
+</CycloneDDS>
