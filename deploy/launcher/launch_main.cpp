@@ -7,6 +7,9 @@
 // a required stage fails and at --timeout. At the end it reads the JSON object each stage
 // printed as its last stdout line into <run_dir>/summary.json and prints a summary table
 // (also <run_dir>/summary.md).
+// With hosts (deploy/README.md), one launcher per host (--host NAME) starts that host's stages and
+// follows the others' on hipode/status, where each launcher publishes its stages' process states;
+// every launcher ends when the whole pipeline has ended, with the same exit code.
 // Exit code: 0 every required stage exited 0; 1 a required stage failed (or could not start
 // because a stage it waits for failed, or the dataset could not be made); 2 bad description or
 // arguments; 3 --timeout; 4 interrupted (SIGINT/SIGTERM).
@@ -520,6 +523,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   const auto is_local = [&](const launch::Stage& s) { return p.hosts.empty() || s.host == host; };
+  // With hosts, the dataset is made only where a stage names it in its args (the producer's host).
+  bool dataset_here = p.hosts.empty() || host.empty();
+  for (const launch::Stage& s : p.stages)
+    if (is_local(s))
+      for (const std::string& a : s.args) dataset_here |= !p.dataset.empty() && a.find(p.dataset) != std::string::npos;
   if (const std::string why = p.security_problem(); !why.empty()) {
     std::cerr << "hipode-launch: " << pipeline_path << ": " << why << std::endl;
     return 2;
@@ -528,7 +536,7 @@ int main(int argc, char** argv) {
   if (dry_run) {
     std::cout << "# pipeline " << p.name << " (" << pipeline_path << "), domain " << p.domain << ", run dir " << run_dir
               << "\n";
-    if (!p.dataset.empty()) {
+    if (!p.dataset.empty() && dataset_here) {
       std::cout << "# dataset " << p.dataset << (fs::exists(p.dataset) ? " (exists)" : " (missing)") << "\n";
       if (!p.dataset_make.empty() && !fs::exists(p.dataset)) {
         std::vector<std::string> make = p.dataset_make;
@@ -602,11 +610,7 @@ int main(int argc, char** argv) {
             << (host.empty() ? "" : ", host " + host) << (p.network.empty() ? "" : ", network " + p.network)
             << ", run folder " << run_dir << std::endl;
 
-  // The dataset, made if missing: with hosts, only where a stage names it in its args.
-  bool dataset_here = p.hosts.empty();
-  for (const launch::Stage& s : p.stages)
-    if (is_local(s))
-      for (const std::string& a : s.args) dataset_here |= !p.dataset.empty() && a.find(p.dataset) != std::string::npos;
+  // The dataset, made if missing.
   if (dataset_here && !p.dataset.empty() && !fs::exists(p.dataset)) {
     if (p.dataset_make.empty()) {
       std::cerr << "hipode-launch: dataset " << p.dataset << " does not exist and the description has no dataset.make"

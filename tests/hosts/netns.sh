@@ -1,0 +1,58 @@
+# Shared by the Hosts.* tests (sourced): N network namespaces joined by a bridge in a further
+# namespace, each with a veth pair; everything made here is removed by hosts_cleanup (the
+# caller's EXIT trap), even on failure.
+#   hosts_make N PREFIX SUBNET   -> namespaces ${PREFIX}1..N at SUBNET.1..N/24, bridge ns ${PREFIX}br
+#   hosts_no_multicast           -> multicast off on every link, no 224.0.0.0/4 route
+#   hosts_netem ARGS...          -> tc netem ARGS on both ends of every link
+#   hosts_link DEV up|down       -> the bridge-side end of host DEV's link
+hosts_made=()
+hosts_cleanup() {
+  for ns in "${hosts_made[@]}"; do ip netns del "$ns" 2>/dev/null || true; done
+}
+hosts_make() {
+  local n=$1 prefix=$2 subnet=$3 i
+  hosts_br=${prefix}br
+  ip netns add "$hosts_br"; hosts_made+=("$hosts_br")
+  ip -n "$hosts_br" link set lo up
+  ip -n "$hosts_br" link add br0 type bridge
+  ip -n "$hosts_br" link set br0 up
+  hosts_ns=()
+  for ((i = 1; i <= n; ++i)); do
+    local ns=${prefix}$i
+    ip netns add "$ns"; hosts_made+=("$ns")
+    hosts_ns+=("$ns")
+    ip link add "h$i-$$" type veth peer name "b$i-$$"
+    ip link set "h$i-$$" netns "$ns"
+    ip link set "b$i-$$" netns "$hosts_br"
+    ip -n "$ns" link set "h$i-$$" name eth0
+    ip -n "$hosts_br" link set "b$i-$$" name "port$i"
+    ip -n "$ns" addr add "$subnet.$i/24" dev eth0
+    ip -n "$ns" link set lo up
+    ip -n "$ns" link set eth0 up
+    ip -n "$hosts_br" link set "port$i" master br0 up
+  done
+}
+hosts_no_multicast() {
+  local i
+  for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
+    ip -n "${hosts_ns[i-1]}" link set eth0 multicast off
+    ip -n "$hosts_br" link set "port$i" multicast off
+    ip -n "${hosts_ns[i-1]}" route del 224.0.0.0/4 2>/dev/null || true
+  done
+  ip -n "$hosts_br" link set br0 multicast off
+}
+hosts_netem() {
+  local i
+  for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
+    ip netns exec "${hosts_ns[i-1]}" tc qdisc replace dev eth0 root netem "$@"
+    ip netns exec "$hosts_br" tc qdisc replace dev "port$i" root netem "$@"
+  done
+}
+hosts_netem_off() {
+  local i
+  for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
+    ip netns exec "${hosts_ns[i-1]}" tc qdisc del dev eth0 root 2>/dev/null || true
+    ip netns exec "$hosts_br" tc qdisc del dev "port$i" root 2>/dev/null || true
+  done
+}
+hosts_link() { ip -n "$hosts_br" link set "port$1" "$2"; }
