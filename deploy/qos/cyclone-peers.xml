@@ -2,7 +2,7 @@
 <!-- Cyclone DDS domain settings for networks without multicast (--network peers=...):
      Cyclone picks the interface, discovery by unicast to the listed hosts' first 32
      participants (as fastdds.xml's hipode_peers). The backend puts one <Peer> per
-     host in place of ${peers}. -->
+     host in place of the peers placeholder. -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">
     <General>

@@ -34,7 +34,7 @@ run() {
     --pattern-seed $seed --timeout "$timeout" --json >"$report" 2>"$logs/$name.reader.log" &
   local reader=$!
   timeout $((timeout + 30)) ip netns exec "$h1" "$bin/hipode-send-pattern" --dds "$wv" --network "$net" --domain "$domain" \
-    --seed $seed --transitions 20000 --wait-readers 1 --wait-readers-timeout "$timeout" --expect-readers 1 --linger 30 \
+    --seed $seed --transitions 20000 --wait-readers 1 --wait-readers-timeout "$timeout" --expect-readers 1 --linger "$timeout" \
     >"$logs/$name.writer.out" 2>"$logs/$name.writer.log"
   local wcode=$?
   wait "$reader"; local rcode=$?
@@ -62,7 +62,7 @@ run peers-fast-fast fastdds fastdds "$peers" ok
 run peers-cyclone-cyclone cyclone cyclone "$peers" ok
 run peers-fast-cyclone fastdds cyclone "$peers" ok
 run peers-cyclone-fast cyclone fastdds "$peers" ok
-# A peer list naming only the other host works too (same-host participants are not needed here).
+# A list of one host (h1): h1's writer learns of the reader from its announcements.
 run peers-other-only fastdds cyclone peers=10.215.0.1 ok
 
 timeout 200 ip netns exec "$h1" fastdds discovery -i 0 -l 10.215.0.1 -p 11811 >"$logs/discovery-server.out" 2>&1 &
@@ -74,7 +74,7 @@ kill "$server" 2>/dev/null; wait "$server" 2>/dev/null
 # Cyclone cannot be a discovery-server client: refused at once, saying what to use.
 out=$(ip netns exec "$h2" timeout 20 "$bin/hipode-verify-stream" --dds cyclone --network discovery-server=10.215.0.1:11811 \
   --domain "$domain" --timeout 5 --json 2>&1)
-if [[ $? -ne 0 && $out == *"use --network peers="* ]]; then
+if [[ $? -ne 0 && $out == *"--network peers=ADDR"* ]]; then
   echo "cyclone on discovery-server: refused, naming peers= instead"
 else
   echo "cyclone on discovery-server: NOT refused as it should be:"; echo "$out" | tail -n 5; status=1
