@@ -7,7 +7,10 @@
   <Domain Id="any">
     <General>
       <AllowMulticast>false</AllowMulticast>
-      <MaxMessageSize>65500B</MaxMessageSize>
+      <!-- Messages fit one Ethernet frame (as fastdds.xml's hipode_udp_peers): an
+           IP-fragmented datagram is lost with any of its fragments on lossy links. -->
+      <MaxMessageSize>1400B</MaxMessageSize>
+      <FragmentSize>1300B</FragmentSize>
     </General>
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>

@@ -28,10 +28,16 @@
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
       <!-- No multicast (peers=, discovery-server=): the initial-peer range as on
-           loopback, so each listed host's first 32 participants are probed. -->
+           loopback, so each listed host's first 32 participants are probed.
+           Messages fit one Ethernet frame: on lossy links an IP-fragmented
+           datagram is lost with any of its fragments, and Fast DDS's repair
+           of such datagrams collapsed (5% loss: 576 of 2000 transitions in
+           100 s with 3 kB batches; 1400 B messages: all, DDS fragments
+           repaired one by one). -->
       <transport_descriptor>
         <transport_id>hipode_udp_peers</transport_id>
         <type>UDPv4</type>
+        <maxMessageSize>1400</maxMessageSize>
         <maxInitialPeersRange>32</maxInitialPeersRange>
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>

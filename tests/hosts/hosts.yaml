@@ -2,8 +2,7 @@
 # producer and augmenter shard 0 on h1, shard 1 and a learner on h2, a learner on h3; both learners
 # mix the synthetic stream, so every stream crosses a link. One hipode-launch per host (--host),
 # unicast discovery between the hosts' addresses (network: peers, no multicast). The test sets
-# the vendors and the domain with --set. Small batches: a 256-transition batch is one 27 kB UDP
-# datagram, 19 IP fragments, which 5% loss per link would rarely let through whole.
+# the vendors and the domain with --set.
 name: hosts
 domain: 214
 network: peers
@@ -20,7 +19,6 @@ vars:
   transitions: 2000
   augment_steps: 200
   small: "64,64"
-  batch: "32"
 dataset:
   path: ${run_dir}/hopper-random.hdf5
   make: [hipode-collect, --task, hopper, --steps, "${transitions}", --seed, "5", --no-infos, --out, "${run_dir}/hopper-random.hdf5"]
@@ -32,7 +30,7 @@ stages:
     vendor: fastdds
     args: [--name, "${stage}", --shard, "0", --shards, "2", --train-steps, "${augment_steps}", --cvae-hidden, "${small}",
            --value-hidden, "${small}", --inverse-hidden, "${small}", --forward-hidden, "${small}", --forward-members, "2",
-           --batch, "${batch}", --writer-timeout, "40", --expect-readers, "2", --linger, "150",
+           --writer-timeout, "40", --expect-readers, "2", --linger, "150",
            --out-file, "${run_dir}/synthetic-shard0.hdf5", --run-dir, "${run_dir}/augment/shard0", --json]
   - name: augment/shard1
     host: h2
@@ -41,7 +39,7 @@ stages:
     vendor: cyclone
     args: [--name, "${stage}", --shard, "1", --shards, "2", --train-steps, "${augment_steps}", --cvae-hidden, "${small}",
            --value-hidden, "${small}", --inverse-hidden, "${small}", --forward-hidden, "${small}", --forward-members, "2",
-           --batch, "${batch}", --writer-timeout, "40", --expect-readers, "2", --linger, "150",
+           --writer-timeout, "40", --expect-readers, "2", --linger, "150",
            --out-file, "${run_dir}/synthetic-shard1.hdf5", --run-dir, "${run_dir}/augment/shard1", --json]
   - name: learn/a
     host: h2
@@ -65,5 +63,5 @@ stages:
     exe: hipode-produce
     vendor: fastdds
     after: [augment/shard0, augment/shard1, learn/a, learn/b]
-    args: ["${dataset}", --stream, real, --batch, "${batch}", --wait-readers, "4", --expect-readers, "4",
+    args: ["${dataset}", --stream, real, --wait-readers, "4", --expect-readers, "4",
            --linger, "150", --json]

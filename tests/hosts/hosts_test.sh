@@ -3,7 +3,8 @@
 # joined by a bridge (a fourth namespace), multicast off on every link, one hipode-launch --host
 # per namespace (network: peers). Runs:
 #   reference   no netem, every stage on Fast DDS                      (domain 214)
-#   fastdds     netem on every link, both ends: loss 5%, delay 50 ms +- 10 ms, reorder 1% (216)
+#   fastdds     on every link, both ends: loss 5%, delay 50 ms +- 10 ms, reorder 1% (216):
+#               tc netem, or tests/hosts/lossy_hub.py where the kernel has no sch_netem
 #   cyclone     the same, every stage and launcher on Cyclone DDS       (217)
 #   cross       the same, vendors alternating across stages and hosts (218)
 #   cut         cross, netem, and h1's link down for 10 s once shard 0 starts publishing (219)
@@ -34,7 +35,6 @@ set -e
 hosts_make 3 "hh$$-" 10.214.0
 hosts_no_multicast
 set +e
-netem=(loss 5% delay 50ms 10ms reorder 1%)
 
 # run NAME DOMAIN VENDORS(produce shard0 shard1 learn/a learn/b, launcher h1 h2 h3) [cut]
 run_pipeline() {
@@ -83,8 +83,8 @@ cross="fastdds cyclone fastdds cyclone fastdds cyclone fastdds cyclone"
 if ! run_pipeline reference 214 "$all_fast" || ! python3 "$here/check_run.py" "$logs/reference"; then
   echo "the reference run (no netem) failed; logs $logs/reference"; exit 1
 fi
-hosts_netem "${netem[@]}"
-ip -n "${hosts_ns[0]}" -s qdisc show dev eth0 | head -n 1
+if ! hosts_impair 5 50 10 1 "$logs/impairment.json"; then echo "cannot impair the links"; exit 1; fi
+echo "impairment: $hosts_impairment"
 for r in "${runs[@]}"; do
   case $r in
     fastdds) run_pipeline fastdds 216 "$all_fast" ;;
@@ -98,6 +98,8 @@ for r in "${runs[@]}"; do
     echo "$r: FAILED (logs $logs/$r)"; status=1
   fi
 done
-# What netem did on h1's link (h1 -> bridge).
-ip -n "${hosts_ns[0]}" -s qdisc show dev eth0 | sed -n '2p'
+# What the impairment did (frames lost on link crossings, sent at once, ...).
+hosts_impair_off
+if [[ -s $logs/impairment.json ]]; then echo "impairment counts: $(cat "$logs/impairment.json")"
+else ip -n "${hosts_ns[0]}" -s qdisc show dev eth0 2>/dev/null | head -n 3; fi
 exit $status

@@ -3,10 +3,15 @@
 # caller's EXIT trap), even on failure.
 #   hosts_make N PREFIX SUBNET   -> namespaces ${PREFIX}1..N at SUBNET.1..N/24, bridge ns ${PREFIX}br
 #   hosts_no_multicast           -> multicast off on every link, no 224.0.0.0/4 route
-#   hosts_netem ARGS...          -> tc netem ARGS on both ends of every link
-#   hosts_link DEV up|down       -> the bridge-side end of host DEV's link
+#   hosts_impair LOSS% DELAYms JITTERms REORDER%  -> on both ends of every link: tc netem if the
+#                                   kernel has sch_netem, else tests/hosts/lossy_hub.py in place of
+#                                   the bridge (the same impairments, in user space)
+#   hosts_link N up|down         -> the bridge-side end of host N's link
 hosts_made=()
+hosts_hub=
+hosts_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 hosts_cleanup() {
+  if [[ -n $hosts_hub ]]; then kill -TERM "$hosts_hub" 2>/dev/null; wait "$hosts_hub" 2>/dev/null; fi
   for ns in "${hosts_made[@]}"; do ip netns del "$ns" 2>/dev/null || true; done
 }
 hosts_make() {
@@ -41,15 +46,38 @@ hosts_no_multicast() {
   done
   ip -n "$hosts_br" link set br0 multicast off
 }
-hosts_netem() {
-  local i
-  for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
-    ip netns exec "${hosts_ns[i-1]}" tc qdisc replace dev eth0 root netem "$@"
-    ip netns exec "$hosts_br" tc qdisc replace dev "port$i" root netem "$@"
-  done
+hosts_have_netem() {
+  ip netns exec "$hosts_br" tc qdisc add dev br0 root netem delay 1ms 2>/dev/null || return 1
+  ip netns exec "$hosts_br" tc qdisc del dev br0 root
 }
-hosts_netem_off() {
+# hosts_impair LOSS DELAY JITTER REORDER [STATS_FILE]: numbers without units (percent, ms).
+hosts_impair() {
+  local loss=$1 delay=$2 jitter=$3 reorder=$4 stats=${5:-/dev/null} i ports=()
+  if hosts_have_netem; then
+    hosts_impairment="tc netem loss $loss% delay ${delay}ms ${jitter}ms reorder $reorder%"
+    for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
+      ip netns exec "${hosts_ns[i-1]}" tc qdisc replace dev eth0 root netem loss "$loss%" delay "${delay}ms" "${jitter}ms" reorder "$reorder%" || return 1
+      ip netns exec "$hosts_br" tc qdisc replace dev "port$i" root netem loss "$loss%" delay "${delay}ms" "${jitter}ms" reorder "$reorder%" || return 1
+    done
+    return 0
+  fi
+  hosts_impairment="lossy_hub.py (no sch_netem in this kernel): loss $loss% delay ${delay}ms +- ${jitter}ms reorder $reorder% per link crossing"
+  for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
+    ip -n "$hosts_br" link set "port$i" nomaster || return 1
+    ports+=("port$i")
+  done
+  ip netns exec "$hosts_br" python3 "$hosts_dir/lossy_hub.py" --loss "$loss" --delay "$delay" --jitter "$jitter" \
+    --reorder "$reorder" --stats "$stats" "${ports[@]}" &
+  hosts_hub=$!
+  sleep 0.5
+  kill -0 "$hosts_hub" 2>/dev/null
+}
+hosts_impair_off() {
   local i
+  if [[ -n $hosts_hub ]]; then
+    kill -TERM "$hosts_hub" 2>/dev/null; wait "$hosts_hub" 2>/dev/null; hosts_hub=
+    for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do ip -n "$hosts_br" link set "port$i" master br0; done
+  fi
   for ((i = 1; i <= ${#hosts_ns[@]}; ++i)); do
     ip netns exec "${hosts_ns[i-1]}" tc qdisc del dev eth0 root 2>/dev/null || true
     ip netns exec "$hosts_br" tc qdisc del dev "port$i" root 2>/dev/null || true
