@@ -990,7 +990,18 @@ int main(int argc, char** argv) {
   // The last word to the other hosts (acknowledged before the participant goes), and the discovery
   // server kept until the other launchers have ended: they still discover through it.
   if (proxy_writer) {
+    // A host not seen yet (this launcher failed early) still has until host_timeout to come and
+    // hear why: wait for it before the last word.
+    const auto until = start + std::chrono::milliseconds(int64_t(p.host_timeout_s * 1000));
     launcher_state = outcome.result;
+    for (;;) {
+      bool unseen = false;
+      for (const auto& [name, seen] : hosts_seen) unseen |= !seen.seen;
+      if (!unseen || Clock::now() > until || g_signal_count.load() >= 2) break;
+      publish_proxies(false, msg::ComponentState::Running);
+      take_bus();
+      std::this_thread::sleep_for(100ms);
+    }
     publish_proxies(true, outcome.exit_code == 0 ? msg::ComponentState::Done : msg::ComponentState::Failed);
     proxy_writer.wait_for_acknowledgments(5s);
   }

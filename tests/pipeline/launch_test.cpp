@@ -619,3 +619,107 @@ TEST(WholePipeline, KillingAnAugmenterShardFailsThePipelineNamingIt) {
   EXPECT_EQ(summary.at("failed_stage"), "augment/shard1");
   expect_no_stage_running(summary);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Hosts on one machine: produce-record.yaml with hosts h1 (produce) and h2 (the recorders), both at
+// 127.0.0.1, one launcher per host (--host), network peers. Domains 214, 215 (the namespaced
+// tests/hosts/ tests use 214..219 in their own network namespaces).
+
+namespace {
+
+std::vector<std::string> hosts_args(const std::string& run_dir, int domain, std::vector<std::string> more = {}) {
+  std::vector<std::string> args = launch_args(run_dir, domain,
+                                              {"--set", "hosts={h1: 127.0.0.1, h2: 127.0.0.1}", "--set",
+                                               "network=peers", "--set", "stages.produce.host=h1", "--set",
+                                               "stages.record/a.host=h2", "--set", "stages.record/b.host=h2",
+                                               "--set", "host_timeout=20"});
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
+}
+
+}  // namespace
+
+TEST(LaunchHosts, DescriptionsWithHostsAreCheckedAndDryRunPrintsOneHostsCommands) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  const auto refused = [&](const std::string& label, std::vector<std::string> more, const std::string& message) {
+    Process launcher(kLaunch, hosts_args(run, 214, more), logs, label);
+    EXPECT_EQ(launcher.wait(20s).value_or(-1), 2) << label;
+    EXPECT_NE(launcher.stderr_text().find(message), std::string::npos) << label << ": " << launcher.stderr_text();
+  };
+  refused("no-host", {}, "places its stages on hosts (h1, h2): run `hipode-launch");
+  refused("unknown-host", {"--host", "h9"}, "--host h9 is none of the hosts");
+  refused("stage-without-host", {"--host", "h1", "--set", "stages.produce.host="}, "'host' is required when the description has hosts");
+  refused("stage-on-no-host", {"--host", "h1", "--set", "stages.produce.host=h7"}, "host 'h7' is none of the hosts (h1, h2)");
+  refused("cyclone-discovery-server", {"--host", "h1", "--set", "network={discovery_server: h1}"},
+          "vendor cyclone cannot join a Fast DDS discovery server");
+  refused("discovery-server-not-a-host", {"--host", "h1", "--set", "network={discovery_server: h5}"},
+          "network.discovery_server must name a host");
+  refused("bad-network", {"--host", "h1", "--set", "network=peers=,"}, "has an empty entry");
+  {
+    Process launcher(kLaunch, launch_args(run, 214, {"--host", "h1"}), logs, "host-without-hosts");
+    EXPECT_EQ(launcher.wait(20s).value_or(-1), 2);
+    EXPECT_NE(launcher.stderr_text().find("has no hosts"), std::string::npos) << launcher.stderr_text();
+  }
+  Process dry(kLaunch, hosts_args(run, 214, {"--host", "h2", "--dry-run"}), logs, "dry-run");
+  ASSERT_EQ(dry.wait(20s).value_or(-1), 0) << dry.stderr_text();
+  const std::string out = dry.stdout_text();
+  EXPECT_NE(out.find("hipode-record --dds cyclone --domain 214 --network peers=127.0.0.1,127.0.0.1 --stream real --name record/a"),
+            std::string::npos) << out;
+  EXPECT_EQ(out.find("hipode-produce"), std::string::npos) << "h2's dry run prints h1's producer:\n" << out;
+  EXPECT_EQ(out.find("hipode-collect"), std::string::npos) << "the dataset is h1's (its producer names it):\n" << out;
+}
+
+TEST(LaunchHosts, ALauncherPerHostRunsItsStagesAndBothEndWithTheWholePipeline) {
+  const std::string logs = make_log_dir(test_name());
+  Process h2(kLaunch, hosts_args(logs + "/h2", 214, {"--host", "h2"}), logs, "h2");
+  Process h1(kLaunch, hosts_args(logs + "/h1", 214, {"--host", "h1", "--dds", "fastdds"}), logs, "h1");
+  hipode::testing::DumpOnFailure dump{&h1, &h2};
+  ASSERT_EQ(h1.wait(120s).value_or(-1), 0);
+  ASSERT_EQ(h2.wait(30s).value_or(-1), 0);
+  const json s1 = read_json(logs + "/h1/summary.json"), s2 = read_json(logs + "/h2/summary.json");
+  EXPECT_EQ(s1.at("host"), "h1");
+  EXPECT_EQ(s2.at("network"), "peers=127.0.0.1,127.0.0.1");
+  // Each ran its own stages and saw the other's end with exit code 0.
+  EXPECT_EQ(stage(s1, "produce").at("remote"), false);
+  EXPECT_EQ(stage(s1, "produce").at("result").at("transitions"), 3000);
+  EXPECT_EQ(stage(s1, "produce").at("result").at("complete_readers"), 2);
+  EXPECT_EQ(stage(s2, "produce").at("remote"), true);
+  for (const char* r : {"record/a", "record/b"}) {
+    EXPECT_EQ(stage(s1, r).at("remote"), true) << r;
+    EXPECT_EQ(stage(s1, r).at("exit_code"), 0) << r;
+    EXPECT_EQ(stage(s2, r).at("result").at("rows"), 3000) << r;
+  }
+  EXPECT_EQ(stage(s2, "produce").at("exit_code"), 0);
+  // produce (h1) waited for the recorders (h2) to be ready: h1 learnt it from h2's launcher.
+  EXPECT_NE(h1.stderr_text().find("record/a @h2"), std::string::npos) << "h1's progress table lacks h2's stages";
+  EXPECT_FALSE(fs::exists(logs + "/h2/hopper-random.hdf5")) << "h2 made the dataset it does not use";
+}
+
+TEST(LaunchHosts, AStageThatFailsOnOneHostFailsTheLauncherOfEveryHost) {
+  const std::string logs = make_log_dir(test_name());
+  const std::vector<std::string> bad{"--set", "stages.produce.args=[/nonexistent/file.hdf5, --json]"};
+  std::vector<std::string> a1 = hosts_args(logs + "/h1", 215, bad), a2 = hosts_args(logs + "/h2", 215, bad);
+  a1.insert(a1.end(), {"--host", "h1"});
+  a2.insert(a2.end(), {"--host", "h2"});
+  Process h2(kLaunch, a2, logs, "h2");
+  Process h1(kLaunch, a1, logs, "h1");
+  hipode::testing::DumpOnFailure dump{&h1, &h2};
+  EXPECT_EQ(h1.wait(90s).value_or(-1), 1);
+  EXPECT_EQ(h2.wait(60s).value_or(-1), 1);
+  EXPECT_NE(h1.stderr_text().find("stage 'produce' failed"), std::string::npos) << h1.stderr_text();
+  EXPECT_NE(h2.stderr_text().find("stage 'produce' on host h1 failed (exit code"), std::string::npos) << h2.stderr_text();
+  const json s2 = read_json(logs + "/h2/summary.json");
+  EXPECT_EQ(s2.at("failed_stage"), "produce");
+  expect_no_stage_running(s2);
+}
+
+TEST(LaunchHosts, AHostWhoseLauncherNeverComesFailsThePipelineAfterHostTimeout) {
+  const std::string logs = make_log_dir(test_name());
+  Process h2(kLaunch, hosts_args(logs + "/h2", 215, {"--host", "h2", "--set", "host_timeout=3"}), logs, "h2");
+  hipode::testing::DumpOnFailure dump{&h2};
+  EXPECT_EQ(h2.wait(40s).value_or(-1), 1);
+  EXPECT_NE(h2.stderr_text().find("host h1's launcher did not appear on the bus within host_timeout (3 s): start "
+                                  "`hipode-launch"),
+            std::string::npos) << h2.stderr_text();
+  expect_no_stage_running(read_json(logs + "/h2/summary.json"));
+}
