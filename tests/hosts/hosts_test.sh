@@ -8,6 +8,10 @@
 #   cyclone     the same, every stage and launcher on Cyclone DDS       (217)
 #   cross       the same, vendors alternating across stages and hosts (218)
 #   cut         cross, netem, and h1's link down for 10 s once shard 0 starts publishing (219)
+#   discovery   every stage on Fast DDS, network {discovery_server: h1}: h1's launcher runs
+#               `fastdds discovery`, the others are its clients (215)
+# The cross mix alternates vendors along the streams (produce F, shard0 C, shard1 F, learn/a C,
+# learn/b F; launchers h1 F, h2 C, h3 F), so every pairing crosses a link: F->C, F->F, C->C, C->F.
 # Each: every launcher exits 0, every learner's counts reconcile with the producer and the shards
 # (0 lost, 0 duplicated, digests), and the synthetic files and learners' metrics equal the
 # reference's byte for byte (tests/hosts/check_run.py).
@@ -16,7 +20,7 @@ set -uo pipefail
 bin=$1 logs=$2
 shift 2
 runs=("$@")
-[[ ${#runs[@]} -gt 0 ]] || runs=(fastdds cyclone cross cut)
+[[ ${#runs[@]} -gt 0 ]] || runs=(fastdds cyclone cross cut discovery)
 here=$(cd "$(dirname "$0")" && pwd)
 if [[ $(id -u) -ne 0 ]] || ! command -v ip >/dev/null || ! command -v tc >/dev/null; then
   echo "hosts_test: needs root, iproute2 and tc for network namespaces and netem"; exit 77
@@ -36,14 +40,15 @@ hosts_make 3 "hh$$-" 10.214.0
 hosts_no_multicast
 set +e
 
-# run NAME DOMAIN VENDORS(produce shard0 shard1 learn/a learn/b, launcher h1 h2 h3) [cut]
+# run NAME DOMAIN VENDORS(produce shard0 shard1 learn/a learn/b, launcher h1 h2 h3) [cut] [--set ...]
 run_pipeline() {
   local name=$1 domain=$2 v=($3) cut=${4:-}
+  shift 4 2>/dev/null || shift $#
   local dir=$logs/$name t0=$SECONDS i
   mkdir -p "$dir"
   local sets=(--set "domain=$domain" --set "stages.produce.vendor=${v[0]}" --set "stages.augment/shard0.vendor=${v[1]}"
               --set "stages.augment/shard1.vendor=${v[2]}" --set "stages.learn/a.vendor=${v[3]}"
-              --set "stages.learn/b.vendor=${v[4]}")
+              --set "stages.learn/b.vendor=${v[4]}" "$@")
   launchers=()
   for i in 1 2 3; do
     timeout -k 10 300 ip netns exec "${hosts_ns[i-1]}" "$bin/hipode-launch" "$here/hosts.yaml" --host "h$i" \
@@ -91,6 +96,7 @@ for r in "${runs[@]}"; do
     cyclone) run_pipeline cyclone 217 "$all_cyclone" ;;
     cross) run_pipeline cross 218 "$cross" ;;
     cut) run_pipeline cut 219 "$cross" cut ;;
+    discovery) run_pipeline discovery 215 "$all_fast" "" --set "network={discovery_server: h1}" ;;
     *) echo "unknown run $r"; status=1; continue ;;
   esac
   code=$?
