@@ -368,7 +368,8 @@ Table summary_table(const std::vector<StageRun>& runs) {
   return t;
 }
 
-Table progress_table(const std::vector<StageRun>& runs, const std::map<std::string, msg::ComponentStatus>& others) {
+Table progress_table(const std::vector<StageRun>& runs, const std::map<std::string, msg::ComponentStatus>& others,
+                     const std::map<std::string, HostSeen>& hosts) {
   Table t{{"stage", "vendor", "pid", "process", "seconds", "bus state", "in", "out", "score last/best", "detail"}, {}};
   for (const StageRun& r : runs) {
     const std::string pid = r.child ? std::to_string(r.child->pid()) : r.remote_pid ? std::to_string(r.remote_pid) : "-";
@@ -383,6 +384,13 @@ Table progress_table(const std::vector<StageRun>& runs, const std::map<std::stri
     const std::string secs = r.child || r.remote ? fmt_number(std::round(r.seconds())) : "-";
     t.rows.push_back({r.stage->name + (r.remote ? " @" + r.stage->host : ""), r.stage->vendor, pid, r.process_state(), secs,
                       bus, in, out, score, detail});
+  }
+  // The other hosts' launchers: whether they are here, so a host not started yet is plain to see.
+  for (const auto& [name, seen] : hosts) {
+    const std::string state = !seen.seen  ? "not seen on the bus yet"
+                              : seen.final ? "ended (" + seen.detail + ")"
+                                           : "heard " + fmt_number(std::round(seconds_since(seen.last))) + " s ago";
+    t.rows.push_back({"hipode-launch @" + name, "-", "-", state, "-", "-", "-", "-", "-", "-"});
   }
   for (const auto& [name, s] : others)
     t.rows.push_back({name + " (not launched)", s.vendor, std::to_string(s.pid), "-", "-", msg::to_string(s.state),
@@ -969,7 +977,7 @@ int main(int argc, char** argv) {
     if (all_finished) break;
     if (p.progress_every_s > 0 && Clock::now() >= next_progress) {
       std::cerr << "\n== " << p.name << " at " << fmt_number(std::round(seconds_since(start))) << " s ==\n"
-                << progress_table(runs, others).text() << std::flush;
+                << progress_table(runs, others, hosts_seen).text() << std::flush;
       next_progress += std::chrono::milliseconds(int64_t(p.progress_every_s * 1000));
       if (next_progress < Clock::now()) next_progress = Clock::now() + std::chrono::milliseconds(int64_t(p.progress_every_s * 1000));
     }
