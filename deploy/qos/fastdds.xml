@@ -91,8 +91,12 @@
           <metatrafficUnicastLocatorList>
             <locator><udpv4/></locator>
           </metatrafficUnicastLocatorList>
+          <!-- Lossy links: announce every 2 s, keep a peer 30 s without news (a
+               Cyclone launcher dropped here for a lost announcement or three was
+               never matched again: its status went silent for good). -->
           <discovery_config>
-            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseDuration><sec>30</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
           </discovery_config>
         </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>

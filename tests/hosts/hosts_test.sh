@@ -44,7 +44,8 @@ set +e
 run_pipeline() {
   local name=$1 domain=$2 v=($3) cut=${4:-}
   shift 4 2>/dev/null || shift $#
-  local dir=$logs/$name t0=$SECONDS i
+  local dir=$logs/$name t0=$SECONDS i n=2
+  while [[ -e $dir ]]; do dir=$logs/$name-$n; n=$((n + 1)); done  # a repeated run keeps its own folder
   mkdir -p "$dir"
   local sets=(--set "domain=$domain" --set "stages.produce.vendor=${v[0]}" --set "stages.augment/shard0.vendor=${v[1]}"
               --set "stages.augment/shard1.vendor=${v[2]}" --set "stages.learn/a.vendor=${v[3]}"
@@ -100,8 +101,9 @@ for r in "${runs[@]}"; do
     *) echo "unknown run $r"; status=1; continue ;;
   esac
   code=$?
-  if ! python3 "$here/check_run.py" "$logs/$r" "$logs/reference" || [[ $code -ne 0 ]]; then
-    echo "$r: FAILED (logs $logs/$r)"; status=1
+  last=$(ls -td "$logs/$r" "$logs/$r"-* 2>/dev/null | head -n 1)
+  if ! python3 "$here/check_run.py" "$last" "$logs/reference" || [[ $code -ne 0 ]]; then
+    echo "$r: FAILED (logs $last)"; status=1
   fi
 done
 # What the impairment did (frames lost on link crossings, sent at once, ...).
