@@ -17,8 +17,7 @@
       <MaxAutoParticipantIndex>31</MaxAutoParticipantIndex>
       <Peers>${peers}</Peers>
       <!-- Lossy links: announce every 2 s and keep a peer 30 s without news (as
-           fastdds.xml's hipode_peers). A participant dropped on one side only
-           (its announcements lost for a lease) was not matched again. -->
+           fastdds.xml's hipode_peers, which says why). -->
       <SPDPInterval>2s</SPDPInterval>
       <LeaseDuration>30s</LeaseDuration>
     </Discovery>
