@@ -20,7 +20,8 @@ usage: deploy/make-security.sh DIR [options] NAME=ROLE...
   ROLE    producer   writes hipode/REAL/{transitions,end,description,heartbeat}, reads their feedback
           augmenter  reads REAL streams, writes SYNTHETIC streams (and the feedback of what it reads)
           consumer   reads REAL and SYNTHETIC streams, writes their feedback and hipode/learner_report
-          launcher   reads hipode/status and hipode/learner_report
+          launcher   reads hipode/status and hipode/learner_report; with hosts, writes and
+                     reads hipode/launch/states and hipode/launch/liveness
           (every role but launcher also writes hipode/status)
 options:
   --real PATTERN        stream names producers write (default: real*)
@@ -158,7 +159,8 @@ role_rule() {
                     "$(stream_data "$real") $(stream_feedback "$synthetic")" ;;
     consumer)  rule "$(stream_feedback "$real") $(stream_feedback "$synthetic") hipode/status hipode/learner_report" \
                     "$(stream_data "$real") $(stream_data "$synthetic")" ;;
-    launcher)  rule "" "hipode/status hipode/learner_report" ;;
+    launcher)  rule "hipode/launch/states hipode/launch/liveness" \
+                    "hipode/status hipode/learner_report hipode/launch/states hipode/launch/liveness" ;;
     *) return 1 ;;
   esac
 }

@@ -175,12 +175,18 @@ struct StageRun {
   }
 };
 
-// ---- hosts: launchers tell each other their stages' process states on hipode/status ------------
-// Component "hipode-launch/<host>" (role launcher) is a launcher itself, republished every second
-// (its liveness); "hipode-launch/<host>/<stage>" a stage's process state, detail "<kind>|<text>":
-// kind waiting, running, exited, stopped or skipped; items_in 1 once ready; items_out the exit code.
+// ---- hosts: launchers tell each other their stages' process states -------------------------------
+// On kLaunchStates (reliable, volatile, KEEP_ALL: written on change only, and all again when a new
+// host appears), "hipode-launch/<host>/<stage>" is a stage's process state, detail "<kind>|<text>":
+// kind waiting, running, exited, stopped or skipped; items_in 1 once ready; items_out the exit code;
+// and "hipode-launch/<host>" the launcher's last word (Done/Failed). On kLaunchLiveness (best
+// effort) "hipode-launch/<host>" every second. Not the transient-local KEEP_LAST status profile: a
+// Cyclone launcher's updates on it stopped reaching a Fast DDS one for good in 2 runs of ~12 at 5%
+// loss (most likely a lost sample overwritten in the writer's history and never given up).
 
 constexpr const char* kLauncherPrefix = "hipode-launch/";
+constexpr const char* kLaunchStates = "hipode/launch/states";
+constexpr const char* kLaunchLiveness = "hipode/launch/liveness";
 
 msg::ComponentStatus proxy_status(const StageRun& r) {
   msg::ComponentStatus s;
@@ -686,7 +692,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<bus::Participant> participant;
   bus::Reader<msg::ComponentStatus> status_reader;
   bus::Reader<msg::LearnerReport> report_reader;
-  bus::Writer<msg::ComponentStatus> proxy_writer;  // with hosts: this host's stages, for the others
+  bus::Writer<msg::ComponentStatus> proxy_writer, liveness_writer;  // with hosts: this host, for the others
+  bus::Reader<msg::ComponentStatus> proxy_reader, liveness_reader;  // with hosts: the others
   if (!no_bus) {
     try {
       bus::BusConfig config = bus::BusConfig::from_environment();
@@ -701,7 +708,12 @@ int main(int argc, char** argv) {
       participant = bus::make_participant(config);
       status_reader = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
       report_reader = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
-      if (!host.empty()) proxy_writer = participant->writer<msg::ComponentStatus>(bus::kStatusTopic, "status");
+      if (!host.empty()) {
+        proxy_writer = participant->writer<msg::ComponentStatus>(kLaunchStates, "stream_feedback");
+        proxy_reader = participant->reader<msg::ComponentStatus>(kLaunchStates, "stream_feedback");
+        liveness_writer = participant->writer<msg::ComponentStatus>(kLaunchLiveness, "heartbeat");
+        liveness_reader = participant->reader<msg::ComponentStatus>(kLaunchLiveness, "heartbeat");
+      }
     } catch (const std::exception& e) {
       if (!host.empty()) {
         std::cerr << "hipode-launch: cannot join the bus, which a launcher with --host needs to follow the other "
@@ -752,7 +764,8 @@ int main(int argc, char** argv) {
         self.state = self_state;
         self.detail = launcher_state;
         self.time_ns = uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
-        proxy_writer.write(self);
+        liveness_writer.write(self);
+        if (final_word) proxy_writer.write(self);
         next_self = Clock::now() + 1s;
       }
     } catch (const std::exception& e) {
@@ -768,6 +781,8 @@ int main(int argc, char** argv) {
   const auto take_bus = [&] {
     if (!participant) return;
     statuses.clear();
+    if (proxy_reader) proxy_reader.take(statuses);
+    if (liveness_reader) liveness_reader.take(statuses);
     status_reader.take(statuses);
     for (msg::ComponentStatus& s : statuses) {
       if (s.role == "launcher" && s.component_name.rfind(kLauncherPrefix, 0) == 0) {
@@ -782,11 +797,14 @@ int main(int argc, char** argv) {
           continue;
         }
         HostSeen& seen = hosts_seen[from];
+        if (!seen.seen) published.clear();  // a new host: it has missed what was written before
         seen.seen = true;
         seen.last = Clock::now();
         if (slash == std::string::npos) {
-          seen.final = s.state == msg::ComponentState::Done || s.state == msg::ComponentState::Failed;
-          seen.detail = s.detail;
+          // The last word comes reliably; a liveness sample that overtook it does not undo it.
+          seen.final |= s.state == msg::ComponentState::Done || s.state == msg::ComponentState::Failed;
+          if (seen.final && s.state != msg::ComponentState::Running) seen.detail = s.detail;
+          else if (!seen.final) seen.detail = s.detail;
         } else if (const auto it = by_name.find(rest.substr(slash + 1));
                    it != by_name.end() && runs[it->second].remote && runs[it->second].stage->host == from) {
           apply_proxy(runs[it->second], s);
@@ -1028,6 +1046,9 @@ int main(int argc, char** argv) {
     discovery->wait(5s);
   }
   proxy_writer = {};
+  liveness_writer = {};
+  proxy_reader = {};
+  liveness_reader = {};
   // Endpoints before their participant (Fast DDS crashes otherwise).
   status_reader = {};
   report_reader = {};

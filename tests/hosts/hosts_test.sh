@@ -52,8 +52,8 @@ run_pipeline() {
               --set "stages.learn/b.vendor=${v[4]}" "$@")
   launchers=()
   for i in 1 2 3; do
-    timeout -k 10 300 ip netns exec "${hosts_ns[i-1]}" "$bin/hipode-launch" "$here/hosts.yaml" --host "h$i" \
-      --run-dir "$dir/h$i" --dds "${v[4+i]}" "${sets[@]}" >"$dir/launch-h$i.out" 2>"$dir/launch-h$i.err" &
+    timeout -k 10 160 ip netns exec "${hosts_ns[i-1]}" "$bin/hipode-launch" "$here/hosts.yaml" --host "h$i" \
+      --run-dir "$dir/h$i" --dds "${v[4+i]}" --timeout 150 "${sets[@]}" >"$dir/launch-h$i.out" 2>"$dir/launch-h$i.err" &
     launchers+=($!)
   done
   if [[ -n $cut ]]; then
@@ -92,6 +92,8 @@ fi
 if ! hosts_impair 5 50 10 1 "$logs/impairment.json"; then echo "cannot impair the links"; exit 1; fi
 echo "impairment: $hosts_impairment"
 for r in "${runs[@]}"; do
+  # Within ctest's deadline (600 s), so the EXIT trap still removes the namespaces.
+  if [[ $SECONDS -gt 380 ]]; then echo "$r: NOT RUN, $SECONDS s spent already (budget 380 s)"; status=1; continue; fi
   case $r in
     fastdds) run_pipeline fastdds 216 "$all_fast" ;;
     cyclone) run_pipeline cyclone 217 "$all_cyclone" ;;
