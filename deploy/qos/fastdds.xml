@@ -91,14 +91,8 @@
           <metatrafficUnicastLocatorList>
             <locator><udpv4/></locator>
           </metatrafficUnicastLocatorList>
-          <!-- Lossy links: announce every 2 s, keep a peer 30 s without news. With
-               the 10 s lease, a Cyclone launcher's status once went silent here
-               for good mid-run (1 run in ~10 at 5% loss; most likely its
-               participant lost its lease on this side only and was not matched
-               again); not seen since in 10 runs. -->
           <discovery_config>
-            <leaseDuration><sec>30</sec></leaseDuration>
-            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+            <leaseDuration><sec>10</sec></leaseDuration>
           </discovery_config>
         </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
