@@ -16,6 +16,10 @@
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>31</MaxAutoParticipantIndex>
       <Peers>${peers}</Peers>
+      <!-- Lossy links: announce every 2 s, keep a peer 30 s without news (as
+           fastdds.xml's hipode_peers, which says why). -->
+      <SPDPInterval>2s</SPDPInterval>
+      <LeaseDuration>30s</LeaseDuration>
     </Discovery>
     <Internal>
       <SocketReceiveBufferSize min="default" max="4MB"/>
