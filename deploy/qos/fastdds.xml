@@ -27,6 +27,21 @@
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
+      <!-- No multicast (peers=, discovery-server=): the initial-peer range as on
+           loopback, so each listed host's first 32 participants are probed.
+           Messages fit one Ethernet frame: on lossy links an IP-fragmented
+           datagram is lost with any of its fragments, and Fast DDS's repair
+           of such datagrams collapsed (5% loss: 576 of 2000 transitions in
+           100 s with 3 kB batches; 1400 B messages: all, DDS fragments
+           repaired one by one). -->
+      <transport_descriptor>
+        <transport_id>hipode_udp_peers</transport_id>
+        <type>UDPv4</type>
+        <maxMessageSize>1400</maxMessageSize>
+        <maxInitialPeersRange>32</maxInitialPeersRange>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
       <transport_descriptor>
         <transport_id>hipode_udp_any</transport_id>
         <type>UDPv4</type>
@@ -62,6 +77,34 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
           <transport_id>hipode_udp_any</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
+    <!-- Networks without multicast: a unicast metatraffic locator and no multicast
+         one turn multicast off (SPDP goes to the initial peers only). The
+         backend adds the peers (peers=) or the discovery servers
+         (discovery-server=) from the command line. -->
+    <participant profile_name="hipode_peers">
+      <rtps>
+        <builtin>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4/></locator>
+          </metatrafficUnicastLocatorList>
+          <!-- Lossy links: announce every 2 s, keep a peer 30 s without news. With
+               the 10 s lease (3 s announcements), 2 of 15 pipeline runs over 5%
+               loss ended with a reader's completion notice never reaching its
+               writer (both had matched; most likely one side dropped the other
+               for lost announcements and the two did not fully match again);
+               with these, every stream of 24 runs ended complete. -->
+          <discovery_config>
+            <leaseDuration><sec>30</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>hipode_udp_peers</transport_id>
         </userTransports>
       </rtps>
     </participant>
