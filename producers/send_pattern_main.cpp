@@ -50,7 +50,9 @@ int main(int argc, char** argv) {
   app.add_option("--nan-in-batch", nan_batches, "fault injection: put a NaN in these batches");
   app.add_option("--inf-in-batch", inf_batches, "fault injection: put an Inf in these batches");
   app.add_option("--drop-batch", drop_batches, "fault injection: do not send these batches the first time (silent loss)");
-  app.add_option("--pause-after", pause_after, "fault injection: stop after this many batches and hang (to be killed)");
+  app.add_option("--pause-after", pause_after,
+                 "fault injection: stop after this many batches, wait until the readers acknowledged them, say "
+                 "'paused' and hang (to be killed)");
   app.add_flag("--cycle", cycle, "benchmark mode: reuse 64 pre-made batches instead of making each (readers: no pattern check)");
   app.add_flag("--json", json, "print a JSON summary on stdout");
   CLI11_PARSE(app, argc, argv);
@@ -99,6 +101,10 @@ int main(int argc, char** argv) {
     auto next_report = start + 2s;
     for (uint64_t b = 0; b < batches; ++b) {
       if (pause_after >= 0 && b == static_cast<uint64_t>(pause_after)) {
+        // "paused" means delivered: whoever kills us next knows the readers have every batch so far
+        // (a fixed wait raced their delivery on a loaded machine, docs/results.md "Flakes seen").
+        if (!writer.wait_for_delivery(std::chrono::milliseconds(int64_t(wait_readers_s * 1000))))
+          spdlog::warn("the readers did not acknowledge the first {} batches within {} s", b, wait_readers_s);
         spdlog::warn("pausing after {} batches as asked (--pause-after); waiting to be killed", b);
         runtime::announce(json, "paused", b);
         for (;;) std::this_thread::sleep_for(1s);

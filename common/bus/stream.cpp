@@ -387,6 +387,7 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
   }
   if (seq >= w.have.size()) w.have.resize(std::max<uint64_t>(seq + 1, w.have.size() * 2), 0);
   w.have[seq] = 1;
+  w.received_end = std::max(w.received_end, seq + 1);
   while (w.prefix < w.have.size() && w.have[w.prefix]) ++w.prefix;
   if (!batch.retransmission) w.next_live = std::max(w.next_live, seq + 1);
   else ++w.report.retransmissions;
@@ -438,7 +439,7 @@ void StreamReader::deliver(WriterTrack& w, msg::TransitionBatch& batch, std::vec
 
 uint64_t StreamReader::known_end(const WriterTrack& w) const {
   if (w.end) return w.end->batch_count;
-  return std::max<uint64_t>({w.next_live, w.published, w.have.empty() ? 0 : w.have.size()});
+  return std::max<uint64_t>({w.next_live, w.published, w.received_end});
 }
 
 std::vector<msg::SeqRange> StreamReader::missing_ranges(const WriterTrack& w, uint64_t end) const {

@@ -97,6 +97,9 @@ class StreamWriter {
   // Waits until `count` readers matched the data topic. Matching is not
   // readiness (see docs/bus.md); the accounting repairs what is lost anyway.
   bool wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout);
+  // Waits until every matched reader acknowledged every batch sent so far (they are in its DDS
+  // history, whatever becomes of this process); false on timeout.
+  bool wait_for_delivery(std::chrono::milliseconds timeout) { return data_.wait_for_acknowledgments(timeout); }
 
   uint64_t writer_id() const { return writer_id_; }
   uint64_t batches_published() const { return batches_published_; }
@@ -238,6 +241,7 @@ class StreamReader {
     std::vector<uint8_t> have;          // (seq) 1 once received
     uint64_t prefix = 0;                // every seq below is received
     uint64_t next_live = 0;             // highest non-retransmitted seq seen + 1
+    uint64_t received_end = 0;          // highest seq received + 1 (have.size() is a capacity)
     uint64_t published = 0;             // per the latest heartbeat
     uint64_t replay_floor = 0;
     std::vector<msg::SeqRange> unavailable;  // per the latest heartbeat

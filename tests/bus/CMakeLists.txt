@@ -10,7 +10,7 @@ gtest_discover_tests(hipode_stream_process_test DISCOVERY_TIMEOUT 30 PROPERTIES 
 
 # Two hosts on one machine (network namespaces), cross-vendor, --network any.
 add_test(NAME Bus.TwoHostsOverVeth
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_BINARY_DIR}/test-logs/two-hosts)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_BINARY_DIR}/test-logs)
 set_tests_properties(Bus.TwoHostsOverVeth PROPERTIES LABELS "bus;process" TIMEOUT ${HIPODE_TIMEOUT_240} SKIP_RETURN_CODE 77)
 
 # DDS Security on each vendor: secured pipeline with an uncertified intruder, another CA, missing

@@ -16,6 +16,7 @@
 #include "bus/qos.hpp"
 #include "bus/stream.hpp"
 #include "bus/validate.hpp"
+#include "support/process.hpp"
 
 using namespace hipode;
 using namespace std::chrono_literals;
@@ -124,8 +125,7 @@ TEST(Qos, VendorFilesAreEquivalent) {
 }
 
 TEST(Qos, BadProfileFileIsAClearError) {
-  const std::string path = std::string(HIPODE_TEST_LOG_ROOT) + "/bad-qos.yaml";
-  std::filesystem::create_directories(HIPODE_TEST_LOG_ROOT);
+  const std::string path = hipode::testing::make_log_dir("Qos.BadProfileFileIsAClearError") + "/bad-qos.yaml";
   std::ofstream(path) << "profiles:\n  stream_data:\n    writer: {reliability: sometimes}\n    reader: {}\n";
   try {
     bus::load_qos_yaml(path);
@@ -349,6 +349,43 @@ TEST(StreamInProcess, ABatchTheSourceCannotMakeAgainIsReportedNotWaitedFor) {
   ASSERT_EQ(run.report.writers[0].unrecoverable.size(), 1u);
   EXPECT_EQ(run.report.writers[0].unrecoverable[0], (msg::SeqRange{3, 3}));
   EXPECT_EQ(run.report.transitions_accepted, 11u * 4u);
+}
+
+// Before its end record, a writer's stream ends where its heartbeat or its batches say, not where
+// the reader's bitmap happens to end: 300 batches were once reported as "missing 300..511" (the
+// bitmap doubles), and those 212 batches that never existed were asked for every second.
+TEST(StreamInProcess, NothingIsMissingBeyondWhatTheWriterPublished) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 86));
+  bus::StreamWriterOptions wo;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  bus::StreamReader reader(*participant, ro);
+  bus::StreamWriter writer(*participant, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t i = 0; i < 300; ++i) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
+    writer.publish(std::move(b));
+  }
+  // Every batch, and a heartbeat saying 300 were published (then the tail grace, 300 ms, has
+  // passed too), with no end record.
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  auto last_batch = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() < deadline &&
+         (got.size() < 300 || std::chrono::steady_clock::now() - last_batch < 1500ms)) {
+    if (reader.poll(got, 20ms)) last_batch = std::chrono::steady_clock::now();
+  }
+  const bus::StreamReport report = reader.report();
+  ASSERT_EQ(got.size(), 300u);
+  ASSERT_EQ(report.writers.size(), 1u);
+  EXPECT_EQ(report.writers[0].state, bus::WriterState::Receiving);
+  EXPECT_TRUE(report.writers[0].missing.empty()) << report.to_json().dump();
+  EXPECT_EQ(report.writers[0].replay_requests, 0u) << "asked for batches never published";
+  EXPECT_EQ(writer.replay_requests(), 0u);
 }
 
 TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {

@@ -256,13 +256,14 @@ TEST_P(KilledWriter, LeavesAnIncompleteReportNotAHang) {
                                                                        "--pause-after", "300", "--wait-readers", "1"},
                  logs, "writer");
   hipode::testing::DumpOnFailure dump{&reader, &writer};
+  // "paused" comes once the reader acknowledged the 300 batches (a fixed 300 ms wait here raced
+  // their delivery under load: "lost after 204 batches").
   ASSERT_TRUE(writer.wait_for_line("paused", 30s)) << writer.stderr_text();
-  std::this_thread::sleep_for(300ms);
   writer.kill(SIGKILL);
   const auto start = std::chrono::steady_clock::now();
   const auto rc = reader.wait(30s);
   ASSERT_TRUE(rc.has_value()) << "reader hung after the writer died";
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s * hipode::testing::time_scale());
   EXPECT_EQ(*rc, 1);
   const json r = report_of(reader);
   EXPECT_FALSE(r.value("complete", true));
@@ -270,6 +271,8 @@ TEST_P(KilledWriter, LeavesAnIncompleteReportNotAHang) {
   ASSERT_EQ(r["writers"].size(), 1u);
   EXPECT_EQ(r["writers"][0]["state"], "lost");
   EXPECT_EQ(r["writers"][0].value("batches_received", 0), 300);
-  EXPECT_NE(reader.stderr_text().find("lost after 300 batches"), std::string::npos) << reader.stderr_text();
+  EXPECT_EQ(r["writers"][0]["missing"], json::array()) << "the writer's heartbeat said 300 were published";
+  EXPECT_NE(reader.stderr_text().find("lost after 300 batches; stream incomplete"), std::string::npos)
+      << reader.stderr_text();
 }
 INSTANTIATE_TEST_SUITE_P(Pairs, KilledWriter, kPairs, pair_name);

@@ -3,12 +3,18 @@
 # writer in one and a reader in the other, both with --network any (every
 # interface, multicast discovery), for each cross-vendor pair. Shows that DDS
 # itself carries a stream between machines, intact and accounted.
-# Usage: two_hosts_test.sh BIN_DIR LOG_DIR. Needs root (ip netns); exits 77
-# (ctest: skipped) without it.
+# Usage: two_hosts_test.sh BIN_DIR LOG_ROOT. Logs go to $HIPODE_TEST_LOG_DIR (else LOG_ROOT)
+# /Bus.TwoHostsOverVeth, or .attempt2, 3, ... if an earlier attempt left that (as make_log_dir in
+# tests/support/process.cpp); removed on success if HIPODE_TEST_KEEP_LOGS=failed.
+# Needs root (ip netns); exits 77 (ctest: skipped) without it.
 set -euo pipefail
 bin=$1
-logs=$2
-mkdir -p "$logs"
+root=${HIPODE_TEST_LOG_DIR:-$2}
+mkdir -p "$root"
+logs="$root/Bus.TwoHostsOverVeth"
+attempt=1
+until mkdir "$logs" 2>/dev/null; do attempt=$((attempt + 1)); logs="$root/Bus.TwoHostsOverVeth.attempt$attempt"; done
+echo "logs: $logs"
 if [[ $(id -u) -ne 0 ]] || ! command -v ip >/dev/null; then
   echo "two_hosts_test: needs root and iproute2 for network namespaces"
   exit 77
@@ -49,4 +55,5 @@ sys.exit(0 if r["ok"] and r["transitions_accepted"] == 100000 and r["pattern_err
     status=1
   fi
 done
+if [[ $status -eq 0 && "${HIPODE_TEST_KEEP_LOGS:-}" == failed ]]; then rm -rf "$logs"; fi
 exit $status

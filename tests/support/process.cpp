@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iostream>
 #include <iterator>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -34,11 +35,59 @@ bool process_running(int pid) {
   return close != std::string::npos && close + 2 < text.size() && text[close + 2] != 'Z';
 }
 
+std::string log_root() {
+  const char* v = std::getenv("HIPODE_TEST_LOG_DIR");
+  return v && *v ? std::string(v) : std::string(HIPODE_TEST_LOG_ROOT);
+}
+
+namespace {
+
+// Folders made under the running test's own name, for HIPODE_TEST_KEEP_LOGS=failed.
+std::vector<std::filesystem::path>& own_dirs() {
+  static std::vector<std::filesystem::path> dirs;
+  return dirs;
+}
+
+std::string current_test_name() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  if (!info) return "";
+  std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : name)
+    if (c == '/') c = '_';
+  return name;
+}
+
+class PruneLogsOfPassedTests : public ::testing::EmptyTestEventListener {
+  void OnTestStart(const ::testing::TestInfo&) override { own_dirs().clear(); }
+  void OnTestEnd(const ::testing::TestInfo& info) override {
+    const char* keep = std::getenv("HIPODE_TEST_KEEP_LOGS");
+    if (keep && std::string(keep) == "failed" && info.result() && info.result()->Passed()) {
+      std::error_code ec;
+      for (const auto& dir : own_dirs()) std::filesystem::remove_all(dir, ec);
+    }
+    own_dirs().clear();
+  }
+};
+
+// Installed before gtest_main's RUN_ALL_TESTS (every process test links this file for make_log_dir).
+[[maybe_unused]] const bool kPruneInstalled = [] {
+  ::testing::UnitTest::GetInstance()->listeners().Append(new PruneLogsOfPassedTests);
+  return true;
+}();
+
+}  // namespace
+
 std::string make_log_dir(const std::string& test_name) {
-  const std::string dir = std::string(HIPODE_TEST_LOG_ROOT) + "/" + test_name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  const std::filesystem::path root = log_root();
+  std::filesystem::create_directories(root);
+  // create_directory is atomic: two processes never get the same attempt folder.
+  std::filesystem::path dir = root / test_name;
+  for (int attempt = 2; !std::filesystem::create_directory(dir); ++attempt)
+    dir = root / (test_name + ".attempt" + std::to_string(attempt));
+  const std::string current = current_test_name();
+  if (!current.empty() && test_name.rfind(current, 0) == 0) own_dirs().push_back(dir);
+  std::cout << "logs: " << dir.string() << std::endl;
+  return dir.string();
 }
 
 }  // namespace hipode::testing

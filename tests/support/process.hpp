@@ -50,7 +50,14 @@ class DumpOnFailure {
 // nothing reaps, is not running (kill(pid, 0) would say it is).
 bool process_running(int pid);
 
-// A fresh folder under the build tree for one test's logs.
+// A fresh folder for one test's logs, never one an earlier attempt wrote: <root>/<name>, or
+// <root>/<name>.attempt2, .attempt3, ... if that exists (ctest --repeat, or a second ctest on the
+// same root), so a failure's logs outlive the reruns. <root> is HIPODE_TEST_LOG_DIR if set (the
+// run folder deploy/test.sh and deploy/stress-suite.sh give each run), else build/test-logs.
+// With HIPODE_TEST_KEEP_LOGS=failed, the folders a test made under its own name are removed
+// when it passes (shared inputs such as LearnSources-<pid> stay). Prints the path ("logs: ...").
 std::string make_log_dir(const std::string& test_name);
+// The root above.
+std::string log_root();
 
 }  // namespace hipode::testing
