@@ -55,7 +55,7 @@ TEST(AugmentProcess, KilledShardResumesFromItsCheckpoint) {
       for (std::string line; std::getline(f, line);) ++n;
       return n;
     };
-    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    const auto deadline = std::chrono::steady_clock::now() + 60s * hipode::testing::time_scale();
     while (std::chrono::steady_clock::now() < deadline && first.running() && lines() < 8)
       std::this_thread::sleep_for(5ms);
     ASSERT_TRUE(first.running()) << "finished before it could be killed";

@@ -3,6 +3,7 @@
 // value V*(s) = -s'Ps from the discounted Riccati equation). Data: a timid, noisy
 // controller. One trained augmenter is shared by the tests of this suite.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <hipode/data/rollout.hpp>
 #include <hipode/tasks/task.hpp>
@@ -186,7 +187,8 @@ TEST(Augmenter, CheckpointResumeIsBitExact) {
   Lqr p;
   HipodeConfig c = small_config();
   c.train_steps = 400;
-  const auto dir = std::filesystem::temp_directory_path() / "hipode_augmenter_test";
+  // Per process: two suites at once (two checkouts, one machine) would share the file.
+  const auto dir = std::filesystem::temp_directory_path() / ("hipode_augmenter_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "resume.ckpt").string();
   Augmenter straight(c, p.data);

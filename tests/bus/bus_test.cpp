@@ -150,7 +150,7 @@ T roundtrip(bus::Participant& w, bus::Participant& r, const std::string& topic, 
             const T& message) {
   auto reader = r.reader<T>(topic, profile);
   auto writer = w.writer<T>(topic, profile);
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   while (writer.matched_readers() == 0 || reader.matched_writers() == 0) {
     if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("no match on " + topic);
     std::this_thread::sleep_for(10ms);
@@ -273,7 +273,7 @@ StreamRun run_stream(bus::Participant& writer_side, bus::Participant& reader_sid
     writer.publish(std::move(b));
   }
   writer.finish();
-  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  const auto deadline = std::chrono::steady_clock::now() + 30s * hipode::testing::time_scale();
   while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(run.received, 20ms);
   run.report = reader.report();
   run.resent = writer.batches_resent();
@@ -341,7 +341,7 @@ TEST(StreamInProcess, ABatchTheSourceCannotMakeAgainIsReportedNotWaitedFor) {
   wo.regenerate = [](uint64_t, uint32_t, msg::TransitionBatch&) { return false; };  // the file went away
   const auto start = std::chrono::steady_clock::now();
   const StreamRun run = run_stream(*participant, *participant, wo, 12, 4);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s) << "waited for the writer timeout instead";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s * hipode::testing::time_scale()) << "waited for the writer timeout instead";
   EXPECT_TRUE(run.report.done);
   EXPECT_FALSE(run.report.complete);
   ASSERT_EQ(run.report.writers.size(), 1u);
@@ -373,7 +373,7 @@ TEST(StreamInProcess, NothingIsMissingBeyondWhatTheWriterPublished) {
   // Every batch, and a heartbeat saying 300 were published (then the tail grace, 300 ms, has
   // passed too), with no end record.
   std::vector<msg::TransitionBatch> got;
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   auto last_batch = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() < deadline &&
          (got.size() < 300 || std::chrono::steady_clock::now() - last_batch < 1500ms)) {
@@ -402,7 +402,7 @@ TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
   msg::TransitionBatch wild = pattern_batch();
   wild.writer_id = 6;
   wild.seq = uint64_t{1} << 50;  // would be a petabyte bitmap if trusted
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  const auto deadline = std::chrono::steady_clock::now() + 10s * hipode::testing::time_scale();
   std::vector<msg::TransitionBatch> got;
   while (reader.report().foreign < 2 && std::chrono::steady_clock::now() < deadline) {
     raw.write(other);
@@ -457,7 +457,7 @@ TEST(StreamInProcess, ABatchIsNeverAcceptedBeforeItsDimsCanBeChecked) {
     // record only after that (a reader of another vendor can see them in this order).
     data.write(b);
     std::vector<msg::TransitionBatch> got;
-    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    const auto deadline = std::chrono::steady_clock::now() + 10s * hipode::testing::time_scale();
     while (reader.report().writers.empty() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
     ASSERT_FALSE(reader.report().writers.empty()) << "the batch never arrived";
     description.write(d);
@@ -542,7 +542,7 @@ TEST(StreamInProcess, ASeqJumpThenSilenceIsReportedWithTheEndRecordsCounts) {
   e.stream_digest = digests;
   end.write(e);
   std::vector<msg::TransitionBatch> got;
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  const auto deadline = std::chrono::steady_clock::now() + 10s * hipode::testing::time_scale();
   while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
   const bus::StreamReport report = reader.report();
   ASSERT_TRUE(report.done) << report.summary();

@@ -205,7 +205,7 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
     // Stopped once the first learner run has its record.
     Process runner(kExperiment, {"run", description, "--jobs", "2", "--nice", "0"}, dir, "run-1");
     const fs::path first = jobs[2].record;
-    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    const auto deadline = std::chrono::steady_clock::now() + 120s * hipode::testing::time_scale();
     while (!fs::exists(first) && runner.running() && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(20ms);
     ASSERT_TRUE(fs::exists(first)) << runner.stderr_text();
@@ -278,7 +278,7 @@ TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes)
   int learner_pid = 0;
   {
     Process runner(kExperiment, {"run", description, "--nice", "0"}, dir, "run-1");
-    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    const auto deadline = std::chrono::steady_clock::now() + 120s * hipode::testing::time_scale();
     while (!fs::exists(checkpoint) && runner.running() && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(20ms);
     ASSERT_TRUE(fs::exists(checkpoint)) << runner.stderr_text();
@@ -288,7 +288,7 @@ TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes)
     runner.kill(SIGKILL);
     runner.wait(10s);
   }
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   while (process_running(learner_pid) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
   ASSERT_FALSE(process_running(learner_pid)) << "the learner outlived its runner";
   Process again(kExperiment, {"run", description, "--nice", "0"}, dir, "run-2");

@@ -16,7 +16,8 @@ endif()
 if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   add_executable(hipode_learn_test learn_test.cpp)
   target_link_libraries(hipode_learn_test PRIVATE
-    hipode_learn hipode_plot hipode::data_rollout hipode_test_support opencv_core opencv_imgcodecs GTest::gtest_main)
+    hipode_learn hipode_dataset_stream hipode_plot hipode::data_rollout hipode_test_support opencv_core opencv_imgcodecs
+    GTest::gtest_main)
   target_include_directories(hipode_learn_test PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_compile_options(hipode_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
   add_dependencies(hipode_learn_test hipode-learn hipode-produce hipode-send-pattern)

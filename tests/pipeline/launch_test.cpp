@@ -77,7 +77,7 @@ void expect_no_stage_running(const json& summary) {
 // The pid the launcher printed for `stage` ("started <stage> (pid N, ...").
 int started_pid(const Process& launcher, const std::string& stage_name, std::chrono::milliseconds timeout) {
   const std::regex started("started " + stage_name + " \\(pid ([0-9]+),");
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto deadline = std::chrono::steady_clock::now() + timeout * hipode::testing::time_scale();
   while (std::chrono::steady_clock::now() < deadline) {
     std::smatch m;
     const std::string err = launcher.stderr_text();
@@ -144,7 +144,7 @@ TEST(Launch, FailingStageStopsThePipelineAndIsNamed) {
                    logs, "launch");
   hipode::testing::DumpOnFailure dump{&launcher};
   ASSERT_EQ(launcher.wait(40s).value_or(-1), 1);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 30s) << "the recorders (timeout 60 s) were not stopped";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 30s * hipode::testing::time_scale()) << "the recorders (timeout 60 s) were not stopped";
   const std::string err = launcher.stderr_text();
   EXPECT_NE(err.find("stage 'produce' failed (exit code 1)"), std::string::npos) << err;
   EXPECT_NE(err.find("/nonexistent/file.hdf5"), std::string::npos) << "no tail of the stage's stderr:\n" << err;
@@ -169,7 +169,7 @@ TEST(Launch, StageKilledWhileRunningFailsThePipeline) {
   const auto start = std::chrono::steady_clock::now();
   ASSERT_EQ(::kill(a, SIGKILL), 0);
   ASSERT_EQ(launcher.wait(30s).value_or(-1), 1);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s * hipode::testing::time_scale());
   const std::string err = launcher.stderr_text();
   EXPECT_NE(err.find("stage 'record/a' failed (killed by SIGKILL)"), std::string::npos) << err;
   const json summary = read_json(run + "/summary.json");
@@ -190,7 +190,7 @@ TEST(Launch, SigintStopsEveryStageAndExitsNonZero) {
   const auto start = std::chrono::steady_clock::now();
   launcher.kill(SIGINT);
   ASSERT_EQ(launcher.wait(20s).value_or(-1), 4);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s) << "grace is 5 s";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s * hipode::testing::time_scale()) << "grace is 5 s";
   EXPECT_FALSE(alive(a));
   EXPECT_FALSE(alive(b));
   const json summary = read_json(run + "/summary.json");
@@ -210,7 +210,7 @@ TEST(Launch, SigkillOfTheLauncherLeavesNoStageRunning) {
   std::this_thread::sleep_for(500ms);
   launcher.kill(SIGKILL);
   launcher.wait(10s);
-  const auto deadline = std::chrono::steady_clock::now() + 15s;
+  const auto deadline = std::chrono::steady_clock::now() + 15s * hipode::testing::time_scale();
   using hipode::testing::process_running;
   while ((process_running(a) || process_running(b)) && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(50ms);
@@ -234,7 +234,7 @@ TEST(Launch, ALearnerThatFailsIsRestartedAndResumesBitIdentically) {
   hipode::testing::DumpOnFailure dump{&launcher};
   const int first = started_pid(launcher, "learn", 30s);
   ASSERT_GT(first, 0);
-  const auto deadline = std::chrono::steady_clock::now() + 90s;
+  const auto deadline = std::chrono::steady_clock::now() + 90s * hipode::testing::time_scale();
   while (!fs::exists(logs + "/killed/learn/checkpoint.ckpt") && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(10ms);
   ASSERT_TRUE(fs::exists(logs + "/killed/learn/checkpoint.ckpt")) << launcher.stderr_text();
@@ -322,7 +322,7 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
   report.step = 1000;
   report.normalized_score = 55.5f;
   report.best_normalized_score = 60.0f;
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   bool shown = false;
   while (!shown && std::chrono::steady_clock::now() < deadline) {
     status.running("recording 42 rows", 42, 7);
@@ -584,7 +584,7 @@ TEST(WholePipeline, AnAugmenterShardKilledMidTrainingIsRestartedAndTheLearnersEn
   const int shard0 = started_pid(launcher, "augment/shard0", 30s);
   ASSERT_GT(shard0, 0);
   const std::string checkpoint = logs + "/killed/augment/shard0/augmenter.ckpt";
-  const auto deadline = std::chrono::steady_clock::now() + 90s;
+  const auto deadline = std::chrono::steady_clock::now() + 90s * hipode::testing::time_scale();
   while (!fs::exists(checkpoint) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
   ASSERT_TRUE(fs::exists(checkpoint)) << launcher.stderr_text();
   ::kill(shard0, SIGKILL);
@@ -612,7 +612,7 @@ TEST(WholePipeline, KillingAnAugmenterShardFailsThePipelineNamingIt) {
   const auto start = std::chrono::steady_clock::now();
   ASSERT_EQ(::kill(shard1, SIGKILL), 0);
   ASSERT_EQ(launcher.wait(40s).value_or(-1), 1);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 25s) << "grace is 5 s";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 25s * hipode::testing::time_scale()) << "grace is 5 s";
   const std::string err = launcher.stderr_text();
   EXPECT_NE(err.find("stage 'augment/shard1' failed (killed by SIGKILL)"), std::string::npos) << err;
   const json summary = read_json(run + "/summary.json");

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <numeric>
 #include <sstream>
@@ -24,6 +25,7 @@
 #include "learn/learning_curve.hpp"
 #include "learn/mixed_replay.hpp"
 #include "plot/plot.hpp"
+#include "streaming/dataset_stream.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
 
@@ -268,6 +270,32 @@ std::unique_ptr<Process> produce(const std::string& vendor, int domain, const st
       logs, label);
 }
 
+// A participant of this test process on the learner's domain, to watch what it says on the bus.
+std::unique_ptr<bus::Participant> test_participant(const std::string& vendor, int domain) {
+  bus::BusConfig config = bus::BusConfig::from_environment();
+  config.vendor = *bus::parse_vendor(vendor);
+  config.domain_id = uint32_t(domain);
+  config.participant_name = "learn-test";
+  config.network = bus::Network::Loopback;
+  return bus::make_participant(config);
+}
+
+// Waits (deadline scaled by time_scale()) until `component`'s ComponentStatus satisfies `ready`,
+// or `process` exits; returns whether it did.
+bool wait_for_status(bus::Reader<msg::ComponentStatus>& statuses, Process& process, const std::string& component,
+                     const std::function<bool(const msg::ComponentStatus&)>& ready, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout * time_scale();
+  std::vector<msg::ComponentStatus> seen;
+  while (std::chrono::steady_clock::now() < deadline && process.running()) {
+    statuses.wait(50ms);
+    seen.clear();
+    statuses.take(seen);
+    for (const auto& st : seen)
+      if (st.component_name == component && ready(st)) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 struct VendorCase {
@@ -307,7 +335,7 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
                            {"--wait-readers", "1", "--stream", "synthetic", "--origin", "synthetic", "--generator-id",
                             "test/recorded", "--name", "augment/0"});
   std::optional<int> rc;
-  for (const auto deadline = std::chrono::steady_clock::now() + 90s; !rc && std::chrono::steady_clock::now() < deadline;) {
+  for (const auto deadline = std::chrono::steady_clock::now() + 90s * hipode::testing::time_scale(); !rc && std::chrono::steady_clock::now() < deadline;) {
     rc = learner.wait(50ms);
     learner_reports.take(reports_seen);
     statuses.take(statuses_seen);
@@ -325,7 +353,7 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
         return true;
     return false;
   };
-  for (const auto deadline = std::chrono::steady_clock::now() + 2s;
+  for (const auto deadline = std::chrono::steady_clock::now() + 2s * hipode::testing::time_scale();
        !final_status_seen() && std::chrono::steady_clock::now() < deadline;) {
     statuses.wait(50ms);
     statuses.take(statuses_seen);
@@ -393,25 +421,62 @@ TEST(LateLearner, ReceivesTheWholeStreamPublishedBeforeItStarted) {
 }
 
 // --min-real N starts training before the stream is complete; the replay keeps growing while the
-// learner trains, and whatever is left arrives in the drain after the last step.
+// learner trains, and whatever is left arrives in the drain after the last step. This test is the
+// producer, so the order is not left to the machine's speed (a stream paced at 5 batches/s raced
+// the first evaluation under load): 4 batches (the 1000 of --min-real), then the other 16 only once
+// the learner reported an evaluation. A learner that waited for the whole stream never evaluates.
 TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
   const std::string logs = make_log_dir(test_name());
+  const data::Dataset dataset = data::read_d4rl(sources().real);
+  const streaming::ShardPlan plan = streaming::plan_shard(dataset, 0, 1);
+  msg::DatasetDescription description = streaming::describe_dataset(dataset, "real", 1);
+  description.task = "hopper";
+  description.dataset = "hopper-random-5000";
+  auto participant = test_participant("cyclone", 168);
+  auto learner_reports = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
   Process learner(kLearn,
-                  learn_args("fastdds", 168, "td3bc", logs + "/run", 600, 50, 1) +
+                  learn_args("fastdds", 168, "td3bc", logs + "/run", 1000, 100, 1) +
                       std::vector<std::string>{"--min-real", "1000", "--poll-every", "5"},
                   logs, "learn");
+  hipode::testing::DumpOnFailure dump{&learner};
   ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
-  // 20 batches of 250 at 5 batches/s: the stream takes 4 s, and training starts after 0.8 s. The
-  // first evaluation (step 50) must come while it still flows, also on a loaded machine (a
-  // first evaluation at step 200 once missed the stream's end under two training jobs).
-  auto real = produce("cyclone", 168, sources().real, logs, "produce-real", {"--wait-readers", "1", "--rate", "5"});
+  bus::StreamWriterOptions options;
+  options.writer_name = "produce/shard0";
+  options.obs_dim = description.obs_dim;
+  options.action_dim = description.action_dim;
+  options.regenerate = [&](uint64_t first, uint32_t count, msg::TransitionBatch& batch) {
+    streaming::fill_batch(dataset, plan, first, count, batch);
+    return true;
+  };
+  bus::StreamWriter writer(*participant, options);
+  writer.describe(description);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s * time_scale()));
+  constexpr uint32_t kBatch = 250;
+  auto publish = [&](uint64_t from, uint64_t to) {
+    for (uint64_t b = from; b < to; ++b) {
+      msg::TransitionBatch batch = writer.recycled_batch();
+      streaming::fill_batch(dataset, plan, b * kBatch, kBatch, batch);
+      writer.publish(std::move(batch));
+    }
+  };
+  publish(0, 4);
+  std::vector<msg::LearnerReport> reports;
+  for (const auto deadline = std::chrono::steady_clock::now() + 60s * time_scale();
+       reports.empty() && learner.running() && std::chrono::steady_clock::now() < deadline;) {
+    learner_reports.wait(50ms);
+    learner_reports.take(reports);
+  }
+  ASSERT_FALSE(reports.empty()) << "no evaluation on the first 1000 of 5000 transitions";
+  EXPECT_EQ(reports.front().real_seen, 1000u);
+  publish(4, 20);
+  writer.finish();
+  EXPECT_EQ(writer.wait_for_complete_readers(1, 60s * time_scale()), 1u);
   const auto rc = learner.wait(90s);
   ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
   EXPECT_EQ(*rc, 0) << learner.stderr_text();
-  EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
   const json report = last_json(learner);
   EXPECT_EQ(report.value("real_received", 0), 5000);
-  check_run_folder(report, 12);
+  check_run_folder(report, 10);
   // The replay size at each evaluation, from evaluations.csv.
   std::ifstream csv(logs + "/run/evaluations.csv");
   std::string line;
@@ -424,9 +489,10 @@ TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
     ASSERT_EQ(fields.size(), 7u) << line;
     real_seen.push_back(std::stol(fields[5]));
   }
-  ASSERT_EQ(real_seen.size(), 12u);
-  EXPECT_GE(real_seen.front(), 1000);
-  EXPECT_LT(real_seen.front(), 5000) << "training did not start before the stream was complete";
+  ASSERT_EQ(real_seen.size(), 10u);
+  EXPECT_EQ(real_seen.front(), 1000) << "training did not start at --min-real";
+  // The other 16 batches went out at the first evaluation (step 100), 900 steps before the end.
+  EXPECT_GT(real_seen.back(), 1000) << "nothing arrived while training";
   EXPECT_TRUE(std::is_sorted(real_seen.begin(), real_seen.end()));
 }
 
@@ -434,17 +500,23 @@ TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
 // trains on what arrived and exits 1 with the stream reported incomplete.
 TEST(LearnLostWriter, TrainsOnWhatArrivedAndExits1) {
   const std::string logs = make_log_dir(test_name());
+  auto participant = test_participant("cyclone", 169);
+  auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
   Process learner(kLearn,
                   learn_args("cyclone", 169, "td3bc", logs + "/run", 50, 50, 1) +
                       std::vector<std::string>{"--writer-timeout", "2"},
                   logs, "learn");
   ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  // 79 batches at 10/s: about 8 s of stream, killed as soon as the learner has some of it (a
+  // fixed 800 ms wait raced delivery under load).
   Process real(kProduce,
-               bus_args("fastdds", 169) + std::vector<std::string>{sources().real, "--batch", "64", "--rate", "20",
+               bus_args("fastdds", 169) + std::vector<std::string>{sources().real, "--batch", "64", "--rate", "10",
                                                                    "--wait-readers", "1"},
                logs, "produce-real");
-  ASSERT_TRUE(real.wait_for_line("publishing", 30s)) << real.stderr_text();
-  std::this_thread::sleep_for(800ms);
+  hipode::testing::DumpOnFailure dump{&learner, &real};
+  ASSERT_TRUE(wait_for_status(statuses, learner, "learn/td3bc", [](const msg::ComponentStatus& st) { return st.items_in > 0; },
+                              30s))
+      << "the learner received nothing";
   real.kill(SIGKILL);
   const auto rc = learner.wait(60s);
   ASSERT_TRUE(rc.has_value()) << "hipode-learn hung after its writer was killed";
@@ -526,16 +598,22 @@ TEST(LearnBadInput, SyntheticStreamOfOtherDimsIsRejectedAndTrainingGoesOn) {
 // it stopped, the policy), exit 1, quickly.
 TEST(LearnSignals, SigtermStopsTrainingAndWritesTheRunFolder) {
   const std::string logs = make_log_dir(test_name());
+  auto participant = test_participant("cyclone", 166);
+  auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
   Process learner(kLearn, learn_args("cyclone", 166, "td3bc", logs + "/run", 1000000, 100000, 1), logs, "learn");
   ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
   auto real = produce("fastdds", 166, sources().real, logs, "produce-real", {"--wait-readers", "1"});
+  hipode::testing::DumpOnFailure dump{&learner, real.get()};
   ASSERT_TRUE(learner.wait_for_line("training", 60s)) << learner.stderr_text();
-  std::this_thread::sleep_for(1s);
+  // Stopped once it has trained (its status counts steps), not after a fixed time.
+  ASSERT_TRUE(wait_for_status(statuses, learner, "learn/td3bc", [](const msg::ComponentStatus& st) { return st.items_out > 0; },
+                              30s))
+      << "no training step reported";
   learner.kill(SIGTERM);
   const auto start = std::chrono::steady_clock::now();
   const auto rc = learner.wait(20s);
   ASSERT_TRUE(rc.has_value()) << "hipode-learn hung after SIGTERM";
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 10s);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 10s * time_scale());
   EXPECT_EQ(*rc, 1) << learner.stderr_text();
   const json report = last_json(learner);
   EXPECT_TRUE(report.value("interrupted", false));

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <numeric>
+#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -482,6 +483,23 @@ TEST(ProduceArguments, ShardBeyondTheCountIsAnError) {
 // ---------------------------------------------------------------------------------------------
 // A producer that dies or is stopped mid-stream.
 
+namespace {
+
+// Waits (deadline scaled by time_scale()) until the recorder's progress line (every 2 s) counts
+// accepted batches: the producer is stopped once the recorder has some of its stream, not after
+// a fixed time (which raced delivery on a loaded machine).
+bool recorder_has_batches(Process& recorder, std::chrono::milliseconds timeout) {
+  const std::regex some("transitions accepted in [1-9]");
+  const auto deadline = std::chrono::steady_clock::now() + timeout * time_scale();
+  while (std::chrono::steady_clock::now() < deadline && recorder.running()) {
+    if (std::regex_search(recorder.stderr_text(), some)) return true;
+    std::this_thread::sleep_for(50ms);
+  }
+  return false;
+}
+
+}  // namespace
+
 TEST(KilledProducer, RecorderReportsTheStreamIncompleteAndExits1) {
   const std::string logs = make_log_dir(test_name());
   const std::string out = logs + "/partial.hdf5";
@@ -491,16 +509,17 @@ TEST(KilledProducer, RecorderReportsTheStreamIncompleteAndExits1) {
                    logs, "record");
   ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
   Process producer(kProduce,
-                   bus_args("fastdds", 106) + std::vector<std::string>{sources().hopper, "--batch", "64", "--rate", "20",
+                   bus_args("fastdds", 106) + std::vector<std::string>{sources().hopper, "--batch", "64", "--rate", "5",
                                                                        "--wait-readers", "1"},
                    logs, "produce");
-  ASSERT_TRUE(producer.wait_for_line("publishing", 30s)) << producer.stderr_text();
-  std::this_thread::sleep_for(800ms);
+  hipode::testing::DumpOnFailure dump{&recorder, &producer};
+  // 47 batches at 5/s: about 9 s of stream, stopped a moment after the first batches came.
+  ASSERT_TRUE(recorder_has_batches(recorder, 30s)) << recorder.stderr_text();
   producer.kill(SIGKILL);
   const auto start = std::chrono::steady_clock::now();
   const auto rc = recorder.wait(30s);
   ASSERT_TRUE(rc.has_value()) << "recorder hung after its writer was killed";
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s * time_scale());
   EXPECT_EQ(*rc, 1) << recorder.stderr_text();
   const json report = last_json(recorder);
   EXPECT_FALSE(report.value("ok", true));
@@ -523,11 +542,11 @@ TEST(InterruptedProducer, StreamEndsAsAbortedWithTheReason) {
                    logs, "record");
   ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
   Process producer(kProduce,
-                   bus_args("cyclone", 107) + std::vector<std::string>{sources().hopper, "--batch", "64", "--rate", "20",
+                   bus_args("cyclone", 107) + std::vector<std::string>{sources().hopper, "--batch", "64", "--rate", "5",
                                                                        "--wait-readers", "1"},
                    logs, "produce");
-  ASSERT_TRUE(producer.wait_for_line("publishing", 30s)) << producer.stderr_text();
-  std::this_thread::sleep_for(800ms);
+  hipode::testing::DumpOnFailure dump{&recorder, &producer};
+  ASSERT_TRUE(recorder_has_batches(recorder, 30s)) << recorder.stderr_text();
   producer.kill(SIGTERM);
   EXPECT_EQ(producer.wait(10s).value_or(-1), 4) << producer.stderr_text();
   const auto rc = recorder.wait(20s);

@@ -161,7 +161,7 @@ TEST(LearnCheckpoint, SigkillMidRunThenTheSameCommandEndsBitIdentical) {
   {
     Process cut(kLearn, cut_args, logs, "cut-1");
     // Killed once the first checkpoint is out and before the end.
-    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    const auto deadline = std::chrono::steady_clock::now() + 60s * hipode::testing::time_scale();
     while (!fs::exists(logs + "/cut/checkpoint.ckpt") && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(5ms);
     ASSERT_TRUE(fs::exists(logs + "/cut/checkpoint.ckpt")) << cut.stderr_text();
@@ -191,7 +191,18 @@ TEST(LearnCheckpoint, SigtermCheckpointsAndTheSameCommandEndsBitIdentical) {
   {
     Process stopped(kLearn, args, logs, "stopped-1");
     ASSERT_TRUE(stopped.wait_for_line("training", 60s)) << stopped.stderr_text();
-    std::this_thread::sleep_for(400ms);
+    // Stopped once it has trained (the first evaluation, step 200, is in evaluations.csv), not a
+    // fixed time after it started: a starved learner could have made no step at all by then.
+    const fs::path evaluations = logs + "/stopped/evaluations.csv";
+    auto evaluated = [&] {
+      std::ifstream csv(evaluations);
+      std::string header, row;
+      return std::getline(csv, header) && std::getline(csv, row) && !row.empty();
+    };
+    for (const auto deadline = std::chrono::steady_clock::now() + 60s * hipode::testing::time_scale();
+         !evaluated() && stopped.running() && std::chrono::steady_clock::now() < deadline;)
+      std::this_thread::sleep_for(5ms);
+    ASSERT_TRUE(evaluated()) << stopped.stderr_text();
     stopped.kill(SIGTERM);
     ASSERT_EQ(stopped.wait(30s).value_or(-1), 1) << stopped.stderr_text();
     const auto report = last_json(stopped);

@@ -69,7 +69,7 @@ TEST(TrainBehaviour, InterruptedRunResumesToTheUninterruptedResult) {
 
   Process first(bin("hipode-train-behaviour"), train_args(resumed), logs, "first");
   // Stop it after its first evaluation (step 2000 of 20000), mid-run.
-  const auto deadline = std::chrono::steady_clock::now() + 120s;
+  const auto deadline = std::chrono::steady_clock::now() + 120s * hipode::testing::time_scale();
   while (first.running() && lines_of(resumed + "/metrics.jsonl").empty() && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(5ms);
   first.kill(SIGTERM);
