@@ -4,6 +4,7 @@
 #   ./deploy/test.sh --sanitize [ctest args]   the suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
 #   ./deploy/test.sh --tsan [ctest args]       the bus tests under ThreadSanitizer (build-tsan/; default -L bus)
 # Extra arguments go to ctest, e.g.  ./deploy/test.sh -R Interop   or   -L bus
+# Logs of each run: <build>/test-logs/<UTC time>/ (printed at the end).
 # Suppressions, each with its reason: deploy/sanitizers/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,14 +13,30 @@ case "${1:-}" in
   --sanitize|--tsan) mode="$1"; shift ;;
 esac
 ./deploy/install-deps.sh
-# Two at a time: each process test uses its own DDS domain. A test that fails is run once more
-# (--repeat until-pass:2): whole-process DDS tests on a loaded 2-core machine have failed once
-# in about ten full runs (docs/results.md, "Flakes"); the first failure and its output stay in
-# the log, so a flake is reported, and a test that fails twice fails the suite.
+# Every run keeps its own folder, <build>/test-logs/<UTC time>/: ctest.log (ctest's whole output)
+# and the logs of every test that failed (tests/support/process.hpp: HIPODE_TEST_LOG_DIR; a
+# passing test's logs are removed unless HIPODE_TEST_KEEP_LOGS=all). Nothing is overwritten by
+# a later run. The suite under load, N rounds and a tally: deploy/stress-suite.sh.
+run_suite() {
+  local dir=$1 timeout=$2
+  shift 2
+  local logs
+  logs="$PWD/$dir/test-logs/$(date -u +%Y%m%dT%H%M%SZ)"
+  mkdir -p "$logs"
+  export HIPODE_TEST_LOG_DIR="$logs" HIPODE_TEST_KEEP_LOGS="${HIPODE_TEST_KEEP_LOGS:-failed}"
+  local rc=0
+  ctest --test-dir "$dir" --output-on-failure -j2 --timeout "$timeout" --output-log "$logs/ctest.log" "$@" || rc=$?
+  echo "test logs of this run (failed tests only unless HIPODE_TEST_KEEP_LOGS=all): $logs"
+  return $rc
+}
+
+# Two at a time: each process test uses its own DDS domain. Each test runs once: a test that
+# fails on a loaded machine has a cause to find (docs/results.md, "Flakes seen"), not a rerun.
 if [[ -z "$mode" ]]; then
   mkdir -p build
   ./deploy/build.sh
-  exec ctest --test-dir build --output-on-failure -j2 --timeout 600 --repeat until-pass:2 "$@"
+  run_suite build 600 "$@"
+  exit
 fi
 
 supp="$PWD/deploy/sanitizers"
@@ -48,5 +65,5 @@ else
 fi
 cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DHIPODE_SANITIZE="$sanitizers"
 cmake --build "$dir" -j"$(nproc 2>/dev/null || echo 2)" "${targets[@]+"${targets[@]}"}"
-# No reruns here: a sanitizer finding is never a flake. Sanitized code runs 2-5 times slower.
-exec ctest --test-dir "$dir" --output-on-failure -j2 --timeout 1200 "${args[@]}"
+# No reruns here either: a sanitizer finding is never a flake. Sanitized code runs 2-5 times slower.
+run_suite "$dir" 1200 "${args[@]}"
