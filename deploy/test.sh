@@ -24,8 +24,19 @@ run_suite() {
   logs="$PWD/$dir/test-logs/$(date -u +%Y%m%dT%H%M%SZ)"
   mkdir -p "$logs"
   export HIPODE_TEST_LOG_DIR="$logs" HIPODE_TEST_KEEP_LOGS="${HIPODE_TEST_KEEP_LOGS:-failed}"
+  # As root, in a network namespace of its own: two suites at once on one machine (two checkouts)
+  # use the same DDS domain ids and would read each other's streams (docs/results.md, "Flakes
+  # seen"). HIPODE_TEST_NETNS=0 runs on the host's loopback.
+  local run=()
+  if [[ "${HIPODE_TEST_NETNS:-1}" != 0 && $(id -u) -eq 0 ]] && command -v ip >/dev/null; then
+    test_ns="hipode-test-$$"
+    trap 'ip netns del "$test_ns" 2>/dev/null || true' EXIT
+    ip netns add "$test_ns"
+    ip netns exec "$test_ns" ip link set lo up
+    run=(ip netns exec "$test_ns")
+  fi
   local rc=0
-  ctest --test-dir "$dir" --output-on-failure -j2 --timeout "$timeout" --output-log "$logs/ctest.log" "$@" || rc=$?
+  "${run[@]}" ctest --test-dir "$dir" --output-on-failure -j2 --timeout "$timeout" --output-log "$logs/ctest.log" "$@" || rc=$?
   echo "test logs of this run (failed tests only unless HIPODE_TEST_KEEP_LOGS=all): $logs"
   return $rc
 }
