@@ -127,18 +127,18 @@ for ((k = 1; k <= rounds; ++k)); do
   summary=$(grep -E "tests passed, [0-9]+ tests failed out of" "$dir/output.txt" | tail -n 1 || true)
   # ctest lists failures as "	  12 - Name (Failed)" after "The following tests FAILED:".
   mapfile -t failed < <(sed -n '/The following tests FAILED:/,$p' "$dir/output.txt" |
-    sed -nE 's/^[[:space:]]*[0-9]+ - (.+) \(([^)]*)\)[[:space:]]*$/\1 (\2)/p')
+    sed -nE 's/^[[:space:]]*[0-9]+ - (.+) \(([^)]*)\)[[:space:]]*$/\1 (\2)/p' | sed -E 's/  # GetParam\(\) = .* (\([^)]*\))$/ \1/')
   if [[ $rc -eq 0 && -n "$summary" ]]; then
     clean=$((clean + 1))
     say "round $k/$rounds: clean, $summary, ${seconds} s"
   else
-    [[ -n "$summary" ]] || summary="no test summary (ctest exit $rc)"
+    [[ -n "$summary" ]] || summary="no test ran (ctest exit $rc, see output.txt)"
     say "round $k/$rounds: FAILED, $summary, ${seconds} s; logs: $dir"
+    [[ ${#failed[@]} -gt 0 ]] || failed=("(no failed test named: $summary)")
     for name in "${failed[@]}"; do
       say "    $name"
       failures["$name"]=$((${failures["$name"]:-0} + 1))
     done
-    [[ ${#failed[@]} -gt 0 ]] || failures["(ctest exit $rc without a failed test listed)"]=$((${failures["(ctest exit $rc without a failed test listed)"]:-0} + 1))
   fi
 done
 
