@@ -115,9 +115,9 @@ TEST(AugmentProcess, TwoShardsOnBothVendorsReconcileWithProducerAndRecorder) {
                                                                          "--timeout", "120", "--json"},
                  logs, "record");
   DumpOnFailure dump{&shard0, &shard1, &record};
-  ASSERT_TRUE(shard0.wait_for_line("ready", 20s));
-  ASSERT_TRUE(shard1.wait_for_line("ready", 20s));
-  ASSERT_TRUE(record.wait_for_line("ready", 20s));
+  ASSERT_TRUE(shard0.wait_for_line("ready", 60s));
+  ASSERT_TRUE(shard1.wait_for_line("ready", 60s));
+  ASSERT_TRUE(record.wait_for_line("ready", 60s));
   Process produce(bin("hipode-produce"),
                   bus_args("fastdds", domain) + std::vector<std::string>{file, "--wait-readers", "2", "--expect-readers",
                                                                           "2", "--json"},

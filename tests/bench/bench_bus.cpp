@@ -83,7 +83,7 @@ Run stream_run(const std::string& writer, const std::string& reader, uint32_t ba
   std::vector<std::string> rargs{"--dds", reader, "--json", "--timeout", "300"};
   rargs.insert(rargs.end(), common.begin(), common.end());
   Process r(kBin + "/hipode-verify-stream", rargs, logs, label + "-reader");
-  r.wait_for_line("ready", 20s);
+  r.wait_for_line("ready", 60s);
   std::vector<std::string> wargs{"--dds", writer, "--cycle", "--batch", std::to_string(batch), "--transitions",
                                  std::to_string(transitions), "--wait-readers", "1", "--expect-readers", "1"};
   wargs.insert(wargs.end(), common.begin(), common.end());

@@ -74,7 +74,7 @@ TEST_P(Interop, HalfAMillionTransitionsBitExactThreeTimes) {
                                                                            "--action-dim", "3", "--timeout", "120",
                                                                            "--json", "--name", "verify"},
                    logs, "reader");
-    ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+    ASSERT_TRUE(reader.wait_for_line("ready", 60s));
     Process writer(kSend,
                    bus_args(p.writer, p.domain) + std::vector<std::string>{"--seed", "7", "--transitions", "500000",
                                                                            "--batch", "256", "--wait-readers", "1",
@@ -146,7 +146,7 @@ TEST_P(SilentLoss, IsDetectedAndRepaired) {
   const std::string logs = make_log_dir(test_name());
   Process reader(kVerify, bus_args(p.reader, domain) + std::vector<std::string>{"--pattern-seed", "5", "--json"}, logs,
                  "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process writer(kSend,
                  bus_args(p.writer, domain) + std::vector<std::string>{"--seed", "5", "--transitions", "64000",
                                                                        "--batch", "64", "--wait-readers", "1",
@@ -177,7 +177,7 @@ TEST(BadInput, WrongDimensionsAreRejectedAndTheReaderKeepsRunning) {
                  bus_args("cyclone", domain) + std::vector<std::string>{"--obs-dim", "11", "--action-dim", "3",
                                                                         "--writers", "2", "--json"},
                  logs, "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process bad(kSend,
               bus_args("fastdds", domain) + std::vector<std::string>{"--name", "wrong-dims", "--obs-dim", "17",
                                                                      "--action-dim", "6", "--transitions", "5000",
@@ -217,7 +217,7 @@ TEST(BadInput, NaNAndInfBatchesAreRejectedCountedAndReported) {
                  bus_args("fastdds", domain) + std::vector<std::string>{"--pattern-seed", "3", "--obs-dim", "11",
                                                                         "--action-dim", "3", "--json"},
                  logs, "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process writer(kSend,
                  bus_args("cyclone", domain) + std::vector<std::string>{"--seed", "3", "--transitions", "25600",
                                                                         "--batch", "256", "--nan-in-batch", "5",
@@ -250,7 +250,7 @@ TEST_P(KilledWriter, LeavesAnIncompleteReportNotAHang) {
                  bus_args(p.reader, domain) + std::vector<std::string>{"--writer-timeout", "2", "--timeout", "60",
                                                                        "--json"},
                  logs, "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process writer(kSend,
                  bus_args(p.writer, domain) + std::vector<std::string>{"--transitions", "100000", "--batch", "100",
                                                                        "--pause-after", "300", "--wait-readers", "1"},

@@ -329,7 +329,7 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
                   learn_args(c.learner, c.domain, "td3bc", logs + "/run", 300, 150, 2) +
                       std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "2000"},
                   logs, "learn");
-  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   auto real = produce(c.producers, c.domain, src.real, logs, "produce-real", {"--wait-readers", "1"});
   auto synthetic = produce(c.producers, c.domain, src.synthetic, logs, "produce-synthetic",
                            {"--wait-readers", "1", "--stream", "synthetic", "--origin", "synthetic", "--generator-id",
@@ -439,7 +439,7 @@ TEST(LearnWhileReceiving, StartsAtMinRealAndKeepsReceivingWhileTraining) {
                       std::vector<std::string>{"--min-real", "1000", "--poll-every", "5"},
                   logs, "learn");
   hipode::testing::DumpOnFailure dump{&learner};
-  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   bus::StreamWriterOptions options;
   options.writer_name = "produce/shard0";
   options.obs_dim = description.obs_dim;
@@ -506,7 +506,7 @@ TEST(LearnLostWriter, TrainsOnWhatArrivedAndExits1) {
                   learn_args("cyclone", 169, "td3bc", logs + "/run", 50, 50, 1) +
                       std::vector<std::string>{"--writer-timeout", "2"},
                   logs, "learn");
-  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   // 79 batches at 10/s: about 8 s of stream, killed as soon as the learner has some of it (a
   // fixed 800 ms wait raced delivery under load).
   Process real(kProduce,
@@ -543,7 +543,7 @@ TEST(LearnAlgorithms, IqlAndCqlRunShortJobs) {
     SCOPED_TRACE(job.algo);
     Process learner(kLearn, learn_args("cyclone", job.domain, job.algo, logs + "/" + job.algo, job.steps, job.eval_every, 1),
                     logs, "learn-" + job.algo);
-    ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+    ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
     auto real = produce("fastdds", job.domain, sources().real, logs, "produce-" + job.algo, {"--wait-readers", "1"});
     const auto rc = learner.wait(90s);
     ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
@@ -566,7 +566,7 @@ TEST(LearnBadInput, SyntheticStreamOfOtherDimsIsRejectedAndTrainingGoesOn) {
                   learn_args("fastdds", 165, "td3bc", logs + "/run", 40, 40, 1) +
                       std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "1"},
                   logs, "learn");
-  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   auto real = produce("cyclone", 165, sources().real, logs, "produce-real", {"--wait-readers", "1"});
   Process pattern(kSendPattern,
                   bus_args("cyclone", 165) + std::vector<std::string>{"--stream", "synthetic", "--name", "augment/bad",
@@ -601,7 +601,7 @@ TEST(LearnSignals, SigtermStopsTrainingAndWritesTheRunFolder) {
   auto participant = test_participant("cyclone", 166);
   auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
   Process learner(kLearn, learn_args("cyclone", 166, "td3bc", logs + "/run", 1000000, 100000, 1), logs, "learn");
-  ASSERT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+  ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   auto real = produce("fastdds", 166, sources().real, logs, "produce-real", {"--wait-readers", "1"});
   hipode::testing::DumpOnFailure dump{&learner, real.get()};
   ASSERT_TRUE(learner.wait_for_line("training", 60s)) << learner.stderr_text();

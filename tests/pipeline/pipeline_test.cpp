@@ -179,7 +179,7 @@ TEST_P(RoundTrip, RecordedRowsEqualTheSourceBitForBit) {
                    bus_args(c.recorder_vendor, c.domain) +
                        std::vector<std::string>{"--out", out, "--timeout", "60", "--writer-timeout", "30", "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s)) << recorder.stderr_text();
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s)) << recorder.stderr_text();
   std::vector<std::unique_ptr<Process>> producers;
   for (size_t k = 0; k < c.producer_vendors.size(); ++k)
     producers.push_back(std::make_unique<Process>(
@@ -270,7 +270,7 @@ TEST(RecordStreams, RealAndSyntheticStreamsGoToOneFileWithTheirOrigin) {
                    bus_args("cyclone", 110) + std::vector<std::string>{"--stream", "synthetic", "--stream", "real", "--out",
                                                                        out, "--timeout", "60", "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s));
   Process real(kProduce,
                bus_args("fastdds", 110) + std::vector<std::string>{src.hopper, "--wait-readers", "1", "--expect-readers",
                                                                    "1"},
@@ -312,7 +312,7 @@ TEST(RecordStreams, RejectedBatchMakesTheRecordFail) {
   const std::string out = logs + "/rejected.hdf5";
   Process recorder(kRecord, bus_args("fastdds", 111) + std::vector<std::string>{"--out", out, "--timeout", "60", "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s));
   Process sender(kSendPattern,
                  bus_args("cyclone", 111) + std::vector<std::string>{"--transitions", "2560", "--batch", "256",
                                                                      "--nan-in-batch", "3", "--wait-readers", "1",
@@ -340,7 +340,7 @@ TEST(RecordStreams, StreamsOfOtherDimsAreRejectedNamingTheBatch) {
                    bus_args("cyclone", 112) + std::vector<std::string>{"--stream", "real", "--stream", "synthetic", "--out",
                                                                        out, "--timeout", "60", "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s));
   Process real(kProduce,
                bus_args("fastdds", 112) + std::vector<std::string>{sources().hopper, "--wait-readers", "1",
                                                                    "--expect-readers", "1", "--json"},
@@ -507,7 +507,7 @@ TEST(KilledProducer, RecorderReportsTheStreamIncompleteAndExits1) {
                    bus_args("cyclone", 106) + std::vector<std::string>{"--out", out, "--timeout", "60",
                                                                        "--writer-timeout", "2", "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s));
   Process producer(kProduce,
                    bus_args("fastdds", 106) + std::vector<std::string>{sources().hopper, "--batch", "64", "--rate", "5",
                                                                        "--wait-readers", "1"},
@@ -540,7 +540,7 @@ TEST(InterruptedProducer, StreamEndsAsAbortedWithTheReason) {
   const std::string out = logs + "/partial.hdf5";
   Process recorder(kRecord, bus_args("fastdds", 107) + std::vector<std::string>{"--out", out, "--timeout", "60", "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s));
   Process producer(kProduce,
                    bus_args("cyclone", 107) + std::vector<std::string>{sources().hopper, "--batch", "64", "--rate", "5",
                                                                        "--wait-readers", "1"},
@@ -604,7 +604,7 @@ TEST(Collect, PublishesWhatItWritesAndHipodeRecordGetsIt) {
                    bus_args("fastdds", 108) + std::vector<std::string>{"--stream", "real", "--out", out, "--timeout", "60",
                                                                        "--json"},
                    logs, "record");
-  ASSERT_TRUE(recorder.wait_for_line("ready", 20s));
+  ASSERT_TRUE(recorder.wait_for_line("ready", 60s));
   Process collector(kCollect,
                     bus_args("cyclone", 108) + std::vector<std::string>{"--task", "halfcheetah", "--steps", "1500",
                                                                         "--seed", "2", "--out", file, "--publish", "real",

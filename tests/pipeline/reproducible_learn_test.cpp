@@ -229,7 +229,7 @@ TEST(LearnReproducible, SwappedShardVendorsAndFilesGiveByteIdenticalMetrics) {
                                                  "600", "--eval-every", "200", "--eval-episodes", "2", "--log-every",
                                                  "50", "--timeout", "90", "--run-dir", logs + "/" + label, "--json"},
                     logs, label + "-learn");
-    EXPECT_TRUE(learner.wait_for_line("ready", 20s)) << learner.stderr_text();
+    EXPECT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
     auto producer = [&](const std::string& vendor, const std::vector<std::string>& args, const std::string& name) {
       return std::make_unique<Process>(
           kProduce,

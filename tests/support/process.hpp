@@ -30,6 +30,8 @@ class Process : public runtime::ChildProcess {
   // The deadlines a test gives, times time_scale(): sanitized builds run 2-5 times slower.
   std::optional<int> wait(std::chrono::milliseconds timeout) { return ChildProcess::wait(timeout * time_scale()); }
   std::optional<int> poll() { return ChildProcess::wait(std::chrono::milliseconds(0)); }
+  // Start-up waits ("ready") are hang detectors, not speed checks: the tests give 60 s (a learner
+  // took 16 s to say "ready" at load 15 on 2 cores, and 20 s once did not suffice).
   std::optional<std::string> wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout) {
     return ChildProcess::wait_for_line(prefix, timeout * time_scale());
   }
