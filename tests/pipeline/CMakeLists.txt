@@ -1,3 +1,5 @@
+# ctest's per-test deadlines here are hang detectors, not speed checks: 300 s (the longest of these
+# tests take about 30 s on a quiet machine, and 3-4 times that under stress-ng --cpu 2).
 # Pipeline tests: hipode-produce, hipode-record and hipode-collect as whole processes over
 # loopback DDS (domains 101..113), and hipode-send-pattern for a bad batch, plus the hipode_dataset_stream library in process;
 # hipode-collect's segments (no DDS).
@@ -8,7 +10,7 @@ if(TARGET hipode_data_rollout AND TARGET hipode_learners)
   target_compile_options(hipode_pipeline_test PRIVATE ${HIPODE_WARNINGS})
   add_dependencies(hipode_pipeline_test hipode-produce hipode-record hipode-collect hipode-send-pattern)
   target_compile_definitions(hipode_pipeline_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_120})
+  gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_300})
 endif()
 
 # hipode-learn: mixed replay, dims check and learning curve in process; the learner as a whole
@@ -21,7 +23,7 @@ if(TARGET hipode_learn AND TARGET hipode_data_rollout)
   target_include_directories(hipode_learn_test PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_compile_options(hipode_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
   add_dependencies(hipode_learn_test hipode-learn hipode-produce hipode-send-pattern)
-  gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_120})
+  gtest_discover_tests(hipode_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_300})
 endif()
 
 # Reproducible learners: the canonical replay in process; checkpoint and resume, swapped vendors and
@@ -44,5 +46,5 @@ if(TARGET hipode-launch)
   target_compile_definitions(hipode_launch_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(hipode_launch_test hipode-launch hipode-make-datasets hipode-produce hipode-record hipode-collect
     hipode-augment hipode-learn)
-  gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT ${HIPODE_TIMEOUT_120})
+  gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT ${HIPODE_TIMEOUT_300})
 endif()
