@@ -31,7 +31,7 @@ other people's runs on this machine (same domain ids) cannot reach these tests; 
 and stress-ng are removed on exit, also on Ctrl-C. stress-ng is installed with apt if missing.
 Exit code: 0 if every round was clean, 1 otherwise, 2 on a usage or set-up error.
 
-The full tally (well over an hour on 2 cores):  deploy/stress-suite.sh 10
+The full tally (a round: about 5 min quiet, 2-3x under load; 1-2.5 hours):  deploy/stress-suite.sh 10
 EOF
 }
 
