@@ -399,6 +399,7 @@ void StreamReader::supersede(WriterTrack& older, WriterTrack& newer) {
     newer.digest_sum += older.digests[seq];
   }
   while (newer.prefix < newer.have.size() && newer.have[newer.prefix]) ++newer.prefix;
+  newer.received_end = std::max(newer.received_end, older.received_end);
   n.inherited_batches += o.batches_received;  // its own and what it had inherited
   n.batches_received += o.batches_received;
   n.batches_accepted += o.batches_accepted;
@@ -489,6 +490,7 @@ void StreamReader::accept(msg::TransitionBatch& batch, std::vector<msg::Transiti
   }
   w.have[seq] = 1;
   w.digests[seq] = batch.digest;
+  w.received_end = std::max(w.received_end, seq + 1);
   while (w.prefix < w.have.size() && w.have[w.prefix]) ++w.prefix;
   if (!batch.retransmission) w.next_live = std::max(w.next_live, seq + 1);
   else ++w.report.retransmissions;
@@ -541,7 +543,7 @@ void StreamReader::deliver(WriterTrack& w, msg::TransitionBatch& batch, std::vec
 
 uint64_t StreamReader::known_end(const WriterTrack& w) const {
   if (w.end) return w.end->batch_count;
-  return std::max<uint64_t>({w.next_live, w.published, w.have.empty() ? 0 : w.have.size()});
+  return std::max<uint64_t>({w.next_live, w.published, w.received_end});
 }
 
 std::vector<msg::SeqRange> StreamReader::missing_ranges(const WriterTrack& w, uint64_t end) const {

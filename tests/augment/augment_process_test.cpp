@@ -55,7 +55,7 @@ TEST(AugmentProcess, KilledShardResumesFromItsCheckpoint) {
       for (std::string line; std::getline(f, line);) ++n;
       return n;
     };
-    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    const auto deadline = std::chrono::steady_clock::now() + 60s * hipode::testing::time_scale();
     while (std::chrono::steady_clock::now() < deadline && first.running() && lines() < 8)
       std::this_thread::sleep_for(5ms);
     ASSERT_TRUE(first.running()) << "finished before it could be killed";
@@ -115,9 +115,9 @@ TEST(AugmentProcess, TwoShardsOnBothVendorsReconcileWithProducerAndRecorder) {
                                                                          "--timeout", "120", "--json"},
                  logs, "record");
   DumpOnFailure dump{&shard0, &shard1, &record};
-  ASSERT_TRUE(shard0.wait_for_line("ready", 20s));
-  ASSERT_TRUE(shard1.wait_for_line("ready", 20s));
-  ASSERT_TRUE(record.wait_for_line("ready", 20s));
+  ASSERT_TRUE(shard0.wait_for_line("ready", 60s));
+  ASSERT_TRUE(shard1.wait_for_line("ready", 60s));
+  ASSERT_TRUE(record.wait_for_line("ready", 60s));
   Process produce(bin("hipode-produce"),
                   bus_args("fastdds", domain) + std::vector<std::string>{file, "--wait-readers", "2", "--expect-readers",
                                                                           "2", "--json"},

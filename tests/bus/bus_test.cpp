@@ -17,6 +17,7 @@
 #include "bus/qos.hpp"
 #include "bus/stream.hpp"
 #include "bus/validate.hpp"
+#include "support/process.hpp"
 
 using namespace hipode;
 using namespace std::chrono_literals;
@@ -125,8 +126,7 @@ TEST(Qos, VendorFilesAreEquivalent) {
 }
 
 TEST(Qos, BadProfileFileIsAClearError) {
-  const std::string path = std::string(HIPODE_TEST_LOG_ROOT) + "/bad-qos.yaml";
-  std::filesystem::create_directories(HIPODE_TEST_LOG_ROOT);
+  const std::string path = hipode::testing::make_log_dir("Qos.BadProfileFileIsAClearError") + "/bad-qos.yaml";
   std::ofstream(path) << "profiles:\n  stream_data:\n    writer: {reliability: sometimes}\n    reader: {}\n";
   try {
     bus::load_qos_yaml(path);
@@ -151,7 +151,7 @@ T roundtrip(bus::Participant& w, bus::Participant& r, const std::string& topic, 
             const T& message) {
   auto reader = r.reader<T>(topic, profile);
   auto writer = w.writer<T>(topic, profile);
-  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   while (writer.matched_readers() == 0 || reader.matched_writers() == 0) {
     if (std::chrono::steady_clock::now() > deadline) throw std::runtime_error("no match on " + topic);
     std::this_thread::sleep_for(10ms);
@@ -278,7 +278,7 @@ StreamRun run_stream(bus::Participant& writer_side, bus::Participant& reader_sid
     writer.publish(std::move(b));
   }
   writer.finish();
-  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  const auto deadline = std::chrono::steady_clock::now() + 30s * hipode::testing::time_scale();
   while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(run.received, 20ms);
   run.report = reader.report();
   run.resent = writer.batches_resent();
@@ -346,7 +346,7 @@ TEST(StreamInProcess, ABatchTheSourceCannotMakeAgainIsReportedNotWaitedFor) {
   wo.regenerate = [](uint64_t, uint32_t, msg::TransitionBatch&) { return false; };  // the file went away
   const auto start = std::chrono::steady_clock::now();
   const StreamRun run = run_stream(*participant, *participant, wo, 12, 4);
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s) << "waited for the writer timeout instead";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 8s * hipode::testing::time_scale()) << "waited for the writer timeout instead";
   EXPECT_TRUE(run.report.done);
   EXPECT_FALSE(run.report.complete);
   ASSERT_EQ(run.report.writers.size(), 1u);
@@ -536,6 +536,43 @@ TEST(StreamInProcess, IncarnationsThatDifferAreAConflictNotAStream) {
     }
 }
 
+// Before its end record, a writer's stream ends where its heartbeat or its batches say, not where
+// the reader's bitmap happens to end: 300 batches were once reported as "missing 300..511" (the
+// bitmap doubles), and those 212 batches that never existed were asked for every second.
+TEST(StreamInProcess, NothingIsMissingBeyondWhatTheWriterPublished) {
+  auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 86));
+  bus::StreamWriterOptions wo;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  bus::StreamReader reader(*participant, ro);
+  bus::StreamWriter writer(*participant, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+  for (uint64_t i = 0; i < 300; ++i) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
+    writer.publish(std::move(b));
+  }
+  // Every batch, and a heartbeat saying 300 were published (then the tail grace, 300 ms, has
+  // passed too), with no end record.
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
+  auto last_batch = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() < deadline &&
+         (got.size() < 300 || std::chrono::steady_clock::now() - last_batch < 1500ms)) {
+    if (reader.poll(got, 20ms)) last_batch = std::chrono::steady_clock::now();
+  }
+  const bus::StreamReport report = reader.report();
+  ASSERT_EQ(got.size(), 300u);
+  ASSERT_EQ(report.writers.size(), 1u);
+  EXPECT_EQ(report.writers[0].state, bus::WriterState::Receiving);
+  EXPECT_TRUE(report.writers[0].missing.empty()) << report.to_json().dump();
+  EXPECT_EQ(report.writers[0].replay_requests, 0u) << "asked for batches never published";
+  EXPECT_EQ(writer.replay_requests(), 0u);
+}
+
 TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
   auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 98));
   bus::StreamReaderOptions ro;
@@ -550,7 +587,7 @@ TEST(StreamInProcess, ForeignAndGarbageBatchesAreCountedNotFatal) {
   msg::TransitionBatch wild = pattern_batch();
   wild.writer_id = 6;
   wild.seq = uint64_t{1} << 50;  // would be a petabyte bitmap if trusted
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  const auto deadline = std::chrono::steady_clock::now() + 10s * hipode::testing::time_scale();
   std::vector<msg::TransitionBatch> got;
   while (reader.report().foreign < 2 && std::chrono::steady_clock::now() < deadline) {
     raw.write(other);
@@ -605,7 +642,7 @@ TEST(StreamInProcess, ABatchIsNeverAcceptedBeforeItsDimsCanBeChecked) {
     // record only after that (a reader of another vendor can see them in this order).
     data.write(b);
     std::vector<msg::TransitionBatch> got;
-    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    const auto deadline = std::chrono::steady_clock::now() + 10s * hipode::testing::time_scale();
     while (reader.report().writers.empty() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
     ASSERT_FALSE(reader.report().writers.empty()) << "the batch never arrived";
     description.write(d);
@@ -690,7 +727,7 @@ TEST(StreamInProcess, ASeqJumpThenSilenceIsReportedWithTheEndRecordsCounts) {
   e.stream_digest = digests;
   end.write(e);
   std::vector<msg::TransitionBatch> got;
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  const auto deadline = std::chrono::steady_clock::now() + 10s * hipode::testing::time_scale();
   while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
   const bus::StreamReport report = reader.report();
   ASSERT_TRUE(report.done) << report.summary();

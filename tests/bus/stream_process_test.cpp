@@ -74,7 +74,7 @@ TEST_P(Interop, HalfAMillionTransitionsBitExactThreeTimes) {
                                                                            "--action-dim", "3", "--timeout", "120",
                                                                            "--json", "--name", "verify"},
                    logs, "reader");
-    ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+    ASSERT_TRUE(reader.wait_for_line("ready", 60s));
     Process writer(kSend,
                    bus_args(p.writer, p.domain) + std::vector<std::string>{"--seed", "7", "--transitions", "500000",
                                                                            "--batch", "256", "--wait-readers", "1",
@@ -146,7 +146,7 @@ TEST_P(SilentLoss, IsDetectedAndRepaired) {
   const std::string logs = make_log_dir(test_name());
   Process reader(kVerify, bus_args(p.reader, domain) + std::vector<std::string>{"--pattern-seed", "5", "--json"}, logs,
                  "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process writer(kSend,
                  bus_args(p.writer, domain) + std::vector<std::string>{"--seed", "5", "--transitions", "64000",
                                                                        "--batch", "64", "--wait-readers", "1",
@@ -177,7 +177,7 @@ TEST(BadInput, WrongDimensionsAreRejectedAndTheReaderKeepsRunning) {
                  bus_args("cyclone", domain) + std::vector<std::string>{"--obs-dim", "11", "--action-dim", "3",
                                                                         "--writers", "2", "--json"},
                  logs, "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process bad(kSend,
               bus_args("fastdds", domain) + std::vector<std::string>{"--name", "wrong-dims", "--obs-dim", "17",
                                                                      "--action-dim", "6", "--transitions", "5000",
@@ -217,7 +217,7 @@ TEST(BadInput, NaNAndInfBatchesAreRejectedCountedAndReported) {
                  bus_args("fastdds", domain) + std::vector<std::string>{"--pattern-seed", "3", "--obs-dim", "11",
                                                                         "--action-dim", "3", "--json"},
                  logs, "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process writer(kSend,
                  bus_args("cyclone", domain) + std::vector<std::string>{"--seed", "3", "--transitions", "25600",
                                                                         "--batch", "256", "--nan-in-batch", "5",
@@ -250,19 +250,20 @@ TEST_P(KilledWriter, LeavesAnIncompleteReportNotAHang) {
                  bus_args(p.reader, domain) + std::vector<std::string>{"--writer-timeout", "2", "--timeout", "60",
                                                                        "--json"},
                  logs, "reader");
-  ASSERT_TRUE(reader.wait_for_line("ready", 20s));
+  ASSERT_TRUE(reader.wait_for_line("ready", 60s));
   Process writer(kSend,
                  bus_args(p.writer, domain) + std::vector<std::string>{"--transitions", "100000", "--batch", "100",
                                                                        "--pause-after", "300", "--wait-readers", "1"},
                  logs, "writer");
   hipode::testing::DumpOnFailure dump{&reader, &writer};
+  // "paused" comes once the reader acknowledged the 300 batches (a fixed 300 ms wait here raced
+  // their delivery under load: "lost after 204 batches").
   ASSERT_TRUE(writer.wait_for_line("paused", 30s)) << writer.stderr_text();
-  std::this_thread::sleep_for(300ms);
   writer.kill(SIGKILL);
   const auto start = std::chrono::steady_clock::now();
   const auto rc = reader.wait(30s);
   ASSERT_TRUE(rc.has_value()) << "reader hung after the writer died";
-  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 15s * hipode::testing::time_scale());
   EXPECT_EQ(*rc, 1);
   const json r = report_of(reader);
   EXPECT_FALSE(r.value("complete", true));
@@ -270,6 +271,8 @@ TEST_P(KilledWriter, LeavesAnIncompleteReportNotAHang) {
   ASSERT_EQ(r["writers"].size(), 1u);
   EXPECT_EQ(r["writers"][0]["state"], "lost");
   EXPECT_EQ(r["writers"][0].value("batches_received", 0), 300);
-  EXPECT_NE(reader.stderr_text().find("lost after 300 batches"), std::string::npos) << reader.stderr_text();
+  EXPECT_EQ(r["writers"][0]["missing"], json::array()) << "the writer's heartbeat said 300 were published";
+  EXPECT_NE(reader.stderr_text().find("lost after 300 batches; stream incomplete"), std::string::npos)
+      << reader.stderr_text();
 }
 INSTANTIATE_TEST_SUITE_P(Pairs, KilledWriter, kPairs, pair_name);

@@ -30,6 +30,8 @@ class Process : public runtime::ChildProcess {
   // The deadlines a test gives, times time_scale(): sanitized builds run 2-5 times slower.
   std::optional<int> wait(std::chrono::milliseconds timeout) { return ChildProcess::wait(timeout * time_scale()); }
   std::optional<int> poll() { return ChildProcess::wait(std::chrono::milliseconds(0)); }
+  // Start-up waits ("ready") are hang detectors, not speed checks: the tests give 60 s (a learner
+  // took 16 s to say "ready" at load 15 on 2 cores, and 20 s once did not suffice).
   std::optional<std::string> wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout) {
     return ChildProcess::wait_for_line(prefix, timeout * time_scale());
   }
@@ -50,7 +52,14 @@ class DumpOnFailure {
 // nothing reaps, is not running (kill(pid, 0) would say it is).
 bool process_running(int pid);
 
-// A fresh folder under the build tree for one test's logs.
+// A fresh folder for one test's logs, never one an earlier attempt wrote: <root>/<name>, or
+// <root>/<name>.attempt2, .attempt3, ... if that exists (ctest --repeat, or a second ctest on the
+// same root), so a failure's logs outlive the reruns. <root> is HIPODE_TEST_LOG_DIR if set (the
+// run folder deploy/test.sh and deploy/stress-suite.sh give each run), else build/test-logs.
+// With HIPODE_TEST_KEEP_LOGS=failed, the folders a test made under its own name are removed
+// when it passes (shared inputs such as LearnSources-<pid> stay). Prints the path ("logs: ...").
 std::string make_log_dir(const std::string& test_name);
+// The root above.
+std::string log_root();
 
 }  // namespace hipode::testing
