@@ -12,8 +12,8 @@
 //
 // Every network sees states standardized by the dataset mean/std; the CVAE and the forward
 // ensemble predict the standardized delta (s' - s - mean_delta) / std_delta.
-// The model (shape + weights) is apart from the training state, as elsewhere in common/nn:
-// HipodeModels holds the networks; Augmenter owns data, optimizers, RNG and diagnostics.
+// As elsewhere in common/nn, a network's shape (nn::Mlp, nn::Cvae, nn::EnsembleMlp) is apart from
+// its weights and optimizer state (nn::TrainedNet); Augmenter owns both, the data, RNG and diagnostics.
 #pragma once
 
 #include <cstdint>

@@ -6,7 +6,7 @@
 //
 // Both backends are linked into every executable; BusConfig::vendor picks one
 // at run time. QoS comes from named profiles in data files (deploy/qos/), one
-// file per vendor, kept equivalent (tests/bus/qos_test.cpp checks it).
+// file per vendor, kept equivalent (Qos.* in tests/bus/bus_test.cpp checks it).
 // Writers and readers are thread-safe in both vendors; a Reader is meant to be
 // drained by one thread.
 #pragma once

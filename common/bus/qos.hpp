@@ -1,7 +1,7 @@
 // QoS profiles as data: a vendor-neutral description of the policies hipode
 // sets, read from deploy/qos/cyclone-qos.yaml for Cyclone DDS and from Fast
 // DDS's own XML (deploy/qos/fastdds.xml) through its API, so the two files can
-// be compared (tests/bus/qos_test.cpp) and kept equivalent.
+// be compared (tests/bus/bus_test.cpp, Qos.*) and kept equivalent.
 #pragma once
 
 #include <chrono>

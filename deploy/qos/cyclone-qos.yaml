@@ -1,6 +1,6 @@
 # hipode QoS profiles for Cyclone DDS 0.10 (which has no QoS profile files of
 # its own; common/bus/qos.cpp reads this one). Keep equivalent to fastdds.xml:
-# tests/bus/qos_test.cpp compares every profile, writer and reader side.
+# tests/bus/bus_test.cpp (Qos.*) compares every profile, writer and reader side.
 # Transient-local writers keep `max_samples_per_instance` (KEEP_ALL) or `depth`
 # (KEEP_LAST) samples per instance for late joiners: Cyclone's own default is 1.
 profiles:

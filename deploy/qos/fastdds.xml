@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   hipode QoS and transport profiles for Fast DDS 2.9.
-  Keep equivalent to cyclone-qos.yaml: tests/bus/qos_test.cpp compares them.
+  Keep equivalent to cyclone-qos.yaml: tests/bus/bus_test.cpp (Qos.*) compares them.
   Each profile of cyclone-qos.yaml appears here as <name>_writer and <name>_reader.
   Rules learnt on this stack (docs/bus.md):
    - history_memory_policy PREALLOCATED_WITH_REALLOC: generated types size
