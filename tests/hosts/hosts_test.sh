@@ -25,7 +25,15 @@ here=$(cd "$(dirname "$0")" && pwd)
 if [[ $(id -u) -ne 0 ]] || ! command -v ip >/dev/null || ! command -v tc >/dev/null; then
   echo "hosts_test: needs root, iproute2 and tc for network namespaces and netem"; exit 77
 fi
-rm -rf "$logs"; mkdir -p "$logs"
+# Never overwrite an earlier run's logs (as make_log_dir in tests/support/process.cpp): under
+# $HIPODE_TEST_LOG_DIR/Hosts.PipelineOverLossyLinks when deploy/test.sh or stress-suite.sh set it, else LOG_DIR; a
+# later attempt gets .attempt2, 3, ...; a passing run's are removed if HIPODE_TEST_KEEP_LOGS=failed.
+base=$logs
+[[ -n "${HIPODE_TEST_LOG_DIR:-}" ]] && base="$HIPODE_TEST_LOG_DIR/Hosts.PipelineOverLossyLinks"
+mkdir -p "$(dirname "$base")"
+logs=$base attempt=1
+until mkdir "$logs" 2>/dev/null; do attempt=$((attempt + 1)); logs="$base.attempt$attempt"; done
+echo "logs: $logs"
 source "$here/netns.sh"
 launchers=()
 cleanup() {
@@ -112,4 +120,5 @@ done
 hosts_impair_off
 if [[ -s $logs/impairment.json ]]; then echo "impairment counts: $(cat "$logs/impairment.json")"
 else ip -n "${hosts_ns[0]}" -s qdisc show dev eth0 2>/dev/null | head -n 3; fi
+if [[ $status -eq 0 && "${HIPODE_TEST_KEEP_LOGS:-}" == failed ]]; then rm -rf "$logs"; fi
 exit $status

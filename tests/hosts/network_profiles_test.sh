@@ -13,7 +13,15 @@ here=$(cd "$(dirname "$0")" && pwd)
 if [[ $(id -u) -ne 0 ]] || ! command -v ip >/dev/null; then
   echo "network_profiles_test: needs root and iproute2 for network namespaces"; exit 77
 fi
-rm -rf "$logs"; mkdir -p "$logs"
+# Never overwrite an earlier run's logs (as make_log_dir in tests/support/process.cpp): under
+# $HIPODE_TEST_LOG_DIR/Hosts.NetworkProfiles when deploy/test.sh or stress-suite.sh set it, else LOG_DIR; a
+# later attempt gets .attempt2, 3, ...; a passing run's are removed if HIPODE_TEST_KEEP_LOGS=failed.
+base=$logs
+[[ -n "${HIPODE_TEST_LOG_DIR:-}" ]] && base="$HIPODE_TEST_LOG_DIR/Hosts.NetworkProfiles"
+mkdir -p "$(dirname "$base")"
+logs=$base attempt=1
+until mkdir "$logs" 2>/dev/null; do attempt=$((attempt + 1)); logs="$base.attempt$attempt"; done
+echo "logs: $logs"
 source "$here/netns.sh"
 trap hosts_cleanup EXIT
 set -e
@@ -86,4 +94,5 @@ else echo "--network peers= was not refused clearly:"; echo "$out" | tail -n 3; 
 
 # Without multicast, multicast discovery must find nothing (the check that the links carry none).
 run any-without-multicast fastdds cyclone any none 8
+if [[ $status -eq 0 && "${HIPODE_TEST_KEEP_LOGS:-}" == failed ]]; then rm -rf "$logs"; fi
 exit $status
