@@ -387,6 +387,15 @@ void publish_incarnation(bus::Participant& participant, uint64_t incarnation, ui
   }
 }
 
+// A reader of hopper-sized batches from one writer name (however many incarnations it has).
+bus::StreamReaderOptions one_writer_reader() {
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.expected_writers = 1;
+  return ro;
+}
+
 std::map<uint64_t, int> seq_counts(const std::vector<msg::TransitionBatch>& got) {
   std::map<uint64_t, int> n;
   for (const auto& b : got) ++n[b.seq];
@@ -396,10 +405,7 @@ std::map<uint64_t, int> seq_counts(const std::vector<msg::TransitionBatch>& got)
 TEST(StreamInProcess, ARestartedWriterSupersedesItsOldIncarnationNothingTwiceNothingMissing) {
   auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, 114));
   auto cyclone = bus::make_participant(config_for(bus::Vendor::Cyclone, 114));
-  bus::StreamReaderOptions ro;
-  ro.obs_dim = 11;
-  ro.action_dim = 3;
-  ro.expected_writers = 1;
+  bus::StreamReaderOptions ro = one_writer_reader();
   bus::StreamReader reader(*cyclone, ro);
   std::vector<msg::TransitionBatch> got;
   uint64_t old_id = 0, new_id = 0;
@@ -441,10 +447,7 @@ TEST(StreamInProcess, ARestartedWriterSupersedesItsOldIncarnationNothingTwiceNot
 // the name's stream too, counted once, and the older writer never becomes the current one.
 TEST(StreamInProcess, AnOlderIncarnationSeenLateIsSupersededAtOnce) {
   auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 115));
-  bus::StreamReaderOptions ro;
-  ro.obs_dim = 11;
-  ro.action_dim = 3;
-  ro.expected_writers = 1;
+  bus::StreamReaderOptions ro = one_writer_reader();
   bus::StreamReader reader(*participant, ro);
   std::vector<msg::TransitionBatch> got;
   // A raw writer stands for the dead old incarnation: its batches 0..9 written after the new one's first.
@@ -493,10 +496,7 @@ TEST(StreamInProcess, AnOlderIncarnationSeenLateIsSupersededAtOnce) {
 // silent for writer_timeout, not before, and never a hang.
 TEST(StreamInProcess, ARestartableWriterThatDoesNotComeBackIsAbortedAfterTheTimeout) {
   auto participant = bus::make_participant(config_for(bus::Vendor::Cyclone, 117));
-  bus::StreamReaderOptions ro;
-  ro.obs_dim = 11;
-  ro.action_dim = 3;
-  ro.expected_writers = 1;
+  bus::StreamReaderOptions ro = one_writer_reader();
   ro.writer_timeout = 2s;
   bus::StreamReader reader(*participant, ro);
   std::vector<msg::TransitionBatch> got;
@@ -516,10 +516,7 @@ TEST(StreamInProcess, ARestartableWriterThatDoesNotComeBackIsAbortedAfterTheTime
 // Incarnations that make different batches under one seq cannot be one stream: said, never completed.
 TEST(StreamInProcess, IncarnationsThatDifferAreAConflictNotAStream) {
   auto participant = bus::make_participant(config_for(bus::Vendor::FastDDS, 116));
-  bus::StreamReaderOptions ro;
-  ro.obs_dim = 11;
-  ro.action_dim = 3;
-  ro.expected_writers = 1;
+  bus::StreamReaderOptions ro = one_writer_reader();
   bus::StreamReader reader(*participant, ro);
   std::vector<msg::TransitionBatch> got;
   publish_incarnation(*participant, 100, 10, false, 3, reader, got);

@@ -25,16 +25,9 @@ here=$(cd "$(dirname "$0")" && pwd)
 if [[ $(id -u) -ne 0 ]] || ! command -v ip >/dev/null || ! command -v tc >/dev/null; then
   echo "hosts_test: needs root, iproute2 and tc for network namespaces and netem"; exit 77
 fi
-# Never overwrite an earlier run's logs (as make_log_dir in tests/support/process.cpp): under
-# $HIPODE_TEST_LOG_DIR/Hosts.PipelineOverLossyLinks when deploy/test.sh or stress-suite.sh set it, else LOG_DIR; a
-# later attempt gets .attempt2, 3, ...; a passing run's are removed if HIPODE_TEST_KEEP_LOGS=failed.
-base=$logs
-[[ -n "${HIPODE_TEST_LOG_DIR:-}" ]] && base="$HIPODE_TEST_LOG_DIR/Hosts.PipelineOverLossyLinks"
-mkdir -p "$(dirname "$base")"
-logs=$base attempt=1
-until mkdir "$logs" 2>/dev/null; do attempt=$((attempt + 1)); logs="$base.attempt$attempt"; done
-echo "logs: $logs"
 source "$here/netns.sh"
+logs=$(hosts_log_dir Hosts.PipelineOverLossyLinks "$logs")
+echo "logs: $logs"
 launchers=()
 cleanup() {
   for pid in "${launchers[@]}"; do kill -TERM "$pid" 2>/dev/null; done

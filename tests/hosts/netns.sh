@@ -7,6 +7,7 @@
 #                                   kernel has sch_netem, else tests/hosts/lossy_hub.py in place of
 #                                   the bridge (the same impairments, in user space)
 #   hosts_link N up|down         -> the bridge-side end of host N's link
+#   hosts_log_dir TEST LOG_DIR   -> a fresh log folder (prints it; never an earlier run's)
 hosts_made=()
 hosts_hub=
 hosts_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -84,3 +85,16 @@ hosts_impair_off() {
   done
 }
 hosts_link() { ip -n "$hosts_br" link set "port$1" "$2"; }
+
+# hosts_log_dir TEST LOG_DIR: makes and prints a fresh log folder that never overwrites an earlier
+# run's (as make_log_dir in tests/support/process.cpp): $HIPODE_TEST_LOG_DIR/TEST when deploy/test.sh
+# or stress-suite.sh set it, else LOG_DIR; a later attempt gets .attempt2, 3, ... A passing run's
+# folder is removed by the test if HIPODE_TEST_KEEP_LOGS=failed.
+hosts_log_dir() {
+  local base=$2 dir attempt=1
+  [[ -n "${HIPODE_TEST_LOG_DIR:-}" ]] && base="$HIPODE_TEST_LOG_DIR/$1"
+  mkdir -p "$(dirname "$base")"
+  dir=$base
+  until mkdir "$dir" 2>/dev/null; do attempt=$((attempt + 1)); dir="$base.attempt$attempt"; done
+  echo "$dir"
+}

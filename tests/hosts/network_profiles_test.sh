@@ -13,16 +13,9 @@ here=$(cd "$(dirname "$0")" && pwd)
 if [[ $(id -u) -ne 0 ]] || ! command -v ip >/dev/null; then
   echo "network_profiles_test: needs root and iproute2 for network namespaces"; exit 77
 fi
-# Never overwrite an earlier run's logs (as make_log_dir in tests/support/process.cpp): under
-# $HIPODE_TEST_LOG_DIR/Hosts.NetworkProfiles when deploy/test.sh or stress-suite.sh set it, else LOG_DIR; a
-# later attempt gets .attempt2, 3, ...; a passing run's are removed if HIPODE_TEST_KEEP_LOGS=failed.
-base=$logs
-[[ -n "${HIPODE_TEST_LOG_DIR:-}" ]] && base="$HIPODE_TEST_LOG_DIR/Hosts.NetworkProfiles"
-mkdir -p "$(dirname "$base")"
-logs=$base attempt=1
-until mkdir "$logs" 2>/dev/null; do attempt=$((attempt + 1)); logs="$base.attempt$attempt"; done
-echo "logs: $logs"
 source "$here/netns.sh"
+logs=$(hosts_log_dir Hosts.NetworkProfiles "$logs")
+echo "logs: $logs"
 trap hosts_cleanup EXIT
 set -e
 hosts_make 2 "hnp$$-" 10.215.0

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -86,6 +87,17 @@ int started_pid(const Process& launcher, const std::string& stage_name, std::chr
     std::this_thread::sleep_for(20ms);
   }
   return -1;
+}
+
+// Every `file` of run folder `straight` is byte-identical to the same file of `killed`, and not empty.
+void expect_same_files(const std::string& straight, const std::string& killed, std::initializer_list<const char*> files) {
+  for (const char* file : files) {
+    std::ifstream a(straight + "/" + file, std::ios::binary), b(killed + "/" + file, std::ios::binary);
+    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+    EXPECT_FALSE(x.empty()) << killed << "/" << file;
+    EXPECT_EQ(x, y) << killed << "/" << file << " differs from the run never killed";
+  }
 }
 
 }  // namespace
@@ -247,13 +259,7 @@ TEST(Launch, ALearnerThatFailsIsRestartedAndResumesBitIdentically) {
   EXPECT_TRUE(fs::exists(logs + "/killed/logs/learn.err.1"));
   const json resumed = stage(summary, "learn").at("result");
   EXPECT_GT(resumed.value("resumed_from", 0), 0) << resumed.dump();
-  for (const char* file : {"metrics.jsonl", "evaluations.csv", "policy.ckpt"}) {
-    std::ifstream a(logs + "/straight/learn/" + file, std::ios::binary), b(logs + "/killed/learn/" + file, std::ios::binary);
-    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
-    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
-    EXPECT_FALSE(x.empty()) << file;
-    EXPECT_EQ(x, y) << file << " differs from the run never killed";
-  }
+  expect_same_files(logs + "/straight/learn", logs + "/killed/learn", {"metrics.jsonl", "evaluations.csv", "policy.ckpt"});
 }
 
 // restart: on-failure for the producer, SIGKILLed mid-stream (no end record): started again, it
@@ -654,13 +660,8 @@ TEST(WholePipeline, AnAugmenterShardKilledMidTrainingIsRestartedAndTheLearnersEn
   const json summary = read_json(logs + "/killed/summary.json");
   EXPECT_EQ(stage(summary, "augment/shard0").at("restarts"), 1);
   EXPECT_GT(stage(summary, "augment/shard0").at("result").value("resumed_from", 0), 0);
-  for (const char* file : {"metrics.jsonl", "evaluations.csv"}) {
-    std::ifstream a(logs + "/straight/learn/td3bc-hipode/" + file), b(logs + "/killed/learn/td3bc-hipode/" + file);
-    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
-    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
-    EXPECT_FALSE(x.empty()) << file;
-    EXPECT_EQ(x, y) << file << " of the mixing learner differs from the run never killed";
-  }
+  expect_same_files(logs + "/straight/learn/td3bc-hipode", logs + "/killed/learn/td3bc-hipode",
+                    {"metrics.jsonl", "evaluations.csv"});
 }
 
 // The same shard SIGKILLed while it publishes (batches of 32 at 20 a second, so the kill lands
@@ -720,13 +721,8 @@ TEST(WholePipeline, AnAugmenterShardKilledWhilePublishingIsSupersededByItsRestar
       }
     }
   }
-  for (const char* file : {"metrics.jsonl", "evaluations.csv"}) {
-    std::ifstream a(logs + "/straight/learn/td3bc-hipode/" + file), b(logs + "/killed/learn/td3bc-hipode/" + file);
-    const std::string x((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
-    const std::string y((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
-    EXPECT_FALSE(x.empty()) << file;
-    EXPECT_EQ(x, y) << file << " of the mixing learner differs from the run never killed";
-  }
+  expect_same_files(logs + "/straight/learn/td3bc-hipode", logs + "/killed/learn/td3bc-hipode",
+                    {"metrics.jsonl", "evaluations.csv"});
 }
 
 TEST(WholePipeline, KillingAnAugmenterShardFailsThePipelineNamingIt) {
