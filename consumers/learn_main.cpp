@@ -565,6 +565,8 @@ int main(int argc, char** argv) {
                              unclean.empty() ? "" : fmt::format("; stream {}", fmt::join(unclean, ", stream "))),
                  received_transitions, uint64_t(step));
   }
+  // The last report is often written just before exit: let matched readers have it (as the status).
+  if (learner_reports) learner_reports.wait_for_acknowledgments(2s);
   spdlog::info("{}: {} steps{}; {} real + {} synthetic transitions; {}", name, step,
                outcome.resumed_from ? fmt::format(" (resumed at {})", outcome.resumed_from) : "", real_seen(),
                synthetic_seen(), complete ? "complete" : "NOT complete");

@@ -330,6 +330,15 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
                       std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "2000"},
                   logs, "learn");
   ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
+  // The learner trains in a few seconds; on a loaded machine a cross-vendor endpoint match can take
+  // longer than that (a lost discovery message waits for the next heartbeat), and a reader matched
+  // after the learner exited sees nothing. So the data flows only once both readers matched.
+  for (const auto deadline = std::chrono::steady_clock::now() + 30s * hipode::testing::time_scale();
+       (learner_reports.matched_writers() == 0 || statuses.matched_writers() == 0) &&
+       std::chrono::steady_clock::now() < deadline;)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_EQ(learner_reports.matched_writers(), 1u) << "the learner's report writer never matched";
+  ASSERT_EQ(statuses.matched_writers(), 1u) << "the learner's status writer never matched";
   auto real = produce(c.producers, c.domain, src.real, logs, "produce-real", {"--wait-readers", "1"});
   auto synthetic = produce(c.producers, c.domain, src.synthetic, logs, "produce-synthetic",
                            {"--wait-readers", "1", "--stream", "synthetic", "--origin", "synthetic", "--generator-id",
