@@ -620,8 +620,8 @@ int main(int argc, char** argv) {
                                                             std::chrono::milliseconds(int64_t(linger_s * 1000)));
         readers_ok = complete_readers >= expect_readers;
         if (!readers_ok)
-          spdlog::error("only {} of {} readers received the whole synthetic stream within {} s (--linger)",
-                        complete_readers, expect_readers, linger_s);
+          spdlog::error("only {} of {} readers received the whole synthetic stream within {} s (--linger); {}",
+                        complete_readers, expect_readers, linger_s, writer.readers_text());
       }
     }
 

@@ -488,14 +488,8 @@ int main(int argc, char** argv) {
       const auto drain_start = Clock::now();
       if (!all_done()) spdlog::info("training done; receiving up to {} s more until every stream is done", drain_s);
       while (!all_done() && seconds_since(drain_start) < drain_s && !g_stop) poll_all(20ms);
-      // Tell every writer it may stop; bounded so a vanished writer cannot hold us.
-      const auto settle_deadline = Clock::now() + 5s;
-      std::vector<bool> settled(readers.size(), false);
-      // A stream that is not done has nothing to acknowledge.
-      for (size_t s = 0; s < readers.size(); ++s) settled[s] = !readers[s]->done();
-      while (Clock::now() < settle_deadline && std::find(settled.begin(), settled.end(), false) != settled.end() && !g_stop)
-        for (size_t s = 0; s < readers.size(); ++s)
-          if (!settled[s]) settled[s] = readers[s]->settle(20ms);
+      // Tell every writer it may stop (it lingers until then).
+      if (!bus::settle_all(readers, &g_stop)) spdlog::warn("not every writer acknowledged this reader's completion");
     }
   } catch (const std::exception& e) {
     spdlog::warn("while closing the streams: {}", e.what());

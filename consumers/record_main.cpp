@@ -145,15 +145,8 @@ int main(int argc, char** argv) {
       }
     }
     if (!timed_out) {
-      // Tell every writer it may stop; bounded so a vanished writer cannot hold us.
-      const auto settle_deadline = std::chrono::steady_clock::now() + 5s;
-      std::vector<bool> settled(readers.size(), false);
-      while (std::chrono::steady_clock::now() < settle_deadline &&
-             std::find(settled.begin(), settled.end(), false) != settled.end())
-        for (size_t s = 0; s < readers.size(); ++s)
-          if (!settled[s]) settled[s] = readers[s]->settle(20ms);
-      if (std::find(settled.begin(), settled.end(), false) != settled.end())
-        spdlog::warn("not every writer acknowledged this reader's completion");
+      // Tell every writer it may stop (it lingers until then).
+      if (!bus::settle_all(readers)) spdlog::warn("not every writer acknowledged this reader's completion");
     }
     const double seconds = first ? std::chrono::duration<double>(*last - *first).count() : 0.0;
 

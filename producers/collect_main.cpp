@@ -312,8 +312,8 @@ int main(int argc, char** argv) {
       if (summary.aborted) spdlog::error("stream '{}' ended as aborted: {}", publish, summary.abort_reason);
       else spdlog::info("published {} transitions on stream '{}' in {:.2f} s", summary.transitions, publish, summary.seconds);
       if (expect_readers && summary.complete_readers < expect_readers && !summary.aborted)
-        spdlog::error("only {} of {} readers reported the whole stream within {} s (--linger)",
-                      summary.complete_readers, expect_readers, linger_s);
+        spdlog::error("only {} of {} readers reported the whole stream within {} s (--linger); {}",
+                      summary.complete_readers, expect_readers, linger_s, summary.readers);
     }
     if (json) {
       nlohmann::json j{{"task", task->name()},

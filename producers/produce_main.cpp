@@ -147,8 +147,8 @@ int main(int argc, char** argv) {
       spdlog::info("answered {} replay requests, {} batches resent", summary.replay_requests, summary.batches_resent);
     const bool readers_ok = summary.complete_readers >= expect_readers;
     if (expect_readers && !readers_ok && !summary.aborted)
-      spdlog::error("only {} of {} readers reported the whole stream within {} s (--linger)", summary.complete_readers,
-                    expect_readers, linger_s);
+      spdlog::error("only {} of {} readers reported the whole stream within {} s (--linger); {}", summary.complete_readers,
+                    expect_readers, linger_s, summary.readers);
     if (json) {
       nlohmann::json j{{"file", file},
                        {"stream", stream},

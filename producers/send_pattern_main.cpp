@@ -135,7 +135,8 @@ int main(int argc, char** argv) {
     if (expect_readers) {
       complete = writer.wait_for_complete_readers(expect_readers, std::chrono::milliseconds(int64_t(linger_s * 1000)));
       if (complete < expect_readers)
-        spdlog::error("only {} of {} readers reported the whole stream within {} s", complete, expect_readers, linger_s);
+        spdlog::error("only {} of {} readers reported the whole stream within {} s; {}", complete, expect_readers,
+                      linger_s, writer.readers_text());
     }
     if (json) {
       nlohmann::json j{{"stream", stream},

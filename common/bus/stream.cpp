@@ -191,6 +191,17 @@ size_t StreamWriter::wait_for_complete_readers(size_t count, std::chrono::millis
   return complete_readers_.size();
 }
 
+std::string StreamWriter::readers_text() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> complete, incomplete;
+  for (const auto& [id, name] : complete_readers_) complete.push_back(name);
+  for (const auto& [id, name] : readers_heard_)
+    if (!complete_readers_.count(id)) incomplete.push_back(name);
+  return fmt::format("complete: {}; asked for replays, not complete: {}",
+                     complete.empty() ? "none" : fmt::format("{}", fmt::join(complete, ", ")),
+                     incomplete.empty() ? "none" : fmt::format("{}", fmt::join(incomplete, ", ")));
+}
+
 bool StreamWriter::wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (data_.matched_readers() < count) {
@@ -228,6 +239,7 @@ void StreamWriter::handle_feedback() {
   for (const auto& f : feedback) {
     if (f.writer_id != writer_id_) continue;  // another shard's reader traffic
     std::lock_guard lock(mutex_);
+    readers_heard_.emplace(f.reader_id, f.reader_name);
     if (f.complete) {
       if (complete_readers_.emplace(f.reader_id, f.reader_name).second) {
         spdlog::debug("stream '{}': reader '{}' has all {} batches", options_.stream, f.reader_name, f.batches_received);
@@ -870,6 +882,20 @@ std::string StreamReport::summary() const {
     if (w.state == WriterState::Complete && !w.digest_ok) s << ", DIGEST MISMATCH";
   }
   return s.str();
+}
+
+bool settle_all(const std::vector<std::unique_ptr<StreamReader>>& readers, const std::atomic<bool>* stop) {
+  std::chrono::milliseconds longest{0};
+  for (const auto& r : readers) longest = std::max(longest, r->writer_timeout());
+  const auto deadline = std::chrono::steady_clock::now() + longest + std::chrono::seconds(5);
+  std::vector<bool> settled(readers.size(), false);
+  for (size_t s = 0; s < readers.size(); ++s) settled[s] = !readers[s]->done();  // nothing to acknowledge
+  while (std::find(settled.begin(), settled.end(), false) != settled.end()) {
+    if (std::chrono::steady_clock::now() > deadline || (stop && *stop)) return false;
+    for (size_t s = 0; s < readers.size(); ++s)
+      if (!settled[s]) settled[s] = readers[s]->settle(std::chrono::milliseconds(20));
+  }
+  return true;
 }
 
 }  // namespace hipode::bus

@@ -101,6 +101,9 @@ class StreamWriter {
   // Waits until `count` distinct readers said they have the whole stream.
   // Returns how many had when it returned.
   size_t wait_for_complete_readers(size_t count, std::chrono::milliseconds timeout);
+  // Which readers said they have the whole stream, and which asked for replays but have not (yet):
+  // for the error when fewer than expected did.
+  std::string readers_text() const;
   // Waits until `count` readers matched the data topic. Matching is not
   // readiness (see docs/bus.md); the accounting repairs what is lost anyway.
   bool wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout);
@@ -148,6 +151,7 @@ class StreamWriter {
   std::set<uint64_t> pending_resend_;
   std::set<uint64_t> unavailable_;           // refused to resend; announced in heartbeats
   std::map<uint64_t, std::string> complete_readers_;  // reader_id -> name
+  std::map<uint64_t, std::string> readers_heard_;     // reader_id -> name, from any feedback
   bool finished_ = false;
   uint64_t stream_digest_ = 0;
   std::optional<msg::DatasetDescription> description_sent_;
@@ -254,6 +258,7 @@ class StreamReader {
   StreamReport report() const;
   std::optional<msg::DatasetDescription> description() const { return description_; }
   uint64_t reader_id() const { return reader_id_; }
+  std::chrono::milliseconds writer_timeout() const { return options_.writer_timeout; }
 
  private:
   // One per writer incarnation. Once superseded, its received seqs, digests and counts belong to its
@@ -320,5 +325,11 @@ class StreamReader {
   uint64_t last_check_ns_ = 0;
   bool streaming_ = false;            // the last poll took data
 };
+
+// settle() on every done reader of one process until all writers acknowledged, each writer not
+// acknowledging has been silent for its reader's writer_timeout, or `stop` is set. A cut link
+// can hold a notice for seconds, so the bound is the readers' longest writer_timeout (plus the
+// 5 s a live writer takes to answer), not a few seconds. Returns whether all acknowledged.
+bool settle_all(const std::vector<std::unique_ptr<StreamReader>>& readers, const std::atomic<bool>* stop = nullptr);
 
 }  // namespace hipode::bus

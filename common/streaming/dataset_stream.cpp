@@ -274,6 +274,7 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
   }
   summary.replay_requests = writer.replay_requests();
   summary.batches_resent = writer.batches_resent();
+  summary.readers = writer.readers_text();
   return summary;
 }
 

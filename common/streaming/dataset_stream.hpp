@@ -74,6 +74,7 @@ struct PublishSummary {
   uint64_t replay_requests = 0;
   uint64_t batches_resent = 0;
   size_t complete_readers = 0;
+  std::string readers;                      // StreamWriter::readers_text() at the end
   bool aborted = false;
   std::string abort_reason;
 };

@@ -14,11 +14,13 @@ profiles:
              history: keep_last, depth: 1, max_samples: 256, max_instances: 256, max_samples_per_instance: 1}
     reader: {reliability: reliable, max_blocking_time_ms: 1000, durability: transient_local,
              history: keep_last, depth: 1, max_samples: 256, max_instances: 256, max_samples_per_instance: 1}
-  stream_feedback:    # replay requests and completion notices of readers
+  stream_feedback:    # replay requests and completion notices, the latest few per writer and reader:
+                      # each is repeated until answered, and KEEP_LAST never blocks the sender on a
+                      # peer that stopped acknowledging (a cut link)
     writer: {reliability: reliable, max_blocking_time_ms: 1000, durability: volatile,
-             history: keep_all, max_samples: 1024, max_instances: 64, max_samples_per_instance: 16}
+             history: keep_last, depth: 4, max_samples: 16384, max_instances: 4096, max_samples_per_instance: 4}
     reader: {reliability: reliable, max_blocking_time_ms: 1000, durability: volatile,
-             history: keep_all, max_samples: 1024, max_instances: 64, max_samples_per_instance: 16}
+             history: keep_last, depth: 4, max_samples: 16384, max_instances: 4096, max_samples_per_instance: 4}
   heartbeat:          # periodic; the latest per writer is all that matters
     writer: {reliability: best_effort, durability: volatile, history: keep_last, depth: 1,
              max_samples: 256, max_instances: 256, max_samples_per_instance: 1}

@@ -199,14 +199,15 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
-    <!-- stream_feedback: replay requests and completion notices of readers. -->
+    <!-- stream_feedback: replay requests and completion notices, the latest few per writer and
+         reader (each is repeated until answered; KEEP_LAST never blocks on a silent peer). -->
     <data_writer profile_name="stream_feedback_writer">
       <topic>
-        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
         <resourceLimitsQos>
-          <max_samples>1024</max_samples>
-          <max_instances>64</max_instances>
-          <max_samples_per_instance>16</max_samples_per_instance>
+          <max_samples>16384</max_samples>
+          <max_instances>4096</max_instances>
+          <max_samples_per_instance>4</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -223,11 +224,11 @@
     </data_writer>
     <data_reader profile_name="stream_feedback_reader">
       <topic>
-        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
         <resourceLimitsQos>
-          <max_samples>1024</max_samples>
-          <max_instances>64</max_instances>
-          <max_samples_per_instance>16</max_samples_per_instance>
+          <max_samples>16384</max_samples>
+          <max_instances>4096</max_instances>
+          <max_samples_per_instance>4</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
       <qos>

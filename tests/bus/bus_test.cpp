@@ -253,6 +253,7 @@ struct StreamRun {
   std::vector<msg::TransitionBatch> received;
   uint64_t resent = 0;
   size_t complete_readers = 0;
+  std::string readers;  // StreamWriter::readers_text()
 };
 
 // Publishes `batches` pattern batches of `size` (seed 3) with `wo` from
@@ -283,6 +284,7 @@ StreamRun run_stream(bus::Participant& writer_side, bus::Participant& reader_sid
   run.report = reader.report();
   run.resent = writer.batches_resent();
   run.complete_readers = writer.wait_for_complete_readers(1, run.report.complete ? 10s : 0s);
+  run.readers = writer.readers_text();
   return run;
 }
 
@@ -303,6 +305,7 @@ TEST(StreamInProcess, LostBatchesAreFoundAndRepairedBeforeTheConsumerSeesTheEnd)
   }
   EXPECT_EQ(seqs.size(), 50u);
   EXPECT_EQ(run.complete_readers, 1u);
+  EXPECT_EQ(run.readers, "complete: reader; asked for replays, not complete: none");
 }
 
 TEST(StreamInProcess, ReplayCapacityLimitsRecoveryAndSaysSo) {
@@ -318,6 +321,8 @@ TEST(StreamInProcess, ReplayCapacityLimitsRecoveryAndSaysSo) {
   ASSERT_EQ(run.report.writers[0].unrecoverable.size(), 1u);
   EXPECT_EQ(run.report.writers[0].unrecoverable[0], (msg::SeqRange{1, 1}));
   EXPECT_EQ(run.report.transitions_accepted, 19u * 4u);
+  // The heartbeat said seq 1 is gone: nothing asked for, nobody named.
+  EXPECT_EQ(run.readers, "complete: none; asked for replays, not complete: none");
 }
 
 TEST(StreamInProcess, BatchesNoLongerKeptAreMadeAgainFromTheSource) {
@@ -354,6 +359,8 @@ TEST(StreamInProcess, ABatchTheSourceCannotMakeAgainIsReportedNotWaitedFor) {
   ASSERT_EQ(run.report.writers[0].unrecoverable.size(), 1u);
   EXPECT_EQ(run.report.writers[0].unrecoverable[0], (msg::SeqRange{3, 3}));
   EXPECT_EQ(run.report.transitions_accepted, 11u * 4u);
+  // What the writer's "only 0 of 1 readers" error names: the reader that asked for seq 3.
+  EXPECT_EQ(run.readers, "complete: none; asked for replays, not complete: reader");
 }
 
 // ---- a restarted writer: a newer incarnation of the same name supersedes the old one ------
