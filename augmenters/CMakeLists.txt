@@ -14,9 +14,15 @@ target_link_libraries(hipode_fidelity PUBLIC hipode::tasks hipode::data nlohmann
   PRIVATE hipode_stats)
 target_compile_options(hipode_fidelity PRIVATE ${HIPODE_WARNINGS})
 
+# hipode_augment_stage: hipode-augment's stage as a class (stage/augmenter_stage.*): receive or read
+# a shard, train, generate, write and publish; runnable in a test's process.
+add_library(hipode_augment_stage STATIC stage/augmenter_stage.cpp)
+target_link_libraries(hipode_augment_stage PUBLIC hipode_augment hipode_bus nlohmann_json::nlohmann_json
+  PRIVATE hipode_fidelity hipode_dataset_stream hipode_plot)
+target_compile_options(hipode_augment_stage PRIVATE ${HIPODE_WARNINGS})
+
 add_executable(hipode-augment augment_main.cpp)
-target_link_libraries(hipode-augment PRIVATE hipode_augment hipode_fidelity hipode_dataset_stream hipode_plot
-  hipode_runtime)
+target_link_libraries(hipode-augment PRIVATE hipode_augment_stage hipode_runtime)
 target_compile_options(hipode-augment PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-fidelity fidelity_main.cpp)

@@ -8,12 +8,11 @@
 
 #include <iostream>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/tasks/task.hpp>
-
+#include "data/d4rl_hdf5.hpp"
 #include "fidelity/fidelity.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
+#include "tasks/task.hpp"
 
 using namespace hipode;
 

@@ -15,7 +15,8 @@ add_library(hipode_learn STATIC
   learn/file_input.cpp
   learn/learner_setup.cpp
   learn/training_run.cpp
-  learn/learning_curve.cpp)
+  learn/learning_curve.cpp
+  learn/learner_stage.cpp)
 target_include_directories(hipode_learn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners hipode::tasks
                       PRIVATE hipode_dataset_stream hipode_plot xxhash::xxhash)

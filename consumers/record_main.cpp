@@ -12,11 +12,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-
 #include "bus/cli.hpp"
 #include "bus/dims_check.hpp"
 #include "bus/stream.hpp"
+#include "data/d4rl_hdf5.hpp"
+#include "data/row_provenance.hpp"
 #include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
     } else {
       const data::DatasetShape shape{dims->first, dims->second, 0, 0};
       data::D4rlWriter writer(out, shape);
-      streaming::RowProvenance provenance;
+      data::RowProvenance provenance;
       data::Dataset chunk(shape);
       int32_t writer_index = -1;
       for (size_t s = 0; s < streams.size(); ++s) {
@@ -272,7 +272,7 @@ int main(int argc, char** argv) {
       if (episodes_cut)
         spdlog::info("{} episodes ended unflagged where another writer's rows begin: flagged as timeouts", episodes_cut);
       writer.close();
-      streaming::write_row_provenance(out, provenance);
+      data::write_row_provenance(out, provenance);
       if (skipped) ok = false;
       spdlog::info("wrote {} rows to {} in {:.2f} s", rows, out,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count());

@@ -10,7 +10,7 @@ target_compile_options(hipode-produce PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-collect: policy rollouts in a task, to a D4RL-format file and/or the bus.
 add_executable(hipode-collect collect_main.cpp)
-target_link_libraries(hipode-collect PRIVATE hipode_dataset_stream hipode::data_policies hipode_runtime)
+target_link_libraries(hipode-collect PRIVATE hipode_dataset_stream hipode::actors hipode_runtime)
 target_compile_options(hipode-collect PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-train-behaviour: online SAC behaviour policies per task, checkpointed and resumable.

@@ -6,7 +6,7 @@
 //   random          uniform actions in the control range (D4RL's "random" behaviour)
 //   actor:<file>    the deterministic actor of a TD3+BC checkpoint (common/nn records
 //                   "actor.values" and "normalizer"; --actor-hidden must match its layers)
-// A new policy kind is one more branch in data::make_policy() (common/data/src/policies.cpp).
+// A new policy kind is one more branch in actors::make_policy() (common/actors/policies.cpp).
 // Segments (--segment, repeatable): one run collects several policies one after the other,
 // e.g. a medium-replay-like file (random, then weaker, then medium actors with noise):
 //   --segment policy=random,steps=20000
@@ -29,11 +29,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/policies.hpp>
-#include <hipode/data/rollout.hpp>
-
+#include "actors/policies.hpp"
+#include "actors/rollout.hpp"
 #include "bus/cli.hpp"
+#include "data/d4rl_hdf5.hpp"
 #include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
@@ -43,9 +42,9 @@ using namespace std::chrono_literals;
 
 namespace {
 
-using data::make_policy;
-using data::PolicyError;
-using data::with_noise;
+using actors::make_policy;
+using actors::PolicyError;
+using actors::with_noise;
 
 const std::atomic<bool>& g_stop = runtime::stop_requested();
 
@@ -175,7 +174,7 @@ int main(int argc, char** argv) {
   try {
     auto task = tasks::Task::make(task_name);
     std::vector<Segment> segments;
-    std::vector<data::Policy> policies;
+    std::vector<actors::Policy> policies;
     try {
       if (segment_specs.empty()) {
         Segment seg;
@@ -203,7 +202,7 @@ int main(int argc, char** argv) {
     for (const Segment& seg : segments) steps += seg.steps;
     runtime::stop_on_signals();
 
-    data::Dataset dataset(data::dataset_shape(*task, !no_infos));
+    data::Dataset dataset(actors::dataset_shape(*task, !no_infos));
     tasks::Episode episode(task);
     tasks::Rng reset_seeds(seed);
     uint64_t episodes = 0;
@@ -222,8 +221,8 @@ int main(int argc, char** argv) {
           return 4;
         }
         const int remaining = static_cast<int>(std::min<uint64_t>(segment_end - dataset.size(), 1u << 30));
-        const data::EpisodeStats stats =
-            data::record_episode(episode, reset_seeds.next_u64(), policies[k], dataset, remaining);
+        const actors::EpisodeStats stats =
+            actors::record_episode(episode, reset_seeds.next_u64(), policies[k], dataset, remaining);
         segment_min = segment_episodes == 0 ? stats.episode_return : std::min(segment_min, stats.episode_return);
         segment_max = segment_episodes == 0 ? stats.episode_return : std::max(segment_max, stats.episode_return);
         ++episodes;

@@ -12,9 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-
 #include "bus/cli.hpp"
+#include "data/d4rl_hdf5.hpp"
 #include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"

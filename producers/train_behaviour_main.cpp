@@ -23,11 +23,10 @@
 #include <iostream>
 #include <sstream>
 
-#include <hipode/tasks/task.hpp>
-
 #include "nn/learners/sac.hpp"
 #include "plot/plot.hpp"
 #include "runtime/process_setup.hpp"
+#include "tasks/task.hpp"
 
 using namespace hipode;
 namespace fs = std::filesystem;

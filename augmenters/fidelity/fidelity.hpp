@@ -19,8 +19,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include <hipode/data/dataset.hpp>
-#include <hipode/tasks/task.hpp>
+#include "data/dataset.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::fidelity {
 

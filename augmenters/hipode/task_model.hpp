@@ -9,7 +9,7 @@
 // their mean). tests/augment measures its error on real transitions.
 #pragma once
 
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include "hipode/hipode_augmenter.hpp"
 

@@ -15,7 +15,7 @@ add_library(hipode_nn STATIC
   models.cpp
   params.cpp)
 target_include_directories(hipode_nn PUBLIC ${PROJECT_SOURCE_DIR}/common)
-target_link_libraries(hipode_nn PUBLIC Eigen3::Eigen PRIVATE xxhash::xxhash)
+target_link_libraries(hipode_nn PUBLIC Eigen3::Eigen hipode_random PRIVATE xxhash::xxhash)
 target_compile_options(hipode_nn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/learners/CMakeLists.txt)

@@ -1,12 +1,12 @@
-// Deterministic random numbers: xoshiro256** seeded through splitmix64.
-// Our own generator (not std::*_distribution) so streams are identical across
-// standard libraries and a seed reproduces a run bit for bit.
+// Deterministic float random numbers for networks: weights, noise, minibatch indices, drawn
+// from the project's one generator (random/xoshiro256.hpp) so a seed reproduces a run bit for bit.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 
 #include "nn/tensor.hpp"
+#include "random/xoshiro256.hpp"
 
 namespace hipode::nn {
 
@@ -15,21 +15,11 @@ class Rng {
   explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
 
   void reseed(std::uint64_t seed) {
-    for (auto& word : state_) word = splitmix64(seed);
+    core_.reseed(seed);
     has_spare_normal_ = false;
   }
 
-  std::uint64_t next_u64() {
-    const std::uint64_t result = rotl(state_[1] * 5, 7) * 9;
-    const std::uint64_t t = state_[1] << 17;
-    state_[2] ^= state_[0];
-    state_[3] ^= state_[1];
-    state_[1] ^= state_[2];
-    state_[0] ^= state_[3];
-    state_[2] ^= t;
-    state_[3] = rotl(state_[3], 45);
-    return result;
-  }
+  std::uint64_t next_u64() { return core_.next_u64(); }
 
   // Uniform in [0, 1) with 24 random bits (every float in the grid is exact).
   float uniform() { return static_cast<float>(next_u64() >> 40) * 0x1.0p-24f; }
@@ -61,9 +51,12 @@ class Rng {
     bool has_spare_normal;
     float spare_normal;
   };
-  State state() const { return {{state_[0], state_[1], state_[2], state_[3]}, has_spare_normal_, spare_normal_}; }
+  State state() const {
+    const std::uint64_t* w = core_.words();
+    return {{w[0], w[1], w[2], w[3]}, has_spare_normal_, spare_normal_};
+  }
   void set_state(const State& s) {
-    for (int i = 0; i < 4; ++i) state_[i] = s.words[i];
+    core_.set_words(s.words);
     has_spare_normal_ = s.has_spare_normal;
     spare_normal_ = s.spare_normal;
   }
@@ -78,17 +71,18 @@ class Rng {
   }
 
  private:
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  static std::uint64_t splitmix64(std::uint64_t& x) {
-    std::uint64_t z = (x += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
-
-  std::uint64_t state_[4];
+  random::Xoshiro256 core_;
   bool has_spare_normal_ = false;
   float spare_normal_ = 0.0f;
 };
+
+// The seed of item `index` of a named stream (`stream`: a fixed constant per use) of a run seeded
+// `seed`: episodes' reset seeds, evaluation seeds. Two draws keep neighbouring indices unrelated.
+inline std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream, std::int64_t index) {
+  Rng rng(seed ^ stream);
+  const std::uint64_t base = rng.next_u64();
+  Rng indexed(base + static_cast<std::uint64_t>(index));
+  return indexed.next_u64();
+}
 
 }  // namespace hipode::nn

@@ -4,7 +4,7 @@
 // (hipode_bus + hipode::data); include as "streaming/dataset_stream.hpp".
 #pragma once
 
-#include <hipode/data/dataset.hpp>
+#include "data/dataset.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -51,21 +51,6 @@ std::string task_from_metadata(const data::Dataset& dataset);
 
 // Appends a batch's transitions as rows (shape: batch dims, no infos).
 void append_batch(const msg::TransitionBatch& batch, data::Dataset& out);
-
-// Per-row provenance the recorder stores beside the D4RL arrays, under infos/:
-//   infos/origin [N] int8 (0 real, 1 synthetic), infos/episode_id [N] int64,
-//   infos/step_id [N] int32, infos/writer [N] int32 (index i of metadata "writers/<i>/name").
-struct RowProvenance {
-  std::vector<int8_t> origin;
-  std::vector<int64_t> episode_id;
-  std::vector<int32_t> step_id;
-  std::vector<int32_t> writer;
-  size_t size() const { return origin.size(); }
-};
-// Adds the arrays to an existing, closed HDF5 file. Throws data::DatasetError.
-void write_row_provenance(const std::string& path, const RowProvenance& provenance);
-// Reads them back; throws data::DatasetError naming the missing key.
-RowProvenance read_row_provenance(const std::string& path);
 
 struct PublishSummary {
   uint64_t batches = 0;

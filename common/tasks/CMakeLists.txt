@@ -16,30 +16,26 @@ add_custom_command(
   VERBATIM)
 
 add_library(hipode_tasks STATIC
-  src/rng.cpp
-  src/task_facts.cpp
-  src/task.cpp
+  rng.cpp
+  task_facts.cpp
+  task.cpp
   ${HIPODE_EMBEDDED_MODELS})
 add_library(hipode::tasks ALIAS hipode_tasks)
-target_include_directories(hipode_tasks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hipode_tasks PUBLIC mujoco::mujoco)
+target_include_directories(hipode_tasks PUBLIC ${PROJECT_SOURCE_DIR}/common)
+target_link_libraries(hipode_tasks PUBLIC mujoco::mujoco hipode_random)
 target_compile_options(hipode_tasks PRIVATE ${HIPODE_WARNINGS})
 set_target_properties(hipode_tasks PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # hipode_tasks_render: offscreen video of episodes (EGL surfaceless + MuJoCo renderer + OpenCV).
 find_package(OpenGL COMPONENTS OpenGL EGL)
 if(OpenGL_EGL_FOUND)
-  add_library(hipode_tasks_render STATIC src/render.cpp)
+  add_library(hipode_tasks_render STATIC render.cpp)
   add_library(hipode::tasks_render ALIAS hipode_tasks_render)
   target_link_libraries(hipode_tasks_render
     PUBLIC hipode_tasks
     PRIVATE OpenGL::EGL OpenGL::OpenGL opencv_core opencv_imgproc opencv_videoio)
   target_include_directories(hipode_tasks_render PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_compile_options(hipode_tasks_render PRIVATE ${HIPODE_WARNINGS})
-
-  add_executable(hipode-render tools/render_main.cpp)
-  target_link_libraries(hipode-render PRIVATE hipode_tasks_render hipode_data_policies CLI11::CLI11)
-  target_compile_options(hipode-render PRIVATE ${HIPODE_WARNINGS})
 else()
-  message(STATUS "EGL not found (libegl-dev): hipode-render is not built")
+  message(STATUS "EGL not found (libegl-dev): hipode_tasks_render and hipode-render are not built")
 endif()

@@ -1,11 +1,10 @@
 #include "learn/file_input.hpp"
 
-#include <hipode/data/d4rl_hdf5.hpp>
-
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
+#include "data/d4rl_hdf5.hpp"
 #include "streaming/dataset_stream.hpp"
 
 namespace hipode::learn {

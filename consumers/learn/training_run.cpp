@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nn/learners/sac.hpp"
+#include "nn/learners/environment.hpp"
 
 namespace hipode::learn {
 

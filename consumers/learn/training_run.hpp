@@ -17,10 +17,9 @@
 #include <string>
 #include <vector>
 
-#include <hipode/tasks/task.hpp>
-
 #include "learn/learner_setup.hpp"
 #include "learn/mixed_replay.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::learn {
 

@@ -18,11 +18,10 @@
 #include <iostream>
 #include <sstream>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/tasks/task.hpp>
-
+#include "data/d4rl_hdf5.hpp"
 #include "recipe.hpp"
 #include "runtime/child_process.hpp"
+#include "tasks/task.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

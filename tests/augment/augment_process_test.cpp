@@ -9,8 +9,7 @@
 #include <fstream>
 #include <thread>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-
+#include "data/d4rl_hdf5.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
 

@@ -5,16 +5,15 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/task.hpp>
-
 #include <cmath>
 #include <filesystem>
 #include <numeric>
 
+#include "actors/rollout.hpp"
 #include "hipode/hipode_augmenter.hpp"
 #include "hipode/task_model.hpp"
 #include "point_mass_lqr.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::augment {
 namespace {
@@ -284,10 +283,10 @@ TEST(Augmenter, BaselinesRepeatAndStateNoise) {
 // exact, the reward's velocity proxy close.
 TEST(TaskModel, HopperRuleMatchesRecordedTransitions) {
   auto task = tasks::Task::make("hopper");
-  data::Dataset d(data::dataset_shape(*task, false));
+  data::Dataset d(actors::dataset_shape(*task, false));
   tasks::Episode episode(task);
-  const auto policy = data::uniform_random_policy(*task, 5);
-  for (std::uint64_t e = 0; e < 40; ++e) data::record_episode(episode, 100 + e, policy, d);
+  const auto policy = actors::uniform_random_policy(*task, 5);
+  for (std::uint64_t e = 0; e < 40; ++e) actors::record_episode(episode, 100 + e, policy, d);
   const TrueModel m = task_true_model(*task);
   size_t terminal_mismatch = 0, terminals = 0;
   double err = 0, scale = 0;

@@ -6,13 +6,12 @@
 #include <cmath>
 #include <limits>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/task.hpp>
-
+#include "actors/rollout.hpp"
+#include "data/d4rl_hdf5.hpp"
 #include "fidelity/fidelity.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::fidelity {
 namespace {
@@ -25,7 +24,7 @@ TEST(FidelityRealData, EveryTaskMeasuresAboutZero) {
   for (const char* name : {"hopper", "halfcheetah", "walker2d"}) {
     SCOPED_TRACE(name);
     const auto task = tasks::Task::make(name);
-    const data::Dataset d = data::record_random_rows(task, kRows, 11, false);
+    const data::Dataset d = actors::record_random_rows(task, kRows, 11, false);
     const FidelityReport r = measure_fidelity(task, d, {}, 0);
     std::printf("[ fidelity ] %s real, %zu rows (%zu restorable, %zu with a clipped velocity): state error median "
                 "%.3g mean %.3g p90 %.3g, reward mean abs error %.3g; clipped rows: state error median %.3g\n",
@@ -54,7 +53,7 @@ TEST(FidelityRealData, EveryTaskMeasuresAboutZero) {
 
 TEST(FidelityRealData, HopperRewardIsExact) {
   const auto task = tasks::Task::make("hopper");
-  const FidelityReport r = measure_fidelity(task, data::record_random_rows(task, kRows, 12, false), {}, 0);
+  const FidelityReport r = measure_fidelity(task, actors::record_random_rows(task, kRows, 12, false), {}, 0);
   // The reward from a state restored from float32: off by float32 rounding only.
   EXPECT_LT(r.restorable.reward_mean_abs_error, 1e-6);
   EXPECT_EQ(r.clipped.rows, 0u);
@@ -62,7 +61,7 @@ TEST(FidelityRealData, HopperRewardIsExact) {
 
 TEST(FidelityPlanted, HalfAStdOnOneDimensionIsMeasured) {
   const auto task = tasks::Task::make("hopper");
-  data::Dataset d = data::record_random_rows(task, kRows, 13, false);
+  data::Dataset d = actors::record_random_rows(task, kRows, 13, false);
   const std::vector<float> std = observation_std(d);
   constexpr std::size_t kDim = 5;  // the x velocity: far from the health rule's bounds
   const std::size_t dims = d.shape.observation_dim;
@@ -79,7 +78,7 @@ TEST(FidelityPlanted, HalfAStdOnOneDimensionIsMeasured) {
 
 TEST(FidelityPlanted, WrongRewardAndFlippedTerminalsAreCounted) {
   const auto task = tasks::Task::make("hopper");
-  data::Dataset d = data::record_random_rows(task, kRows, 14, false);
+  data::Dataset d = actors::record_random_rows(task, kRows, 14, false);
   std::size_t healthy_row = 0, terminal_row = 0, terminals = 0;
   for (std::size_t i = 0; i < d.size(); ++i) {
     terminals += d.terminals[i];
@@ -106,7 +105,7 @@ TEST(FidelityPlanted, WrongRewardAndFlippedTerminalsAreCounted) {
 }
 
 TEST(FidelityInput, WrongDimsAreNamed) {
-  const data::Dataset cheetah = data::record_random_rows(tasks::Task::make("halfcheetah"), 50, 1, false);
+  const data::Dataset cheetah = actors::record_random_rows(tasks::Task::make("halfcheetah"), 50, 1, false);
   try {
     measure_fidelity(tasks::Task::make("hopper"), cheetah, {}, 0);
     FAIL() << "no exception";
@@ -115,13 +114,13 @@ TEST(FidelityInput, WrongDimsAreNamed) {
   }
   const auto hopper = tasks::Task::make("hopper");
   const std::vector<float> wrong_std(17, 1.0f);
-  EXPECT_THROW(measure_fidelity(hopper, data::record_random_rows(hopper, 50, 1, false), wrong_std, 0),
+  EXPECT_THROW(measure_fidelity(hopper, actors::record_random_rows(hopper, 50, 1, false), wrong_std, 0),
                std::invalid_argument);
 }
 
 TEST(FidelityInput, NanRowsAreCountedAndSkippedAndMaxRowsSubsamples) {
   const auto task = tasks::Task::make("hopper");
-  data::Dataset d = data::record_random_rows(task, kRows, 15, false);
+  data::Dataset d = actors::record_random_rows(task, kRows, 15, false);
   d.observations[7 * 11 + 2] = std::numeric_limits<float>::quiet_NaN();
   d.rewards[9] = std::numeric_limits<float>::infinity();
   const FidelityReport all = measure_fidelity(task, d, {}, 0);
@@ -145,7 +144,7 @@ TEST(FidelityInput, UnstableStatesAreCountedApart) {
   auto* const previous = mju_user_warning;
   mju_user_warning = [](const char*) { ++warnings; };  // MuJoCo's default prints on stdout and writes a log file
   const auto task = tasks::Task::make("hopper");
-  data::Dataset d = data::record_random_rows(task, 200, 16, false);
+  data::Dataset d = actors::record_random_rows(task, 200, 16, false);
   for (std::size_t k = 5; k < 11; ++k) d.observations[50 * 11 + k] = 1e6f;  // every velocity of row 50
   const FidelityReport r = measure_fidelity(task, d, {}, 0);
   mju_user_warning = previous;

@@ -2,7 +2,7 @@
 
 # --- hipode-bench-env (tasks): env steps/s beside mujoco-testspeed ---
 add_executable(hipode-bench-env bench_env.cpp)
-target_link_libraries(hipode-bench-env PRIVATE hipode::tasks hipode::data_policies CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hipode-bench-env PRIVATE hipode::tasks hipode::actors CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(hipode-bench-env PRIVATE ${HIPODE_WARNINGS})
 target_compile_definitions(hipode-bench-env PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -21,9 +21,9 @@ add_dependencies(hipode-bench-bus hipode-send-pattern hipode-verify-stream)
 target_compile_options(hipode-bench-bus PRIVATE ${HIPODE_WARNINGS})
 
 # --- hipode-bench-augment (augmenters): HIPODE training/generation speed vs PyTorch, 1/2/4 shards ---
-if(TARGET hipode_data_rollout)
+if(TARGET hipode_actors)
   add_executable(hipode-bench-augment bench_augment.cpp)
-  target_link_libraries(hipode-bench-augment PRIVATE hipode_augment hipode::data_rollout hipode_runtime
+  target_link_libraries(hipode-bench-augment PRIVATE hipode_augment hipode::actors hipode_runtime
     hipode_test_support CLI11::CLI11 nlohmann_json::nlohmann_json)
   target_compile_definitions(hipode-bench-augment PRIVATE
     HIPODE_TORCH_HIPODE_PEER="${CMAKE_CURRENT_SOURCE_DIR}/torch_hipode_step.py")

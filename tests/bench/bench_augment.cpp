@@ -15,13 +15,12 @@
 #include <memory>
 #include <numeric>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/task.hpp>
-
+#include "actors/rollout.hpp"
+#include "data/d4rl_hdf5.hpp"
 #include "hipode/hipode_augmenter.hpp"
 #include "runtime/process_setup.hpp"
 #include "support/process.hpp"
+#include "tasks/task.hpp"
 
 using namespace hipode;
 using json = nlohmann::json;
@@ -99,7 +98,7 @@ int main(int argc, char** argv) {
     if (!fs::exists(dataset)) {
       std::fprintf(stderr, "making %s (%zu random-policy hopper transitions)...\n", dataset.c_str(), rows);
       const auto t = Clock::now();
-      data::write_d4rl(dataset, data::record_random_rows(tasks::Task::make("hopper"), rows, 1, false));
+      data::write_d4rl(dataset, actors::record_random_rows(tasks::Task::make("hopper"), rows, 1, false));
       std::fprintf(stderr, "  %.1f s\n", seconds_since(t));
     }
   }

@@ -11,16 +11,16 @@
 // The figure of merit is env mj_steps/s / testspeed steps/s (goal >= 0.9).
 //
 // Collection (what hipode-collect does, in process): --collect-steps transitions recorded as D4RL
-// rows (data::record_episode: observation, action, reward, flags, next observation, qpos/qvel)
+// rows (actors::record_episode: observation, action, reward, flags, next observation, qpos/qvel)
 //   random       uniform random policy;
 //   actor        the newest committed behaviour actor deploy/behaviour/<task>/actor-*.ckpt
 //                (256x256 MLP, one forward per step), sampled as the dataset recipes do;
 //   hdf5 write   write_d4rl of the rows (gzip 4, as D4RL's h5py files) to a temporary file.
 // Their peer is the env's own steps/s, measured in the same run: the ceiling of collection.
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/policies.hpp>
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/task.hpp>
+#include "data/d4rl_hdf5.hpp"
+#include "actors/policies.hpp"
+#include "actors/rollout.hpp"
+#include "tasks/task.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -148,15 +148,15 @@ struct CollectFigures {
 };
 
 // `rows` transitions of `policy` recorded as D4RL rows, episodes reset with seed*1000+e.
-CollectFigures measure_collection(const std::shared_ptr<const Task>& task, const hipode::data::Policy& policy,
+CollectFigures measure_collection(const std::shared_ptr<const Task>& task, const hipode::actors::Policy& policy,
                                   std::size_t rows, std::uint64_t seed, hipode::data::Dataset* keep = nullptr) {
-  hipode::data::Dataset d(hipode::data::dataset_shape(*task));
+  hipode::data::Dataset d(hipode::actors::dataset_shape(*task));
   Episode episode(task);
   CollectFigures f;
   double returns = 0;
   const auto start = Clock::now();
   for (std::uint64_t e = 0; d.size() < rows; ++e) {
-    const auto stats = hipode::data::record_episode(episode, seed * 1000 + e, policy, d, int(rows - d.size()));
+    const auto stats = hipode::actors::record_episode(episode, seed * 1000 + e, policy, d, int(rows - d.size()));
     returns += stats.episode_return;
     f.episodes += 1;
   }
@@ -266,11 +266,11 @@ int main(int argc, char** argv) {
       hipode::data::Dataset rows_kept;
       const std::string actor = newest_actor(name);
       for (int r = 0; r < repeats; ++r) {
-        const auto random = hipode::data::make_policy("random", *task, 11 + r, {256, 256}, 1.0f);
+        const auto random = hipode::actors::make_policy("random", *task, 11 + r, {256, 256}, 1.0f);
         const CollectFigures c = measure_collection(task, random, rows, 21 + r, r == 0 ? &rows_kept : nullptr);
         if (c.transitions_per_s > random_collect.transitions_per_s) random_collect = c;
         if (!actor.empty()) {
-          const auto policy = hipode::data::make_policy("actor:" + actor, *task, 31 + r, {256, 256}, 1.0f, true);
+          const auto policy = hipode::actors::make_policy("actor:" + actor, *task, 31 + r, {256, 256}, 1.0f, true);
           const CollectFigures a = measure_collection(task, policy, rows, 41 + r);
           if (a.transitions_per_s > actor_collect.transitions_per_s) actor_collect = a;
         }

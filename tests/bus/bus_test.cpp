@@ -144,6 +144,10 @@ struct VendorPair {
   uint32_t domain;
 };
 
+void PrintTo(const VendorPair& p, std::ostream* os) {
+  *os << bus::to_string(p.writer) << " -> " << bus::to_string(p.reader) << " (domain " << p.domain << ")";
+}
+
 class CrossVendor : public ::testing::TestWithParam<VendorPair> {};
 
 template <class T>

@@ -51,6 +51,9 @@ struct Pair {
   int domain;
 };
 
+// For ctest's listing ("GetParam() = ..."), which otherwise shows the struct's bytes.
+void PrintTo(const Pair& p, std::ostream* os) { *os << p.writer << " -> " << p.reader << " (domain " << p.domain << ")"; }
+
 std::string pair_name(const ::testing::TestParamInfo<Pair>& info) {
   return info.param.writer + "_to_" + info.param.reader;
 }

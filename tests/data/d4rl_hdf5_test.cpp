@@ -1,6 +1,6 @@
 // D4RL-format HDF5: round trip, h5py-compatible bools, and every rejection the reader promises,
 // each on a real file written by the test.
-#include <hipode/data/d4rl_hdf5.hpp>
+#include "data/d4rl_hdf5.hpp"
 
 #include <H5Cpp.h>
 #include <gtest/gtest.h>

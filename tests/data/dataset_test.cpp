@@ -1,5 +1,5 @@
 // In-memory dataset: appending, slicing, episode segmentation, qlearning_dataset.
-#include <hipode/data/dataset.hpp>
+#include "data/dataset.hpp"
 
 #include <gtest/gtest.h>
 

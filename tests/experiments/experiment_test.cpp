@@ -268,12 +268,15 @@ TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes)
                            "conditions: {real: {}}\n"
                            "learners: {td3bc: {algo: td3bc}}\n"
                            "seeds: [0]\n"
-                           "budget: {learn_steps: 4000, eval_every: 200, eval_episodes: 1}\n"
+                           "budget: {learn_steps: 1000, eval_every: 100, eval_episodes: 1}\n"
                            "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n";
   const std::string description = write_description(dir, text);
   const auto e = experiment::load_experiment(description);
   const auto jobs = experiment::plan(e, HIPODE_BIN_DIR);
   ASSERT_EQ(jobs.size(), 2u);
+  // The learner checkpoints at every evaluation: the runner is killed after the first (step 100),
+  // 900 steps before the end. The waits are hang detectors: under stress-ng --cpu 2 this learner
+  // made 22 steps/s, and a 4000-step budget did not finish within the 120 s it was once given.
   const fs::path checkpoint = jobs[1].run_dir / "checkpoint.ckpt";
   int learner_pid = 0;
   {
@@ -292,9 +295,9 @@ TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes)
   while (process_running(learner_pid) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
   ASSERT_FALSE(process_running(learner_pid)) << "the learner outlived its runner";
   Process again(kExperiment, {"run", description, "--nice", "0"}, dir, "run-2");
-  ASSERT_EQ(again.wait(120s).value_or(-1), 0) << again.stderr_text();
+  ASSERT_EQ(again.wait(240s).value_or(-1), 0) << again.stderr_text();
   const json record = experiment::read_json(jobs[1].record);
   EXPECT_GT(record["resumed_from"].get<int>(), 0) << record.dump();
-  EXPECT_EQ(record["steps"], 4000);
-  EXPECT_EQ(record["evaluations"].size(), 20u);
+  EXPECT_EQ(record["steps"], 1000);
+  EXPECT_EQ(record["evaluations"].size(), 10u);
 }

@@ -39,8 +39,7 @@ target_link_libraries(fuzz_qos_yaml PRIVATE yaml-cpp)
 # D4RL HDF5 files (every producer, the learners' --real-file, hipode-fidelity): files of any
 # structure written with the HDF5 library, read by data::read_d4rl.
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
-fuzz_target(fuzz_d4rl_reader fuzz_d4rl_reader.cpp ${ROOT}/common/data/src/d4rl_hdf5.cpp ${ROOT}/common/data/src/dataset.cpp)
-target_include_directories(fuzz_d4rl_reader PRIVATE ${ROOT}/common/data/include)
+fuzz_target(fuzz_d4rl_reader fuzz_d4rl_reader.cpp ${ROOT}/common/data/d4rl_hdf5.cpp ${ROOT}/common/data/dataset.cpp)
 target_link_libraries(fuzz_d4rl_reader PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
 # The stream reader's accept path (every stage that reads a stream) on an in-memory participant.
 find_package(spdlog REQUIRED)

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include <hipode/data/d4rl_hdf5.hpp>
+#include "data/d4rl_hdf5.hpp"
 
 using namespace hipode;
 

@@ -12,6 +12,8 @@ struct Shape {
   long m, n, k;
 };
 
+void PrintTo(const Shape& s, std::ostream* os) { *os << "m " << s.m << ", n " << s.n << ", k " << s.k; }
+
 class Gemm : public ::testing::TestWithParam<Shape> {};
 
 TEST_P(Gemm, MatchesEigenForEveryEpilogueAndLayout) {

@@ -4,8 +4,6 @@
 // are clear errors, and policy files give back the trained actor.
 #include <gtest/gtest.h>
 
-#include <hipode/tasks/task.hpp>
-
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -14,6 +12,7 @@
 
 #include "nn/learners/sac.hpp"
 #include "point_mass_lqr.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::nn {
 namespace {

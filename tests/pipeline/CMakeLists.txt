@@ -3,10 +3,10 @@
 # Pipeline tests: hipode-produce, hipode-record and hipode-collect as whole processes over
 # loopback DDS (domains 101..113), and hipode-send-pattern for a bad batch, plus the hipode_dataset_stream library in process;
 # hipode-collect's segments (no DDS).
-if(TARGET hipode_data_rollout AND TARGET hipode_learners)
+if(TARGET hipode_actors AND TARGET hipode_learners)
   add_executable(hipode_pipeline_test pipeline_test.cpp)
   target_link_libraries(hipode_pipeline_test PRIVATE
-    hipode_dataset_stream hipode::data_rollout hipode_learners hipode_test_support GTest::gtest_main)
+    hipode_dataset_stream hipode::actors hipode_learners hipode_test_support GTest::gtest_main)
   target_compile_options(hipode_pipeline_test PRIVATE ${HIPODE_WARNINGS})
   add_dependencies(hipode_pipeline_test hipode-produce hipode-record hipode-collect hipode-send-pattern)
   target_compile_definitions(hipode_pipeline_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -15,10 +15,10 @@ endif()
 
 # hipode-learn: mixed replay, dims check and learning curve in process; the learner as a whole
 # process against producers of the other vendor, with MuJoCo evaluations (domains 160..179).
-if(TARGET hipode_learn AND TARGET hipode_data_rollout)
+if(TARGET hipode_learn AND TARGET hipode_actors)
   add_executable(hipode_learn_test learn_test.cpp)
   target_link_libraries(hipode_learn_test PRIVATE
-    hipode_learn hipode_dataset_stream hipode_plot hipode::data_rollout hipode_test_support opencv_core opencv_imgcodecs
+    hipode_learn hipode_dataset_stream hipode_plot hipode::actors hipode_test_support opencv_core opencv_imgcodecs
     GTest::gtest_main)
   target_include_directories(hipode_learn_test PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_compile_options(hipode_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
@@ -28,10 +28,10 @@ endif()
 
 # Reproducible learners: the canonical replay in process; checkpoint and resume, swapped vendors and
 # files against streams as whole processes (domains 180..183).
-if(TARGET hipode_learn AND TARGET hipode_data_rollout)
+if(TARGET hipode_learn AND TARGET hipode_actors)
   add_executable(hipode_reproducible_learn_test reproducible_learn_test.cpp)
   target_link_libraries(hipode_reproducible_learn_test PRIVATE
-    hipode_learn hipode::data_rollout hipode_test_support GTest::gtest_main)
+    hipode_learn hipode::actors hipode_test_support GTest::gtest_main)
   target_compile_options(hipode_reproducible_learn_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
   add_dependencies(hipode_reproducible_learn_test hipode-learn hipode-produce)
   gtest_discover_tests(hipode_reproducible_learn_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_240})

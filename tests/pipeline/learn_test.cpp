@@ -16,18 +16,18 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/task.hpp>
-
+#include "actors/rollout.hpp"
 #include "bus/dims_check.hpp"
 #include "bus/status.hpp"
+#include "data/d4rl_hdf5.hpp"
+#include "learn/learner_stage.hpp"
 #include "learn/learning_curve.hpp"
 #include "learn/mixed_replay.hpp"
 #include "plot/plot.hpp"
 #include "streaming/dataset_stream.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
+#include "tasks/task.hpp"
 
 using hipode::testing::make_log_dir;
 using hipode::testing::Process;
@@ -654,4 +654,88 @@ TEST(LearnErrors, NothingArrivingBeforeTheTimeoutAndBadOptionsExit2) {
   EXPECT_EQ(help.wait(20s).value_or(-1), 0);
   for (const char* option : {"--algo", "--synthetic-stream", "--synthetic-share", "--min-real", "--eval-every", "--run-dir"})
     EXPECT_NE(help.stdout_text().find(option), std::string::npos) << option;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The stage as a library class (learn::LearnerStage), in this process: what hipode-learn runs.
+
+TEST(LearnerStageInProcess, OnFilesTrainsEvaluatesAndWritesItsRunFolder) {
+  const std::string logs = make_log_dir(test_name());
+  learn::LearnerStageConfig c;
+  c.real_file = sources().real;
+  c.synthetic_files = {sources().synthetic};
+  c.training.algorithm = learn::Algorithm::Td3Bc;
+  c.training.steps = 100;
+  c.training.eval_every = 50;
+  c.training.eval_episodes = 1;
+  c.training.run_dir = logs + "/run";
+  ASSERT_EQ(c.resolve(), "");
+  EXPECT_EQ(c.name, "learn/td3bc");
+  learn::LearnerStage stage(c, nullptr);
+  std::atomic<bool> stop{false};
+  bool training_started = false;
+  const learn::LearnerStageResult result = stage.run(stop, [&] { training_started = true; });
+  EXPECT_EQ(result.exit_code, 0) << result.report.dump(2);
+  EXPECT_TRUE(training_started);
+  EXPECT_EQ(result.report.value("steps", 0), 100);
+  EXPECT_EQ(result.report.value("real_received", 0), 5000);
+  EXPECT_EQ(result.report.value("synthetic_received", 0), 2000);
+  EXPECT_TRUE(result.report.value("canonical_order", false));
+  EXPECT_EQ(result.report.value("task", ""), "hopper");
+  EXPECT_EQ(result.report["evaluations"].size(), 2u);
+  for (const char* file : {"config.json", "streams.json", "evaluations.csv", "metrics.jsonl", "learning_curve.png",
+                           "checkpoint.ckpt", "policy.ckpt"})
+    EXPECT_TRUE(fs::exists(logs + "/run/" + file)) << file;
+}
+
+TEST(LearnerStageInProcess, ConfigurationsThatCannotRunAreRefusedBeforeAnythingStarts) {
+  learn::LearnerStageConfig c;
+  c.real_file = "real.hdf5";
+  c.synthetic_streams = {"synthetic"};
+  EXPECT_NE(c.resolve().find("--synthetic-file, not --synthetic-stream"), std::string::npos);
+  learn::LearnerStageConfig twice;
+  twice.synthetic_streams = {"synthetic", "real"};
+  EXPECT_EQ(twice.resolve(), "stream 'real' given twice (--real-stream / --synthetic-stream)");
+  learn::LearnerStageConfig real_only;
+  ASSERT_EQ(real_only.resolve(), "");
+  EXPECT_EQ(real_only.synthetic_share, 0.0) << "no synthetic data: no synthetic share";
+  EXPECT_EQ(real_only.training.run_dir, fs::path("runs/learn/td3bc"));
+}
+
+// A producer and the learner stage in one process, on two vendors: the same accounting as
+// between processes.
+TEST(LearnerStageInProcess, OnTheBusBesideItsProducerInTheSameProcess) {
+  const std::string logs = make_log_dir(test_name());
+  const data::Dataset dataset = data::read_d4rl(sources().real);
+  auto producer_side = test_participant("cyclone", 170);
+  auto learner_side = test_participant("fastdds", 170);
+  learn::LearnerStageConfig c;
+  c.name = "learn/in-process";
+  c.training.steps = 60;
+  c.training.eval_every = 60;
+  c.training.eval_episodes = 1;
+  c.training.run_dir = logs + "/run";
+  c.timeout_s = 60 * time_scale();
+  ASSERT_EQ(c.resolve(), "");
+  learn::LearnerStage stage(c, learner_side.get());
+  std::thread producer([&] {
+    msg::DatasetDescription description = streaming::describe_dataset(dataset, "real", 1);
+    description.task = "hopper";
+    streaming::PublishOptions options;
+    options.batch = 250;
+    options.wait_readers = 1;
+    options.expect_readers = 1;
+    options.linger = std::chrono::milliseconds(60000);
+    const streaming::PublishSummary s =
+        streaming::publish_dataset(*producer_side, dataset, streaming::plan_shard(dataset, 0, 1), description, options);
+    EXPECT_EQ(s.complete_readers, 1u) << s.readers;
+  });
+  std::atomic<bool> stop{false};
+  const learn::LearnerStageResult result = stage.run(stop);
+  producer.join();
+  EXPECT_EQ(result.exit_code, 0) << result.report.dump(2);
+  EXPECT_EQ(result.report.value("real_received", 0), 5000);
+  EXPECT_EQ(result.report.value("input", ""), "bus");
+  ASSERT_EQ(result.report["streams"].size(), 1u);
+  EXPECT_TRUE(result.report["streams"][0].value("complete", false)) << result.report["streams"].dump(2);
 }

@@ -20,9 +20,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/rollout.hpp>
-
+#include "actors/rollout.hpp"
+#include "data/d4rl_hdf5.hpp"
+#include "data/row_provenance.hpp"
 #include "nn/learners/td3_bc.hpp"
 #include "streaming/dataset_stream.hpp"
 #include "support/process.hpp"
@@ -79,7 +79,7 @@ bool same_bits(const std::vector<T>& a, size_t row_a, const std::vector<T>& b, s
 }
 
 // Rows of a recorded file back in source order: by (episode_id, step_id) from its provenance.
-std::vector<size_t> source_order(const streaming::RowProvenance& p) {
+std::vector<size_t> source_order(const data::RowProvenance& p) {
   std::vector<size_t> order(p.size());
   std::iota(order.begin(), order.end(), size_t(0));
   std::sort(order.begin(), order.end(), [&](size_t x, size_t y) {
@@ -203,7 +203,7 @@ TEST_P(RoundTrip, RecordedRowsEqualTheSourceBitForBit) {
   EXPECT_EQ(report["streams"][0]["writers"].size(), c.producer_vendors.size());
 
   const data::Dataset got = data::read_d4rl(out);
-  const streaming::RowProvenance provenance = streaming::read_row_provenance(out);
+  const data::RowProvenance provenance = data::read_row_provenance(out);
   ASSERT_EQ(got.size(), src.hopper_rows.size());
   ASSERT_EQ(provenance.size(), got.size());
   EXPECT_EQ(data::to_string(got.metadata.at("task")), "hopper");
@@ -285,7 +285,7 @@ TEST(RecordStreams, RealAndSyntheticStreamsGoToOneFileWithTheirOrigin) {
   EXPECT_EQ(real.wait(30s).value_or(-1), 0) << real.stderr_text();
   EXPECT_EQ(synthetic.wait(30s).value_or(-1), 0) << synthetic.stderr_text();
   const data::Dataset got = data::read_d4rl(out);
-  const streaming::RowProvenance p = streaming::read_row_provenance(out);
+  const data::RowProvenance p = data::read_row_provenance(out);
   ASSERT_EQ(got.size(), 6000u);
   // The source's last episode is cut off by the end of the file: where the first stream's rows end
   // it is flagged a timeout (no reader pairs it with the second stream's first row).
@@ -335,7 +335,7 @@ TEST(RecordStreams, RejectedBatchMakesTheRecordFail) {
 TEST(RecordStreams, StreamsOfOtherDimsAreRejectedNamingTheBatch) {
   const std::string logs = make_log_dir(test_name());
   const std::string cheetah = logs + "/halfcheetah.hdf5", out = logs + "/mixed-dims.hdf5";
-  data::write_d4rl(cheetah, data::record_random_rows(tasks::Task::make("halfcheetah"), 1000, 3, false));
+  data::write_d4rl(cheetah, actors::record_random_rows(tasks::Task::make("halfcheetah"), 1000, 3, false));
   Process recorder(kRecord,
                    bus_args("cyclone", 112) + std::vector<std::string>{"--stream", "real", "--stream", "synthetic", "--out",
                                                                        out, "--timeout", "60", "--json"},

@@ -11,8 +11,7 @@
 #include <sstream>
 #include <thread>
 
-#include <hipode/data/d4rl_hdf5.hpp>
-
+#include "data/d4rl_hdf5.hpp"
 #include "learn/mixed_replay.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
@@ -265,7 +264,7 @@ TEST(LearnFiles, BadFilesAndMixedInputsExit2NamingTheProblem) {
   const std::string logs = make_log_dir(test_name());
   // A "synthetic" file of another task's dims.
   const std::string cheetah = logs + "/cheetah.hdf5";
-  data::write_d4rl(cheetah, data::record_random_rows(tasks::Task::make("halfcheetah"), 300, 1, false));
+  data::write_d4rl(cheetah, actors::record_random_rows(tasks::Task::make("halfcheetah"), 300, 1, false));
   Process dims(kLearn, {"--algo", "td3bc", "--real-file", files().real, "--synthetic-file", cheetah, "--run-dir",
                         logs + "/dims"},
                logs, "dims");

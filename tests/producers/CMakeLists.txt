@@ -1,7 +1,7 @@
 # The producer executables run as processes (hipode-train-behaviour here; hipode-collect and
 # hipode-produce are exercised by tests/pipeline and tests/data).
 add_executable(hipode_producers_test train_behaviour_test.cpp)
-target_link_libraries(hipode_producers_test PRIVATE hipode_test_support hipode::data_rollout nlohmann_json::nlohmann_json
+target_link_libraries(hipode_producers_test PRIVATE hipode_test_support hipode::actors nlohmann_json::nlohmann_json
   GTest::gtest_main)
 target_compile_options(hipode_producers_test PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode_producers_test hipode-train-behaviour)

@@ -9,11 +9,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include <hipode/data/dataset.hpp>
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/task.hpp>
-
+#include "actors/rollout.hpp"
+#include "data/dataset.hpp"
 #include "support/process.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::testing {
 
@@ -46,9 +45,9 @@ inline nlohmann::json last_json(const Process& p) {
   }
 }
 
-// `rows` hopper transitions of random-policy episodes (data::record_random_rows).
+// `rows` hopper transitions of random-policy episodes (actors::record_random_rows).
 inline data::Dataset random_hopper(size_t rows, uint64_t seed, bool with_infos = true) {
-  return data::record_random_rows(tasks::Task::make("hopper"), rows, seed, with_infos);
+  return actors::record_random_rows(tasks::Task::make("hopper"), rows, seed, with_infos);
 }
 
 }  // namespace hipode::testing

@@ -1,5 +1,5 @@
 // Episode semantics: determinism, reset noise, reward, termination and truncation rules.
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,6 +8,10 @@
 #include <thread>
 
 namespace hipode::tasks {
+
+// For ctest's listing ("GetParam() = hopper"); in the enum's namespace so gtest finds it.
+void PrintTo(TaskId id, std::ostream* os) { *os << task_facts(id).name; }
+
 namespace {
 
 struct Trajectory {

@@ -1,9 +1,11 @@
 // Uniform random policy returns against Gym's documented figures (see common/tasks/README.md).
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
+
+#include "random/xoshiro256.hpp"
 
 namespace hipode::tasks {
 namespace {
@@ -63,6 +65,14 @@ TEST(RandomPolicyTest, Walker2dReturnsAreSmall) {
   EXPECT_GT(s.mean_return, -5.0);
   EXPECT_LT(s.mean_return, 25.0);
   EXPECT_LT(s.mean_length, 100.0);
+}
+
+// The tasks' transforms draw from the project's one generator (tests/nn/rng_test.cpp pins it).
+TEST(TasksRng, DrawsFromTheOneGenerator) {
+  Rng rng(42);
+  random::Xoshiro256 core(42);
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(rng.next_u64(), core.next_u64());
+  EXPECT_EQ(rng.uniform(), double(core.next_u64() >> 11) * 0x1.0p-53);
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 // Offscreen rendering: a real video file whose frames show the moving robot.
-#include <hipode/tasks/render.hpp>
+#include "tasks/render.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>

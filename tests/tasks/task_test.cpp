@@ -1,5 +1,5 @@
 // Task facts and the compiled models against the documented geometry.
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include <gtest/gtest.h>
 

@@ -2,6 +2,7 @@
 # shared pieces (dataset, batches, normalization, the Learner interface) once.
 add_library(hipode_learners STATIC
   cql.cpp
+  environment.cpp
   iql.cpp
   replay.cpp
   sac.cpp

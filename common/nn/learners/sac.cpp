@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "nn/losses.hpp"
+#include "nn/rng.hpp"
 
 namespace hipode::nn {
 
@@ -45,16 +46,8 @@ void expect_setting(const CheckpointReader& reader, const std::string& name, std
                           ", this run has " + std::to_string(expected) + " (resume with the same settings)");
 }
 
-std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream, std::int64_t index) {
-  Rng rng(seed ^ stream);
-  const std::uint64_t base = rng.next_u64();
-  Rng indexed(base + static_cast<std::uint64_t>(index));
-  return indexed.next_u64();
-}
-
 constexpr std::uint64_t kTrainerRngStream = 0x6A09E667F3BCC908ULL;
 constexpr std::uint64_t kEpisodeSeedStream = 0xBB67AE8584CAA73BULL;
-constexpr std::uint64_t kEvaluationSeedStream = 0x3C6EF372FE94F82BULL;
 
 }  // namespace
 
@@ -302,41 +295,6 @@ LoadedPolicy load_policy_file(const std::string& path, int obs_dim, int act_dim,
   out.info.eval_return_mean = eval.value(0)(0, 0);
   out.info.eval_return_std = eval.value(1)(0, 0);
   return out;
-}
-
-// ---- Evaluation -------------------------------------------------------------------------------
-
-std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t episode) {
-  return mix_seed(run_seed, kEvaluationSeedStream, episode);
-}
-
-EvalResult evaluate_policy(Learner& policy, OnlineEnv& env, int episodes, std::uint64_t seed) {
-  const int od = env.obs_dim(), ad = env.act_dim();
-  Matrix obs(od, 1), action(ad, 1);
-  std::vector<float> next(od);
-  std::vector<double> returns;
-  double length_sum = 0;
-  for (int e = 0; e < episodes; ++e) {
-    env.reset(evaluation_seed(seed, e), {obs.data(), static_cast<std::size_t>(od)});
-    double episode_return = 0;
-    for (;;) {
-      policy.act(obs, action);
-      const EnvStep r = env.step({action.data(), static_cast<std::size_t>(ad)}, next);
-      episode_return += r.reward;
-      length_sum += 1;
-      std::copy(next.begin(), next.end(), obs.data());
-      if (r.terminated || r.truncated) break;
-    }
-    returns.push_back(episode_return);
-  }
-  EvalResult result;
-  result.episodes = episodes;
-  if (episodes == 0) return result;
-  for (double r : returns) result.return_mean += r / episodes;
-  for (double r : returns) result.return_std += (r - result.return_mean) * (r - result.return_mean) / episodes;
-  result.return_std = std::sqrt(result.return_std);
-  result.length_mean = length_sum / episodes;
-  return result;
 }
 
 // ---- SacOnlineTrainer ----------------------------------------------------------------------------

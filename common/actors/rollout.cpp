@@ -1,11 +1,11 @@
-#include <hipode/data/rollout.hpp>
+#include "actors/rollout.hpp"
 
 #include <memory>
 
-namespace hipode::data {
+namespace hipode::actors {
 
-DatasetShape dataset_shape(const tasks::Task& task, bool with_infos) {
-  DatasetShape shape;
+data::DatasetShape dataset_shape(const tasks::Task& task, bool with_infos) {
+  data::DatasetShape shape;
   shape.observation_dim = static_cast<std::size_t>(task.observation_dim());
   shape.action_dim = static_cast<std::size_t>(task.action_dim());
   shape.qpos_dim = with_infos ? static_cast<std::size_t>(task.nq()) : 0;
@@ -22,10 +22,10 @@ Policy uniform_random_policy(const tasks::Task& task, std::uint64_t seed) {
   };
 }
 
-EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const Policy& policy, Dataset& out,
+EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const Policy& policy, data::Dataset& out,
                             int max_steps) {
   const tasks::Task& task = episode.task();
-  const DatasetShape with = dataset_shape(task, true), without = dataset_shape(task, false);
+  const data::DatasetShape with = dataset_shape(task, true), without = dataset_shape(task, false);
   if (!(out.shape == with) && !(out.shape == without))
     throw std::invalid_argument("record_episode: dataset shape does not fit task '" + task.name() + "'");
   const bool infos = out.shape.qpos_dim != 0;
@@ -57,10 +57,10 @@ EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const P
   return stats;
 }
 
-Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task, std::size_t rows, std::uint64_t seed,
+data::Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task, std::size_t rows, std::uint64_t seed,
                            bool with_infos) {
   tasks::Episode episode(task);
-  Dataset d(dataset_shape(*task, with_infos));
+  data::Dataset d(dataset_shape(*task, with_infos));
   const Policy policy = uniform_random_policy(*task, seed);
   for (std::uint64_t e = 0; d.size() < rows; ++e)
     record_episode(episode, seed * 1000 + e, policy, d, static_cast<int>(rows - d.size()));
@@ -69,4 +69,4 @@ Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task, std::
   return d;
 }
 
-}  // namespace hipode::data
+}  // namespace hipode::actors

@@ -1,4 +1,4 @@
-#include <hipode/data/dataset.hpp>
+#include "data/dataset.hpp"
 
 #include <sstream>
 

@@ -1,10 +1,10 @@
 // hipode-render: one episode of a task rendered offscreen (EGL, no display) to a video file:
 // a fresh episode of a policy (uniform random, or an actor file as hipode-collect reads it), or an
 // episode of a D4RL-format file (from its infos/qpos, infos/qvel).
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/policies.hpp>
-#include <hipode/data/rollout.hpp>
-#include <hipode/tasks/render.hpp>
+#include "data/d4rl_hdf5.hpp"
+#include "actors/policies.hpp"
+#include "actors/rollout.hpp"
+#include "tasks/render.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -54,10 +54,10 @@ int main(int argc, char** argv) {
       summary = hipode::tasks::render_random_episode(task, seed, seed + 1, steps, out, options);
     } else if (dataset.empty()) {
       // Roll the policy once, recording the state of every step, then render those states.
-      const auto policy = hipode::data::make_policy(policy_spec, *task, seed + 1, actor_hidden, max_action, sample);
-      hipode::data::Dataset rows(hipode::data::dataset_shape(*task));
+      const auto policy = hipode::actors::make_policy(policy_spec, *task, seed + 1, actor_hidden, max_action, sample);
+      hipode::data::Dataset rows(hipode::actors::dataset_shape(*task));
       hipode::tasks::Episode episode(task);
-      const auto stats = hipode::data::record_episode(episode, seed, policy, rows, steps);
+      const auto stats = hipode::actors::record_episode(episode, seed, policy, rows, steps);
       std::printf("%s: episode of %d steps, return %.1f%s\n", policy_spec.c_str(), stats.length, stats.episode_return,
                   stats.terminated ? " (terminated)" : "");
       summary = hipode::tasks::render_states(task, rows.qpos, rows.qvel, out, options);
@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
     }
     std::printf("%s: %d frames, codec %s, %.1f ms per frame\n", summary.path.c_str(), summary.frames,
                 summary.codec.c_str(), summary.ms_per_frame);
-  } catch (const hipode::data::PolicyError& e) {
+  } catch (const hipode::actors::PolicyError& e) {
     std::fprintf(stderr, "hipode-render: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {

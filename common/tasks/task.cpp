@@ -1,4 +1,4 @@
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include <hipode/tasks/rng.hpp>
+#include "tasks/rng.hpp"
 
 #include <cmath>
 

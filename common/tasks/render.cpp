@@ -1,4 +1,4 @@
-#include <hipode/tasks/render.hpp>
+#include "tasks/render.hpp"
 
 #include <EGL/egl.h>
 #include <EGL/eglext.h>

@@ -1,5 +1,5 @@
 // The facts of each task, from Gymnasium's v4 definitions (see /work/shared/docs/tasks-and-datasets.md).
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include <algorithm>
 #include <cctype>

@@ -3,7 +3,7 @@
 // (Mesa llvmpipe) + MuJoCo's mjr_* renderer into its offscreen buffer + cv::VideoWriter.
 // Separate library (hipode_tasks_render) so the physics library needs no GL.
 
-#include <hipode/tasks/task.hpp>
+#include "tasks/task.hpp"
 
 #include <memory>
 #include <string>

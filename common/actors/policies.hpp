@@ -1,19 +1,19 @@
 #pragma once
 // Behaviour policies from their command-line spelling, for every program that rolls one
-// (hipode-collect, hipode-render, hipode-bench-env). Target hipode::data_policies (rollout + learners).
+// (hipode-collect, hipode-render, hipode-bench-env). Target hipode::actors.
 //   "random"        uniform actions in the control range
 //   "actor:<file>"  the deterministic actor of a TD3+BC checkpoint or of a hipode-train-behaviour
 //                   actor file (tanh(mean)), acting on raw observations normalized as in training
 //   + sample        that actor file's tanh-Gaussian policy, sampled (as SAC acted while it trained)
 //   + with_noise    N(0, noise^2) added to every action, clipped to the control range
 
-#include <hipode/data/rollout.hpp>
+#include "actors/rollout.hpp"
 
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-namespace hipode::data {
+namespace hipode::actors {
 
 // A bad policy spelling or an unreadable/mismatched actor file; the message names the file and
 // what to check.
@@ -30,4 +30,4 @@ Policy make_policy(const std::string& spec, const tasks::Task& task, std::uint64
 // clipped to the control range; noise <= 0 returns `policy` itself.
 Policy with_noise(Policy policy, const tasks::Task& task, double noise, std::uint64_t seed);
 
-}  // namespace hipode::data
+}  // namespace hipode::actors

@@ -1,4 +1,4 @@
-#include <hipode/data/d4rl_hdf5.hpp>
+#include "data/d4rl_hdf5.hpp"
 
 #include <H5Cpp.h>
 

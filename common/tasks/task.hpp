@@ -8,7 +8,7 @@
 // To branch an episode, save and restore qpos/qvel (set_state); never mj_copyData (it copies
 // the whole ~10 MB stack).
 
-#include <hipode/tasks/rng.hpp>
+#include "tasks/rng.hpp"
 
 #include <mujoco/mujoco.h>
 

@@ -1,17 +1,24 @@
 // Task episodes recorded as D4RL rows, written and read back: the file reproduces the episodes
 // (rewards recomputed from infos/qpos, observations from infos/qpos and infos/qvel).
-#include <hipode/data/d4rl_hdf5.hpp>
-#include <hipode/data/rollout.hpp>
+#include "actors/rollout.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 
-namespace hipode::data {
+#include "data/d4rl_hdf5.hpp"
+
+namespace hipode::actors {
 namespace {
 
 namespace fs = std::filesystem;
+using data::Dataset;
+using data::DatasetShape;
+using data::EpisodeRange;
+using data::read_d4rl;
+using data::ReadOptions;
+using data::write_d4rl;
 using tasks::Task;
 using tasks::TaskId;
 
@@ -108,4 +115,4 @@ TEST(RolloutTest, MaxStepsCutsAnEpisodeWithoutFlags) {
 }
 
 }  // namespace
-}  // namespace hipode::data
+}  // namespace hipode::actors

@@ -6,7 +6,7 @@
 // gzip-compressed, chunked by rows; bools as h5py does: an int8 enum {FALSE=0, TRUE=1}.
 // The reader also takes bools stored as plain (u)int8 or 0/1 floats, and any float width.
 
-#include <hipode/data/dataset.hpp>
+#include "data/dataset.hpp"
 
 #include <memory>
 #include <optional>

@@ -1,6 +1,6 @@
 // Behaviour policies from their command-line spelling (see policies.hpp). The seeds' xor
 // constants are part of every dataset recipe's reproducibility: do not change them.
-#include <hipode/data/policies.hpp>
+#include "actors/policies.hpp"
 
 #include <algorithm>
 #include <memory>
@@ -10,7 +10,7 @@
 #include "nn/learners/sac.hpp"
 #include "nn/models.hpp"
 
-namespace hipode::data {
+namespace hipode::actors {
 namespace {
 
 // The actor of a TD3+BC checkpoint acting on raw observations (normalized as in training).
@@ -102,4 +102,4 @@ Policy with_noise(Policy policy, const tasks::Task& task, double noise, std::uin
   };
 }
 
-}  // namespace hipode::data
+}  // namespace hipode::actors

@@ -1,0 +1,627 @@
+#include "stage/augmenter_stage.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numeric>
+#include <thread>
+#include <utility>
+
+#include "bus/stream.hpp"
+#include "data/d4rl_hdf5.hpp"
+#include "data/row_provenance.hpp"
+#include "fidelity/fidelity.hpp"
+#include "hipode/task_model.hpp"
+#include "plot/plot.hpp"
+#include "streaming/dataset_stream.hpp"
+#include "tasks/task.hpp"
+
+namespace hipode::augment {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// The shard's real data with each row's provenance.
+struct ShardData {
+  nn::TransitionDataset data;
+  std::vector<int64_t> episode_ids;
+  std::vector<int32_t> step_ids;
+  std::vector<uint8_t> timeouts;
+  uint64_t received = 0;  // transitions seen on the input, all shards
+  std::string task, dataset_name;
+  std::optional<msg::DatasetDescription> description;
+  nlohmann::json input_report;
+  bool complete = true;
+};
+
+void add_row(ShardData& out, const float* o, const float* a, float r, const float* o2, bool terminal, bool timeout,
+             int64_t episode, int32_t step) {
+  out.data.add(o, a, r, o2, terminal);
+  out.timeouts.push_back(timeout ? 1 : 0);
+  out.episode_ids.push_back(episode);
+  out.step_ids.push_back(step);
+}
+
+ShardData read_file_shard(const std::string& path, uint32_t shard, uint32_t shards) {
+  const data::Dataset file = data::read_d4rl(path);
+  const streaming::ShardPlan plan = streaming::plan_shard(file, shard, shards);
+  ShardData out;
+  out.data.obs_dim = int(file.shape.observation_dim);
+  out.data.act_dim = int(file.shape.action_dim);
+  out.data.reserve(plan.size());
+  for (uint64_t p = 0; p < plan.size(); ++p) {
+    const uint64_t r = plan.rows[p];
+    add_row(out, file.observation(r).data(), file.action(r).data(), file.rewards[r], file.next_observation(r).data(),
+            file.terminals[r] != 0, file.timeouts[r] != 0, plan.episode_ids[p], plan.step_ids[p]);
+  }
+  out.received = file.size();
+  out.task = streaming::task_from_metadata(file);
+  out.dataset_name = fs::path(path).stem().string();
+  out.input_report = {{"file", path}, {"rows", file.size()}, {"episodes", data::segment_episodes(file).size()}};
+  return out;
+}
+
+ShardData receive_stream_shard(bus::Participant& participant, const std::string& stream, const std::string& name,
+                               uint32_t shard, uint32_t shards, uint32_t writers, double timeout_s,
+                               double writer_timeout_s, bus::StatusPublisher& status, const std::atomic<bool>& stop,
+                               const std::function<void()>& on_ready) {
+  bus::StreamReaderOptions options;
+  options.stream = stream;
+  options.reader_name = name;
+  options.expected_writers = writers;
+  options.writer_timeout = std::chrono::milliseconds(int64_t(writer_timeout_s * 1000));
+  bus::StreamReader reader(participant, options);
+  if (on_ready) on_ready();
+  spdlog::info("receiving stream '{}' (keeping episodes with id % {} == {})", stream, shards, shard);
+  // Ordered by (writer name, seq) so the shard's data, and so its checkpoint, depend neither on arrival
+  // order nor on a restarted producer (a name's seqs are one stream, docs/bus.md).
+  std::map<std::pair<std::string, uint64_t>, msg::TransitionBatch> batches;
+  std::vector<msg::TransitionBatch> got;
+  uint64_t received = 0;
+  const auto start = Clock::now();
+  auto next_log = start + 3s;
+  while (!reader.done() && !stop) {
+    got.clear();
+    reader.poll(got, 50ms);
+    for (auto& b : got) {
+      received += b.count;
+      batches.emplace(std::pair{b.writer_name, b.seq}, std::move(b));
+    }
+    status.running(fmt::format("receiving '{}': {} transitions", stream, received), received, 0);
+    if (Clock::now() > next_log) {
+      spdlog::info("{}", reader.report().summary());
+      next_log += 3s;
+    }
+    if (Clock::now() - start > std::chrono::milliseconds(int64_t(timeout_s * 1000))) {
+      spdlog::error("stream '{}' not complete after {} s (--input-timeout); learning from what arrived", stream, timeout_s);
+      break;
+    }
+  }
+  if (reader.done()) reader.settle(3s);
+  ShardData out;
+  out.received = received;
+  out.description = reader.description();
+  const bus::StreamReport report = reader.report();
+  out.input_report = report.to_json();
+  out.complete = report.complete;
+  spdlog::info("{}", report.summary());
+  if (out.description) {
+    out.task = out.description->task;
+    out.dataset_name = out.description->dataset;
+  }
+  for (const auto& [key, b] : batches) {
+    if (out.data.obs_dim == 0) {
+      out.data.obs_dim = int(b.obs_dim);
+      out.data.act_dim = int(b.action_dim);
+    }
+    if (int(b.obs_dim) != out.data.obs_dim || int(b.action_dim) != out.data.act_dim)
+      throw std::runtime_error(fmt::format("stream '{}' writer '{}' batch {}: dims {}/{} differ from {}/{}", stream,
+                                           b.writer_name, b.seq, b.obs_dim, b.action_dim, out.data.obs_dim,
+                                           out.data.act_dim));
+    for (uint32_t i = 0; i < b.count; ++i) {
+      if (uint64_t(b.episode_ids[i]) % shards != shard) continue;
+      add_row(out, &b.obs[size_t(i) * b.obs_dim], &b.actions[size_t(i) * b.action_dim], b.rewards[i],
+              &b.next_obs[size_t(i) * b.obs_dim], b.terminals[i] != 0, b.timeouts[i] != 0, b.episode_ids[i],
+              b.step_ids[i]);
+    }
+  }
+  return out;
+}
+
+// Rows `rows` of d as D4RL rows (no time-outs, no infos), for hipode_fidelity.
+data::Dataset as_d4rl(const nn::TransitionDataset& d, const std::vector<size_t>& rows) {
+  data::Dataset out(data::DatasetShape{size_t(d.obs_dim), size_t(d.act_dim), 0, 0});
+  const size_t od = size_t(d.obs_dim), ad = size_t(d.act_dim);
+  for (const size_t r : rows)
+    out.append({{&d.obs[r * od], od}, {&d.actions[r * ad], ad}, d.rewards[r], d.terminals[r] > 0.5f, false,
+                {&d.next_obs[r * od], od}, {}, {}});
+  return out;
+}
+
+// The synthetic transitions against the true simulator, on up to 20000 evenly spaced ones, beside
+// as many of the shard's real transitions: those measure about 0, the measurement's own residual.
+// Errors in std units of the real shard's observations (estimated on 20000 of its rows).
+nlohmann::json fidelity_json(const std::shared_ptr<const tasks::Task>& task, const nn::TransitionDataset& real,
+                             const nn::TransitionDataset& synthetic) {
+  constexpr size_t kRows = 20000;
+  const data::Dataset real_rows = as_d4rl(real, fidelity::evenly_spaced_rows(real.size(), kRows));
+  const data::Dataset synthetic_rows = as_d4rl(synthetic, fidelity::evenly_spaced_rows(synthetic.size(), kRows));
+  const std::vector<float> real_std = fidelity::observation_std(real_rows);
+  const fidelity::FidelityReport s = fidelity::measure_fidelity(task, synthetic_rows, real_std, 0);
+  const fidelity::FidelityReport r = fidelity::measure_fidelity(task, real_rows, real_std, synthetic_rows.size());
+  spdlog::info("fidelity against the simulator, {} synthetic / {} real rows: state error median {:.4g} / {:.4g} std, "
+               "reward mean abs error {:.4g} / {:.4g}, false terminals {} / {}, missed {} / {} ({:.1f} s)",
+               s.rows_measured, r.rows_measured, s.restorable.state_error_median, r.restorable.state_error_median,
+               s.restorable.reward_mean_abs_error, r.restorable.reward_mean_abs_error,
+               s.restorable.rule_on_true_next.false_terminals, r.restorable.rule_on_true_next.false_terminals,
+               s.restorable.rule_on_true_next.missed_terminals, r.restorable.rule_on_true_next.missed_terminals,
+               s.seconds + r.seconds);
+  return {{"synthetic", s.to_json()}, {"real", r.to_json()}};
+}
+
+double mean_of(const std::vector<float>& v) {
+  return v.empty() ? NAN : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
+}
+
+nlohmann::json log_json(const augment::TrainLog& l) {
+  return {{"step", l.step},           {"cvae_recon", l.cvae_recon},     {"cvae_kl", l.cvae_kl},
+          {"value_loss", l.value_loss}, {"negative_penalty", l.negative_penalty}, {"value_mean", l.value_mean},
+          {"negative_value_mean", l.negative_value_mean}, {"inverse_loss", l.inverse_loss},
+          {"forward_nll", l.forward_nll}, {"reward_loss", l.reward_loss}, {"termination_loss", l.termination_loss}};
+}
+
+nlohmann::json config_json(const augment::HipodeConfig& c) {
+  return {{"method", augment::to_string(c.method)},
+          {"cvae_hidden", c.cvae_hidden},
+          {"latent_dim", c.latent_dim},
+          {"cvae_kl_weight", c.cvae_kl_weight},
+          {"cvae_lr", c.cvae_lr},
+          {"prior_clip", c.prior_clip},
+          {"candidates", c.candidates},
+          {"value_hidden", c.value_hidden},
+          {"value_lr", c.value_lr},
+          {"discount", c.discount},
+          {"expectile", c.expectile},
+          {"value_target_tau", c.value_target_tau},
+          {"value_target", augment::to_string(c.value_target)},
+          {"negatives", augment::to_string(c.negatives)},
+          {"negative_scale", c.negative_scale},
+          {"negative_weight", c.negative_weight},
+          {"inverse_hidden", c.inverse_hidden},
+          {"inverse_lr", c.inverse_lr},
+          {"forward_members", c.forward_members},
+          {"forward_hidden", c.forward_hidden},
+          {"forward_lr", c.forward_lr},
+          {"forward_quantile", c.forward_quantile},
+          {"holdout_fraction", c.holdout_fraction},
+          {"forward_check", c.forward_check},
+          {"reward_hidden", c.reward_hidden},
+          {"reward_lr", c.reward_lr},
+          {"reward", augment::to_string(c.reward)},
+          {"termination", augment::to_string(c.termination)},
+          {"batch_size", c.batch_size},
+          {"train_steps", c.train_steps},
+          {"seed", c.seed},
+          {"selection", augment::to_string(c.selection)},
+          {"per_state", c.per_state},
+          {"horizon", c.horizon},
+          {"state_noise_scale", c.state_noise_scale},
+          {"max_action", c.max_action}};
+}
+
+void write_plots(const fs::path& dir, const std::vector<augment::TrainLog>& history, const augment::Diagnostics& d,
+                 const std::string& title) {
+  if (!history.empty()) {
+    std::vector<plot::Series> series;
+    auto add = [&](const char* name, double augment::TrainLog::*field) {
+      plot::Series s{name, {}, {}};
+      for (const auto& l : history) {
+        s.x.push_back(double(l.step));
+        s.y.push_back(l.*field);
+      }
+      series.push_back(std::move(s));
+    };
+    add("cvae recon", &augment::TrainLog::cvae_recon);
+    add("cvae kl", &augment::TrainLog::cvae_kl);
+    add("value (expectile)", &augment::TrainLog::value_loss);
+    add("negative penalty", &augment::TrainLog::negative_penalty);
+    add("inverse", &augment::TrainLog::inverse_loss);
+    add("reward", &augment::TrainLog::reward_loss);
+    add("termination", &augment::TrainLog::termination_loss);
+    plot::line_chart((dir / "losses.png").string(), series,
+                     {title + ": training losses", "gradient step", "loss (log scale)", 960, 600, true});
+    std::vector<plot::Series> f;
+    add("forward ensemble NLL", &augment::TrainLog::forward_nll);
+    add("V(s) mean", &augment::TrainLog::value_mean);
+    add("V(negatives) mean", &augment::TrainLog::negative_value_mean);
+    f.assign(series.end() - 3, series.end());
+    plot::line_chart((dir / "forward_and_values.png").string(), {f[0]},
+                     {title + ": forward model", "gradient step", "Gaussian NLL per dim", 960, 600, false});
+    plot::line_chart((dir / "value_means.png").string(), {f[1], f[2]},
+                     {title + ": value of data vs negative samples", "gradient step", "mean V", 960, 600, false});
+  }
+  plot::histogram_chart((dir / "values.png").string(),
+                        {{"real next states", d.value_real_next},
+                         {"selected, accepted", d.value_accepted},
+                         {"selected, rejected by F", d.value_rejected},
+                         {"candidates not selected", d.value_not_selected}},
+                        {title + ": V of next states (cf. HIPODE Fig. 4)", "V(s')", "density"});
+  plot::histogram_chart((dir / "rewards.png").string(),
+                        {{"real", d.reward_real}, {"synthetic", d.reward_synthetic}},
+                        {title + ": rewards", "reward", "density"});
+}
+
+}  // namespace
+
+std::string AugmenterStageConfig::resolve() {
+  if (shard >= shards) return fmt::format("--shard {} must be below --shards {}", shard, shards);
+  if (name.empty()) name = fmt::format("augment/shard{}", shard);
+  if (run_dir.empty()) run_dir = fmt::format("runs/augment/shard{}", shard);
+  if (!offline() && out_stream.empty()) out_stream = "synthetic";
+  if (offline() && publish_offline && out_stream.empty()) out_stream = "synthetic";
+  if (offline() && !publish_offline) out_stream.clear();
+  if (offline() && out_file.empty() && out_stream.empty())
+    return "offline mode writes nothing: give --out-file FILE (and/or --publish-offline)";
+  return "";
+}
+
+AugmenterStage::AugmenterStage(AugmenterStageConfig config, bus::Participant* participant)
+    : config_(std::move(config)), participant_(participant) {
+  if (config_.needs_bus() && !participant_)
+    throw std::invalid_argument("AugmenterStage: reading or publishing a stream needs a bus participant");
+  if (participant_) status_ = std::make_unique<bus::StatusPublisher>(*participant_, config_.name, "augmenter");
+}
+
+AugmenterStage::~AugmenterStage() = default;
+
+void AugmenterStage::report_status(const std::string& detail, std::uint64_t in, std::uint64_t out) {
+  if (status_) status_->running(detail, in, out);
+}
+
+AugmenterStageResult AugmenterStage::run(const std::atomic<bool>& stop, const std::function<void()>& on_ready) {
+  try {
+    return run_stages(stop, on_ready);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    if (status_) status_->failed(e.what());
+    return {2, {}};
+  }
+}
+
+AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, const std::function<void()>& on_ready) {
+  // The names of hipode-augment's options, so each step below reads as the options say.
+  const HipodeConfig& c = config_.method;
+  const std::string &in_file = config_.in_file, &in_stream = config_.in_stream, &out_stream = config_.out_stream,
+                    &out_file = config_.out_file, &run_dir = config_.run_dir, &name = config_.name,
+                    &task_name = config_.task_name;
+  const uint32_t shard = config_.shard, shards = config_.shards, input_writers = config_.input_writers,
+                 batch = config_.batch, expect_readers = config_.expect_readers;
+  int64_t checkpoint_every = config_.checkpoint_every;
+  const double input_timeout_s = config_.input_timeout_s, writer_timeout_s = config_.writer_timeout_s,
+               linger_s = config_.linger_s, publish_rate = config_.publish_rate;
+  const bool offline = config_.offline(), fresh = config_.fresh;
+  bus::Participant* participant = participant_;
+  bus::StatusPublisher* status = status_.get();
+  fs::create_directories(run_dir);
+  const fs::path dir(run_dir);
+
+  // ---- 1. the shard's data ----
+  ShardData input = offline ? read_file_shard(in_file, shard, shards)
+                            : receive_stream_shard(*participant, in_stream, name, shard, shards, input_writers,
+                                                   input_timeout_s, writer_timeout_s, *status, stop, on_ready);
+  if (offline && on_ready) on_ready();
+  if (stop) throw std::runtime_error("interrupted while receiving the input");
+  size_t shard_episodes = 0;
+  for (size_t i = 0; i < input.episode_ids.size(); ++i)
+    shard_episodes += i == 0 || input.episode_ids[i] != input.episode_ids[i - 1];
+  spdlog::info("shard {}/{}: {} of {} transitions ({} episodes)", shard, shards, input.data.size(), input.received,
+               shard_episodes);
+  if (input.data.size() == 0)
+    throw std::runtime_error(fmt::format("shard {} of {} received no transitions{}", shard, shards,
+                                         input.received ? " (all episodes belong to other shards)" : ""));
+  if (!task_name.empty()) input.task = task_name;
+  augment::TrueModel true_model;
+  std::shared_ptr<const tasks::Task> task;
+  if (!input.task.empty()) {
+    try {
+      task = tasks::Task::make(input.task);
+      true_model = augment::task_true_model(*task);
+    } catch (const std::exception& e) {
+      spdlog::warn("task '{}' is not one of ours ({}); --reward/--termination task unavailable", input.task, e.what());
+    }
+  }
+  if ((c.reward == augment::Source::kTask || c.termination == augment::Source::kTask) && !task)
+    throw std::runtime_error("--reward/--termination task needs a known task: give --task (hopper, halfcheetah, walker2d)");
+
+  // ---- 2. models: resume or start ----
+  augment::Augmenter aug(c, input.data, true_model);
+  const fs::path ckpt = dir / "augmenter.ckpt";
+  const fs::path losses_path = dir / "losses.jsonl";
+  std::vector<augment::TrainLog> history;
+  int64_t resumed_from = 0;
+  if (fs::exists(ckpt) && !fresh) {
+    aug.load(ckpt.string());
+    resumed_from = aug.step();
+    spdlog::info("resumed from {} at step {}", ckpt.string(), resumed_from);
+    // Keep the loss lines up to the checkpoint (a killed run may have written later ones).
+    std::ifstream old(losses_path);
+    std::string line;
+    while (std::getline(old, line)) {
+      const auto j = nlohmann::json::parse(line, nullptr, false);
+      if (j.is_discarded() || j.value("step", int64_t(0)) > resumed_from) continue;
+      augment::TrainLog l;
+      l.step = j["step"];
+      l.cvae_recon = j["cvae_recon"]; l.cvae_kl = j["cvae_kl"]; l.value_loss = j["value_loss"];
+      l.negative_penalty = j["negative_penalty"]; l.value_mean = j["value_mean"];
+      l.negative_value_mean = j["negative_value_mean"]; l.inverse_loss = j["inverse_loss"];
+      l.forward_nll = j["forward_nll"]; l.reward_loss = j["reward_loss"]; l.termination_loss = j["termination_loss"];
+      history.push_back(l);
+    }
+  } else if (fresh) {
+    fs::remove(ckpt);
+  }
+  {
+    std::ofstream f(losses_path, std::ios::trunc);
+    for (const auto& l : history) f << log_json(l).dump() << "\n";
+  }
+  std::ofstream losses(losses_path, std::ios::app);
+  {
+    nlohmann::json cfg{{"config", config_json(aug.config())}, {"shard", shard}, {"shards", shards},
+                       {"input", offline ? in_file : in_stream}, {"task", input.task},
+                       {"config_hash", fmt::format("{:016x}", augment::config_hash(aug.config(), input.data.obs_dim,
+                                                                                 input.data.act_dim))}};
+    std::ofstream(dir / "config.json") << cfg.dump(2) << "\n";
+  }
+
+  // ---- 3. training ----
+  const auto train_start = Clock::now();
+  auto next_log = train_start + 5s;
+  size_t logged = 0;
+  if (checkpoint_every > 0 && checkpoint_every % aug.log_every) checkpoint_every += aug.log_every - checkpoint_every % aug.log_every;
+  while (!aug.trained() && !stop) {
+    aug.train_step();
+    for (; logged < aug.history().size(); ++logged) {
+      history.push_back(aug.history()[logged]);
+      losses << log_json(aug.history()[logged]).dump() << "\n";
+    }
+    const int64_t s = aug.step();
+    if (checkpoint_every > 0 && s % checkpoint_every == 0) {
+      losses.flush();
+      aug.save(ckpt.string());
+    }
+    if ((s & 15) == 0) {
+      const auto& l = history.empty() ? augment::TrainLog{} : history.back();
+      report_status(fmt::format("training {}/{} (cvae {:.3g}, value {:.3g}, forward {:.3g})", s, c.train_steps,
+                                l.cvae_recon, l.value_loss, l.forward_nll),
+                    input.received, 0);
+      if (Clock::now() > next_log) {
+        const double secs = std::chrono::duration<double>(Clock::now() - train_start).count();
+        spdlog::info("step {}/{} ({:.0f} steps/s): cvae recon {:.4f} kl {:.4f} | value {:.4f} V {:.2f} V(neg) {:.2f} | "
+                     "inverse {:.4f} | forward nll {:.3f} | reward {:.4f} | term {:.4f}",
+                     s, c.train_steps, (s - resumed_from) / secs, l.cvae_recon, l.cvae_kl, l.value_loss, l.value_mean,
+                     l.negative_value_mean, l.inverse_loss, l.forward_nll, l.reward_loss, l.termination_loss);
+        next_log += 5s;
+      }
+    }
+  }
+  losses.flush();
+  const double train_seconds = std::chrono::duration<double>(Clock::now() - train_start).count();
+  aug.save(ckpt.string());
+  if (stop) {
+    spdlog::warn("interrupted at step {}; checkpoint {} kept: run again with the same options to resume", aug.step(),
+                 ckpt.string());
+    if (status) status->failed(fmt::format("interrupted at step {} (checkpoint kept)", aug.step()));
+    return {1, {}};
+  }
+
+  // ---- 4. generation ----
+  report_status("generating", input.received, 0);
+  const auto gen_start = Clock::now();
+  aug.calibrate();
+  augment::SyntheticBatch synth;
+  const size_t n = input.data.size();
+  for (size_t first = 0; first < n && !stop; first += 16384) {
+    aug.generate(first, std::min<size_t>(16384, n - first), synth);
+    report_status(fmt::format("generating: {} of {} states, {} accepted", std::min(n, first + 16384), n,
+                              synth.data.size()),
+                  input.received, 0);
+  }
+  const double gen_seconds = std::chrono::duration<double>(Clock::now() - gen_start).count();
+  const augment::Diagnostics& dg = aug.diagnostics();
+  const augment::HoldoutErrors holdout = aug.holdout_errors();
+  const std::string generator_id =
+      fmt::format("hipode-augment/{}/shard{}of{}/step{}/cfg{:08x}", augment::to_string(c.method), shard, shards,
+                  aug.step(), uint32_t(augment::config_hash(aug.config(), input.data.obs_dim, input.data.act_dim)));
+  spdlog::info("generated {} synthetic transitions from {} states in {:.1f} s: {} candidates, accepted {} of {} ({:.1f}%), "
+               "forward threshold {:.4f}, value lift {:+.3f}",
+               synth.data.size(), dg.states, gen_seconds, dg.candidates, dg.accepted, dg.proposed,
+               100 * dg.acceptance_rate(), dg.forward_threshold, dg.value_lift());
+
+  // ---- 5. outputs ----
+  const size_t count = synth.data.size();
+  const int od = input.data.obs_dim, ad = input.data.act_dim;
+  if (!out_file.empty()) {
+    data::Dataset out(data::DatasetShape{size_t(od), size_t(ad), 0, 0});
+    out.observations = synth.data.obs;
+    out.actions = synth.data.actions;
+    out.rewards = synth.data.rewards;
+    out.next_observations = synth.data.next_obs;
+    out.terminals.resize(count);
+    out.timeouts.resize(count);
+    for (size_t i = 0; i < count; ++i) {
+      out.terminals[i] = synth.data.terminals[i] > 0.5f;
+      // Each synthetic transition (or rollout) is its own episode.
+      const bool last = i + 1 == count || synth.step[i + 1] == 0;
+      out.timeouts[i] = !out.terminals[i] && last;
+    }
+    out.metadata["source"] = std::string("hipode-augment");
+    out.metadata["task"] = input.task;
+    out.metadata["dataset"] = input.dataset_name + "-synthetic";
+    out.metadata["generator_id"] = generator_id;
+    out.metadata["augment/config"] = config_json(aug.config()).dump();
+    out.metadata["augment/shard"] = int64_t(shard);
+    out.metadata["augment/shards"] = int64_t(shards);
+    data::write_d4rl(out_file, out);
+    data::RowProvenance prov;
+    for (size_t i = 0; i < count; ++i) {
+      prov.origin.push_back(int8_t(msg::Origin::Synthetic));
+      prov.episode_id.push_back(input.episode_ids[synth.source_index[i]]);
+      prov.step_id.push_back(input.step_ids[synth.source_index[i]] + synth.step[i]);
+      prov.writer.push_back(int32_t(shard));
+    }
+    data::write_row_provenance(out_file, prov);
+    spdlog::info("wrote {} synthetic transitions to {}", count, out_file);
+  }
+
+  uint64_t published = 0, batches_published = 0;
+  size_t complete_readers = 0;
+  bool readers_ok = true;
+  if (!out_stream.empty()) {
+    bus::StreamWriterOptions wo;
+    wo.stream = out_stream;
+    wo.writer_name = name;
+    wo.origin = msg::Origin::Synthetic;
+    wo.generator_id = generator_id;
+    wo.obs_dim = uint32_t(od);
+    wo.action_dim = uint32_t(ad);
+    wo.replay_capacity = 0;  // the whole synthetic stream stays in memory for repairs
+    bus::StreamWriter writer(*participant, wo);
+    msg::DatasetDescription desc;
+    desc.stream = out_stream;
+    desc.task = input.task;
+    desc.dataset = input.dataset_name + "-synthetic";
+    desc.source = "hipode-augment";
+    desc.obs_dim = uint32_t(od);
+    desc.action_dim = uint32_t(ad);
+    desc.transition_count = 0;  // shards describe one stream; each one's count is in its end record
+    desc.writer_count = shards;
+    if (input.description) {
+      desc.obs_mean = input.description->obs_mean;
+      desc.obs_std = input.description->obs_std;
+    }
+    writer.describe(desc);
+    const auto publish_start = std::chrono::steady_clock::now();
+    for (size_t first = 0; first < count && !stop; first += batch) {
+      if (publish_rate > 0)
+        std::this_thread::sleep_until(publish_start +
+                                      std::chrono::microseconds(int64_t(double(batches_published) * 1e6 / publish_rate)));
+      const uint32_t k = uint32_t(std::min<size_t>(batch, count - first));
+      msg::TransitionBatch b = writer.recycled_batch();
+      b.resize(k, uint32_t(od), uint32_t(ad));
+      std::copy_n(&synth.data.obs[first * od], size_t(k) * od, b.obs.begin());
+      std::copy_n(&synth.data.actions[first * ad], size_t(k) * ad, b.actions.begin());
+      std::copy_n(&synth.data.rewards[first], k, b.rewards.begin());
+      std::copy_n(&synth.data.next_obs[first * od], size_t(k) * od, b.next_obs.begin());
+      for (uint32_t i = 0; i < k; ++i) {
+        const size_t j = first + i;
+        b.terminals[i] = synth.data.terminals[j] > 0.5f;
+        b.timeouts[i] = !b.terminals[i] && (j + 1 == count || synth.step[j + 1] == 0);
+        b.episode_ids[i] = input.episode_ids[synth.source_index[j]];
+        b.step_ids[i] = input.step_ids[synth.source_index[j]] + synth.step[j];
+      }
+      writer.publish(std::move(b));
+      published += k;
+      ++batches_published;
+      report_status(fmt::format("publishing '{}': {}/{}", out_stream, published, count), input.received, published);
+    }
+    if (stop) {
+      writer.finish(msg::StreamStatus::Aborted, "interrupted");
+      throw std::runtime_error("interrupted while publishing");
+    }
+    writer.finish();
+    spdlog::info("published {} synthetic transitions in {} batches on '{}'", published, batches_published, out_stream);
+    if (expect_readers) {
+      report_status(fmt::format("published {}; waiting for {} reader(s)", published, expect_readers), input.received,
+                    published);
+      complete_readers = writer.wait_for_complete_readers(expect_readers,
+                                                          std::chrono::milliseconds(int64_t(linger_s * 1000)));
+      readers_ok = complete_readers >= expect_readers;
+      if (!readers_ok)
+        spdlog::error("only {} of {} readers received the whole synthetic stream within {} s (--linger); {}",
+                      complete_readers, expect_readers, linger_s, writer.readers_text());
+    }
+  }
+
+  // ---- 6. diagnostics ----
+  nlohmann::json diag{{"name", name},
+                      {"shard", shard},
+                      {"shards", shards},
+                      {"method", augment::to_string(c.method)},
+                      {"selection", augment::to_string(c.selection)},
+                      {"forward_check", c.forward_check},
+                      {"vendor", participant ? std::string(bus::to_string(participant->vendor())) : std::string("-")},
+                      {"real_received", input.received},
+                      {"shard_transitions", input.data.size()},
+                      {"train_steps", aug.step()},
+                      {"resumed_from", resumed_from},
+                      {"train_seconds", train_seconds},
+                      {"train_steps_per_s", train_seconds > 0 ? (aug.step() - resumed_from) / train_seconds : 0.0},
+                      {"states", dg.states},
+                      {"candidates", dg.candidates},
+                      {"proposed", dg.proposed},
+                      {"accepted", dg.accepted},
+                      {"rejected", dg.rejected_forward + dg.rejected_invalid},
+                      {"rejected_forward", dg.rejected_forward},
+                      {"rejected_invalid", dg.rejected_invalid},
+                      {"acceptance_rate", dg.acceptance_rate()},
+                      {"forward_threshold", dg.forward_threshold},
+                      {"value_lift", dg.value_lift()},
+                      {"value_real_next_mean", mean_of(dg.value_real_next)},
+                      {"value_accepted_mean", mean_of(dg.value_accepted)},
+                      {"value_rejected_mean", mean_of(dg.value_rejected)},
+                      {"value_not_selected_mean", mean_of(dg.value_not_selected)},
+                      {"reward_real_mean", mean_of(dg.reward_real)},
+                      {"reward_synthetic_mean", mean_of(dg.reward_synthetic)},
+                      {"generate_seconds", gen_seconds},
+                      {"synthetic_per_s", gen_seconds > 0 ? count / gen_seconds : 0.0},
+                      {"synthetic", count},
+                      {"synthetic_published", published},
+                      {"batches_published", batches_published},
+                      {"complete_readers", complete_readers},
+                      {"generator_id", generator_id},
+                      {"task", input.task},
+                      {"run_dir", run_dir},
+                      {"out_file", out_file},
+                      {"input_complete", input.complete},
+                      {"holdout", {{"rows", holdout.rows}, {"cvae_recon", holdout.cvae_recon},
+                                   {"inverse_mse", holdout.inverse_mse}, {"reward_mse", holdout.reward_mse},
+                                   {"forward_rmse_median", holdout.forward_rmse}, {"value_mae", holdout.value_mae}}},
+                      {"input", input.input_report}};
+  for (auto& [k, v] : diag.items())
+    if (v.is_number_float() && !std::isfinite(v.get<double>())) v = nullptr;
+  if (task && count > 0) {
+    // A diagnostic: data that does not fit the task it names costs these figures, not the run.
+    try {
+      diag["fidelity"] = fidelity_json(task, input.data, synth.data);
+    } catch (const std::invalid_argument& e) {
+      spdlog::warn("fidelity not measured: {}", e.what());
+    }
+  }
+  std::ofstream(dir / "diagnostics.json") << diag.dump(2) << "\n";
+  const std::string title = fmt::format("{} {} shard {}/{}", input.task.empty() ? "data" : input.task,
+                                        augment::to_string(c.method), shard, shards);
+  write_plots(dir, history, dg, title);
+  spdlog::info("diagnostics and plots in {} (values.png, rewards.png, losses.png)", run_dir);
+
+  const bool ok = input.complete && readers_ok;
+  if (status) {
+    const std::string detail = fmt::format("accepted {} of {} ({:.1f}%), value lift {:+.3g}, published {}", dg.accepted,
+                                           dg.proposed, 100 * dg.acceptance_rate(), dg.value_lift(), published);
+    if (ok)
+      status->done(detail, input.received, published);
+    else
+      status->update(msg::ComponentState::Failed, detail + (input.complete ? ", readers missing" : ", input incomplete"),
+                     input.received, published, true);
+  }
+  return {ok ? 0 : 1, diag};
+}
+
+}  // namespace hipode::augment

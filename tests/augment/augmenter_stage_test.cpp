@@ -1,0 +1,85 @@
+// The augmenter stage as a library class (augment::AugmenterStage) in this process: what
+// hipode-augment runs, offline on a file. Its bus side is tested as whole processes
+// (augment_process_test.cpp).
+#include "stage/augmenter_stage.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+
+#include "actors/rollout.hpp"
+#include "data/d4rl_hdf5.hpp"
+#include "data/row_provenance.hpp"
+#include "support/process.hpp"
+#include "support/stages.hpp"
+#include "tasks/task.hpp"
+
+namespace hipode::augment {
+namespace {
+
+namespace fs = std::filesystem;
+
+AugmenterStageConfig small_offline(const std::string& dir) {
+  AugmenterStageConfig c;
+  c.in_file = dir + "/hopper-random.hdf5";
+  c.out_file = dir + "/synthetic.hdf5";
+  c.run_dir = dir + "/run";
+  c.method.cvae_hidden = {64, 64};
+  c.method.value_hidden = {64, 64};
+  c.method.inverse_hidden = {64, 64};
+  c.method.forward_hidden = {64, 64};
+  c.method.reward_hidden = {64, 64};
+  c.method.forward_members = 2;
+  c.method.train_steps = 200;
+  c.checkpoint_every = 100;
+  return c;
+}
+
+TEST(AugmenterStageInProcess, OfflineWritesItsFileAndDiagnosticsAndAgainGivesTheSame) {
+  const std::string dir = hipode::testing::make_log_dir(hipode::testing::test_name());
+  data::write_d4rl(dir + "/hopper-random.hdf5", actors::record_random_rows(tasks::Task::make("hopper"), 2000, 3));
+  AugmenterStageConfig c = small_offline(dir);
+  ASSERT_EQ(c.resolve(), "");
+  EXPECT_EQ(c.name, "augment/shard0");
+  EXPECT_FALSE(c.needs_bus()) << "offline, not publishing";
+  std::atomic<bool> stop{false};
+  bool ready = false;
+  const AugmenterStageResult first = AugmenterStage(c, nullptr).run(stop, [&] { ready = true; });
+  ASSERT_EQ(first.exit_code, 0) << first.diagnostics.dump(2);
+  EXPECT_TRUE(ready);
+  const auto synthetic = first.diagnostics.value("synthetic", uint64_t(0));
+  EXPECT_GT(synthetic, 0u);
+  EXPECT_EQ(first.diagnostics.value("train_steps", 0), 200);
+  EXPECT_EQ(first.diagnostics.value("resumed_from", -1), 0);
+  const data::Dataset file = data::read_d4rl(c.out_file);
+  EXPECT_EQ(file.size(), synthetic);
+  EXPECT_EQ(data::read_row_provenance(c.out_file).size(), synthetic);
+  for (const char* f : {"augmenter.ckpt", "losses.jsonl", "config.json", "diagnostics.json", "values.png"})
+    EXPECT_TRUE(fs::exists(c.run_dir + "/" + f)) << f;
+
+  // Once more on the same run folder: resumed from the checkpoint, trained no further, the same data.
+  const AugmenterStageResult again = AugmenterStage(c, nullptr).run(stop);
+  ASSERT_EQ(again.exit_code, 0) << again.diagnostics.dump(2);
+  EXPECT_EQ(again.diagnostics.value("resumed_from", -1), 200);
+  EXPECT_EQ(again.diagnostics.value("synthetic", uint64_t(0)), synthetic);
+  EXPECT_EQ(data::read_d4rl(c.out_file).observations, file.observations);
+}
+
+TEST(AugmenterStageInProcess, ConfigurationsThatCannotRunAreRefusedBeforeAnythingStarts) {
+  AugmenterStageConfig shard;
+  shard.shard = 2;
+  shard.shards = 2;
+  EXPECT_EQ(shard.resolve(), "--shard 2 must be below --shards 2");
+  AugmenterStageConfig nothing;
+  nothing.in_file = "real.hdf5";
+  EXPECT_EQ(nothing.resolve(), "offline mode writes nothing: give --out-file FILE (and/or --publish-offline)");
+  AugmenterStageConfig online;
+  ASSERT_EQ(online.resolve(), "");
+  EXPECT_EQ(online.out_stream, "synthetic");
+  EXPECT_TRUE(online.needs_bus());
+  EXPECT_THROW(AugmenterStage(online, nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hipode::augment
