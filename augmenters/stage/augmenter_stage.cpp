@@ -105,7 +105,10 @@ ShardData receive_stream_shard(bus::Participant& participant, const std::string&
       break;
     }
   }
-  if (reader.done()) reader.settle(3s);
+  // Its writers linger until they hear this reader is complete, and it stops polling to train: wait
+  // as bus::settle_all does (a cut link can hold the notice up for seconds).
+  if (reader.done() && !reader.settle(options.writer_timeout + 5s))
+    spdlog::warn("not every writer of '{}' acknowledged this reader's completion", stream);
   ShardData out;
   out.received = received;
   out.description = reader.description();

@@ -237,12 +237,15 @@ TEST(Launch, ALearnerThatFailsIsRestartedAndResumesBitIdentically) {
   const std::string logs = make_log_dir(test_name());
   const std::string pipeline = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/restart-learner.yaml";
   {
-    Process straight(kLaunch, {pipeline, "--run-dir", logs + "/straight", "--set", "readers=1", "--timeout", scaled(180)},
+    // 800 steps (the description's 2000 missed the 150 s hang detector under stress-ng --cpu 2 at
+    // 14 steps/s); the kill lands after the first checkpoint, at step 100.
+    Process straight(kLaunch, {pipeline, "--run-dir", logs + "/straight", "--set", "readers=1", "--set", "steps=800",
+                               "--timeout", scaled(180)},
                      logs, "straight");
     ASSERT_EQ(straight.wait(150s).value_or(-1), 0) << straight.stderr_text();
   }
   Process launcher(kLaunch, {pipeline, "--run-dir", logs + "/killed", "--set", "readers=2", "--set", "domain=200",
-                             "--timeout", scaled(180)},
+                             "--set", "steps=800", "--timeout", scaled(180)},
                    logs, "launch");
   hipode::testing::DumpOnFailure dump{&launcher};
   const int first = started_pid(launcher, "learn", 30s);
@@ -639,7 +642,8 @@ TEST(WholePipeline, EveryLearnersAccountingReconcilesWithProducerAndAugmenters) 
 // the mixing learner ends with byte-identical metrics.
 TEST(WholePipeline, AnAugmenterShardKilledMidTrainingIsRestartedAndTheLearnersEndTheSame) {
   const std::string logs = make_log_dir(test_name());
-  const std::vector<std::string> common{"--set", "augment_steps=1600", "--set", "augment_checkpoint=200", "--set",
+  // 800 steps, killed after the checkpoint at 200 (1600 missed the 150 s hang detector under stress-ng).
+  const std::vector<std::string> common{"--set", "augment_steps=800", "--set", "augment_checkpoint=200", "--set",
                                         "stages.augment/shard0.restart={when: on-failure, tries: 1, backoff: 0.2}"};
   {
     Process straight(kLaunch, tiny_args(logs + "/straight", 212, common), logs, "straight");
