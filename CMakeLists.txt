@@ -16,10 +16,15 @@ set(CMAKE_MAP_IMPORTED_CONFIG_RELEASE "NONE;Release;")
 set(CMAKE_MAP_IMPORTED_CONFIG_RELWITHDEBINFO "NONE;RelWithDebInfo;Release;")
 set(CMAKE_MAP_IMPORTED_CONFIG_DEBUG "NONE;Debug;")
 
-option(HIPODE_NATIVE "Compile for this machine's CPU (-march=native): the training code relies on AVX" ON)
-if(HIPODE_NATIVE)
-  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=native>)
-endif()
+# One instruction set for every build, not -march=native: the same code compiled for another vector
+# width sums in another order, and every data file and score downstream differs (docs/evidence.md).
+# x86-64-v3 is AVX2+FMA, which the training code needs to be fast. "native" is allowed for speed on
+# a CPU with more (AVX-512 has its own GEMM kernel), but its files will not match the records.
+set(HIPODE_ISA "x86-64-v3" CACHE STRING "the -march every file is compiled for: x86-64-v3 (default), x86-64-v4, native, ...")
+# FMA contraction is pinned too, so that a compiler whose default differs makes the same arithmetic.
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${HIPODE_ISA}> $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=fast>)
+add_compile_definitions(HIPODE_BUILD_ISA="${HIPODE_ISA}")
+include(cmake/CheckIsa.cmake)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 # Sanitized builds (deploy/test.sh --sanitize, --tsan; each in its own build folder): every target

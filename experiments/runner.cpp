@@ -1,6 +1,7 @@
 #include "runner.hpp"
 
 #include <fcntl.h>
+#include <gnu/libc-version.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/resource.h>
@@ -19,6 +20,7 @@
 #include <sstream>
 #include <thread>
 
+#include "runtime/build_info.hpp"
 #include "runtime/child_process.hpp"
 
 namespace hipode::experiment {
@@ -57,9 +59,10 @@ std::string current_commit() {
   return changes.empty() ? head : head + "-dirty";
 }
 
-// What made a record, beyond the commit: the CPU and the vector ISA this build computes with
-// (the same code on another ISA sums in another order, so its floats, and every file and score
-// downstream, differ).
+// What made a record, beyond the commit: the CPU, the instruction set the build was compiled for
+// (CMakeLists.txt, HIPODE_ISA), the compiler and the C library (its libm picks its exp/log by CPU).
+// Another vector width sums in another order, so its floats, and every file and score downstream,
+// differ.
 nlohmann::json machine_description() {
   std::string cpu = "?";
   std::ifstream info("/proc/cpuinfo");
@@ -68,19 +71,10 @@ nlohmann::json machine_description() {
       cpu = line.substr(line.find(':') + 2);
       break;
     }
-  std::string isa;
-#if defined(__AVX512F__)
-  isa = "avx512f";
-#elif defined(__AVX2__) && defined(__FMA__)
-  isa = "avx2+fma";
-#elif defined(__AVX2__)
-  isa = "avx2";
-#elif defined(__AVX__)
-  isa = "avx";
-#else
-  isa = "sse";
-#endif
-  return {{"cpu", cpu}, {"build_isa", isa}};
+  return {{"cpu", cpu},
+          {"build_isa", runtime::build_isa()},
+          {"compiler", runtime::compiler_version()},
+          {"libc", gnu_get_libc_version()}};
 }
 
 std::string last_line(const fs::path& path) {
@@ -277,6 +271,25 @@ nlohmann::json summarize_evaluations(const nlohmann::json& evaluations, std::siz
           {"best_step", best_step}};
 }
 
+// A job's run folder names the build that started it: a checkpoint of another build resumed here
+// would give a run that is neither build's result.
+void claim_run_dir(const Job& j) {
+  if (j.run_dir.empty()) return;
+  const fs::path mark = j.run_dir / "build.json";
+  nlohmann::json here = machine_description();
+  here.erase("cpu");  // another CPU computes the same with the same build
+  if (fs::exists(mark)) {
+    const nlohmann::json started_by = read_json(mark);
+    if (started_by != here)
+      throw ExperimentError(fmt::format("{} was started by another build ({}; this one: {}): its checkpoints cannot "
+                                        "be resumed here. Remove the folder to run the job again from the start",
+                                        j.run_dir.string(), started_by.dump(), here.dump()));
+    return;
+  }
+  fs::create_directories(j.run_dir);
+  write_json_atomically(mark, here);
+}
+
 int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions& options) {
   fs::create_directories(e.work_dir);
   const RunnerLock lock(e.work_dir / "runner.lock");
@@ -309,6 +322,20 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
           j.data_file.string(), j.record.string(), have, want, record.value("commit", "?"),
           record.contains("machine") ? record["machine"].dump() : std::string("an unrecorded machine"),
           machine_description().dump()));
+  }
+  // Records of one results folder come from one build: a score made by another instruction set or
+  // compiler cannot be checked here (only data files carry a digest) and would be averaged silently.
+  // Another CPU is allowed: the data-file digests above show whether it computes the same.
+  const nlohmann::json here = machine_description();
+  for (const auto& j : jobs) {
+    if (!fs::exists(j.record)) continue;
+    const auto record = read_json(j.record);
+    const nlohmann::json made_by = record.value("machine", nlohmann::json::object());
+    if (made_by.value("build_isa", "?") != here["build_isa"] || made_by.value("compiler", "?") != here["compiler"])
+      throw ExperimentError(fmt::format(
+          "{} was made by another build ({}) than this one ({}): results of two builds cannot be mixed. Start a new "
+          "results folder, or run with that build",
+          j.record.string(), made_by.empty() ? std::string("unrecorded") : made_by.dump(), here.dump()));
   }
   const std::set<std::string> required = required_jobs(jobs, options.only);
   std::map<std::string, const Job*> by_id;
@@ -417,6 +444,7 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
         if (!needs_met(j)) continue;
         Running r{&j, 0, nullptr, Clock::now(), now_utc()};
         try {
+          claim_run_dir(j);
           start_command(r);
         } catch (const std::exception& ex) {
           failed.insert(j.id);

@@ -19,6 +19,7 @@
 #include "fidelity/fidelity.hpp"
 #include "hipode/task_model.hpp"
 #include "method_support.hpp"
+#include "runtime/build_info.hpp"
 #include "streaming/dataset_stream.hpp"
 #include "tasks/task.hpp"
 
@@ -413,6 +414,7 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
       out.timeouts[i] = !out.terminals[i] && last;
     }
     out.metadata["source"] = std::string("hipode-augment");
+    out.metadata["build"] = runtime::build_description();
     out.metadata["task"] = input.task;
     out.metadata["dataset"] = input.dataset_name + "-synthetic";
     out.metadata["generator_id"] = generator_id;

@@ -4,6 +4,14 @@
 
 namespace hipode::nn {
 
+namespace {
+// Before any product of the process (see kEigenL1Bytes).
+[[maybe_unused]] const bool kEigenBlockingPinned = [] {
+  Eigen::setCpuCacheSizes(kEigenL1Bytes, kEigenL2Bytes, kEigenL3Bytes);
+  return true;
+}();
+}  // namespace
+
 // Products go to the register-tiled kernel (nn/gemm.hpp) when it covers the shape, else
 // to Eigen; both give the same result up to float summation order.
 

@@ -10,6 +10,15 @@
 
 namespace hipode::nn {
 
+// Eigen sizes its product blocks from the cache sizes it reads from the CPU, and a product deeper
+// than one block (k above ~288 floats for a 32 KiB L1) sums its blocks separately: the same build
+// would compute other floats on a CPU with another L1 (48 KiB on newer Intel cores). This library
+// pins them to Eigen's own x86 defaults when it loads (layers.cpp), so results depend on the build
+// alone (docs/evidence.md, "Reproducibility").
+inline constexpr std::ptrdiff_t kEigenL1Bytes = 32 * 1024;
+inline constexpr std::ptrdiff_t kEigenL2Bytes = 256 * 1024;
+inline constexpr std::ptrdiff_t kEigenL3Bytes = 2 * 1024 * 1024;
+
 // ---- Linear: out = W in + b --------------------------------------------------------
 // out (out x B), W (out x in), b (out x 1), in (in x B)
 void linear_forward(Matrix& out, ConstMatrixRef W, ConstMatrixRef b, ConstMatrixRef in);

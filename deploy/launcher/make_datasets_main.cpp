@@ -1,6 +1,7 @@
 // hipode-make-datasets: makes the D4RL-style datasets of the recipe files (deploy/datasets/<task>.yaml;
 // all of them unless --task names some) with hipode-collect, into <out-dir>/<task>-<kind>[-x<scale>].hdf5;
-// a file that exists and matches its recipe (readable, the recipe's size, seed and segments in its metadata) is kept.
+// a file that exists and matches its recipe (readable, the recipe's size, seed and segments in its metadata) and
+// was made by this build (its "build" metadata: instruction set and compiler) is kept.
 // Prints each dataset's size and episode returns (mean/min/max, over its episodes; an episode
 // cut off by the end of the file is left out when there are others).
 // Exit code: 0 done, 1 a dataset could not be made, 2 bad arguments or recipe.
@@ -20,6 +21,7 @@
 
 #include "data/d4rl_hdf5.hpp"
 #include "recipe.hpp"
+#include "runtime/build_info.hpp"
 #include "runtime/child_process.hpp"
 #include "tasks/task.hpp"
 
@@ -83,6 +85,9 @@ std::string mismatch(const data::Dataset& d, const Recipe& r, const std::vector<
   for (const auto& s : segments) total += s.steps;
   if (d.size() != total) return "has " + std::to_string(d.size()) + " transitions, the recipe " + std::to_string(total);
   if (meta<int64_t>(d, "seed") != int64_t(r.seed)) return "another seed";
+  if (const auto build = meta<std::string>(d, "build"); build != runtime::build_description())
+    return "made by another build (" + build.value_or("unrecorded") + "; this one is " + runtime::build_description() +
+           ")";
   if (meta<std::string>(d, "task") != r.task) return "another task";
   if (meta<int64_t>(d, "segment_count") != int64_t(segments.size())) return "another number of segments";
   for (size_t k = 0; k < segments.size(); ++k) {

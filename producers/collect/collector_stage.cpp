@@ -8,6 +8,7 @@
 #include "actors/policies.hpp"
 #include "actors/rollout.hpp"
 #include "data/d4rl_hdf5.hpp"
+#include "runtime/build_info.hpp"
 #include "streaming/dataset_stream.hpp"
 
 namespace hipode::collect {
@@ -197,6 +198,7 @@ CollectorStageResult CollectorStage::run(const std::atomic<bool>& stop,
     if (config_.from_segment_specs) dataset.metadata["segment_count"] = static_cast<int64_t>(segments.size());
     dataset.metadata["seed"] = static_cast<int64_t>(seed);
     dataset.metadata["source"] = std::string("hipode-collect");
+    dataset.metadata["build"] = runtime::build_description();  // a file of another build has other floats
     dataset.metadata["episodes_started"] = static_cast<int64_t>(episodes);
     dataset.metadata["mean_episode_return"] = return_sum / double(episodes);
 

@@ -258,6 +258,7 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   EXPECT_TRUE(fs::exists(e.results_dir / "plots" / "curves-hopper-random-td3bc.png"));
   const json remade_record = experiment::read_json(jobs[1].record);
   EXPECT_TRUE(remade_record.contains("machine")) << "records say which CPU and ISA made them";
+  EXPECT_EQ(remade_record["machine"].value("build_isa", "?"), HIPODE_BUILD_ISA) << remade_record["machine"].dump();
 
   // A data file at hand that is not the one its record describes (another machine made it, or
   // other code) is refused before anything starts, naming it: its results and the recorded ones
@@ -275,6 +276,39 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   EXPECT_NE(refused.stderr_text().find(jobs[1].data_file.string() + " is not the file its record"), std::string::npos)
       << refused.stderr_text();
   EXPECT_FALSE(fs::exists(jobs[5].record)) << "nothing ran";
+
+  // A record made by another build (another instruction set) is refused too, naming the record:
+  // its score cannot be checked against anything and would be averaged with this build's.
+  {
+    std::fstream f(jobs[1].data_file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(-16, std::ios::end);
+    const char c = char(f.get());
+    f.seekp(-16, std::ios::end);
+    f.put(char(c ^ 0x5a));  // the file its record describes again
+  }
+  json other_build = experiment::read_json(jobs[2].record);
+  other_build["machine"]["build_isa"] = "native";
+  std::ofstream(jobs[2].record) << other_build.dump(1);
+  Process mixed(kExperiment, {"run", description, "--nice", "0"}, dir, "run-6");
+  EXPECT_NE(mixed.wait(60s).value_or(-1), 0);
+  EXPECT_NE(mixed.stderr_text().find(jobs[2].record.string() + " was made by another build"), std::string::npos)
+      << mixed.stderr_text();
+  EXPECT_FALSE(fs::exists(jobs[5].record)) << "nothing ran";
+
+  // A run folder another build started is not resumed: its checkpoints would make a run that is
+  // neither build's. The job fails naming the folder; the others are untouched.
+  other_build["machine"]["build_isa"] = HIPODE_BUILD_ISA;
+  std::ofstream(jobs[2].record) << other_build.dump(1);
+  const fs::path mark = jobs[5].run_dir / "build.json";
+  ASSERT_TRUE(fs::exists(mark)) << "the runner marks each run folder with its build";
+  json started_by = experiment::read_json(mark);
+  started_by["compiler"] = "99.0.0";
+  std::ofstream(mark) << started_by.dump();
+  Process foreign(kExperiment, {"run", description, "--nice", "0"}, dir, "run-7");
+  EXPECT_EQ(foreign.wait(60s).value_or(-1), 1) << foreign.stderr_text();
+  EXPECT_NE(foreign.stderr_text().find(jobs[5].run_dir.string() + " was started by another build"), std::string::npos)
+      << foreign.stderr_text();
+  EXPECT_FALSE(fs::exists(jobs[5].record));
 }
 
 // A runner killed outright (SIGKILL) leaves no job running (each job gets SIGTERM when its parent

@@ -37,6 +37,24 @@ struct LinearFixture {
   }
 };
 
+// Eigen's product blocking is pinned (layers.hpp), not read from this CPU; and it matters: the same
+// deep product blocked for a 48 KiB L1 sums in other blocks and gives other floats.
+TEST(EigenBlocking, IsPinnedNotReadFromTheCpuBecauseItChangesTheFloats) {
+  EXPECT_EQ(Eigen::l1CacheSize(), kEigenL1Bytes);
+  EXPECT_EQ(Eigen::l2CacheSize(), kEigenL2Bytes);
+  EXPECT_EQ(Eigen::l3CacheSize(), kEigenL3Bytes);
+  Rng rng(3);
+  const Matrix W = random_matrix(rng, 64, 1000), in = random_matrix(rng, 1000, 64);
+  const Matrix pinned = W * in;
+  Eigen::setCpuCacheSizes(48 * 1024, kEigenL2Bytes, kEigenL3Bytes);
+  const Matrix other_cpu = W * in;
+  Eigen::setCpuCacheSizes(kEigenL1Bytes, kEigenL2Bytes, kEigenL3Bytes);
+  const Matrix again = W * in;
+  EXPECT_GT((pinned - other_cpu).cwiseAbs().maxCoeff(), 0.0f) << "Eigen no longer blocks by L1; the pin may go";
+  EXPECT_LT((pinned - other_cpu).cwiseAbs().maxCoeff(), 1e-3f);
+  EXPECT_EQ((pinned - again).cwiseAbs().maxCoeff(), 0.0f);
+}
+
 TEST(Layers, LinearBackwardMatchesFiniteDifferences) {
   Rng rng(1);
   LinearFixture f(rng, 7, 5, 4);

@@ -50,7 +50,7 @@ endif()
 # pipeline at test size (tiny.yaml, domains 210..213).
 if(TARGET hipode-launch)
   add_executable(hipode_launch_test launch_test.cpp)
-  target_link_libraries(hipode_launch_test PRIVATE hipode_test_support hipode_bus nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_link_libraries(hipode_launch_test PRIVATE hipode_test_support hipode_bus hipode::data nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_options(hipode_launch_test PRIVATE ${HIPODE_WARNINGS})
   target_compile_definitions(hipode_launch_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(hipode_launch_test hipode-launch hipode-make-datasets hipode-produce hipode-record hipode-collect

@@ -21,6 +21,7 @@
 #include "bus/bus.hpp"
 #include "bus/status.hpp"
 #include "bus/stream.hpp"
+#include "data/d4rl_hdf5.hpp"
 #include "support/process.hpp"
 
 using hipode::testing::make_log_dir;
@@ -474,6 +475,19 @@ TEST(MakeDatasets, MakesTheRecipeKeepsAValidFileAndRemakesABadOne) {
   const json remade = run("truncated");
   EXPECT_EQ(remade.value("made", false), true) << "a truncated file was kept";
   EXPECT_EQ(remade.value("mean_return", 0.0), made.value("mean_return", 1.0)) << "same recipe, same data";
+  // A file of another build (another instruction set or compiler: other floats) is made again.
+  {
+    hipode::data::Dataset other = hipode::data::read_d4rl(file);
+    EXPECT_EQ(other.metadata.count("build"), 1u) << "a dataset names the build that made it";
+    other.metadata["build"] = std::string("x86-64-v4, gcc 99.0.0");
+    hipode::data::write_d4rl(file, other);
+  }
+  Process other_build(tool, {"--task", "hopper", "--kind", "medium-replay", "--scale", "0.005", "--out-dir", out_dir},
+                      logs, "other-build");
+  EXPECT_EQ(other_build.wait(60s).value_or(-1), 0) << other_build.stderr_text();
+  EXPECT_NE(other_build.stderr_text().find("made by another build (x86-64-v4, gcc 99.0.0; this one is "),
+            std::string::npos)
+      << other_build.stderr_text();
   Process unknown(tool, {"--kind", "superb", "--out-dir", out_dir}, logs, "unknown-kind");
   EXPECT_EQ(unknown.wait(30s).value_or(-1), 2);
   EXPECT_NE(unknown.stderr_text().find("no kind 'superb'"), std::string::npos) << unknown.stderr_text();
