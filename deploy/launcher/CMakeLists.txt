@@ -3,9 +3,13 @@ add_library(hipode_pipeline STATIC pipeline.cpp)
 target_include_directories(hipode_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hipode_pipeline PUBLIC yaml-cpp)
 target_compile_options(hipode_pipeline PRIVATE ${HIPODE_WARNINGS})
+# The runner of a description (what hipode-launch does), a class tests run in their own process.
+add_library(hipode_launcher STATIC pipeline_runner.cpp)
+target_link_libraries(hipode_launcher PUBLIC hipode_pipeline nlohmann_json::nlohmann_json PRIVATE hipode_bus hipode_runtime)
+target_compile_options(hipode_launcher PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-launch launch_main.cpp)
-target_link_libraries(hipode-launch PRIVATE hipode_pipeline hipode_bus hipode_runtime CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hipode-launch PRIVATE hipode_launcher hipode_runtime CLI11::CLI11)
 target_compile_options(hipode-launch PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-make-datasets: the D4RL-style datasets of deploy/datasets/<task>.yaml, made by hipode-collect.

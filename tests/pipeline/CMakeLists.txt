@@ -13,6 +13,12 @@ if(TARGET hipode_actors AND TARGET hipode_learners)
   gtest_discover_tests(hipode_pipeline_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process" TIMEOUT ${HIPODE_TIMEOUT_300})
 endif()
 
+# The launcher's pipeline runner as a class, in process, on shell-command stages (no DDS).
+add_executable(hipode_pipeline_runner_test pipeline_runner_test.cpp)
+target_link_libraries(hipode_pipeline_runner_test PRIVATE hipode_launcher hipode_test_support GTest::gtest_main)
+target_compile_options(hipode_pipeline_runner_test PRIVATE ${HIPODE_WARNINGS})
+gtest_discover_tests(hipode_pipeline_runner_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;launch" TIMEOUT ${HIPODE_TIMEOUT_300})
+
 # hipode-learn: mixed replay, dims check and learning curve in process; the learner as a whole
 # process against producers of the other vendor, with MuJoCo evaluations (domains 160..179).
 if(TARGET hipode_learn AND TARGET hipode_actors)
