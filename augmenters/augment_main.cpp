@@ -62,6 +62,9 @@ int main(int argc, char** argv) {
   app.add_option("--publish-rate", sc.publish_rate, "synthetic batches per second, 0 for as fast as the bus takes them")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--replay-capacity", sc.replay_capacity,
+                 "published batches kept in memory for repairs (0: all); older ones are made again from the rows")
+      ->capture_default_str();
   app.add_flag("--json", json, "print a JSON summary as the last line of stdout");
   // Every method's training options, then HIPODE's own (defaults and reasons: hipode_augmenter.hpp,
   // cabi/cabi.cpp, augmenters/README.md).

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <exception>
@@ -43,6 +44,46 @@ struct ShardData {
   nlohmann::json input_report;
   bool complete = true;
 };
+
+// The synthetic rows as one table, the file's and the stream's: the rows in generation order, and
+// the plan a writer publishes them by (every row in order, with the episode and step of the real
+// row it started from). `ready` once both are complete: the writer's repairs read them from then on.
+struct SyntheticTable {
+  data::Dataset rows;
+  streaming::ShardPlan plan;
+  std::atomic<bool> ready{false};
+};
+
+void fill_synthetic_table(const SyntheticBatch& synth, const ShardData& input, uint32_t shard, uint32_t shards,
+                          SyntheticTable& table) {
+  const size_t count = synth.data.size(), od = size_t(input.data.obs_dim), ad = size_t(input.data.act_dim);
+  data::Dataset& out = table.rows;
+  out = data::Dataset(data::DatasetShape{od, ad, 0, 0});
+  out.observations = synth.data.obs;
+  out.actions = synth.data.actions;
+  out.rewards = synth.data.rewards;
+  out.next_observations = synth.data.next_obs;
+  out.terminals.resize(count);
+  out.timeouts.resize(count);
+  streaming::ShardPlan& plan = table.plan;
+  plan.shard = shard;
+  plan.shards = shards;
+  plan.rows.resize(count);
+  plan.episode_ids.resize(count);
+  plan.step_ids.resize(count);
+  plan.episodes = 0;
+  for (size_t i = 0; i < count; ++i) {
+    out.terminals[i] = synth.data.terminals[i] > 0.5f;
+    // Each synthetic transition (or rollout) is its own episode.
+    const bool last = i + 1 == count || synth.step[i + 1] == 0;
+    out.timeouts[i] = !out.terminals[i] && last;
+    plan.rows[i] = i;
+    plan.episode_ids[i] = input.episode_ids[synth.source_index[i]];
+    plan.step_ids[i] = input.step_ids[synth.source_index[i]] + synth.step[i];
+    plan.episodes += synth.step[i] == 0;
+  }
+  table.ready.store(true, std::memory_order_release);
+}
 
 void add_row(ShardData& out, const float* o, const float* a, float r, const float* o2, bool terminal, bool timeout,
              int64_t episode, int32_t step) {
@@ -299,16 +340,29 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
   // shard is coming. Without them a reader that had every other shard's stream, and saw those
   // shards go away, took this one (silent while it trained) for a shard that never starts, and
   // began with part of the synthetic data (docs/bus.md, "Accounted streams").
+  // The synthetic rows once generated: one table for the file and the stream, from which the
+  // writer also makes batches again for repairs (so it keeps only recent ones in memory).
+  SyntheticTable table;
+  streaming::PublishOptions publish;
+  publish.stream = out_stream;
+  publish.writer_name = name;
+  publish.origin = msg::Origin::Synthetic;
+  publish.generator_id = generator_id;
+  publish.batch = batch;
+  publish.rate = publish_rate;
+  publish.expect_readers = expect_readers;
+  publish.linger = std::chrono::milliseconds(int64_t(linger_s * 1000));
+  publish.stop = &stop;
+  publish.replay_capacity = config_.replay_capacity;
   std::unique_ptr<bus::StreamWriter> writer;
   if (!out_stream.empty()) {
-    bus::StreamWriterOptions wo;
-    wo.stream = out_stream;
-    wo.writer_name = name;
-    wo.origin = msg::Origin::Synthetic;
-    wo.generator_id = generator_id;
-    wo.obs_dim = uint32_t(od);
-    wo.action_dim = uint32_t(ad);
-    wo.replay_capacity = 0;  // the whole synthetic stream stays in memory for repairs
+    bus::StreamWriterOptions wo = streaming::shard_writer_options(publish, uint32_t(od), uint32_t(ad));
+    wo.drop_first_send = config_.drop_first_send;
+    wo.regenerate = [&table](uint64_t first, uint32_t count, msg::TransitionBatch& b) {
+      if (!table.ready.load(std::memory_order_acquire) || first + count > table.plan.size()) return false;
+      streaming::fill_batch(table.rows, table.plan, first, count, b);
+      return true;
+    };
     writer = std::make_unique<bus::StreamWriter>(*participant, wo);
     msg::DatasetDescription desc;
     desc.stream = out_stream;
@@ -399,20 +453,9 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
 
   // ---- 5. outputs ----
   const size_t count = synth.data.size();
+  fill_synthetic_table(synth, input, shard, shards, table);
   if (!out_file.empty()) {
-    data::Dataset out(data::DatasetShape{size_t(od), size_t(ad), 0, 0});
-    out.observations = synth.data.obs;
-    out.actions = synth.data.actions;
-    out.rewards = synth.data.rewards;
-    out.next_observations = synth.data.next_obs;
-    out.terminals.resize(count);
-    out.timeouts.resize(count);
-    for (size_t i = 0; i < count; ++i) {
-      out.terminals[i] = synth.data.terminals[i] > 0.5f;
-      // Each synthetic transition (or rollout) is its own episode.
-      const bool last = i + 1 == count || synth.step[i + 1] == 0;
-      out.timeouts[i] = !out.terminals[i] && last;
-    }
+    data::Dataset& out = table.rows;
     out.metadata["source"] = std::string("hipode-augment");
     out.metadata["build"] = runtime::build_description();
     out.metadata["task"] = input.task;
@@ -423,61 +466,40 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
     out.metadata["augment/shards"] = int64_t(shards);
     data::write_d4rl(out_file, out);
     data::RowProvenance prov;
-    for (size_t i = 0; i < count; ++i) {
-      prov.origin.push_back(int8_t(msg::Origin::Synthetic));
-      prov.episode_id.push_back(input.episode_ids[synth.source_index[i]]);
-      prov.step_id.push_back(input.step_ids[synth.source_index[i]] + synth.step[i]);
-      prov.writer.push_back(int32_t(shard));
-    }
+    prov.origin.assign(count, int8_t(msg::Origin::Synthetic));
+    prov.episode_id = table.plan.episode_ids;
+    prov.step_id = table.plan.step_ids;
+    prov.writer.assign(count, int32_t(shard));
     data::write_row_provenance(out_file, prov);
     spdlog::info("wrote {} synthetic transitions to {}", count, out_file);
   }
 
-  uint64_t published = 0, batches_published = 0;
+  uint64_t published = 0, batches_published = 0, replay_requests = 0, batches_resent = 0;
   size_t complete_readers = 0;
   bool readers_ok = true;
   if (writer) {
-    const auto publish_start = std::chrono::steady_clock::now();
-    for (size_t first = 0; first < count && !stop; first += batch) {
-      if (publish_rate > 0)
-        std::this_thread::sleep_until(publish_start +
-                                      std::chrono::microseconds(int64_t(double(batches_published) * 1e6 / publish_rate)));
-      const uint32_t k = uint32_t(std::min<size_t>(batch, count - first));
-      msg::TransitionBatch b = writer->recycled_batch();
-      b.resize(k, uint32_t(od), uint32_t(ad));
-      std::copy_n(&synth.data.obs[first * od], size_t(k) * od, b.obs.begin());
-      std::copy_n(&synth.data.actions[first * ad], size_t(k) * ad, b.actions.begin());
-      std::copy_n(&synth.data.rewards[first], k, b.rewards.begin());
-      std::copy_n(&synth.data.next_obs[first * od], size_t(k) * od, b.next_obs.begin());
-      for (uint32_t i = 0; i < k; ++i) {
-        const size_t j = first + i;
-        b.terminals[i] = synth.data.terminals[j] > 0.5f;
-        b.timeouts[i] = !b.terminals[i] && (j + 1 == count || synth.step[j + 1] == 0);
-        b.episode_ids[i] = input.episode_ids[synth.source_index[j]];
-        b.step_ids[i] = input.step_ids[synth.source_index[j]] + synth.step[j];
-      }
-      writer->publish(std::move(b));
-      published += k;
-      ++batches_published;
-      report_status(fmt::format("publishing '{}': {}/{}", out_stream, published, count), input.received, published);
-    }
-    if (stop) {
-      abort_on_error.armed = false;
-      writer->finish(msg::StreamStatus::Aborted, "interrupted");
-      throw std::runtime_error("interrupted while publishing");
-    }
-    writer->finish();
-    abort_on_error.armed = false;
-    spdlog::info("published {} synthetic transitions in {} batches on '{}'", published, batches_published, out_stream);
+    publish.on_progress = [&](uint64_t done) {
+      report_status(fmt::format("publishing '{}': {}/{}", out_stream, done, count), input.received, done);
+    };
+    publish.on_finished = [&](const streaming::PublishSummary& s) {
+      spdlog::info("published {} synthetic transitions in {} batches on '{}'", s.transitions, s.batches, out_stream);
+      if (expect_readers && !s.aborted)
+        report_status(fmt::format("published {}; waiting for {} reader(s)", s.transitions, expect_readers),
+                      input.received, s.transitions);
+    };
+    abort_on_error.armed = false;  // publish_rows ends the stream as aborted itself, on a stop or an error
+    const streaming::PublishSummary summary = streaming::publish_rows(*writer, table.rows, table.plan, publish);
+    if (summary.aborted) throw std::runtime_error("interrupted while publishing");
+    published = summary.transitions;
+    batches_published = summary.batches;
+    replay_requests = summary.replay_requests;
+    batches_resent = summary.batches_resent;
     if (expect_readers) {
-      report_status(fmt::format("published {}; waiting for {} reader(s)", published, expect_readers), input.received,
-                    published);
-      complete_readers = writer->wait_for_complete_readers(expect_readers,
-                                                          std::chrono::milliseconds(int64_t(linger_s * 1000)));
+      complete_readers = summary.complete_readers;
       readers_ok = complete_readers >= expect_readers;
       if (!readers_ok)
         spdlog::error("only {} of {} readers received the whole synthetic stream within {} s (--linger); {}",
-                      complete_readers, expect_readers, linger_s, writer->readers_text());
+                      complete_readers, expect_readers, linger_s, summary.readers);
     }
   }
 
@@ -500,6 +522,8 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
       {"synthetic", count},
       {"synthetic_published", published},
       {"batches_published", batches_published},
+      {"replay_requests", replay_requests},
+      {"batches_resent", batches_resent},
       {"complete_readers", complete_readers},
       {"generator_id", generator_id},
       {"task", input.task},

@@ -13,11 +13,13 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "bus/bus.hpp"
+#include "bus/stream.hpp"
 #include "bus/status.hpp"
 #include "method.hpp"
 
@@ -44,6 +46,10 @@ struct AugmenterStageConfig {
   std::uint32_t expect_readers = 0;    // after publishing, wait until this many readers have it all
   double linger_s = 60;                // that long
   double publish_rate = 0;             // batches per second; 0: as fast as the bus takes them
+  // Published batches kept in memory for repairs (0: all); older ones are made again from the
+  // synthetic rows, as a producer makes them again from its file.
+  std::size_t replay_capacity = bus::StreamWriterOptions{}.replay_capacity;
+  std::set<std::uint64_t> drop_first_send;  // fault injection for tests (bus::StreamWriterOptions)
 
   bool offline() const { return !in_file.empty(); }
   // After resolve(): whether the stage needs a bus participant.

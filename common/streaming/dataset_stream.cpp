@@ -129,18 +129,24 @@ void append_batch(const msg::TransitionBatch& batch, data::Dataset& out) {
 // ---------------------------------------------------------------------------------------------
 // Publishing
 
-PublishSummary publish_dataset(bus::Participant& participant, const data::Dataset& dataset, const ShardPlan& plan,
-                               const msg::DatasetDescription& description, const PublishOptions& options) {
-  using namespace std::chrono_literals;
-  if (options.batch == 0) throw std::invalid_argument("publish_dataset: batch size 0");
+bus::StreamWriterOptions shard_writer_options(const PublishOptions& options, uint32_t obs_dim, uint32_t action_dim) {
+  if (options.batch == 0) throw std::invalid_argument("publish: batch size 0");
   bus::StreamWriterOptions writer_options;
   writer_options.stream = options.stream;
   writer_options.writer_name = options.writer_name;
   writer_options.origin = options.origin;
   writer_options.generator_id = options.generator_id;
-  writer_options.obs_dim = static_cast<uint32_t>(dataset.shape.observation_dim);
-  writer_options.action_dim = static_cast<uint32_t>(dataset.shape.action_dim);
+  writer_options.obs_dim = obs_dim;
+  writer_options.action_dim = action_dim;
   writer_options.replay_capacity = options.replay_capacity;
+  return writer_options;
+}
+
+PublishSummary publish_dataset(bus::Participant& participant, const data::Dataset& dataset, const ShardPlan& plan,
+                               const msg::DatasetDescription& description, const PublishOptions& options) {
+  bus::StreamWriterOptions writer_options =
+      shard_writer_options(options, static_cast<uint32_t>(dataset.shape.observation_dim),
+                           static_cast<uint32_t>(dataset.shape.action_dim));
   // The dataset stays in memory, so every batch can be made again bit-exact.
   writer_options.regenerate = [&dataset, &plan](uint64_t first, uint32_t count, msg::TransitionBatch& batch) {
     if (first + count > plan.size()) return false;
@@ -149,11 +155,17 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
   };
   bus::StreamWriter writer(participant, writer_options);
   writer.describe(description);
-
-  PublishSummary summary;
   if (options.wait_readers && !writer.wait_for_matched_readers(options.wait_readers, options.wait_readers_timeout))
     spdlog::warn("fewer than {} readers matched after {} ms; publishing anyway", options.wait_readers,
                  options.wait_readers_timeout.count());
+  return publish_rows(writer, dataset, plan, options);
+}
+
+PublishSummary publish_rows(bus::StreamWriter& writer, const data::Dataset& dataset, const ShardPlan& plan,
+                            const PublishOptions& options) {
+  using namespace std::chrono_literals;
+  if (options.batch == 0) throw std::invalid_argument("publish_rows: batch size 0");
+  PublishSummary summary;
   // (StreamWriter repeats the description and the end record itself: from Fast DDS to Cyclone
   // DDS a description written once was, in about one run of three, never delivered.)
   const uint64_t total = plan.size();
@@ -169,9 +181,11 @@ PublishSummary publish_dataset(bus::Participant& participant, const data::Datase
         break;
       }
       const uint64_t first = b * options.batch;
+      const uint32_t count = static_cast<uint32_t>(std::min<uint64_t>(options.batch, total - first));
       msg::TransitionBatch batch = writer.recycled_batch();
-      fill_batch(dataset, plan, first, static_cast<uint32_t>(std::min<uint64_t>(options.batch, total - first)), batch);
+      fill_batch(dataset, plan, first, count, batch);
       writer.publish(std::move(batch));
+      if (options.on_progress) options.on_progress(first + count);
       if (options.rate > 0)
         std::this_thread::sleep_until(start + std::chrono::microseconds(int64_t((b + 1) * 1e6 / options.rate)));
       if (std::chrono::steady_clock::now() > next_report) {

@@ -82,11 +82,24 @@ struct PublishOptions {
   std::function<void(uint64_t transitions, uint64_t batches)> on_start;
   // Called once the end record is out, before waiting for readers (e.g. to print "published").
   std::function<void(const PublishSummary&)> on_finished;
+  // Called after each batch with the transitions published so far (e.g. for a status line).
+  std::function<void(uint64_t transitions)> on_progress;
 };
 
-// Description first, then the shard's batches, then EndOfStream (aborted with the reason
-// if stopped or if publishing throws; the exception is rethrown after the end record).
-// Then answers replay requests until expect_readers readers have everything or linger ends.
+// The options of the writer publish_dataset publishes on (stream, names, origin, dims, replay
+// capacity; no regenerate callback: the caller's rows give it). For a stage that must have its
+// stream up long before it has the rows to publish (the augmenter, whose heartbeats tell readers
+// it is coming while it trains), then publishes them with publish_rows.
+bus::StreamWriterOptions shard_writer_options(const PublishOptions& options, uint32_t obs_dim, uint32_t action_dim);
+
+// The shard's batches on `writer` (described already), then EndOfStream (aborted with the reason
+// if stopped or if publishing throws; the exception is rethrown after the end record), then
+// answers replay requests until expect_readers readers have everything, linger ends or a stop.
+PublishSummary publish_rows(bus::StreamWriter& writer, const data::Dataset& dataset, const ShardPlan& plan,
+                            const PublishOptions& options);
+
+// A writer for the shard (its batches made again from `dataset` for repairs), the description,
+// the wait for wait_readers, then publish_rows.
 PublishSummary publish_dataset(bus::Participant& participant, const data::Dataset& dataset, const ShardPlan& plan,
                                const msg::DatasetDescription& description, const PublishOptions& options);
 

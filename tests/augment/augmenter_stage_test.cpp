@@ -1,16 +1,21 @@
 // The augmenter stage as a library class (augment::AugmenterStage) in this process: what
-// hipode-augment runs, offline on a file. Its bus side is tested as whole processes
-// (augment_process_test.cpp).
+// hipode-augment runs, offline on a file, and publishing on the in-process bus. Its DDS side is
+// tested as whole processes (augment_process_test.cpp).
 #include "stage/augmenter_stage.hpp"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
+#include <map>
+#include <thread>
 
 #include "actors/rollout.hpp"
+#include "bus/stream.hpp"
 #include "data/d4rl_hdf5.hpp"
 #include "data/row_provenance.hpp"
+#include "streaming/dataset_stream.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
 #include "tasks/task.hpp"
@@ -60,6 +65,56 @@ TEST(AugmenterStageInProcess, OfflineWritesItsFileAndDiagnosticsAndAgainGivesThe
   EXPECT_EQ(again.diagnostics.value("resumed_from", -1), 200);
   EXPECT_EQ(again.diagnostics.value("synthetic", uint64_t(0)), synthetic);
   EXPECT_EQ(data::read_d4rl(c.out_file).observations, file.observations);
+}
+
+// The synthetic stream goes out by the producers' path (streaming::publish_rows): with two batches
+// kept for repairs, batches lost on their first send are made again from the synthetic rows, and a
+// reader ends with exactly the rows of the file the stage wrote.
+TEST(AugmenterStageInProcess, PublishesByTheProducersPathAndMakesLostBatchesAgainFromItsRows) {
+  const std::string dir = hipode::testing::make_log_dir(hipode::testing::test_name());
+  data::write_d4rl(dir + "/hopper-random.hdf5", actors::record_random_rows(tasks::Task::make("hopper"), 2000, 3));
+  AugmenterStageConfig c = small_offline(dir);
+  c.publish_offline = true;
+  c.out_stream = "synthetic";
+  c.batch = 100;
+  c.replay_capacity = 2;
+  c.drop_first_send = {0, 1, 5};  // long out of the two kept by the time they are asked for
+  c.expect_readers = 1;
+  c.linger_s = 60;
+  ASSERT_EQ(c.resolve(), "");
+  bus::BusConfig config = bus::BusConfig::from_environment();
+  config.vendor = bus::Vendor::InProcess;
+  config.domain_id = 201;
+  const auto stage_side = bus::make_participant(config), reader_side = bus::make_participant(config);
+  bus::StreamReaderOptions ro;
+  ro.stream = "synthetic";
+  ro.reader_name = "watcher";
+  bus::StreamReader reader(*reader_side, ro);
+  std::atomic<bool> stop{false};
+  AugmenterStageResult result;
+  std::thread stage([&] { result = AugmenterStage(c, stage_side.get()).run(stop); });
+  std::map<uint64_t, msg::TransitionBatch> by_seq;
+  std::vector<msg::TransitionBatch> got;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!reader.done() && std::chrono::steady_clock::now() < deadline) {
+    got.clear();
+    reader.poll(got, std::chrono::milliseconds(20));
+    for (auto& b : got) by_seq.emplace(b.seq, std::move(b));
+  }
+  stage.join();
+  ASSERT_EQ(result.exit_code, 0) << result.diagnostics.dump(2);
+  EXPECT_TRUE(reader.report().complete) << reader.report().to_json().dump(2);
+  EXPECT_GE(result.diagnostics.value("batches_resent", 0), 3) << result.diagnostics.dump(2);
+  const data::Dataset file = data::read_d4rl(c.out_file);
+  data::Dataset received(file.shape);
+  for (const auto& [seq, b] : by_seq) streaming::append_batch(b, received);
+  ASSERT_EQ(received.size(), file.size());
+  EXPECT_EQ(received.observations, file.observations);
+  EXPECT_EQ(received.actions, file.actions);
+  EXPECT_EQ(received.rewards, file.rewards);
+  EXPECT_EQ(received.next_observations, file.next_observations);
+  EXPECT_EQ(received.terminals, file.terminals);
+  EXPECT_EQ(received.timeouts, file.timeouts);
 }
 
 TEST(AugmenterStageInProcess, CabiRunsThroughTheSameStageAndResumes) {
