@@ -58,13 +58,7 @@ void fill_synthetic_table(const SyntheticBatch& synth, const ShardData& input, u
                           SyntheticTable& table) {
   const size_t count = synth.data.size(), od = size_t(input.data.obs_dim), ad = size_t(input.data.act_dim);
   data::Dataset& out = table.rows;
-  out = data::Dataset(data::DatasetShape{od, ad, 0, 0});
-  out.observations = synth.data.obs;
-  out.actions = synth.data.actions;
-  out.rewards = synth.data.rewards;
-  out.next_observations = synth.data.next_obs;
-  out.terminals.resize(count);
-  out.timeouts.resize(count);
+  out = count ? streaming::table_of(synth.data) : data::Dataset(data::DatasetShape{od, ad, 0, 0});
   streaming::ShardPlan& plan = table.plan;
   plan.shard = shard;
   plan.shards = shards;
@@ -73,7 +67,6 @@ void fill_synthetic_table(const SyntheticBatch& synth, const ShardData& input, u
   plan.step_ids.resize(count);
   plan.episodes = 0;
   for (size_t i = 0; i < count; ++i) {
-    out.terminals[i] = synth.data.terminals[i] > 0.5f;
     // Each synthetic transition (or rollout) is its own episode.
     const bool last = i + 1 == count || synth.step[i + 1] == 0;
     out.timeouts[i] = !out.terminals[i] && last;
@@ -85,26 +78,15 @@ void fill_synthetic_table(const SyntheticBatch& synth, const ShardData& input, u
   table.ready.store(true, std::memory_order_release);
 }
 
-void add_row(ShardData& out, const float* o, const float* a, float r, const float* o2, bool terminal, bool timeout,
-             int64_t episode, int32_t step) {
-  out.data.add(o, a, r, o2, terminal);
-  out.timeouts.push_back(timeout ? 1 : 0);
-  out.episode_ids.push_back(episode);
-  out.step_ids.push_back(step);
-}
-
 ShardData read_file_shard(const std::string& path, uint32_t shard, uint32_t shards) {
   const data::Dataset file = data::read_d4rl(path);
   const streaming::ShardPlan plan = streaming::plan_shard(file, shard, shards);
   ShardData out;
-  out.data.obs_dim = int(file.shape.observation_dim);
-  out.data.act_dim = int(file.shape.action_dim);
-  out.data.reserve(plan.size());
-  for (uint64_t p = 0; p < plan.size(); ++p) {
-    const uint64_t r = plan.rows[p];
-    add_row(out, file.observation(r).data(), file.action(r).data(), file.rewards[r], file.next_observation(r).data(),
-            file.terminals[r] != 0, file.timeouts[r] != 0, plan.episode_ids[p], plan.step_ids[p]);
-  }
+  streaming::append_rows(file, plan, out.data);
+  out.episode_ids = plan.episode_ids;
+  out.step_ids = plan.step_ids;
+  out.timeouts.reserve(plan.size());
+  for (const uint64_t r : plan.rows) out.timeouts.push_back(file.timeouts[r] != 0 ? 1 : 0);
   out.received = file.size();
   out.task = streaming::task_from_metadata(file);
   out.dataset_name = fs::path(path).stem().string();
@@ -174,21 +156,12 @@ ShardData receive_stream_shard(bus::Participant& participant, const std::string&
                                            out.data.act_dim));
     for (uint32_t i = 0; i < b.count; ++i) {
       if (uint64_t(b.episode_ids[i]) % shards != shard) continue;
-      add_row(out, &b.obs[size_t(i) * b.obs_dim], &b.actions[size_t(i) * b.action_dim], b.rewards[i],
-              &b.next_obs[size_t(i) * b.obs_dim], b.terminals[i] != 0, b.timeouts[i] != 0, b.episode_ids[i],
-              b.step_ids[i]);
+      streaming::append_batch_row(b, i, out.data);
+      out.timeouts.push_back(b.timeouts[i] != 0 ? 1 : 0);
+      out.episode_ids.push_back(b.episode_ids[i]);
+      out.step_ids.push_back(b.step_ids[i]);
     }
   }
-  return out;
-}
-
-// Rows `rows` of d as D4RL rows (no time-outs, no infos), for hipode_fidelity.
-data::Dataset as_d4rl(const nn::TransitionDataset& d, const std::vector<size_t>& rows) {
-  data::Dataset out(data::DatasetShape{size_t(d.obs_dim), size_t(d.act_dim), 0, 0});
-  const size_t od = size_t(d.obs_dim), ad = size_t(d.act_dim);
-  for (const size_t r : rows)
-    out.append({{&d.obs[r * od], od}, {&d.actions[r * ad], ad}, d.rewards[r], d.terminals[r] > 0.5f, false,
-                {&d.next_obs[r * od], od}, {}, {}});
   return out;
 }
 
@@ -198,8 +171,9 @@ data::Dataset as_d4rl(const nn::TransitionDataset& d, const std::vector<size_t>&
 nlohmann::json fidelity_json(const std::shared_ptr<const tasks::Task>& task, const nn::TransitionDataset& real,
                              const nn::TransitionDataset& synthetic) {
   constexpr size_t kRows = 20000;
-  const data::Dataset real_rows = as_d4rl(real, fidelity::evenly_spaced_rows(real.size(), kRows));
-  const data::Dataset synthetic_rows = as_d4rl(synthetic, fidelity::evenly_spaced_rows(synthetic.size(), kRows));
+  const data::Dataset real_rows = streaming::table_of(real, fidelity::evenly_spaced_rows(real.size(), kRows));
+  const data::Dataset synthetic_rows =
+      streaming::table_of(synthetic, fidelity::evenly_spaced_rows(synthetic.size(), kRows));
   const std::vector<float> real_std = fidelity::observation_std(real_rows);
   const fidelity::FidelityReport s = fidelity::measure_fidelity(task, synthetic_rows, real_std, 0);
   const fidelity::FidelityReport r = fidelity::measure_fidelity(task, real_rows, real_std, synthetic_rows.size());

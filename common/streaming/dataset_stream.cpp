@@ -33,26 +33,6 @@ ShardPlan plan_shard(const data::Dataset& dataset, uint32_t shard, uint32_t shar
   return plan;
 }
 
-void fill_batch(const data::Dataset& dataset, const ShardPlan& plan, uint64_t first, uint32_t count,
-                msg::TransitionBatch& batch) {
-  if (first + count > plan.size())
-    throw std::out_of_range("fill_batch: positions " + std::to_string(first) + "+" + std::to_string(count) +
-                            " beyond the shard's " + std::to_string(plan.size()) + " transitions");
-  const size_t obs = dataset.shape.observation_dim, act = dataset.shape.action_dim;
-  batch.resize(count, static_cast<uint32_t>(obs), static_cast<uint32_t>(act));
-  for (uint32_t i = 0; i < count; ++i) {
-    const size_t row = plan.rows[first + i];
-    std::memcpy(batch.obs.data() + i * obs, dataset.observations.data() + row * obs, obs * sizeof(float));
-    std::memcpy(batch.actions.data() + i * act, dataset.actions.data() + row * act, act * sizeof(float));
-    std::memcpy(batch.next_obs.data() + i * obs, dataset.next_observations.data() + row * obs, obs * sizeof(float));
-    batch.rewards[i] = dataset.rewards[row];
-    batch.terminals[i] = dataset.terminals[row];
-    batch.timeouts[i] = dataset.timeouts[row];
-    batch.episode_ids[i] = plan.episode_ids[first + i];
-    batch.step_ids[i] = plan.step_ids[first + i];
-  }
-}
-
 msg::DatasetDescription describe_dataset(const data::Dataset& dataset, const std::string& stream,
                                          uint32_t writer_count) {
   msg::DatasetDescription d;
@@ -109,21 +89,6 @@ std::string task_from_metadata(const data::Dataset& dataset) {
     return *value;
   }
   return "";
-}
-
-void append_batch(const msg::TransitionBatch& batch, data::Dataset& out) {
-  const size_t obs = batch.obs_dim, act = batch.action_dim;
-  if (out.shape.observation_dim != obs || out.shape.action_dim != act || out.shape.qpos_dim || out.shape.qvel_dim)
-    throw std::invalid_argument("append_batch: batch dims " + std::to_string(obs) + "/" + std::to_string(act) +
-                                " do not fit the dataset's " + std::to_string(out.shape.observation_dim) + "/" +
-                                std::to_string(out.shape.action_dim));
-  const size_t n = batch.count;
-  out.observations.insert(out.observations.end(), batch.obs.begin(), batch.obs.begin() + n * obs);
-  out.actions.insert(out.actions.end(), batch.actions.begin(), batch.actions.begin() + n * act);
-  out.rewards.insert(out.rewards.end(), batch.rewards.begin(), batch.rewards.begin() + n);
-  out.terminals.insert(out.terminals.end(), batch.terminals.begin(), batch.terminals.begin() + n);
-  out.timeouts.insert(out.timeouts.end(), batch.timeouts.begin(), batch.timeouts.begin() + n);
-  out.next_observations.insert(out.next_observations.end(), batch.next_obs.begin(), batch.next_obs.begin() + n * obs);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,7 +1,7 @@
-// Datasets on the bus: D4RL rows <-> msg::TransitionBatch, the stream's
-// DatasetDescription from a Dataset, episode sharding, and one publishing loop
-// shared by hipode-produce and hipode-collect. Target hipode_dataset_stream
-// (hipode_bus + hipode::data); include as "streaming/dataset_stream.hpp".
+// Datasets on the bus: the stream's DatasetDescription from a Dataset, episode sharding, and
+// one publishing loop shared by hipode-produce, hipode-collect and hipode-augment (rows <->
+// batches <-> replay: transition_rows.hpp). Target hipode_dataset_stream
+// (hipode_bus, hipode::data, hipode_learners); include as "streaming/dataset_stream.hpp".
 #pragma once
 
 #include "data/dataset.hpp"
@@ -17,28 +17,13 @@
 #include "bus/bus.hpp"
 #include "bus/messages.hpp"
 #include "bus/stream.hpp"
+#include "streaming/transition_rows.hpp"
 
 namespace hipode::streaming {
 
-// The rows one shard publishes: episodes whose index (in file order) % shards == shard,
-// concatenated in file order. Position p of the shard's stream is dataset row rows[p].
-struct ShardPlan {
-  uint32_t shard = 0;
-  uint32_t shards = 1;
-  uint64_t episodes = 0;              // episodes of this shard
-  std::vector<uint64_t> rows;         // (transitions of the shard) dataset row
-  std::vector<int64_t> episode_ids;   // (same) episode index in the whole file
-  std::vector<int32_t> step_ids;      // (same) row - first row of its episode
-  uint64_t size() const { return rows.size(); }
-};
-
-// Throws std::invalid_argument if shard >= shards or shards == 0.
+// The plan of shard `shard` of `shards` (transition_rows.hpp, ShardPlan). Throws
+// std::invalid_argument if shard >= shards or shards == 0.
 ShardPlan plan_shard(const data::Dataset& dataset, uint32_t shard, uint32_t shards);
-
-// Fills batch's payload (count, dims, arrays) with shard positions first .. first+count-1.
-// Deterministic, so a batch made again has the published digest. Header fields are the writer's.
-void fill_batch(const data::Dataset& dataset, const ShardPlan& plan, uint64_t first, uint32_t count,
-                msg::TransitionBatch& batch);
 
 // Description of the WHOLE dataset: dims, transition and episode counts, obs mean/std and
 // reward mean/std (population std, computed in double). task/dataset/source are the caller's.
@@ -48,9 +33,6 @@ msg::DatasetDescription describe_dataset(const data::Dataset& dataset, const std
 // The task a file says it is about: metadata "task", "env_name", "env" or "environment"
 // (D4RL-style names such as "hopper-medium-v2" are reduced to the task, "hopper"); empty if none.
 std::string task_from_metadata(const data::Dataset& dataset);
-
-// Appends a batch's transitions as rows (shape: batch dims, no infos).
-void append_batch(const msg::TransitionBatch& batch, data::Dataset& out);
 
 struct PublishSummary {
   uint64_t batches = 0;

@@ -8,6 +8,8 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "streaming/transition_rows.hpp"
+
 namespace hipode::learn {
 
 MixedReplay::MixedReplay(int obs_dim, int act_dim, double synthetic_share) : synthetic_share_(synthetic_share) {
@@ -28,14 +30,7 @@ void MixedReplay::add(const msg::TransitionBatch& batch, DataSide side) {
     throw std::invalid_argument("MixedReplay: batch dims " + std::to_string(batch.obs_dim) + "/" +
                                 std::to_string(batch.action_dim) + ", replay dims " + std::to_string(obs_dim()) + "/" +
                                 std::to_string(act_dim()));
-  nn::TransitionDataset& d = side == DataSide::Real ? real_ : synthetic_;
-  const std::size_t n = batch.count;
-  // Batches are row-major (count x dim), the replay column-major (dim x size): the same bytes.
-  d.obs.insert(d.obs.end(), batch.obs.begin(), batch.obs.begin() + n * batch.obs_dim);
-  d.actions.insert(d.actions.end(), batch.actions.begin(), batch.actions.begin() + n * batch.action_dim);
-  d.rewards.insert(d.rewards.end(), batch.rewards.begin(), batch.rewards.begin() + n);
-  d.next_obs.insert(d.next_obs.end(), batch.next_obs.begin(), batch.next_obs.begin() + n * batch.obs_dim);
-  for (std::size_t i = 0; i < n; ++i) d.terminals.push_back(batch.terminals[i] ? 1.0f : 0.0f);
+  streaming::append_batch(batch, side == DataSide::Real ? real_ : synthetic_);
 }
 
 namespace {
