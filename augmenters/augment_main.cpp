@@ -44,8 +44,7 @@ int main(int argc, char** argv) {
   app.add_option("--input-writers", sc.input_writers, "writers of the input stream (0: from its description)")
       ->capture_default_str();
   app.add_option("--input-timeout", sc.input_timeout_s, "seconds to wait for the whole input stream")->capture_default_str();
-  app.add_option("--writer-timeout", sc.writer_timeout_s, "seconds of silence after which an input writer counts as lost")
-      ->capture_default_str();
+  bus::add_writer_timeout_option(app, sc.writer_timeout_s);
   app.add_option("--shard", sc.shard, "this process's shard k: episodes with id % shards == k")->capture_default_str();
   app.add_option("--shards", sc.shards, "number of augmenter shards N")->capture_default_str()->check(CLI::Range(1u, 4096u));
   app.add_option("--out-stream", sc.out_stream, "stream to publish synthetic transitions on (online default: synthetic)");
@@ -56,15 +55,9 @@ int main(int argc, char** argv) {
   app.add_flag("--fresh", sc.fresh, "ignore an existing checkpoint in the run folder and start over");
   app.add_option("--checkpoint-every", sc.checkpoint_every, "gradient steps between checkpoints")->capture_default_str();
   app.add_option("--batch", sc.batch, "transitions per published batch")->capture_default_str()->check(CLI::Range(1u, 65536u));
-  app.add_option("--expect-readers", sc.expect_readers, "after publishing, wait until this many readers have it all")
-      ->capture_default_str();
-  app.add_option("--linger", sc.linger_s, "seconds to wait for those readers")->capture_default_str();
-  app.add_option("--publish-rate", sc.publish_rate, "synthetic batches per second, 0 for as fast as the bus takes them")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--replay-capacity", sc.replay_capacity,
-                 "published batches kept in memory for repairs (0: all); older ones are made again from the rows")
-      ->capture_default_str();
+  bus::add_expect_readers_options(app, sc.expect_readers, sc.linger_s);
+  bus::add_rate_option(app, sc.publish_rate, "--publish-rate");
+  bus::add_replay_capacity_option(app, sc.replay_capacity);
   app.add_flag("--json", json, "print a JSON summary as the last line of stdout");
   // Every method's training options, then HIPODE's own (defaults and reasons: hipode_augmenter.hpp,
   // cabi/cabi.cpp, augmenters/README.md).

@@ -88,8 +88,7 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", c.timeout_s,
                  "give up if no real transition arrived in this many seconds (exit 2); with some, start training anyway")
       ->capture_default_str();
-  app.add_option("--writer-timeout", c.writer_timeout_s, "seconds of silence after which a writer counts as lost")
-      ->capture_default_str();
+  bus::add_writer_timeout_option(app, c.writer_timeout_s);
   app.add_option("--drain", c.drain_s, "after training, keep receiving up to this many seconds until every stream is done")
       ->capture_default_str();
   app.add_option("--description-grace", c.description_grace_s,

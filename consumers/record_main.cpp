@@ -35,8 +35,7 @@ int main(int argc, char** argv) {
   app.add_option("--action-dim", c.action_dim, "expected action dimension (0: from the description)")
       ->capture_default_str();
   app.add_option("--timeout", c.timeout_s, "give up after this many seconds and write what arrived")->capture_default_str();
-  app.add_option("--writer-timeout", c.writer_timeout_s, "seconds of silence after which a writer counts as lost")
-      ->capture_default_str();
+  bus::add_writer_timeout_option(app, c.writer_timeout_s);
   app.add_option("--description-grace", c.description_grace_s,
                  "seconds to wait for a stream's description once its batches are all in (0: do not wait)")
       ->capture_default_str();

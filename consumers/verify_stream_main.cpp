@@ -36,8 +36,7 @@ int main(int argc, char** argv) {
   app.add_option("--pattern-seed", pattern_seed, "check every batch against hipode-send-pattern's pattern of this seed (0: off)")
       ->capture_default_str();
   app.add_option("--timeout", timeout_s, "give up after this many seconds")->capture_default_str();
-  app.add_option("--writer-timeout", writer_timeout_s, "seconds of silence after which a writer counts as lost")
-      ->capture_default_str();
+  bus::add_writer_timeout_option(app, writer_timeout_s);
   app.add_option("--gather-us", gather_us, "while batches keep coming, let them gather this long between takes")
       ->capture_default_str();
   app.add_flag("--json", json, "print the stream report as JSON on stdout");

@@ -80,13 +80,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-infos", no_infos, "do not store infos/qpos and infos/qvel");
   app.add_option("--batch", c.batch, "transitions per batch when publishing")->check(CLI::Range(1u, 1u << 20))
       ->capture_default_str();
-  app.add_option("--wait-readers", c.wait_readers, "wait for this many matched readers before publishing")
-      ->capture_default_str();
-  app.add_option("--wait-readers-timeout", c.wait_readers_s, "seconds to wait for them")->capture_default_str();
-  app.add_option("--expect-readers", c.expect_readers, "after the end record, wait until this many readers have it all")
-      ->capture_default_str();
-  app.add_option("--linger", c.linger_s, "seconds to wait for those readers")->capture_default_str();
-  app.add_option("--rate", c.rate, "batches per second when publishing, 0 for as fast as possible")->capture_default_str();
+  bus::add_wait_for_readers_options(app, c.wait_readers, c.wait_readers_s);
+  bus::add_expect_readers_options(app, c.expect_readers, c.linger_s);
+  bus::add_rate_option(app, c.rate);
   app.add_flag("--json", json, "print a JSON summary on stdout");
   CLI11_PARSE(app, argc, argv);
   bus_options.apply_logging();

@@ -56,18 +56,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"real", "synthetic"}))
       ->capture_default_str();
   app.add_option("--generator-id", generator_id, "for synthetic rows: who made them (carried in every batch)");
-  app.add_option("--wait-readers", wait_readers, "wait for this many matched readers before publishing")
-      ->capture_default_str();
-  app.add_option("--wait-readers-timeout", wait_readers_s, "seconds to wait for them")->capture_default_str();
-  app.add_option("--expect-readers", expect_readers,
-                 "after the end record, wait until this many readers report the whole stream")
-      ->capture_default_str();
-  app.add_option("--linger", linger_s, "seconds to wait for those readers (answering replay requests)")
-      ->capture_default_str();
-  app.add_option("--rate", rate, "batches per second, 0 for as fast as the bus takes them")->capture_default_str();
-  app.add_option("--replay-capacity", replay_capacity,
-                 "batches kept in memory for replay requests (0: all); older ones are made again from the file's rows")
-      ->capture_default_str();
+  bus::add_wait_for_readers_options(app, wait_readers, wait_readers_s);
+  bus::add_expect_readers_options(app, expect_readers, linger_s);
+  bus::add_rate_option(app, rate);
+  bus::add_replay_capacity_option(app, replay_capacity);
   app.add_flag("--json", json, "print a JSON summary on stdout");
   CLI11_PARSE(app, argc, argv);
   bus_options.apply_logging();

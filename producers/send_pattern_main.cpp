@@ -36,17 +36,10 @@ int main(int argc, char** argv) {
   app.add_option("--obs-dim", obs_dim, "observation dimension")->check(CLI::Range(1u, 4096u))->capture_default_str();
   app.add_option("--action-dim", action_dim, "action dimension")->check(CLI::Range(1u, 4096u))->capture_default_str();
   app.add_option("--seed", seed, "pattern seed (the reader's --pattern-seed)")->capture_default_str();
-  app.add_option("--wait-readers", wait_readers, "wait for this many matched readers before publishing")
-      ->capture_default_str();
-  app.add_option("--wait-readers-timeout", wait_readers_s, "seconds to wait for them")->capture_default_str();
-  app.add_option("--expect-readers", expect_readers,
-                 "after the end record, wait until this many readers have the whole stream")
-      ->capture_default_str();
-  app.add_option("--linger", linger_s, "seconds to wait for those readers (answering replay requests)")
-      ->capture_default_str();
-  app.add_option("--replay-capacity", replay_capacity, "batches kept in memory for replay requests (0: all); older ones are made again")
-      ->capture_default_str();
-  app.add_option("--rate", rate, "batches per second, 0 for as fast as the bus takes them")->capture_default_str();
+  bus::add_wait_for_readers_options(app, wait_readers, wait_readers_s);
+  bus::add_expect_readers_options(app, expect_readers, linger_s);
+  bus::add_replay_capacity_option(app, replay_capacity);
+  bus::add_rate_option(app, rate);
   app.add_option("--nan-in-batch", nan_batches, "fault injection: put a NaN in these batches");
   app.add_option("--inf-in-batch", inf_batches, "fault injection: put an Inf in these batches");
   app.add_option("--drop-batch", drop_batches, "fault injection: do not send these batches the first time (silent loss)");

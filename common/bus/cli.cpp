@@ -69,4 +69,38 @@ void BusOptions::apply_logging() const {
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 }
 
+void add_wait_for_readers_options(CLI::App& app, uint32_t& readers, double& timeout_s) {
+  app.add_option("--wait-readers", readers, "wait for this many matched readers before publishing")->capture_default_str();
+  app.add_option("--wait-readers-timeout", timeout_s, "seconds to wait for them")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+void add_expect_readers_options(CLI::App& app, uint32_t& readers, double& linger_s) {
+  app.add_option("--expect-readers", readers,
+                 "after the end record, wait until this many readers report the whole stream")
+      ->capture_default_str();
+  app.add_option("--linger", linger_s, "seconds to wait for those readers (answering repair requests)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+void add_rate_option(CLI::App& app, double& batches_per_s, const std::string& name) {
+  app.add_option(name, batches_per_s, "batches per second, 0 for as fast as the bus takes them")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+void add_replay_capacity_option(CLI::App& app, std::size_t& batches) {
+  app.add_option("--replay-capacity", batches,
+                 "published batches kept in memory for repairs (0: all); older ones are made again from the rows")
+      ->capture_default_str();
+}
+
+void add_writer_timeout_option(CLI::App& app, double& seconds) {
+  app.add_option("--writer-timeout", seconds, "seconds of silence after which a writer of an input stream counts as lost")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+}
+
 }  // namespace hipode::bus

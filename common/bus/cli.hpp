@@ -6,6 +6,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include "bus/bus.hpp"
@@ -28,5 +30,21 @@ struct BusOptions {
   // Applies --log-level to spdlog (logs go to stderr).
   void apply_logging() const;
 };
+
+// The options of executables that publish or read accounted streams (bus/stream.hpp), worded once
+// for all of them. Each binds the caller's variables; their values are the defaults --help shows.
+
+// --wait-readers N, --wait-readers-timeout S: before publishing, wait for N matched readers.
+void add_wait_for_readers_options(CLI::App& app, uint32_t& readers, double& timeout_s);
+// --expect-readers N, --linger S: after the end record, keep answering repair requests until N
+// readers report the whole stream, at most S seconds.
+void add_expect_readers_options(CLI::App& app, uint32_t& readers, double& linger_s);
+// `name` (--rate): batches per second, 0 for as fast as the bus takes them.
+void add_rate_option(CLI::App& app, double& batches_per_s, const std::string& name = "--rate");
+// --replay-capacity N: published batches kept in memory for repairs (0: all); older ones are made
+// again from the rows they came from.
+void add_replay_capacity_option(CLI::App& app, std::size_t& batches);
+// --writer-timeout S: seconds of silence after which a writer of an input stream counts as lost.
+void add_writer_timeout_option(CLI::App& app, double& seconds);
 
 }  // namespace hipode::bus

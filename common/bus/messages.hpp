@@ -101,7 +101,7 @@ struct Heartbeat {
 
 struct ReaderFeedback {
   std::string stream;
-  uint64_t writer_id = 0;
+  uint64_t writer_id = 0;           // key (with reader_id)
   uint64_t reader_id = 0;           // key
   std::string reader_name;
   std::vector<SeqRange> missing;

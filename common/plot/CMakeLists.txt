@@ -1,4 +1,4 @@
-# hipode_plot: PNG line charts and histograms for run folders (OpenCV drawing).
+# hipode_plot: PNG line, band and interval charts and histograms for run folders (OpenCV drawing).
 add_library(hipode_plot STATIC plot.cpp)
 target_include_directories(hipode_plot PUBLIC ${PROJECT_SOURCE_DIR}/common)
 target_include_directories(hipode_plot SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

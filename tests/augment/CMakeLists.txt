@@ -1,5 +1,5 @@
 # Tests of the augmenter: the methods in process on a system with known dynamics and value
-# (augmenter_test.cpp: HIPODE; cabi_test.cpp: CABI), and hipode-augment as whole processes over DDS, domains 200..209
+# (augmenter_test.cpp: HIPODE; cabi_test.cpp: CABI), and hipode-augment as whole processes over DDS, domains 201..209
 # (augment_process_test.cpp).
 add_executable(hipode_augment_tests augmenter_test.cpp cabi_test.cpp)
 target_link_libraries(hipode_augment_tests PRIVATE hipode_augment hipode::actors GTest::gtest_main)

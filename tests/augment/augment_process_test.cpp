@@ -1,7 +1,7 @@
 // hipode-augment as whole processes: a shard killed mid-training resumes from its checkpoint
 // and ends bit-identical to an uninterrupted run; two shards, one per DDS vendor, learn from
 // a produced stream and their synthetic stream reaches a recorder with every count
-// reconciled; bad options and files are refused with the reason. Domains 200..209.
+// reconciled; bad options and files are refused with the reason. Domains 201..209 (200 is launch_test.cpp's).
 #include <gtest/gtest.h>
 #include <signal.h>
 

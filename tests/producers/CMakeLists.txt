@@ -1,5 +1,5 @@
 # The producer executables run as processes (hipode-train-behaviour here; hipode-collect and
-# hipode-produce are exercised by tests/pipeline and tests/data).
+# hipode-produce are exercised by tests/pipeline).
 add_executable(hipode_producers_test train_behaviour_test.cpp)
 target_link_libraries(hipode_producers_test PRIVATE hipode_test_support hipode::actors nlohmann_json::nlohmann_json
   GTest::gtest_main)

@@ -49,8 +49,7 @@ class Cql final : public Learner {
   Metrics train_step(const Batch& batch, const CqlNoise& noise);
   void act(ConstMatrixRef raw_obs, Matrix& actions) override;
   const StateNormalizer& normalizer() const override { return normalizer_; }
-  void save_to(CheckpointWriter& writer, const std::string& prefix) const override;
-  void load_from(const CheckpointReader& reader, const std::string& prefix) override;
+  std::vector<StateRecord> training_state() override;
   double flops_per_step(int batch_size) const;
 
  private:

@@ -91,24 +91,14 @@ double Iql::flops_per_step(int batch_size) const {
   return 4 * v + 4 * q + 3 * pi;
 }
 
-void Iql::save_to(CheckpointWriter& writer, const std::string& prefix) const {
-  writer.add_int(prefix + "total_steps", total_it_);
-  save_rng(writer, prefix + "rng", rng_);
-  normalizer_.save(writer, prefix + "normalizer");
-  actor_net_.save(writer, prefix + "actor");
-  q_net_.save(writer, prefix + "q");
-  v_net_.save(writer, prefix + "v");
-  writer.add_parameters(prefix + "q_target", q_target_);
-}
-
-void Iql::load_from(const CheckpointReader& reader, const std::string& prefix) {
-  total_it_ = reader.read_int(prefix + "total_steps");
-  load_rng(reader, prefix + "rng", rng_);
-  normalizer_.load(reader, prefix + "normalizer");
-  actor_net_.load(reader, prefix + "actor");
-  q_net_.load(reader, prefix + "q");
-  v_net_.load(reader, prefix + "v");
-  reader.read_parameters(prefix + "q_target", q_target_);
+std::vector<StateRecord> Iql::training_state() {
+  return {{"total_steps", &total_it_},
+          {"rng", &rng_},
+          {"normalizer", &normalizer_},
+          {"actor", &actor_net_},
+          {"q", &q_net_},
+          {"v", &v_net_},
+          {"q_target", &q_target_}};
 }
 
 }  // namespace hipode::nn

@@ -34,8 +34,7 @@ class Iql final : public Learner {
   Metrics train_step(const Batch& batch) override;
   void act(ConstMatrixRef raw_obs, Matrix& actions) override;
   const StateNormalizer& normalizer() const override { return normalizer_; }
-  void save_to(CheckpointWriter& writer, const std::string& prefix) const override;
-  void load_from(const CheckpointReader& reader, const std::string& prefix) override;
+  std::vector<StateRecord> training_state() override;
   double flops_per_step(int batch_size) const;
 
  private:

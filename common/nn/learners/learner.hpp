@@ -1,9 +1,12 @@
 // The small interface every offline learner implements, and the helpers they share.
 #pragma once
 
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <string>
+#include <variant>
+#include <vector>
 
 #include "nn/adam.hpp"
 #include "nn/checkpoint.hpp"
@@ -14,28 +17,6 @@ namespace hipode::nn {
 
 // Scalar training diagnostics of one step, by name (CORL's log_dict).
 using Metrics = std::map<std::string, double>;
-
-class Learner {
- public:
-  virtual ~Learner() = default;
-  virtual const char* name() const = 0;
-  // One gradient step on a batch sampled with sample_batch(..., normalizer(), ...).
-  virtual Metrics train_step(const Batch& batch) = 0;
-  // Evaluation action for RAW (unnormalized) observations, obs (obs_dim x B) -> (act_dim x B).
-  virtual void act(ConstMatrixRef raw_obs, Matrix& actions) = 0;
-  virtual const StateNormalizer& normalizer() const = 0;
-  // Every record of the training state (networks, Adam moments, RNG, step count), names
-  // prefixed, so a learner can sit inside a larger checkpoint (hipode-learn's, the online trainer's).
-  virtual void save_to(CheckpointWriter& writer, const std::string& prefix) const = 0;
-  virtual void load_from(const CheckpointReader& reader, const std::string& prefix) = 0;
-  // The same records alone in a file (prefix "").
-  void save(const std::string& path) const {
-    CheckpointWriter writer;
-    save_to(writer, "");
-    writer.write(path);
-  }
-  void load(const std::string& path) { load_from(CheckpointReader(path), ""); }
-};
 
 // Weights, gradients and optimizer of one trained network.
 struct TrainedNet {
@@ -72,6 +53,61 @@ inline void load_rng(const CheckpointReader& reader, const std::string& name, Rn
   const auto spare_bits = static_cast<std::uint32_t>(reader.read_int(name + ".5"));
   std::memcpy(&s.spare_normal, &spare_bits, sizeof(spare_bits));
   rng.set_state(s);
+}
+
+// One record of a learner's training state: its name and the field it is saved from and loaded into.
+struct StateRecord {
+  std::string name;
+  std::variant<std::int64_t*, Rng*, StateNormalizer*, TrainedNet*, Parameters*> field;
+};
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  virtual const char* name() const = 0;
+  // One gradient step on a batch sampled with sample_batch(..., normalizer(), ...).
+  virtual Metrics train_step(const Batch& batch) = 0;
+  // Evaluation action for RAW (unnormalized) observations, obs (obs_dim x B) -> (act_dim x B).
+  virtual void act(ConstMatrixRef raw_obs, Matrix& actions) = 0;
+  virtual const StateNormalizer& normalizer() const = 0;
+  // Every record of the training state (step count, RNG, normalizer, networks with their Adam
+  // moments, target networks), by name, in checkpoint order: listed once, so that what save_to
+  // writes and what load_from reads cannot disagree.
+  virtual std::vector<StateRecord> training_state() = 0;
+  // Those records, names prefixed, so a learner can sit inside a larger checkpoint (hipode-learn's,
+  // the online trainer's).
+  void save_to(CheckpointWriter& writer, const std::string& prefix) const;
+  void load_from(const CheckpointReader& reader, const std::string& prefix);
+  // The same records alone in a file (prefix "").
+  void save(const std::string& path) const {
+    CheckpointWriter writer;
+    save_to(writer, "");
+    writer.write(path);
+  }
+  void load(const std::string& path) { load_from(CheckpointReader(path), ""); }
+};
+
+inline void Learner::save_to(CheckpointWriter& writer, const std::string& prefix) const {
+  // The records point into this learner for load_from's sake; saving only reads through them.
+  for (const StateRecord& r : const_cast<Learner*>(this)->training_state()) {
+    const std::string name = prefix + r.name;
+    if (auto* v = std::get_if<std::int64_t*>(&r.field)) writer.add_int(name, **v);
+    else if (auto* rng = std::get_if<Rng*>(&r.field)) save_rng(writer, name, **rng);
+    else if (auto* n = std::get_if<StateNormalizer*>(&r.field)) (*n)->save(writer, name);
+    else if (auto* net = std::get_if<TrainedNet*>(&r.field)) (*net)->save(writer, name);
+    else writer.add_parameters(name, *std::get<Parameters*>(r.field));
+  }
+}
+
+inline void Learner::load_from(const CheckpointReader& reader, const std::string& prefix) {
+  for (const StateRecord& r : training_state()) {
+    const std::string name = prefix + r.name;
+    if (auto* v = std::get_if<std::int64_t*>(&r.field)) **v = reader.read_int(name);
+    else if (auto* rng = std::get_if<Rng*>(&r.field)) load_rng(reader, name, **rng);
+    else if (auto* n = std::get_if<StateNormalizer*>(&r.field)) (*n)->load(reader, name);
+    else if (auto* net = std::get_if<TrainedNet*>(&r.field)) (*net)->load(reader, name);
+    else reader.read_parameters(name, *std::get<Parameters*>(r.field));
+  }
 }
 
 // min(Q1, Q2) elementwise: out (1 x B) from q1, q2 (1 x B).

@@ -168,24 +168,14 @@ double Sac::flops_per_step(int batch_size) const {
   return b * (3 * pi + pi) + b * (2 * q + q + 3 * q);
 }
 
-void Sac::save_to(CheckpointWriter& writer, const std::string& prefix) const {
-  writer.add_int(prefix + "total_steps", total_it_);
-  save_rng(writer, prefix + "rng", rng_);
-  normalizer_.save(writer, prefix + "normalizer");
-  actor_net_.save(writer, prefix + "actor");
-  critic_net_.save(writer, prefix + "critic");
-  alpha_net_.save(writer, prefix + "log_alpha");
-  writer.add_parameters(prefix + "critic_target", critic_target_);
-}
-
-void Sac::load_from(const CheckpointReader& reader, const std::string& prefix) {
-  total_it_ = reader.read_int(prefix + "total_steps");
-  load_rng(reader, prefix + "rng", rng_);
-  normalizer_.load(reader, prefix + "normalizer");
-  actor_net_.load(reader, prefix + "actor");
-  critic_net_.load(reader, prefix + "critic");
-  alpha_net_.load(reader, prefix + "log_alpha");
-  reader.read_parameters(prefix + "critic_target", critic_target_);
+std::vector<StateRecord> Sac::training_state() {
+  return {{"total_steps", &total_it_},
+          {"rng", &rng_},
+          {"normalizer", &normalizer_},
+          {"actor", &actor_net_},
+          {"critic", &critic_net_},
+          {"log_alpha", &alpha_net_},
+          {"critic_target", &critic_target_}};
 }
 
 // ---- Policy files ---------------------------------------------------------------------------

@@ -80,8 +80,7 @@ class Sac final : public Learner {
   // Exploration action: a sample of the policy with the caller's standard-normal noise.
   void sample_action(ConstMatrixRef raw_obs, ConstMatrixRef noise, Matrix& actions);
   const StateNormalizer& normalizer() const override { return normalizer_; }
-  void save_to(CheckpointWriter& writer, const std::string& prefix) const override;
-  void load_from(const CheckpointReader& reader, const std::string& prefix) override;
+  std::vector<StateRecord> training_state() override;
 
   const SacConfig& config() const { return config_; }
   std::int64_t total_steps() const { return total_it_; }

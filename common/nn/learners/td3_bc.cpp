@@ -94,24 +94,14 @@ double Td3Bc::flops_per_step(int batch_size) const {
   return per_step + actor_cycle / config_.policy_freq;
 }
 
-void Td3Bc::save_to(CheckpointWriter& writer, const std::string& prefix) const {
-  writer.add_int(prefix + "total_steps", total_it_);
-  save_rng(writer, prefix + "rng", rng_);
-  normalizer_.save(writer, prefix + "normalizer");
-  actor_net_.save(writer, prefix + "actor");
-  critic_net_.save(writer, prefix + "critic");
-  writer.add_parameters(prefix + "actor_target", actor_target_);
-  writer.add_parameters(prefix + "critic_target", critic_target_);
-}
-
-void Td3Bc::load_from(const CheckpointReader& reader, const std::string& prefix) {
-  total_it_ = reader.read_int(prefix + "total_steps");
-  load_rng(reader, prefix + "rng", rng_);
-  normalizer_.load(reader, prefix + "normalizer");
-  actor_net_.load(reader, prefix + "actor");
-  critic_net_.load(reader, prefix + "critic");
-  reader.read_parameters(prefix + "actor_target", actor_target_);
-  reader.read_parameters(prefix + "critic_target", critic_target_);
+std::vector<StateRecord> Td3Bc::training_state() {
+  return {{"total_steps", &total_it_},
+          {"rng", &rng_},
+          {"normalizer", &normalizer_},
+          {"actor", &actor_net_},
+          {"critic", &critic_net_},
+          {"actor_target", &actor_target_},
+          {"critic_target", &critic_target_}};
 }
 
 }  // namespace hipode::nn

@@ -34,8 +34,7 @@ class Td3Bc final : public Learner {
   Metrics train_step(const Batch& batch) override;
   void act(ConstMatrixRef raw_obs, Matrix& actions) override;
   const StateNormalizer& normalizer() const override { return normalizer_; }
-  void save_to(CheckpointWriter& writer, const std::string& prefix) const override;
-  void load_from(const CheckpointReader& reader, const std::string& prefix) override;
+  std::vector<StateRecord> training_state() override;
 
   const Td3BcConfig& config() const { return config_; }
   std::int64_t total_steps() const { return total_it_; }
