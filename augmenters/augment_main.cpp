@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   app.add_option("--shards", sc.shards, "number of augmenter shards N")->capture_default_str()->check(CLI::Range(1u, 4096u));
   app.add_option("--out-stream", sc.out_stream, "stream to publish synthetic transitions on (online default: synthetic)");
   app.add_option("--out-file", sc.out_file, "D4RL HDF5 file to write the synthetic transitions to");
-  app.add_option("--run-dir", sc.run_dir, "run folder: checkpoint, losses, diagnostics, PNGs (default runs/augment/shard<k>)");
+  bus::add_run_dir_option(app, sc.run_dir, "runs/augment/shard<k>");
   app.add_option("--name", sc.name, "this component's name on the bus (default augment/shard<k>)");
   app.add_option("--task", sc.task_name, "task for --reward/--termination task (default: the dataset's)");
   app.add_flag("--fresh", sc.fresh, "ignore an existing checkpoint in the run folder and start over");

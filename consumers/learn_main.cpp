@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   app.add_option("--poll-every", tc.poll_every, "receive from the bus (without waiting) every N steps while training")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
-  app.add_option("--run-dir", run_dir, "run folder (default: runs/<name>, i.e. runs/learn/<algo> for the default name)");
+  bus::add_run_dir_option(app, run_dir, "runs/<name>, i.e. runs/learn/<algo> for the default name");
   app.add_option("--timeout", c.timeout_s,
                  "give up if no real transition arrived in this many seconds (exit 2); with some, start training anyway")
       ->capture_default_str();

@@ -103,4 +103,10 @@ void add_writer_timeout_option(CLI::App& app, double& seconds) {
       ->capture_default_str();
 }
 
+void add_run_dir_option(CLI::App& app, std::string& dir, const std::string& default_dir) {
+  app.add_option("--run-dir", dir,
+                 "run folder: checkpoint, logs, diagnostics and plots; the same command on it resumes (default " +
+                     default_dir + ")");
+}
+
 }  // namespace hipode::bus

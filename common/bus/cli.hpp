@@ -47,4 +47,9 @@ void add_replay_capacity_option(CLI::App& app, std::size_t& batches);
 // --writer-timeout S: seconds of silence after which a writer of an input stream counts as lost.
 void add_writer_timeout_option(CLI::App& app, double& seconds);
 
+// --run-dir DIR of a stage that trains (hipode-learn, hipode-augment): its checkpoint, logs,
+// diagnostics and plots; the same command on the same folder resumes. `default_dir` is said in
+// --help (the stage fills it in when the option is not given).
+void add_run_dir_option(CLI::App& app, std::string& dir, const std::string& default_dir);
+
 }  // namespace hipode::bus
