@@ -310,10 +310,6 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
       fmt::format("hipode-augment/{}/shard{}of{}/step{}/cfg{:08x}", aug.name(), shard, shards,
                   std::max(aug.step(), aug.train_steps()), uint32_t(aug.config_hash()));
   const int od = input.data.obs_dim, ad = input.data.act_dim;
-  // The output stream exists from here on, before training: its heartbeats tell readers this
-  // shard is coming. Without them a reader that had every other shard's stream, and saw those
-  // shards go away, took this one (silent while it trained) for a shard that never starts, and
-  // began with part of the synthetic data (docs/bus.md, "Accounted streams").
   // The synthetic rows once generated: one table for the file and the stream, from which the
   // writer also makes batches again for repairs (so it keeps only recent ones in memory).
   SyntheticTable table;
@@ -328,6 +324,10 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
   publish.linger = std::chrono::milliseconds(int64_t(linger_s * 1000));
   publish.stop = &stop;
   publish.replay_capacity = config_.replay_capacity;
+  // The output stream exists from here on, before training: its heartbeats tell readers this
+  // shard is coming. Without them a reader that had every other shard's stream, and saw those
+  // shards go away, took this one (silent while it trained) for a shard that never starts, and
+  // began with part of the synthetic data (docs/bus.md, "Accounted streams").
   std::unique_ptr<bus::StreamWriter> writer;
   if (!out_stream.empty()) {
     bus::StreamWriterOptions wo = streaming::shard_writer_options(publish, uint32_t(od), uint32_t(ad));
