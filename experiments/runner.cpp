@@ -323,15 +323,16 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
           record.contains("machine") ? record["machine"].dump() : std::string("an unrecorded machine"),
           machine_description().dump()));
   }
-  // Records of one results folder come from one build: a score made by another instruction set or
-  // compiler cannot be checked here (only data files carry a digest) and would be averaged silently.
+  // Records of one results folder come from one build: a score made by another instruction set,
+  // compiler or C library cannot be checked here (only data files carry a digest) and would be averaged silently.
   // Another CPU is allowed: the data-file digests above show whether it computes the same.
   const nlohmann::json here = machine_description();
   for (const auto& j : jobs) {
     if (!fs::exists(j.record)) continue;
     const auto record = read_json(j.record);
     const nlohmann::json made_by = record.value("machine", nlohmann::json::object());
-    if (made_by.value("build_isa", "?") != here["build_isa"] || made_by.value("compiler", "?") != here["compiler"])
+    if (made_by.value("build_isa", "?") != here["build_isa"] || made_by.value("compiler", "?") != here["compiler"] ||
+        made_by.value("libc", "?") != here["libc"])
       throw ExperimentError(fmt::format(
           "{} was made by another build ({}) than this one ({}): results of two builds cannot be mixed. Start a new "
           "results folder, or run with that build",
