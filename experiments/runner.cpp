@@ -77,6 +77,13 @@ nlohmann::json machine_description() {
           {"libc", gnu_get_libc_version()}};
 }
 
+// The part of a machine description that decides the floats: all of it but the CPU (another CPU
+// computes the same with the same build; the data files' digests show whether it does).
+nlohmann::json build_of(nlohmann::json machine) {
+  machine.erase("cpu");
+  return machine;
+}
+
 std::string last_line(const fs::path& path) {
   std::ifstream in(path);
   std::string line, last;
@@ -276,8 +283,7 @@ nlohmann::json summarize_evaluations(const nlohmann::json& evaluations, std::siz
 void claim_run_dir(const Job& j) {
   if (j.run_dir.empty()) return;
   const fs::path mark = j.run_dir / "build.json";
-  nlohmann::json here = machine_description();
-  here.erase("cpu");  // another CPU computes the same with the same build
+  const nlohmann::json here = build_of(machine_description());
   if (fs::exists(mark)) {
     const nlohmann::json started_by = read_json(mark);
     if (started_by != here)
@@ -326,13 +332,12 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
   // Records of one results folder come from one build: a score made by another instruction set,
   // compiler or C library cannot be checked here (only data files carry a digest) and would be averaged silently.
   // Another CPU is allowed: the data-file digests above show whether it computes the same.
-  const nlohmann::json here = machine_description();
+  const nlohmann::json here = build_of(machine_description());
   for (const auto& j : jobs) {
     if (!fs::exists(j.record)) continue;
     const auto record = read_json(j.record);
-    const nlohmann::json made_by = record.value("machine", nlohmann::json::object());
-    if (made_by.value("build_isa", "?") != here["build_isa"] || made_by.value("compiler", "?") != here["compiler"] ||
-        made_by.value("libc", "?") != here["libc"])
+    const nlohmann::json made_by = build_of(record.value("machine", nlohmann::json::object()));
+    if (made_by != here)
       throw ExperimentError(fmt::format(
           "{} was made by another build ({}) than this one ({}): results of two builds cannot be mixed. Start a new "
           "results folder, or run with that build",
