@@ -2,7 +2,7 @@
 // on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
 // completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
 // launcher, --timeout, --dry-run, bad descriptions, the progress table from stages' status on
-// the bus, a producer restarted mid-stream. DDS domains 190..200 and 118..120, one per test.
+// the bus, a producer restarted mid-stream. DDS domains 190..200, 210..215 and 118..121, one per test.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -767,8 +767,9 @@ TEST(WholePipeline, KillingAnAugmenterShardFailsThePipelineNamingIt) {
 
 // ---------------------------------------------------------------------------------------------
 // Hosts on one machine: produce-record.yaml with hosts h1 (produce) and h2 (the recorders), both at
-// 127.0.0.1, one launcher per host (--host), network peers. Domains 214, 215 (the namespaced
-// tests/hosts/ tests use 214..219 in their own network namespaces).
+// 127.0.0.1, one launcher per host (--host), network peers. Domains 214, 215, 121, one per test that
+// joins the bus: ctest runs them side by side, and a launcher on a shared domain hears the other
+// test's hosts (the namespaced tests/hosts/ tests use 214..219 in their own network namespaces).
 
 namespace {
 
@@ -860,7 +861,7 @@ TEST(LaunchHosts, AStageThatFailsOnOneHostFailsTheLauncherOfEveryHost) {
 
 TEST(LaunchHosts, AHostWhoseLauncherNeverComesFailsThePipelineAfterHostTimeout) {
   const std::string logs = make_log_dir(test_name());
-  Process h2(kLaunch, hosts_args(logs + "/h2", 215, {"--host", "h2", "--set", "host_timeout=3"}), logs, "h2");
+  Process h2(kLaunch, hosts_args(logs + "/h2", 121, {"--host", "h2", "--set", "host_timeout=3"}), logs, "h2");
   hipode::testing::DumpOnFailure dump{&h2};
   EXPECT_EQ(h2.wait(40s).value_or(-1), 1);
   EXPECT_NE(h2.stderr_text().find("host h1's launcher did not appear on the bus within host_timeout (3 s): start "
