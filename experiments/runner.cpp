@@ -382,6 +382,14 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
   auto start_command = [&](Running& r) {
     const Command& c = r.job->commands[r.command];
     fs::create_directories(c.stdout_path.parent_path());
+    // A resumed job's earlier logs stay beside the new ones (<log>.1, .2, ...), as the launcher keeps
+    // a restarted stage's: they say how far it got and why it stopped.
+    for (const fs::path& log : {c.stdout_path, c.stderr_path}) {
+      if (!fs::exists(log)) continue;
+      int n = 1;
+      while (fs::exists(log.string() + "." + std::to_string(n))) ++n;
+      fs::rename(log, log.string() + "." + std::to_string(n));
+    }
     if (!r.job->data_file.empty() && r.job->data_file.has_parent_path())
       fs::create_directories(r.job->data_file.parent_path());
     runtime::ChildOptions child_options;

@@ -221,6 +221,17 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   ASSERT_GE(written.size(), 2u);  // the dataset and at least one learner run
   Process again(kExperiment, {"run", description, "--jobs", "2", "--nice", "0"}, dir, "run-2");
   ASSERT_EQ(again.wait(180s).value_or(-1), 0) << again.stderr_text();
+  // The jobs stopped mid-way kept their first logs beside the resumed ones.
+  int kept = 0;
+  for (const auto& j : jobs)
+    for (const auto& c : j.commands)
+      if (fs::exists(c.stderr_path.string() + ".1")) {
+        ++kept;
+        EXPECT_TRUE(fs::exists(c.stderr_path)) << c.stderr_path;
+        EXPECT_FALSE(text_of(c.stderr_path.string() + ".1").empty()) << c.stderr_path << ".1";
+        EXPECT_TRUE(fs::exists(c.stdout_path.string() + ".1")) << c.stdout_path;
+      }
+  EXPECT_GE(kept, 1) << "the runner was stopped while a job ran; its first log is gone";
   for (const auto& j : jobs) EXPECT_TRUE(fs::exists(j.record)) << j.id << "\n" << again.stderr_text();
   for (const auto& [record, time] : written) EXPECT_EQ(fs::last_write_time(record), time) << record << " was redone";
   // A finished experiment does nothing more.
