@@ -1,7 +1,8 @@
 // hipode-launch: runs a pipeline description (deploy/pipelines/*.yaml; schema in
 // deploy/README.md) with launch::PipelineRunner (pipeline_runner.hpp): every stage its own process
 // with `--dds <vendor> --domain <domain>` before its args, a progress table of the whole pipeline
-// on stderr, a summary of every stage's results at the end (<run_dir>/summary.json, summary.md).
+// on stderr (redrawn in place on a terminal, --progress), a summary of every stage's results at
+// the end (<run_dir>/summary.json, summary.md).
 // With hosts (deploy/README.md), one launcher per host (--host NAME) starts that host's stages and
 // follows the others' on the bus; every launcher ends when the whole pipeline has ended, with the
 // same exit code.
@@ -9,6 +10,7 @@
 // because a stage it waits for failed, or the dataset could not be made); 2 bad description or
 // arguments; 3 --timeout; 4 interrupted (SIGINT/SIGTERM).
 #include <signal.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 
@@ -43,6 +45,7 @@ int main(int argc, char** argv) {
       "table of the whole pipeline from the bus, a summary of every stage's results at the end."};
   std::string pipeline_path, run_dir, bin_dir = self_dir(), status_vendor, host;
   std::vector<std::string> overrides;
+  std::string progress = "auto";
   bool dry_run = false, no_bus = false, quiet = false;
   double timeout_s = -1, grace_s = -1, progress_s = -1;
   app.add_option("pipeline", pipeline_path, "the pipeline description (YAML)")->required()->check(CLI::ExistingFile);
@@ -54,7 +57,13 @@ int main(int argc, char** argv) {
   app.add_flag("--dry-run", dry_run, "print the resolved commands and exit");
   app.add_option("--timeout", timeout_s, "stop everything after this many seconds (0: never; default: the description's)");
   app.add_option("--grace", grace_s, "seconds between SIGTERM and SIGKILL when stopping (default: the description's)");
-  app.add_option("--progress-every", progress_s, "seconds between progress tables on stderr (0: none)");
+  app.add_option("--progress-every", progress_s,
+                 "seconds between progress tables on stderr (0: none; redrawn in place: every second at least)");
+  app.add_option("--progress", progress,
+                 "tty: redraw one progress table in place (ANSI escapes) with a bar per stage, messages above it; "
+                 "lines: append a table every --progress-every seconds; auto: tty if stderr is a terminal, else lines")
+      ->check(CLI::IsMember({"auto", "tty", "lines"}))
+      ->capture_default_str();
   app.add_option("--bin-dir", bin_dir, "where the stages' executables are")->capture_default_str();
   app.add_option("--dds", status_vendor, "vendor of the launcher's own participant (default: the description's status_vendor)")
       ->check(CLI::IsMember({"fastdds", "cyclone"}));
@@ -83,7 +92,9 @@ int main(int argc, char** argv) {
                                                       .bin_dir = bin_dir,
                                                       .host = host,
                                                       .no_bus = no_bus,
-                                                      .dry_run = dry_run});
+                                                      .dry_run = dry_run,
+                                                      .progress_in_place = progress == "tty" ||
+                                                                           (progress == "auto" && ::isatty(STDERR_FILENO))});
   } catch (const launch::PipelineError& e) {
     std::cerr << "hipode-launch: " << e.what() << std::endl;
     return 2;

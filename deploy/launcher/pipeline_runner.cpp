@@ -20,6 +20,7 @@
 
 #include "bus/bus.hpp"
 #include "bus/status.hpp"
+#include "live_table.hpp"
 #include "runtime/child_process.hpp"
 
 namespace hipode::launch {
@@ -345,8 +346,22 @@ Table summary_table(const std::vector<StageRun>& runs) {
   return t;
 }
 
+// How far a stage is, as a bar: full once it exited 0 (or said Done), else the fraction its status
+// names ("step 1200/5000", "training 32/200": a learner's steps, an augmenter's phase); "" when
+// nothing says.
+std::string stage_bar(const StageRun& r) {
+  if (r.state == RunState::Exited && *r.code == 0) return progress_bar(1, 1);
+  if (r.state != RunState::Running || !r.status) return "";
+  if (r.status->state == msg::ComponentState::Done) return progress_bar(1, 1);
+  if (r.status->state == msg::ComponentState::Failed) return "";
+  const std::optional<Fraction> f = fraction_in(r.status->detail);
+  return f ? progress_bar(f->done, f->total) : "";
+}
+
+// with_bars: a "progress" column of stage_bar (the table redrawn in place; the appended one keeps
+// the columns that logs and tests read).
 Table progress_table(const std::vector<StageRun>& runs, const std::map<std::string, msg::ComponentStatus>& others,
-                     const std::map<std::string, HostSeen>& hosts) {
+                     const std::map<std::string, HostSeen>& hosts, bool with_bars) {
   Table t{{"stage", "vendor", "pid", "process", "seconds", "bus state", "in", "out", "score last/best", "detail"}, {}};
   for (const StageRun& r : runs) {
     const std::string pid = r.child ? std::to_string(r.child->pid()) : r.remote_pid ? std::to_string(r.remote_pid) : "-";
@@ -361,6 +376,10 @@ Table progress_table(const std::vector<StageRun>& runs, const std::map<std::stri
     const std::string secs = r.child || r.remote ? fmt_number(std::round(r.seconds())) : "-";
     t.rows.push_back({r.stage->name + (r.remote ? " @" + r.stage->host : ""), r.stage->vendor, pid, r.process_state(), secs,
                       bus, in, out, score, detail});
+    if (with_bars) {
+      const std::string bar = stage_bar(r);
+      t.rows.back().insert(t.rows.back().begin() + 5, bar.empty() ? "-" : bar);
+    }
   }
   // The other hosts' launchers: whether they are here, so a host not started yet is plain to see.
   for (const auto& [name, seen] : hosts) {
@@ -372,6 +391,11 @@ Table progress_table(const std::vector<StageRun>& runs, const std::map<std::stri
   for (const auto& [name, s] : others)
     t.rows.push_back({name + " (not launched)", s.vendor, std::to_string(s.pid), "-", "-", msg::to_string(s.state),
                       std::to_string(s.items_in), std::to_string(s.items_out), "-", shorten(s.detail, 60)});
+  if (with_bars) {
+    t.header.insert(t.header.begin() + 5, "progress");
+    for (auto& row : t.rows)
+      if (row.size() < t.header.size()) row.insert(row.begin() + 5, "-");
+  }
   return t;
 }
 
@@ -426,6 +450,15 @@ json parse_result(const runtime::ChildProcess& child) {
   return nullptr;
 }
 
+// The progress table redrawn in place on stderr, a terminal, with what else goes to std::cerr
+// meanwhile printed above it.
+struct InPlaceProgress {
+  explicit InPlaceProgress(std::ostream& err) : terminal(err.rdbuf()), table(terminal), above(err, table) {}
+  std::ostream terminal;  // stderr itself, past the redirection
+  LiveTable table;
+  AboveTable above;
+};
+
 // One run of a pipeline: what the launcher knows of every stage, its bus endpoints, and the phases
 // of the run (prepare, join the bus, the loop of polls and starts, finish, summary).
 class Run {
@@ -440,6 +473,7 @@ class Run {
     make_stage_table();
     loop();
     finish();
+    leave_progress_on_screen();
     return summarize();
   }
 
@@ -848,7 +882,11 @@ class Run {
 
   // Until every stage has ended, or a failure, the timeout or a stop request ends the run.
   void loop() {
-    auto next_progress = start_ + std::chrono::milliseconds(int64_t(std::max(p_.progress_every_s, 0.1) * 1000));
+    if (config_.progress_in_place && p_.progress_every_s > 0) in_place_ = std::make_unique<InPlaceProgress>(std::cerr);
+    // In place nothing scrolls: a redraw every second at least keeps the seconds column live.
+    const double progress_s = in_place_ ? std::min(p_.progress_every_s, 1.0) : p_.progress_every_s;
+    const auto every = std::chrono::milliseconds(int64_t(std::max(progress_s, 0.1) * 1000));
+    auto next_progress = start_ + every;
     auto next_ready_check = start_;
     for (;;) {
       take_bus();
@@ -875,14 +913,36 @@ class Run {
       publish_proxies(false, msg::ComponentState::Running);
       if (all_finished) break;
       if (p_.progress_every_s > 0 && Clock::now() >= next_progress) {
-        std::cerr << "\n== " << p_.name << " at " << fmt_number(std::round(seconds_since(start_))) << " s ==\n"
-                  << progress_table(runs_, others_, hosts_seen_).text() << std::flush;
-        const auto every = std::chrono::milliseconds(int64_t(p_.progress_every_s * 1000));
+        print_progress("");
         next_progress += every;
         if (next_progress < Clock::now()) next_progress = Clock::now() + every;
+      } else if (in_place_ && in_place_->above.messages_since_draw()) {
+        print_progress("");  // at once: the table below a message may be stale
       }
       std::this_thread::sleep_for(50ms);
     }
+  }
+
+  // The progress table with a heading: appended to stderr, or redrawn in place (cut to the
+  // terminal's size, with bars).
+  void print_progress(const std::string& note) {
+    const std::string heading =
+        "== " + p_.name + " at " + fmt_number(std::round(seconds_since(start_))) + " s" + note + " ==\n";
+    if (!in_place_) {
+      std::cerr << "\n" << heading << progress_table(runs_, others_, hosts_seen_, false).text() << std::flush;
+      return;
+    }
+    if (const std::optional<TerminalSize> size = terminal_size(STDERR_FILENO))
+      in_place_->table.set_terminal_size(size->columns, size->rows);
+    in_place_->above.draw(heading + progress_table(runs_, others_, hosts_seen_, true).text());
+  }
+
+  // In place, the table of how every stage ended stays on screen above the summary.
+  void leave_progress_on_screen() {
+    if (!in_place_) return;
+    print_progress(", " + outcome_.result);
+    in_place_->above.release();
+    in_place_.reset();
   }
 
   // Stops what still runs after a failure, tells the other hosts the last word (acknowledged
@@ -1056,6 +1116,7 @@ class Run {
   std::map<std::string, std::string> component_stage_;     // component name -> stage name
   std::vector<msg::ComponentStatus> statuses_;
   std::vector<msg::LearnerReport> new_reports_;
+  std::unique_ptr<InPlaceProgress> in_place_;  // while the loop runs, with progress_in_place on stderr
 };
 
 }  // namespace

@@ -2,7 +2,8 @@
 // process (own process group) with stdout/stderr in <run_dir>/logs/<stage>.{out,err}, started once
 // the stages it waits for are ready or done, restarted by its policy, and followed on the bus
 // (hipode/status, hipode/learner_report; with hosts, the other hosts' launchers on
-// hipode/launch/*) for a progress table on stderr. It stops everything (SIGTERM, SIGKILL after the
+// hipode/launch/*) for a progress table on stderr (appended, or redrawn in place: live_table.hpp).
+// It stops everything (SIGTERM, SIGKILL after the
 // grace period) when asked to, when a required stage fails and at the timeout, and ends with a
 // summary of every stage's result: the JSON object each printed as its last stdout line, in
 // <run_dir>/summary.json and summary.md, and as a table on stdout.
@@ -37,6 +38,9 @@ struct RunnerConfig {
   std::string host;         // this machine among the description's hosts; "" without hosts
   bool no_bus = false;      // progress from process states only (not with hosts)
   bool dry_run = false;     // only print_commands: hosts may then be printed without a host
+  // Redraw one progress table in place (ANSI escapes; for a terminal) with a bar per stage, the
+  // launcher's messages above it, instead of appending a table every progress_every seconds.
+  bool progress_in_place = false;
 };
 
 // How a run ended. exit_code: 0 every required stage exited 0; 1 a required stage failed (or could

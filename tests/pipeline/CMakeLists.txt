@@ -19,6 +19,12 @@ target_link_libraries(hipode_pipeline_runner_test PRIVATE hipode_launcher hipode
 target_compile_options(hipode_pipeline_runner_test PRIVATE ${HIPODE_WARNINGS})
 gtest_discover_tests(hipode_pipeline_runner_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;launch" TIMEOUT ${HIPODE_TIMEOUT_300})
 
+# The launcher's views without processes: the progress table redrawn in place (live_table.hpp).
+add_executable(hipode_launcher_views_test live_table_test.cpp)
+target_link_libraries(hipode_launcher_views_test PRIVATE hipode_launcher hipode_test_support GTest::gtest_main)
+target_compile_options(hipode_launcher_views_test PRIVATE ${HIPODE_WARNINGS})
+gtest_discover_tests(hipode_launcher_views_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;launch" TIMEOUT ${HIPODE_TIMEOUT_120})
+
 # hipode-learn: mixed replay, dims check and learning curve in process; the learner as a whole
 # process against producers of the other vendor, with MuJoCo evaluations (domains 160..179).
 if(TARGET hipode_learn AND TARGET hipode_actors)

@@ -2,7 +2,8 @@
 // on Fast DDS, two hipode-record on Cyclone DDS, the dataset made by hipode-collect): a run to
 // completion with its summary, a stage that fails, a stage killed while running, SIGINT to the
 // launcher, --timeout, --dry-run, bad descriptions, the progress table from stages' status on
-// the bus, a producer restarted mid-stream. DDS domains 190..200, 210..215 and 118..121, one per test.
+// the bus, the progress table redrawn in place (--progress tty), a producer restarted mid-stream.
+// DDS domains 190..200, 210..215, 118..122, one per test.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -23,6 +24,7 @@
 #include "bus/stream.hpp"
 #include "data/d4rl_hdf5.hpp"
 #include "support/process.hpp"
+#include "support/progress_output.hpp"
 
 using hipode::testing::make_log_dir;
 using hipode::testing::Process;
@@ -417,6 +419,39 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
   EXPECT_EQ(stage(summary, "record/b").at("last_status").at("detail"), "recording 42 rows");
   EXPECT_EQ(stage(summary, "record/a").at("last_report").at("normalized_score"), 55.5);
   expect_no_stage_running(summary);
+}
+
+// --progress tty into a pipe (a terminal of unknown size): the table is redrawn in place, each
+// redraw going up over exactly the table before it, the launcher's messages above the tables,
+// and the last table, left in place, shows every stage ended with a full bar. Without the option,
+// into a pipe, the tables are appended as before (the other tests read them).
+TEST(Launch, ProgressTtyRedrawsOneTableInPlaceWithBarsAndMessagesAboveIt) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, {kPipeline, "--run-dir", run, "--set", "domain=122", "--progress-every", "0.2", "--progress", "tty"},
+                   logs, "launch");
+  hipode::testing::DumpOnFailure dump{&launcher};
+  ASSERT_EQ(launcher.wait(90s).value_or(-1), 0);
+  const std::string err = launcher.stderr_text();
+  const hipode::testing::InPlaceOutput drawn = hipode::testing::split_in_place(err);
+  ASSERT_GE(drawn.cleared.size(), 2u) << err;
+  for (size_t i = 0; i < drawn.cleared.size(); ++i) {
+    const std::vector<std::string>& table = drawn.cleared[i];
+    ASSERT_EQ(table.size(), drawn.counts[i]) << err;
+    EXPECT_EQ(table.front().rfind("== produce-record at ", 0), 0u) << "went up over more or less than the table: " << err;
+    for (const std::string& line : table) EXPECT_EQ(line.find("hipode-launch:"), std::string::npos) << err;
+  }
+  const std::string& last = drawn.after_last_clear;
+  const size_t final_table = last.find("== produce-record at ");
+  ASSERT_NE(final_table, std::string::npos) << err;
+  const std::string table = last.substr(final_table);
+  EXPECT_EQ(table.find("== produce-record at "), table.rfind("== produce-record at ")) << "one final table: " << table;
+  EXPECT_NE(table.find(" s, ok ==\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("progress"), std::string::npos) << table;
+  for (const char* row : {"produce +fastdds", "record/a +cyclone", "record/b +cyclone"})
+    EXPECT_TRUE(std::regex_search(table, std::regex(std::string(row) + " +[0-9]+ +exited 0 +[0-9]+ +\\[#{10}\\] 100%")))
+        << row << " in\n" << table;
+  EXPECT_LT(err.find("hipode-launch: started produce"), err.rfind("== produce-record at ")) << err;
+  EXPECT_EQ(launcher.stdout_text().find('\x1b'), std::string::npos) << "the summary on stdout has no escapes";
 }
 
 TEST(Launch, SummaryShowsAugmenterAndLearnerResultsAndDashesForTheUnknown) {

@@ -1,6 +1,7 @@
 // launch::PipelineRunner in the test's own process (hipode-launch is its command line): stages
 // that are small shell commands (bus: false, no DDS), so each test shows one rule of the runner
-// (dependency order, results, restarts, a failure stopping the rest, a stop request, refusals).
+// (dependency order, results, restarts, a failure stopping the rest, a stop request, refusals, the
+// progress redrawn in place).
 #include "pipeline_runner.hpp"
 
 #include <gtest/gtest.h>
@@ -9,9 +10,13 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
 #include <thread>
 
 #include "support/process.hpp"
+#include "support/progress_output.hpp"
 #include "support/stages.hpp"
 
 namespace hipode::launch {
@@ -143,6 +148,44 @@ TEST(PipelineRunner, AMissingExecutableAndAHostOfNoHostsAreRefusedByName) {
   } catch (const PipelineError& e) {
     EXPECT_NE(std::string(e.what()).find("--host h1, but tiny.yaml has no hosts"), std::string::npos) << e.what();
   }
+}
+
+// In place (hipode-launch --progress tty), here into a string in place of stderr: every redraw
+// goes up over exactly the table drawn before it, the launcher's messages are printed above the
+// tables, never inside one, and the last table, left on screen, shows how every stage ended.
+TEST(PipelineRunner, InPlaceProgressRedrawsOneTableWithMessagesAboveIt) {
+  const std::string dir = make_log_dir(test_name());
+  Pipeline p = pipeline_in(dir, {shell_stage("slow", "sleep 1; echo '{\"rows\": 1}'"),
+                                 shell_stage("after", "echo '{\"rows\": 2}'", {{.stage = "slow", .until_done = true}})});
+  p.progress_every_s = 0.1;
+  RunnerConfig config = no_bus();
+  config.progress_in_place = true;
+  PipelineRunner runner(std::move(p), config);
+  const StopRequest stop;
+  std::ostringstream err;
+  std::streambuf* const stderr_buffer = std::cerr.rdbuf(err.rdbuf());
+  const RunReport report = runner.run(stop);
+  std::cerr.rdbuf(stderr_buffer);
+  ASSERT_EQ(report.exit_code, 0) << report.message;
+  const std::string text = err.str();
+  const testing::InPlaceOutput drawn = testing::split_in_place(text);
+  ASSERT_GE(drawn.cleared.size(), 3u) << text;
+  for (size_t i = 0; i < drawn.cleared.size(); ++i) {
+    const std::vector<std::string>& table = drawn.cleared[i];
+    ASSERT_EQ(table.size(), drawn.counts[i]) << "went up over more lines than were written: " << text;
+    EXPECT_EQ(table.front().rfind("== runner-test at ", 0), 0u) << "went up over more or less than the table: " << text;
+    for (const std::string& line : table)
+      EXPECT_EQ(line.find("hipode-launch:"), std::string::npos) << "a message inside a table: " << text;
+  }
+  const std::string& last = drawn.after_last_clear;
+  const size_t final_table = last.find("== runner-test at ");
+  ASSERT_NE(final_table, std::string::npos) << text;
+  EXPECT_NE(last.find(", ok ==", final_table), std::string::npos) << last;
+  for (const char* stage : {"slow", "after"})
+    EXPECT_TRUE(std::regex_search(last.substr(final_table),
+                                  std::regex(std::string(stage) + " +- +[0-9]+ +exited 0 +[0-9]+ +\\[#{10}\\] 100%")))
+        << last;
+  EXPECT_LT(text.find("hipode-launch: started after"), text.rfind("== runner-test at ")) << "messages above the last table";
 }
 
 }  // namespace
