@@ -1,4 +1,4 @@
-# Finds every dependency from Debian's packages (see .ci/install-deps).
+# Finds every dependency from Debian's packages (deploy/install-deps.sh installs them).
 
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
@@ -13,6 +13,8 @@ find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
+# Boost.Beast (header-only in Boost 1.74): hipode-dashboard's HTTP server, the tests' browser driver.
+find_package(Boost 1.74 REQUIRED)
 
 find_package(mujoco REQUIRED)
 # Debian's mujoco config names /usr/include/libqhull_r, which only libqhull-dev

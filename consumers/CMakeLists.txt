@@ -32,3 +32,31 @@ target_compile_options(hipode_learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNI
 add_executable(hipode-learn learn_main.cpp)
 target_link_libraries(hipode-learn PRIVATE hipode_learn hipode::tasks hipode_runtime)
 target_compile_options(hipode-learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+
+# hipode_dashboard: hipode-dashboard's parts (the view of a pipeline, its bus readers, a finished
+# run's curves, the HTTP/SSE server, the stage class) with the page built in.
+set(HIPODE_DASHBOARD_PAGE
+  ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/page/index.html
+  ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/page/dashboard.js
+  ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/page/dashboard.css)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp
+  COMMAND ${CMAKE_COMMAND} -DPAGE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/dashboard/page
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/embed_page.cmake
+  DEPENDS ${HIPODE_DASHBOARD_PAGE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/embed_page.cmake
+  COMMENT "Embedding the dashboard's page")
+add_library(hipode_dashboard STATIC
+  dashboard/pipeline_view.cpp
+  dashboard/bus_watch.cpp
+  dashboard/run_folder.cpp
+  dashboard/http_server.cpp
+  dashboard/dashboard.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp)
+target_include_directories(hipode_dashboard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hipode_dashboard PUBLIC hipode_bus nlohmann_json::nlohmann_json PRIVATE Boost::headers Threads::Threads)
+target_compile_options(hipode_dashboard PRIVATE ${HIPODE_WARNINGS})
+
+# hipode-dashboard: the live view in a browser (--port), or of finished runs (--run DIR).
+add_executable(hipode-dashboard dashboard_main.cpp)
+target_link_libraries(hipode-dashboard PRIVATE hipode_dashboard hipode_runtime)
+target_compile_options(hipode-dashboard PRIVATE ${HIPODE_WARNINGS})

@@ -16,6 +16,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 iproute2                                                 # iproute2: the two-hosts test (network namespaces)
   openssl libssl-dev                                               # DDS Security: make-security.sh, the files' check
+  libboost-dev                                                     # Boost.Beast: hipode-dashboard's HTTP server
+  chromium fonts-dejavu-core                                       # the dashboard's tests, in a real (headless) browser
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bus/cli.hpp"
+#include "bus/status.hpp"
 #include "data/d4rl_hdf5.hpp"
 #include "runtime/announce.hpp"
 #include "runtime/process_setup.hpp"
@@ -106,6 +107,8 @@ int main(int argc, char** argv) {
 
     runtime::stop_on_signals();
     auto participant = bus::make_participant(bus_options.config(name));
+    bus::StatusPublisher status(*participant, name, "producer");
+    status.set_streams({}, {stream});
     streaming::PublishOptions options;
     options.stream = stream;
     options.writer_name = name;
@@ -123,6 +126,11 @@ int main(int argc, char** argv) {
       spdlog::info("publishing {} transitions in {} batches of {} on stream '{}' as '{}' ({})", transitions, batches,
                    batch, stream, name, participant->config().describe());
       runtime::announce(json, "publishing", transitions);
+      status.set_metric("transitions", double(transitions));
+      status.running(fmt::format("publishing '{}': 0/{}", stream, transitions), 0, 0);
+    };
+    options.on_progress = [&](uint64_t done) {
+      status.running(fmt::format("publishing '{}': {}/{}", stream, done, plan.size()), 0, done);
     };
     options.on_finished = [&](const streaming::PublishSummary& s) {
       if (s.aborted) {
@@ -131,6 +139,9 @@ int main(int argc, char** argv) {
       }
       spdlog::info("published {} transitions in {} batches in {:.2f} s ({:.0f} transitions/s)", s.transitions,
                    s.batches, s.seconds, s.transitions / std::max(s.seconds, 1e-9));
+      if (expect_readers)
+        status.running(fmt::format("published {}; waiting for {} reader(s)", s.transitions, expect_readers), 0,
+                       s.transitions);
       runtime::announce(json, "published", s.batches);
     };
     const streaming::PublishSummary summary = streaming::publish_dataset(*participant, dataset, plan, description, options);
@@ -162,6 +173,15 @@ int main(int argc, char** argv) {
                        {"abort_reason", summary.abort_reason}};
       std::cout << j.dump() << std::endl;
     }
+    status.set_metric("complete_readers", double(summary.complete_readers));
+    if (summary.aborted)
+      status.failed("aborted: " + summary.abort_reason);
+    else if (!readers_ok)
+      status.failed(fmt::format("published {}; {} of {} readers complete", summary.transitions, summary.complete_readers,
+                                expect_readers));
+    else
+      status.done(fmt::format("published {} to {} reader(s)", summary.transitions, summary.complete_readers), 0,
+                  summary.transitions);
     if (summary.aborted) return 4;
     return readers_ok ? 0 : 3;
   } catch (const std::exception& e) {

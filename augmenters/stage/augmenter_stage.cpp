@@ -206,7 +206,13 @@ AugmenterStage::AugmenterStage(AugmenterStageConfig config, bus::Participant* pa
     : config_(std::move(config)), participant_(participant) {
   if (config_.needs_bus() && !participant_)
     throw std::invalid_argument("AugmenterStage: reading or publishing a stream needs a bus participant");
-  if (participant_) status_ = std::make_unique<bus::StatusPublisher>(*participant_, config_.name, "augmenter");
+  if (participant_) {
+    status_ = std::make_unique<bus::StatusPublisher>(*participant_, config_.name, "augmenter");
+    std::vector<std::string> reads, writes;
+    if (!config_.offline()) reads.push_back(config_.in_stream);
+    if (!config_.out_stream.empty()) writes.push_back(config_.out_stream);
+    status_->set_streams(reads, writes);
+  }
 }
 
 AugmenterStage::~AugmenterStage() = default;
@@ -389,6 +395,10 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
       std::string figures;
       if (!history.empty())
         for (const auto& [k, v] : history.back().values) figures += fmt::format("{}{} {:.4g}", figures.empty() ? "" : " | ", k, v);
+      if (status) {
+        status->set_metric("train_step", double(s));
+        status->set_metric("train_steps", double(aug.train_steps()));
+      }
       report_status(fmt::format("training {}/{}", s, aug.train_steps()), input.received, 0);
       if (Clock::now() > next_log) {
         const double secs = std::chrono::duration<double>(Clock::now() - train_start).count();
@@ -398,6 +408,7 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
     }
   }
   losses.flush();
+  if (status) status->set_metric("train_step", double(aug.step()));
   const double train_seconds = std::chrono::duration<double>(Clock::now() - train_start).count();
   aug.save(ckpt.string());
   if (stop) {
@@ -422,6 +433,9 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
   }
   const double gen_seconds = std::chrono::duration<double>(Clock::now() - gen_start).count();
   nlohmann::json diag = aug.diagnostics();
+  if (status)
+    for (const char* figure : {"candidates", "accepted", "rejected", "acceptance_rate", "value_lift"})
+      if (diag.contains(figure) && diag[figure].is_number()) status->set_metric(figure, diag[figure].get<double>());
   spdlog::info("generated {} synthetic transitions from {} states in {:.1f} s: {}", synth.data.size(), n, gen_seconds,
                aug.summary());
 

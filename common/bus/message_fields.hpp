@@ -18,17 +18,17 @@
 
 #define HIPODE_FIELDS_Heartbeat(F)                                                    \
   F(stream) F(writer_id) F(writer_name) F(incarnation) F(batches_published) F(transitions_published) \
-  F(replay_floor) F(time_ns) F(complete_readers) F(unavailable)
+  F(replay_floor) F(time_ns) F(complete_readers) F(unavailable) F(batches_resent)
 
 #define HIPODE_FIELDS_SeqRange(F) F(first) F(last)
 
 #define HIPODE_FIELDS_ReaderFeedback(F)                                               \
   F(stream) F(writer_id) F(reader_id) F(reader_name) F(missing) F(complete)           \
-  F(batches_received)
+  F(batches_received) F(batches_rejected) F(batches_repaired)
 
 #define HIPODE_FIELDS_ComponentStatus(F)                                              \
   F(component_name) F(role) F(vendor) F(pid) F(state) F(detail) F(items_in)           \
-  F(items_out) F(time_ns)
+  F(items_out) F(time_ns) F(reads) F(writes) F(metric_names) F(metric_values)
 
 #define HIPODE_FIELDS_LearnerReport(F)                                                \
   F(learner) F(algorithm) F(step) F(real_seen) F(synthetic_seen) F(eval_return_mean)  \

@@ -97,6 +97,7 @@ struct Heartbeat {
   uint64_t time_ns = 0;
   std::vector<uint64_t> complete_readers;  // acknowledges ReaderFeedback.complete
   std::vector<SeqRange> unavailable;       // seqs the writer can no longer send
+  uint64_t batches_resent = 0;
 };
 
 struct ReaderFeedback {
@@ -107,6 +108,8 @@ struct ReaderFeedback {
   std::vector<SeqRange> missing;
   bool complete = false;
   uint64_t batches_received = 0;
+  uint64_t batches_rejected = 0;
+  uint64_t batches_repaired = 0;
 };
 
 struct ComponentStatus {
@@ -119,6 +122,10 @@ struct ComponentStatus {
   uint64_t items_in = 0;
   uint64_t items_out = 0;
   uint64_t time_ns = 0;
+  std::vector<std::string> reads;   // stream names
+  std::vector<std::string> writes;
+  std::vector<std::string> metric_names;
+  std::vector<double> metric_values;  // one per name
 };
 
 struct LearnerReport {

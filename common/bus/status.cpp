@@ -15,6 +15,16 @@ StatusPublisher::StatusPublisher(Participant& participant, std::string component
   update(msg::ComponentState::Starting, "starting", 0, 0, true);
 }
 
+void StatusPublisher::set_metric(const std::string& name, double value) {
+  for (size_t i = 0; i < last_.metric_names.size(); ++i)
+    if (last_.metric_names[i] == name) {
+      last_.metric_values[i] = value;
+      return;
+    }
+  last_.metric_names.push_back(name);
+  last_.metric_values.push_back(value);
+}
+
 void StatusPublisher::update(msg::ComponentState state, const std::string& detail, uint64_t items_in,
                              uint64_t items_out, bool force) {
   const uint64_t now = steady_ns();

@@ -6,6 +6,8 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "bus/bus.hpp"
 #include "bus/messages.hpp"
@@ -30,6 +32,14 @@ class StatusPublisher {
     update(msg::ComponentState::Done, detail, items_in, items_out, true);
   }
   void failed(const std::string& detail) { update(msg::ComponentState::Failed, detail, last_.items_in, last_.items_out, true); }
+  // One of the stage's own figures (e.g. "accepted"), sent with every status from the next update
+  // on; a live view (hipode-dashboard) draws them.
+  void set_metric(const std::string& name, double value);
+  // The streams it reads and writes (the edges of the pipeline's graph in a live view).
+  void set_streams(std::vector<std::string> reads, std::vector<std::string> writes) {
+    last_.reads = std::move(reads);
+    last_.writes = std::move(writes);
+  }
   const msg::ComponentStatus& last() const { return last_; }
   int min_period_ms = 250;
   int final_ack_timeout_ms = 2000;  // Done/Failed wait this long for readers' acknowledgments

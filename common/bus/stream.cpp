@@ -228,6 +228,7 @@ void StreamWriter::publish_heartbeat() {
       else beat.unavailable.push_back({seq, seq});
     }
   }
+  beat.batches_resent = batches_resent_;
   beat.time_ns = steady_ns();
   heartbeat_.write(beat);
 }
@@ -584,6 +585,8 @@ void StreamReader::send_feedback(WriterTrack& w, std::vector<msg::SeqRange> miss
   f.missing = std::move(missing);
   f.complete = complete;
   f.batches_received = w.report.batches_received;
+  f.batches_rejected = w.report.batches_rejected;
+  f.batches_repaired = w.report.retransmissions;
   feedback_.write(f);
 }
 

@@ -74,6 +74,7 @@ LearnerStage::LearnerStage(LearnerStageConfig config, bus::Participant* particip
     readers_.push_back(std::make_unique<bus::StreamReader>(*participant_, options));
   }
   status_.emplace(*participant_, config_.name, "consumer");
+  status_->set_streams(streams_, {});
   learner_reports_ = participant_->writer<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
   spdlog::info("{}: {} on stream '{}'{}{} ({})", config_.name, algorithm, config_.real_stream,
                config_.synthetic_streams.empty() ? "" : " + synthetic ",
@@ -327,6 +328,8 @@ void LearnerStage::train(const std::atomic<bool>& stop, const std::function<void
         poll_all(0ms);
         // The status is sent 4 times a second at most: build its text only then.
         if (Clock::now() < next_status) return;
+        status_->set_metric("step", double(step));
+        status_->set_metric("steps", double(tc.steps));
         status_->running(outcome_.evaluations.empty()
                              ? fmt::format("step {}/{}", step, tc.steps)
                              : fmt::format("step {}/{}, score {:.1f} (best {:.1f})", step, tc.steps,

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "bus/dims_check.hpp"
+#include "bus/status.hpp"
 #include "bus/stream.hpp"
 #include "data/d4rl_hdf5.hpp"
 #include "data/row_provenance.hpp"
@@ -54,7 +55,10 @@ RecorderStageResult RecorderStage::run(const std::atomic<bool>& stop, const std:
   const double timeout_s = config_.timeout_s, writer_timeout_s = config_.writer_timeout_s,
                description_grace_s = config_.description_grace_s;
   RecorderStageResult result;
+  std::unique_ptr<bus::StatusPublisher> status;
   try {
+    status = std::make_unique<bus::StatusPublisher>(participant_, name, "consumer");
+    status->set_streams(streams, {});
     std::vector<std::unique_ptr<bus::StreamReader>> readers;
     for (const auto& s : streams) {
       bus::StreamReaderOptions options;
@@ -115,6 +119,7 @@ RecorderStageResult RecorderStage::run(const std::atomic<bool>& stop, const std:
           received[s].emplace(std::move(key), std::move(b));
         }
       }
+      status->running(fmt::format("recording {}: {} transitions", fmt::join(streams, ", "), transitions), transitions, 0);
       const auto now = std::chrono::steady_clock::now();
       if (now > next_report) {
         for (const auto& r : readers) spdlog::info("{}", r->report().summary());
@@ -284,8 +289,14 @@ RecorderStageResult RecorderStage::run(const std::atomic<bool>& stop, const std:
       result.report = std::move(j);
     }
     result.exit_code = ok ? 0 : 1;
+    if (ok)
+      status->done(fmt::format("wrote {} rows to {}", rows, out), transitions, rows);
+    else
+      status->update(msg::ComponentState::Failed, fmt::format("wrote {} rows to {}; not every stream complete", rows, out),
+                    transitions, rows, true);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
+    if (status) status->failed(e.what());
     result = {2, {}};
   }
   return result;

@@ -73,5 +73,5 @@ stages:
     vendor: fastdds
     # once every reader of 'real' printed "ready"
     after: [augment/shard0, augment/shard1, learn/td3bc-real, learn/td3bc-hipode, learn/iql-hipode]
-    args: ["${dataset}", --stream, real, --wait-readers, "${real_readers}", --expect-readers, "${real_readers}",
-           --linger, "600", --json]
+    args: ["${dataset}", --name, "${stage}", --stream, real, --wait-readers, "${real_readers}", --expect-readers,
+           "${real_readers}", --linger, "600", --json]

@@ -215,10 +215,12 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(ge.stream_digest, 123456789u);
   EXPECT_TRUE(ge.described);
 
-  msg::ReaderFeedback f{"real", 99, 5, "learn/td3bc", {{0, 4}, {9, 9}}, false, 17};
+  msg::ReaderFeedback f{"real", 99, 5, "learn/td3bc", {{0, 4}, {9, 9}}, false, 17, 2, 3};
   msg::ReaderFeedback gf = roundtrip(*w, rp, "t/feedback", "stream_feedback", f);
   EXPECT_EQ(gf.missing, f.missing);
   EXPECT_EQ(gf.reader_name, "learn/td3bc");
+  EXPECT_EQ(gf.batches_rejected, 2u);
+  EXPECT_EQ(gf.batches_repaired, 3u);
 
   msg::LearnerReport lr{"td3bc-0", "td3bc", 5000, 1000, 200, 1500.5f, 20.25f, 46.9f, 50.1f, {"critic_loss", "actor_loss"}, {0.5f, -2.0f}};
   msg::LearnerReport glr = roundtrip(*w, rp, "t/report", "status", lr);
@@ -226,18 +228,24 @@ TEST_P(CrossVendor, EveryMessageTypeArrivesIntact) {
   EXPECT_EQ(glr.metric_values, lr.metric_values);
   EXPECT_EQ(glr.normalized_score, 46.9f);
 
-  msg::ComponentStatus cs{"augment/shard1", "augmenter", "cyclone", 1234, msg::ComponentState::Running, "epoch 3", 10, 20, 30};
+  msg::ComponentStatus cs{"augment/shard1", "augmenter", "cyclone", 1234, msg::ComponentState::Running, "epoch 3", 10, 20, 30,
+                          {"real"}, {"synthetic", "synthetic-b"}, {"accepted", "value_lift"}, {360311.0, 0.125}};
   msg::ComponentStatus gcs = roundtrip(*w, rp, "t/status", "status", cs);
   EXPECT_EQ(gcs.state, msg::ComponentState::Running);
   EXPECT_EQ(gcs.detail, "epoch 3");
+  EXPECT_EQ(gcs.reads, cs.reads);
+  EXPECT_EQ(gcs.writes, cs.writes);
+  EXPECT_EQ(gcs.metric_names, cs.metric_names);
+  EXPECT_EQ(gcs.metric_values, cs.metric_values);
 
-  msg::Heartbeat hb{"real", 99, "x", 1765900000000000007ull, 10, 2560, 3, 42, {7, 8}, {{4, 6}}};
+  msg::Heartbeat hb{"real", 99, "x", 1765900000000000007ull, 10, 2560, 3, 42, {7, 8}, {{4, 6}}, 5};
   msg::Heartbeat ghb = roundtrip(*w, rp, "t/heartbeat", "heartbeat", hb);
   EXPECT_EQ(ghb.transitions_published, 2560u);
   EXPECT_EQ(ghb.incarnation, hb.incarnation);
   EXPECT_EQ(ghb.replay_floor, 3u);
   EXPECT_EQ(ghb.complete_readers, (std::vector<uint64_t>{7, 8}));
   EXPECT_EQ(ghb.unavailable, (std::vector<msg::SeqRange>{{4, 6}}));
+  EXPECT_EQ(ghb.batches_resent, 5u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Pairs, CrossVendor,

@@ -67,4 +67,5 @@ stages:
     vendor: fastdds
     after: [augment/shard0, augment/shard1, learn/td3bc-real, learn/td3bc-hipode]
     # 5 readers of 'real' in the end; the late one joins after the producer has published
-    args: ["${dataset}", --stream, real, --wait-readers, "4", --expect-readers, "${real_readers}", --linger, "90", --json]
+    args: ["${dataset}", --name, "${stage}", --stream, real, --wait-readers, "4", --expect-readers, "${real_readers}", --linger,
+           "90", --json]
