@@ -240,9 +240,37 @@ void add_line_pixels(const cv::Mat& image, cv::Point a, cv::Point b, std::vector
   for (int j = 0; j < it.count; ++j, ++it) drawn.push_back(it.pos());
 }
 
-// A line through `pts` with markers when there are few; every pixel drawn goes to `drawn`.
-void draw_curve(Frame& f, const std::vector<cv::Point>& pts, cv::Scalar c, std::vector<cv::Point>& drawn) {
-  if (pts.size() > 1) cv::polylines(f.image, pts, false, c, 2, cv::LINE_AA);
+// A polyline in dashes of kDash pixels with kDashGap between, the pattern carried on across the
+// points so short segments still show gaps.
+constexpr double kDash = 8, kDashGap = 7;
+void dashed_polyline(cv::Mat& image, const std::vector<cv::Point>& pts, cv::Scalar c) {
+  constexpr double period = kDash + kDashGap;
+  double phase = 0;  // how far into the pattern the segment starts
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    const cv::Point2d a = pts[i], b = pts[i + 1];
+    const double length = cv::norm(b - a);
+    if (length == 0) continue;
+    for (double at = 0; at < length;) {
+      const double in_pattern = std::fmod(phase + at, period);
+      const bool on = in_pattern < kDash;
+      const double step = std::max(1e-6, std::min((on ? kDash : period) - in_pattern, length - at));
+      if (on) {
+        const cv::Point2d p = a + (b - a) * (at / length), q = a + (b - a) * ((at + step) / length);
+        cv::line(image, cv::Point(int(std::lround(p.x)), int(std::lround(p.y))),
+                 cv::Point(int(std::lround(q.x)), int(std::lround(q.y))), c, 2, cv::LINE_AA);
+      }
+      at += step;
+    }
+    phase = std::fmod(phase + length, period);
+  }
+}
+
+// A line through `pts` (solid or dashed) with markers when there are few; every pixel of the
+// path goes to `drawn` (a dash's gaps too: the legend should not sit on the line either).
+void draw_curve(Frame& f, const std::vector<cv::Point>& pts, cv::Scalar c, std::vector<cv::Point>& drawn,
+                bool dashed = false) {
+  if (pts.size() > 1 && dashed) dashed_polyline(f.image, pts, c);
+  if (pts.size() > 1 && !dashed) cv::polylines(f.image, pts, false, c, 2, cv::LINE_AA);
   if (pts.size() <= 60)
     for (const auto& p : pts) cv::circle(f.image, p, 3, c, cv::FILLED, cv::LINE_AA);
   for (size_t i = 0; i + 1 < pts.size(); ++i) add_line_pixels(f.image, pts[i], pts[i + 1], drawn);
@@ -257,8 +285,9 @@ void tint(cv::Mat& image, const cv::Mat& mask, cv::Scalar c, double alpha) {
 }
 
 // The legend goes in the corner of the plotting area that hides the fewest of `points` (the
-// drawn data, in pixels), top right when several tie.
-void legend(Frame& f, const std::vector<std::string>& names, const std::vector<cv::Point>& points = {}) {
+// drawn data, in pixels), top right when several tie. An entry whose `dashed` is set shows two dashes.
+void legend(Frame& f, const std::vector<std::string>& names, const std::vector<cv::Point>& points = {},
+            const std::vector<bool>& dashed = {}) {
   int widest = 0;
   for (const auto& n : names) widest = std::max(widest, text_width(n, 0.45));
   const int box_w = widest + 46, box_h = int(names.size()) * 20 + 6;
@@ -278,7 +307,12 @@ void legend(Frame& f, const std::vector<std::string>& names, const std::vector<c
   int y = box.y + 16;
   if (!names.empty()) cv::rectangle(f.image, box, kWhite, cv::FILLED);
   for (size_t i = 0; i < names.size(); ++i, y += 20) {
-    cv::line(f.image, {x, y - 4}, {x + 24, y - 4}, colour(i), 2, cv::LINE_AA);
+    if (i < dashed.size() && dashed[i]) {
+      cv::line(f.image, {x, y - 4}, {x + 9, y - 4}, colour(i), 2, cv::LINE_AA);
+      cv::line(f.image, {x + 15, y - 4}, {x + 24, y - 4}, colour(i), 2, cv::LINE_AA);
+    } else {
+      cv::line(f.image, {x, y - 4}, {x + 24, y - 4}, colour(i), 2, cv::LINE_AA);
+    }
     put(f.image, names[i], {x + 30, y}, 0.45);
   }
 }
@@ -301,12 +335,14 @@ void line_chart(const std::string& path, const std::vector<Series>& series, cons
     for (size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i) bounds.add(s.x[i], axis_y(options, s.y[i]));
   Frame f = bounds.frame(options);
   std::vector<std::string> names;
+  std::vector<bool> dashed;
   std::vector<cv::Point> drawn;  // every pixel of every line, for the legend's placement
   for (size_t k = 0; k < series.size(); ++k) {
     names.push_back(series[k].name);
-    draw_curve(f, curve_pixels(f, options, series[k].x, series[k].y), colour(k), drawn);
+    dashed.push_back(series[k].dashed);
+    draw_curve(f, curve_pixels(f, options, series[k].x, series[k].y), colour(k), drawn, series[k].dashed);
   }
-  legend(f, names, drawn);
+  legend(f, names, drawn, dashed);
   write(path, f.image);
 }
 

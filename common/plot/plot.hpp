@@ -18,6 +18,7 @@ struct Series {
   std::string name;
   std::vector<double> x;
   std::vector<double> y;
+  bool dashed = false;  // a dashed line (and legend entry), e.g. the baseline among curves
 };
 
 struct ChartOptions {
@@ -29,7 +30,8 @@ struct ChartOptions {
   bool log_y = false;  // log10 axis; non-positive values are left out
 };
 
-// Lines (with point markers when a series has <= 60 points), a legend, ticks on both axes.
+// Lines (with point markers when a series has <= 60 points), each series in the next colour of
+// the palette (solid or dashed), a legend, ticks on both axes.
 // Throws std::runtime_error naming the path if the file cannot be written.
 void line_chart(const std::string& path, const std::vector<Series>& series, const ChartOptions& options);
 

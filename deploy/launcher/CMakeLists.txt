@@ -4,8 +4,8 @@ target_include_directories(hipode_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hipode_pipeline PUBLIC yaml-cpp)
 target_compile_options(hipode_pipeline PRIVATE ${HIPODE_WARNINGS})
 # The runner of a description (what hipode-launch does), a class tests run in their own process.
-add_library(hipode_launcher STATIC pipeline_runner.cpp live_table.cpp)
-target_link_libraries(hipode_launcher PUBLIC hipode_pipeline nlohmann_json::nlohmann_json PRIVATE hipode_bus hipode_runtime)
+add_library(hipode_launcher STATIC pipeline_runner.cpp live_table.cpp learning_curves.cpp)
+target_link_libraries(hipode_launcher PUBLIC hipode_pipeline nlohmann_json::nlohmann_json PRIVATE hipode_bus hipode_runtime hipode_plot)
 target_compile_options(hipode_launcher PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-launch launch_main.cpp)

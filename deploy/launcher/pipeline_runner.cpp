@@ -20,6 +20,7 @@
 
 #include "bus/bus.hpp"
 #include "bus/status.hpp"
+#include "learning_curves.hpp"
 #include "live_table.hpp"
 #include "runtime/child_process.hpp"
 
@@ -1004,6 +1005,7 @@ class Run {
     std::error_code ec;
     for (StageRun& r : runs_)
       if (r.child) r.result = parse_result(*r.child);
+    const json curves = draw_every_learners_curve();
     std::vector<std::string> plots;
     for (auto it = fs::recursive_directory_iterator(p_.run_dir, ec); !ec && it != fs::recursive_directory_iterator();
          it.increment(ec))
@@ -1022,6 +1024,7 @@ class Run {
                  {"failed_stage", outcome_.failed_stage},
                  {"seconds", seconds_since(start_)},
                  {"plots", plots},
+                 {"learning_curves", curves},
                  {"stages", json::array()}};
     for (const StageRun& r : runs_) {
       // A remote stage's command, logs and result are in its own host's summary.
@@ -1069,6 +1072,9 @@ class Run {
          << ", " << seconds << " s.\n\n";
       if (!outcome_.message.empty()) md << "```\n" << outcome_.message << "\n```\n\n";
       md << table.markdown() << "\n";
+      if (!curves.is_null())
+        md << "Learning curves of every learner (" << curves.at("learners").size() << "): [learning_curves.png]("
+           << "learning_curves.png)\n\n";
       if (!plots.empty()) {
         md << "Plots:\n\n";
         for (const std::string& f : plots) md << "- `" << f << "`\n";
@@ -1077,6 +1083,9 @@ class Run {
     std::cout << "\n== " << p_.name << ": " << outcome_.result << " after " << seconds << " s ==\n"
               << table.text() << "results: " << p_.run_dir << "/summary.json, " << p_.run_dir
               << "/summary.md; logs: " << logs_ << "/<stage>.{out,err}\n";
+    if (!curves.is_null())
+      std::cout << "learning curves: " << curves.at("png").get<std::string>() << " (" << curves.at("learners").size()
+                << " learners)\n";
     if (plots.empty()) std::cout << "plots: none (*.png under " << p_.run_dir << ")\n";
     else
       std::cout << "plots: " << plots.size() << " files (*.png) under " << p_.run_dir << ", e.g. " << plots.front()
@@ -1088,6 +1097,41 @@ class Run {
     RunReport report = outcome_;
     report.summary = std::move(summary);
     return report;
+  }
+
+  // <run_dir>/learning_curves.png of every learner of this host that evaluated (its run folder
+  // from its result, else its --run-dir). What summary.json says of it: {png, learners}, or null
+  // when there was no curve (or it could not be drawn: said on stderr).
+  json draw_every_learners_curve() const {
+    std::vector<LearnerCurve> curves;
+    std::vector<std::string> tasks;
+    for (const StageRun& r : runs_) {
+      if (r.remote) continue;
+      std::string dir;
+      if (is_learner(r) && r.result.contains("run_dir") && r.result["run_dir"].is_string()) dir = r.result["run_dir"];
+      if (dir.empty() && fs::path(r.stage->exe).filename() == "hipode-learn")
+        for (size_t i = 0; i + 1 < r.stage->args.size(); ++i)
+          if (r.stage->args[i] == "--run-dir") dir = r.stage->args[i + 1];
+      if (dir.empty()) continue;
+      if (std::optional<LearnerCurve> curve = read_learner_curve(r.stage->name, dir)) {
+        if (!curve->task.empty() && std::find(tasks.begin(), tasks.end(), curve->task) == tasks.end())
+          tasks.push_back(curve->task);
+        curves.push_back(std::move(*curve));
+      }
+    }
+    if (curves.empty()) return nullptr;
+    std::string on;
+    for (const std::string& t : tasks) on += (on.empty() ? " on " : ", ") + t;
+    const std::string png = p_.run_dir + "/learning_curves.png";
+    try {
+      draw_learning_curves(png, p_.name + ": every learner's D4RL normalized score" + on, curves);
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-launch: cannot draw the learning curves: " << e.what() << std::endl;
+      return nullptr;
+    }
+    json learners = json::array();
+    for (const LearnerCurve& c : curves) learners.push_back(c.name);
+    return {{"png", png}, {"learners", learners}};
   }
 
   const Pipeline& p_;

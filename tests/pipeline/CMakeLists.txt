@@ -19,9 +19,12 @@ target_link_libraries(hipode_pipeline_runner_test PRIVATE hipode_launcher hipode
 target_compile_options(hipode_pipeline_runner_test PRIVATE ${HIPODE_WARNINGS})
 gtest_discover_tests(hipode_pipeline_runner_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;launch" TIMEOUT ${HIPODE_TIMEOUT_300})
 
-# The launcher's views without processes: the progress table redrawn in place (live_table.hpp).
-add_executable(hipode_launcher_views_test live_table_test.cpp)
-target_link_libraries(hipode_launcher_views_test PRIVATE hipode_launcher hipode_test_support GTest::gtest_main)
+# The launcher's views without processes: the progress table redrawn in place (live_table.hpp)
+# and the chart of every learner's curve (learning_curves.hpp), read back with OpenCV.
+add_executable(hipode_launcher_views_test live_table_test.cpp learning_curves_test.cpp)
+target_link_libraries(hipode_launcher_views_test PRIVATE hipode_launcher hipode_test_support opencv_core opencv_imgcodecs
+  GTest::gtest_main)
+target_include_directories(hipode_launcher_views_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_options(hipode_launcher_views_test PRIVATE ${HIPODE_WARNINGS})
 gtest_discover_tests(hipode_launcher_views_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;launch" TIMEOUT ${HIPODE_TIMEOUT_120})
 

@@ -685,6 +685,15 @@ TEST(WholePipeline, EveryLearnersAccountingReconcilesWithProducerAndAugmenters) 
     EXPECT_NE(err.find(name), std::string::npos) << name;
   EXPECT_TRUE(fs::exists(run + "/augment/shard0/values.png"));
   EXPECT_TRUE(fs::exists(run + "/learn/td3bc-hipode/learning_curve.png"));
+  // And one chart of every learner, named by the summary.
+  EXPECT_TRUE(fs::exists(run + "/learning_curves.png"));
+  EXPECT_EQ(summary.at("learning_curves").at("learners"), (json{"learn/td3bc-real", "learn/td3bc-hipode", "learn/late"}));
+  EXPECT_NE(launcher.stdout_text().find("learning curves: " + run + "/learning_curves.png (3 learners)"), std::string::npos)
+      << launcher.stdout_text();
+  std::ifstream md_in(run + "/summary.md");
+  std::stringstream md;
+  md << md_in.rdbuf();
+  EXPECT_NE(md.str().find("[learning_curves.png](learning_curves.png)"), std::string::npos) << md.str();
   expect_no_stage_running(summary);
 }
 

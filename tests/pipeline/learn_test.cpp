@@ -206,6 +206,42 @@ TEST(LearningCurve, TicksAreRoundAndThePngIsAnImage) {
   EXPECT_EQ(image.rows, 400);
 }
 
+// The titles hipode-learn gives its curve (algorithm, task, data, name) are kept inside the image
+// at its size: the main job's (deploy/pipelines/default.yaml) and an experiment's on files, whose
+// paths make it the longest. Ink above the plotting area's top border is the title's.
+TEST(LearningCurve, LongTitlesOfTheMainJobAndOfAnExperimentStayInsideTheImage) {
+  const std::string dir = make_log_dir(test_name());
+  const std::vector<std::string> titles = {
+      "td3bc on hopper: real 'hopper-medium-replay-x0.2' + synthetic (share 0.1) (learn/td3bc-hipode)",
+      "td3bc on hopper: data/hopper-medium-replay.hdf5 'hopper-medium-replay' + "
+      "work/evidence/synthetic/hopper-medium-replay/hipode-a0.hdf5 (share 0.1) "
+      "(experiment/evidence/learn/hopper-medium-replay/td3bc/hipode/s0)"};
+  for (size_t i = 0; i < titles.size(); ++i) {
+    const std::string png = dir + "/curve" + std::to_string(i) + ".png";
+    learn::draw_learning_curve(png, titles[i], {{5000, 12.5}, {10000, 40}, {15000, 30}});
+    const cv::Mat image = cv::imread(png);
+    ASSERT_FALSE(image.empty());
+    EXPECT_EQ(image.cols, 900);
+    int border_row = -1;
+    for (int y = 0; y < image.rows && border_row < 0; ++y) {
+      int n = 0;
+      for (int x = 0; x < image.cols; ++x) n += image.at<cv::Vec3b>(y, x) == cv::Vec3b(90, 90, 90);
+      if (n > image.cols / 2) border_row = y;
+    }
+    ASSERT_GT(border_row, 0) << titles[i];
+    int left = image.cols, right = -1, top = image.rows;
+    for (int y = 0; y < border_row; ++y)
+      for (int x = 0; x < image.cols; ++x) {
+        const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
+        if (p[0] < 200 || p[1] < 200 || p[2] < 200) left = std::min(left, x), right = std::max(right, x), top = std::min(top, y);
+      }
+    ASSERT_GE(right, 0) << "no title drawn: " << titles[i];
+    EXPECT_GE(left, 4) << "cut at the left: " << titles[i];
+    EXPECT_LE(right, image.cols - 5) << "cut at the right: " << titles[i];
+    EXPECT_GE(top, 2) << "cut at the top: " << titles[i];
+  }
+}
+
 TEST(D4rlScore, RandomIsZeroAndExpertIsHundred) {
   for (auto id : tasks::all_task_ids()) {
     const auto ref = tasks::d4rl_reference_returns(id);

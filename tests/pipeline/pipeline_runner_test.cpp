@@ -1,7 +1,7 @@
 // launch::PipelineRunner in the test's own process (hipode-launch is its command line): stages
 // that are small shell commands (bus: false, no DDS), so each test shows one rule of the runner
 // (dependency order, results, restarts, a failure stopping the rest, a stop request, refusals, the
-// progress redrawn in place).
+// chart of every learner's curve, the progress redrawn in place).
 #include "pipeline_runner.hpp"
 
 #include <gtest/gtest.h>
@@ -148,6 +148,52 @@ TEST(PipelineRunner, AMissingExecutableAndAHostOfNoHostsAreRefusedByName) {
   } catch (const PipelineError& e) {
     EXPECT_NE(std::string(e.what()).find("--host h1, but tiny.yaml has no hosts"), std::string::npos) << e.what();
   }
+}
+
+// A learner as a shell command: its run folder as hipode-learn writes it (evaluations.csv,
+// config.json) and its JSON result naming the folder.
+Stage learner_stage(const std::string& name, const std::string& run_dir, const std::string& synthetic_streams,
+                    const std::string& scores) {
+  const std::string script =
+      "mkdir -p " + run_dir + " && printf 'step,return_mean,return_std,normalized,best_normalized,real_seen,"
+      "synthetic_seen\\n" + scores + "' > " + run_dir + "/evaluations.csv && echo '{\"algo\": \"td3bc\", \"task\": "
+      "\"hopper\", \"synthetic_streams\": " + synthetic_streams + "}' > " + run_dir +
+      "/config.json && echo '{\"algo\": \"td3bc\", \"last_score\": 3, \"run_dir\": \"" + run_dir + "\"}'";
+  return shell_stage(name, script);
+}
+
+TEST(PipelineRunner, DrawsEveryLearnersCurveOnOneChartAndNamesItInTheSummary) {
+  const std::string dir = make_log_dir(test_name());
+  PipelineRunner runner(
+      pipeline_in(dir, {learner_stage("learn/real", dir + "/learn/real", "[]", "100,1,0,2.5,2.5,10,0\\n200,1,0,4,4,10,0\\n"),
+                        learner_stage("learn/mixed", dir + "/learn/mixed", "[\"synthetic\"]",
+                                      "100,1,0,3,3,10,5\\n200,1,0,6,6,10,5\\n"),
+                        learner_stage("learn/none-yet", dir + "/learn/none-yet", "[]", ""),
+                        shell_stage("record", "echo '{\"rows\": 7}'")}),
+      no_bus());
+  const StopRequest stop;
+  ::testing::internal::CaptureStdout();
+  const RunReport report = runner.run(stop);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  ASSERT_EQ(report.exit_code, 0) << report.message;
+  EXPECT_TRUE(fs::exists(dir + "/learning_curves.png"));
+  const nlohmann::json& curves = report.summary.at("learning_curves");
+  EXPECT_EQ(curves.at("png"), dir + "/learning_curves.png");
+  EXPECT_EQ(curves.at("learners"), (nlohmann::json{"learn/real", "learn/mixed"})) << "a learner without evaluations is left out";
+  std::ifstream md_in(dir + "/summary.md");
+  const std::string md((std::istreambuf_iterator<char>(md_in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(md.find("Learning curves of every learner (2): [learning_curves.png](learning_curves.png)"), std::string::npos) << md;
+  EXPECT_NE(out.find("learning curves: " + dir + "/learning_curves.png (2 learners)"), std::string::npos) << out;
+}
+
+TEST(PipelineRunner, NoLearnerNoLearningCurves) {
+  const std::string dir = make_log_dir(test_name());
+  PipelineRunner runner(pipeline_in(dir, {shell_stage("record", "echo '{\"rows\": 7}'")}), no_bus());
+  const StopRequest stop;
+  const RunReport report = runner.run(stop);
+  ASSERT_EQ(report.exit_code, 0) << report.message;
+  EXPECT_TRUE(report.summary.at("learning_curves").is_null());
+  EXPECT_FALSE(fs::exists(dir + "/learning_curves.png"));
 }
 
 // In place (hipode-launch --progress tty), here into a string in place of stderr: every redraw

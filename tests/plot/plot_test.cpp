@@ -261,6 +261,50 @@ TEST(PlotIntervalChart, BadInputThrowsNamingTheFunction) {
   expect_throw_naming<std::runtime_error>([&] { plot::interval_chart(unwritable, three_rows(), o); }, unwritable);
 }
 
+// A dashed series is drawn in dashes along its path, a solid one without a break: across the
+// middle half of the plotting area, the row of a flat dashed line holds many separate runs of its
+// colour covering about 8 of every 15 pixels (and the round ends); the solid line's row one run.
+TEST(PlotLineChart, ADashedSeriesIsDrawnInDashesASolidOneWhole) {
+  const std::string path = temp_png("line-dashed");
+  plot::ChartOptions o;
+  o.width = 800;
+  o.height = 500;
+  plot::line_chart(path, {{"solid", {0, 10}, {1, 1}}, {"dashed", {0, 10}, {3, 3}, true}}, o);
+  const cv::Mat image = cv::imread(path);
+  ASSERT_FALSE(image.empty());
+  const Area area = find_area(image);
+  ASSERT_GT(area.top, 0);
+  const int from = area.left + (area.right - area.left) / 4, to = area.left + (area.right - area.left) * 3 / 4;
+  // The runs of colour `c` in its line's row (the area's row with the most pixels of it), and the
+  // percentage of the columns they cover.
+  const auto runs_in_row = [&](cv::Vec3b c, int& covered) {
+    int best_row = -1, best = -1;
+    for (int y = area.top + 1; y < area.bottom; ++y) {
+      int n = 0;
+      for (int x = from; x < to; ++x) n += image.at<cv::Vec3b>(y, x) == c;
+      if (n > best) best = n, best_row = y;
+    }
+    int runs = 0;
+    bool in = false;
+    covered = 0;
+    for (int x = from; x < to; ++x) {
+      const bool on = image.at<cv::Vec3b>(best_row, x) == c;
+      covered += on;
+      runs += on && !in;
+      in = on;
+    }
+    covered = covered * 100 / (to - from);
+    return runs;
+  };
+  int covered = 0;
+  EXPECT_EQ(runs_in_row(kBlue, covered), 1);
+  EXPECT_GT(covered, 95);
+  const int dashes = runs_in_row(kOrange, covered);
+  EXPECT_GE(dashes, 15) << "about 370 pixels at 15 a dash";
+  EXPECT_GT(covered, 45);
+  EXPECT_LT(covered, 80);
+}
+
 // Every chart kind keeps a long title whole: nothing drawn above the plotting area touches the
 // image's side edges.
 TEST(PlotTitle, LongTitleIsNotCutAtTheEdges) {
