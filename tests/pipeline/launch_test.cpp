@@ -383,14 +383,15 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
   Process launcher(kLaunch, launch_args(run, 197, {"--set", "stages.produce.after=[record/a:done]"}), logs, "launch");
   hipode::testing::DumpOnFailure dump{&launcher};
   ASSERT_GT(started_pid(launcher, "record/b", 30s), 0);
-  // This test plays a stage that publishes status (by component name) and a learner's report.
+  // This test plays a stage that publishes status (by component name) and a learner's report: the
+  // producer, which waits for record/a and so does not run to publish its own.
   hipode::bus::BusConfig config = hipode::bus::BusConfig::from_environment();
   config.vendor = hipode::bus::Vendor::FastDDS;
   config.domain_id = 197;
   config.network = hipode::bus::Network::Loopback;
   config.participant_name = "launch-test";
   auto participant = hipode::bus::make_participant(config);
-  hipode::bus::StatusPublisher status(*participant, "record/b", "consumer");
+  hipode::bus::StatusPublisher status(*participant, "produce", "producer");
   hipode::bus::StatusPublisher outsider(*participant, "somebody/else", "tool");
   auto reports = participant->writer<hipode::msg::LearnerReport>(hipode::bus::kLearnerReportTopic, "status");
   hipode::msg::LearnerReport report;
@@ -402,21 +403,24 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
   const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   bool shown = false;
   while (!shown && std::chrono::steady_clock::now() < deadline) {
-    status.running("recording 42 rows", 42, 7);
+    status.running("publishing 42 rows", 42, 7);
     outsider.running("just looking", 1, 2);
     reports.write(report);
     std::this_thread::sleep_for(300ms);
     const std::string err = launcher.stderr_text();
-    shown = err.find("recording 42 rows") != std::string::npos && err.find("55.5 / 60") != std::string::npos &&
+    shown = err.find("publishing 42 rows") != std::string::npos && err.find("55.5 / 60") != std::string::npos &&
             err.find("somebody/else (not launched)") != std::string::npos;
   }
   EXPECT_TRUE(shown) << launcher.stderr_text();
-  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("record/b +cyclone +[0-9]+ +running, ready +[0-9]+ +running +42 +7")))
+  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("produce +fastdds +- +waiting \\(for record/a done\\) +- +running +42 +7")))
+      << launcher.stderr_text();
+  // The recorders publish their own status.
+  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("record/b +cyclone +[0-9]+ +running, ready +[0-9]+ +running +0 +0 .*recording real: 0 transitions")))
       << launcher.stderr_text();
   launcher.kill(SIGINT);
   ASSERT_EQ(launcher.wait(20s).value_or(-1), 4);
   const json summary = read_json(run + "/summary.json");
-  EXPECT_EQ(stage(summary, "record/b").at("last_status").at("detail"), "recording 42 rows");
+  EXPECT_EQ(stage(summary, "produce").at("last_status").at("detail"), "publishing 42 rows");
   EXPECT_EQ(stage(summary, "record/a").at("last_report").at("normalized_score"), 55.5);
   expect_no_stage_running(summary);
 }
