@@ -9,4 +9,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
 ./deploy/build.sh
-exec build/bin/hipode-launch deploy/pipelines/default.yaml "$@"
+# The dashboard (a browser on the URL printed first) on port 8080; --dashboard off, or another port, after.
+exec build/bin/hipode-launch deploy/pipelines/default.yaml --dashboard 8080 "$@"

@@ -45,7 +45,8 @@ int main(int argc, char** argv) {
       "table of the whole pipeline from the bus, a summary of every stage's results at the end."};
   std::string pipeline_path, run_dir, bin_dir = self_dir(), status_vendor, host;
   std::vector<std::string> overrides;
-  std::string progress = "auto";
+  std::string progress = "auto", dashboard = "off";
+  double dashboard_linger_s = 0;
   bool dry_run = false, no_bus = false, quiet = false;
   double timeout_s = -1, grace_s = -1, progress_s = -1;
   app.add_option("pipeline", pipeline_path, "the pipeline description (YAML)")->required()->check(CLI::ExistingFile);
@@ -59,6 +60,15 @@ int main(int argc, char** argv) {
   app.add_option("--grace", grace_s, "seconds between SIGTERM and SIGKILL when stopping (default: the description's)");
   app.add_option("--progress-every", progress_s,
                  "seconds between progress tables on stderr (0: none; redrawn in place: every second at least)");
+  app.add_option("--dashboard", dashboard,
+                 "start hipode-dashboard beside the pipeline on this port (0: any free one) and print its URL; "
+                 "off: none (the last one given counts)")
+      ->check(CLI::Range(0, 65535) | CLI::IsMember({"off"}))
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
+      ->capture_default_str();
+  app.add_option("--dashboard-linger", dashboard_linger_s,
+                 "seconds the dashboard keeps serving after the pipeline ended (Ctrl-C ends it sooner)")
+      ->capture_default_str();
   app.add_option("--progress", progress,
                  "tty: redraw one progress table in place (ANSI escapes) with a bar per stage, messages above it; "
                  "lines: append a table every --progress-every seconds; auto: tty if stderr is a terminal, else lines")
@@ -94,7 +104,9 @@ int main(int argc, char** argv) {
                                                       .no_bus = no_bus,
                                                       .dry_run = dry_run,
                                                       .progress_in_place = progress == "tty" ||
-                                                                           (progress == "auto" && ::isatty(STDERR_FILENO))});
+                                                                           (progress == "auto" && ::isatty(STDERR_FILENO)),
+                                                      .dashboard_port = dashboard == "off" ? -1 : std::stoi(dashboard),
+                                                      .dashboard_linger_s = dashboard_linger_s});
   } catch (const launch::PipelineError& e) {
     std::cerr << "hipode-launch: " << e.what() << std::endl;
     return 2;

@@ -471,11 +471,14 @@ class Run {
   RunReport run() {
     if (const std::optional<RunReport> refused = prepare()) return *refused;
     if (!join_bus()) return {1, "failed", "cannot join the bus", "", nullptr};
+    start_dashboard();
     make_stage_table();
     loop();
     finish();
     leave_progress_on_screen();
-    return summarize();
+    RunReport report = summarize();
+    stop_dashboard();
+    return report;
   }
 
  private:
@@ -582,6 +585,49 @@ class Run {
                 << "): " << shell_join(p_.discovery_command()) << std::endl;
     }
     return std::nullopt;
+  }
+
+  // hipode-dashboard on the pipeline's bus (config_.dashboard_port), its URL on stderr. A dashboard
+  // that does not start is said and left out: the pipeline does not need it.
+  void start_dashboard() {
+    if (config_.dashboard_port < 0) return;
+    std::vector<std::string> args{"--dds", p_.status_vendor, "--domain", std::to_string(p_.domain), "--port",
+                                  std::to_string(config_.dashboard_port), "--title", p_.name};
+    if (!p_.network.empty()) args.insert(args.end(), {"--network", p_.network});
+    if (!p_.security_dir.empty()) args.insert(args.end(), {"--security", p_.security_dir, "--identity", kLauncherIdentity});
+    const std::string program = config_.bin_dir + "/hipode-dashboard";
+    try {
+      dashboard_ = std::make_unique<runtime::ChildProcess>(
+          program, args, logs_ + "/dashboard.out", logs_ + "/dashboard.err", "dashboard",
+          runtime::ChildOptions{.own_process_group = true, .environment = {}, .stop_with_parent = true});
+      if (const auto line = dashboard_->wait_for_line("ready ", 20s)) {
+        dashboard_url_ = line->substr(6);
+        std::cerr << "hipode-launch: dashboard: " << dashboard_url_ << " (hipode-dashboard, pid " << dashboard_->pid()
+                  << ")" << std::endl;
+        return;
+      }
+      std::cerr << "hipode-launch: the dashboard did not start (" << dashboard_->stderr_tail(3)
+                << "); the pipeline runs without it (log " << logs_ << "/dashboard.err)" << std::endl;
+    } catch (const std::exception& e) {
+      std::cerr << "hipode-launch: cannot start the dashboard " << program << " (" << e.what()
+                << "); the pipeline runs without it" << std::endl;
+    }
+    if (dashboard_ && dashboard_->running()) dashboard_->kill(SIGKILL);
+    dashboard_.reset();
+  }
+
+  void stop_dashboard() {
+    if (!dashboard_) return;
+    if (config_.dashboard_linger_s > 0 && stop_.count.load() == 0 && dashboard_->running()) {
+      std::cerr << "hipode-launch: the dashboard stays at " << dashboard_url_ << " for "
+                << fmt_number(config_.dashboard_linger_s) << " s (Ctrl-C ends it)" << std::endl;
+      const auto until = Clock::now() + std::chrono::milliseconds(int64_t(config_.dashboard_linger_s * 1000));
+      while (Clock::now() < until && stop_.count.load() == 0 && dashboard_->running())
+        std::this_thread::sleep_for(100ms);
+    }
+    dashboard_->kill(SIGTERM);
+    if (!dashboard_->wait(std::chrono::milliseconds(int64_t(p_.grace_s * 1000)))) dashboard_->kill(SIGKILL);
+    dashboard_->wait(5s);
   }
 
   // The launcher's own participant: status and learner reports of every stage; with hosts, this
@@ -1025,6 +1071,7 @@ class Run {
                  {"seconds", seconds_since(start_)},
                  {"plots", plots},
                  {"learning_curves", curves},
+                 {"dashboard", dashboard_url_.empty() ? json(nullptr) : json(dashboard_url_)},
                  {"stages", json::array()}};
     for (const StageRun& r : runs_) {
       // A remote stage's command, logs and result are in its own host's summary.
@@ -1144,6 +1191,8 @@ class Run {
   Clock::time_point start_ = Clock::now();
   RunReport outcome_;
   std::unique_ptr<runtime::ChildProcess> discovery_;
+  std::unique_ptr<runtime::ChildProcess> dashboard_;
+  std::string dashboard_url_;
   std::unique_ptr<bus::Participant> participant_;
   bus::Reader<msg::ComponentStatus> status_reader_;
   bus::Reader<msg::LearnerReport> report_reader_;

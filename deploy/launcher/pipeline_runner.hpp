@@ -41,6 +41,11 @@ struct RunnerConfig {
   // Redraw one progress table in place (ANSI escapes; for a terminal) with a bar per stage, the
   // launcher's messages above it, instead of appending a table every progress_every seconds.
   bool progress_in_place = false;
+  // >= 0: start hipode-dashboard beside the pipeline on its bus, serving this port (0: any free
+  // one); its URL is printed at the start and kept in summary.json. It is no stage: if it cannot
+  // start, the pipeline runs without it.
+  int dashboard_port = -1;
+  double dashboard_linger_s = 0;  // keep it serving this long after the pipeline's end
 };
 
 // How a run ended. exit_code: 0 every required stage exited 0; 1 a required stage failed (or could

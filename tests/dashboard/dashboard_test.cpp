@@ -33,6 +33,7 @@ const std::string kBin = HIPODE_BIN_DIR;
 const std::string kDashboard = kBin + "/hipode-dashboard";
 const std::string kLaunch = kBin + "/hipode-launch";
 const std::string kTiny = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/tiny.yaml";
+const std::string kProduceRecord = std::string(HIPODE_SOURCE_DIR) + "/tests/pipeline/pipelines/produce-record.yaml";
 
 std::string test_name() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -270,4 +271,54 @@ TEST(Dashboard, ShowsFinishedRunsWithSeedsAggregatedAndRefusesAFolderWithoutRuns
   Process refused(kDashboard, {"--run", logs + "/empty", "--port", "0"}, logs, "refused");
   EXPECT_EQ(refused.wait(20s).value_or(-1), 2);
   EXPECT_NE(refused.stderr_text().find("no run in it"), std::string::npos) << refused.stderr_text();
+}
+
+TEST(Dashboard, StartedByTheLauncherBesideItsPipelineAndNeverItsReasonToFail) {
+  const std::string logs = make_log_dir(test_name()), run = logs + "/run";
+  Process launcher(kLaunch, {kProduceRecord, "--run-dir", run, "--set", "domain=128", "--dashboard", "0", "--dashboard-linger", "60"},
+                   logs, "launch");
+  DumpOnFailure dump{&launcher};
+  std::string url;
+  for (int i = 0; i < 600 && url.empty() && launcher.running(); ++i) {
+    const std::string err = launcher.stderr_text();
+    if (const size_t at = err.find("hipode-launch: dashboard: "); at != std::string::npos)
+      url = err.substr(at + 26, err.find(' ', at + 26) - at - 26);
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_FALSE(url.empty()) << "the launcher printed no dashboard URL";
+  // Once the summary is out the dashboard still serves (--dashboard-linger): it saw every stage end.
+  ASSERT_TRUE(launcher.wait_for_line("results: ", 120s).has_value()) << launcher.stderr_text();
+  json state;
+  bool all_done = false;
+  for (int i = 0; i < 100 && !all_done; ++i) {
+    const std::string answer = get(port_of(url), "/api/state");
+    state = json::parse(answer.substr(answer.find("\r\n\r\n") + 4), nullptr, false);
+    all_done = state.is_object();
+    // produce-record.yaml's producer has hipode-produce's default name on the bus.
+    for (const char* stage : {"produce/shard0", "record/a", "record/b"}) {
+      bool done = false;
+      if (state.is_object())
+        for (const auto& c : state.at("components")) done |= c.at("name") == stage && c.at("state") == "done";
+      all_done = all_done && done;
+    }
+    if (!all_done) std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_TRUE(all_done) << state.dump();
+  EXPECT_EQ(state.value("title", ""), "produce-record");
+  launcher.kill(SIGINT);  // ends the lingering
+  EXPECT_EQ(launcher.wait(30s).value_or(-1), 0) << "the pipeline's result, not the interrupted linger";
+  std::ifstream in(run + "/summary.json");
+  const json summary = json::parse(in);
+  EXPECT_EQ(summary.at("dashboard"), url);
+
+  // A port already taken: the launcher says so and runs the pipeline all the same.
+  asio::io_context io;
+  tcp::acceptor taken(io, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+  const std::string port = std::to_string(taken.local_endpoint().port());
+  Process second(kLaunch, {kProduceRecord, "--run-dir", logs + "/run2", "--set", "domain=128", "--dashboard", port},
+                 logs, "launch-taken-port");
+  DumpOnFailure dump_second{&second};
+  EXPECT_EQ(second.wait(120s).value_or(-1), 0);
+  EXPECT_NE(second.stderr_text().find("the dashboard did not start"), std::string::npos) << second.stderr_text();
+  EXPECT_NE(second.stderr_text().find("choose another --port"), std::string::npos) << second.stderr_text();
 }
