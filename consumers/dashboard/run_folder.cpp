@@ -25,6 +25,7 @@ struct Run {
 };
 
 struct Group {
+  std::string panel, line;  // the chart it is drawn on (an experiment's dataset and learner) and its line
   bool augmented = false;
   std::vector<Run> runs;
 };
@@ -108,6 +109,8 @@ json group_json(const std::string& label, const Group& g) {
   const double last_std = lasts.size() > 1 ? std::sqrt(var / double(lasts.size() - 1)) : 0;
   auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   return {{"label", label},
+          {"panel", g.panel},
+          {"line", g.line},
           {"augmented", g.augmented},
           {"seeds", lasts.size()},
           {"steps", steps},
@@ -161,6 +164,7 @@ json load_run_folder(const std::string& dir) {
                                 {"metrics", json::object()}});
         if (!result.contains("evaluations")) continue;
         Group& g = groups[stage_name];
+        g.line = stage_name;
         g.augmented = g.augmented || figure(result, "synthetic_received", 0) > 0;
         g.runs.push_back({run.empty() || run == "." ? "run" : run, curve_of(result["evaluations"])});
       }
@@ -172,6 +176,8 @@ json load_run_folder(const std::string& dir) {
       const std::string condition = text(*j, "condition", "?");
       const std::string label = text(*j, "dataset", "?") + " " + text(*j, "learner", "?") + " " + condition;
       Group& g = groups[label];
+      g.panel = text(*j, "dataset", "?") + " · " + text(*j, "learner", "?");
+      g.line = condition;
       g.augmented = augmented_condition(condition);
       g.runs.push_back({std::string("s") + std::to_string(int64_t(figure(*j, "seed", 0))), curve_of((*j)["evaluations"])});
     }

@@ -11,7 +11,8 @@
 
 namespace hipode::dashboard {
 
-// The page's state in "run" mode: {mode, title, source, groups: [{label, augmented, seeds, steps,
+// The page's state in "run" mode: {mode, title, source, groups: [{label, panel (the chart: an
+// experiment's dataset and learner, "" for pipeline runs), line (its name there), augmented, seeds, steps,
 // mean: [[step, score]], band: [[step, lo, hi]], last_mean, last_std, best_mean, runs}], components,
 // notes}. A file that cannot be read is named in notes and left out; a folder with no run at all
 // throws std::runtime_error saying what was looked for.

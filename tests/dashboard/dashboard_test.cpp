@@ -238,24 +238,28 @@ TEST(Dashboard, RefusesWhatIsNotAPageRequestAndOutlivesAThousandConnections) {
 TEST(Dashboard, ShowsFinishedRunsWithSeedsAggregatedAndRefusesAFolderWithoutRuns) {
   if (hipode::testing::chromium_path().empty()) GTEST_SKIP() << "chromium is not installed";
   const std::string logs = make_log_dir(test_name()), results = logs + "/results";
-  auto write_record = [&](const std::string& condition, int seed, double scale) {
+  auto write_record = [&](const std::string& condition, int seed, double scale, const std::string& dataset = "hopper-medium-replay") {
     json evaluations = json::array();
     for (int k = 1; k <= 5; ++k) evaluations.push_back({{"step", 1000 * k}, {"score", scale * k + seed}, {"return_mean", 1}});
-    const fs::path p = fs::path(results) / "hopper-medium-replay/td3bc" / condition / ("s" + std::to_string(seed) + ".json");
+    const fs::path p = fs::path(results) / dataset / "td3bc" / condition / ("s" + std::to_string(seed) + ".json");
     fs::create_directories(p.parent_path());
-    std::ofstream(p) << json{{"kind", "learn"}, {"dataset", "hopper-medium-replay"}, {"learner", "td3bc"},
+    std::ofstream(p) << json{{"kind", "learn"}, {"dataset", dataset}, {"learner", "td3bc"},
                              {"condition", condition}, {"seed", seed}, {"evaluations", evaluations}}.dump();
   };
   for (int seed = 0; seed < 3; ++seed) {
     write_record("real", seed, 4.0);
     write_record("hipode", seed, 5.0);
   }
+  write_record("real", 0, 3.0, "walker2d-medium-replay");
   Process board(kDashboard, {"--run", results, "--port", "0"}, logs, "dashboard");
   DumpOnFailure dump{&board};
   const std::string url = start_dashboard(board);
   Browser browser(logs);
   browser.navigate(url);
-  ASSERT_TRUE(browser.wait_until("document.querySelectorAll('#chart polyline').length === 2", 20s));
+  ASSERT_TRUE(browser.wait_until("document.querySelectorAll('#chart polyline').length === 3", 20s));
+  // A chart per dataset and learner, a line per condition; a band where there are several seeds.
+  EXPECT_EQ(browser.evaluate("document.querySelectorAll('#chart .panel').length"), 2);
+  EXPECT_EQ(browser.evaluate("document.querySelectorAll('[data-panel=\"hopper-medium-replay · td3bc\"] polyline').length"), 2);
   EXPECT_EQ(browser.evaluate("document.querySelectorAll('#chart polygon').length"), 2) << "one band per group of 3 seeds";
   EXPECT_EQ(browser.evaluate("document.getElementById('connection').dataset.connection"), "finished run");
   // Last evaluation's mean over seeds 0..2: scale x 5 + 1.

@@ -160,9 +160,8 @@ function drawGraph(state) {
 // ---- the score chart -------------------------------------------------------------------------
 
 // series: [{label, augmented, points: [[x, y]], band: [[x, lo, hi]] (optional)}]
-function drawChart(series, xLabel) {
-  const box = document.getElementById("chart");
-  const W = 760, H = 340, L = 56, R = 200, T = 14, B = 44;
+function drawChart(box, series, xLabel) {
+  const W = 820, H = 340, L = 56, R = 260, T = 14, B = 44;
   const all = [];
   for (const s of series) { for (const p of s.points) all.push(p); for (const b of s.band || []) { all.push([b[0], b[1]]); all.push([b[0], b[2]]); } }
   const g = svg("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": "learner scores" });
@@ -176,12 +175,16 @@ function drawChart(series, xLabel) {
   let y0 = Math.min(0, ...ys), y1 = Math.max(10, ...ys);
   y1 += (y1 - y0) * 0.05;
   const X = x => L + (x - x0) / (x1 - x0) * (W - L - R), Y = y => T + (1 - (y - y0) / (y1 - y0)) * (H - T - B);
-  for (let i = 0; i <= 5; ++i) {
-    const yv = y0 + (y1 - y0) * i / 5, xv = x0 + (x1 - x0) * i / 5;
+  // Ticks at round numbers: 1, 2 or 5 times a power of ten, about five of them.
+  const niceStep = span => { const p = Math.pow(10, Math.floor(Math.log10(span / 5))); const f = span / 5 / p;
+                             return p * (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10); };
+  const yStep = niceStep(y1 - y0), xStep = niceStep(x1 - x0);
+  for (let yv = Math.ceil(y0 / yStep) * yStep; yv <= y1; yv += yStep) {
     g.appendChild(svg("line", { class: "grid", x1: L, x2: W - R, y1: Y(yv), y2: Y(yv) }));
-    g.appendChild(svg("text", { x: L - 6, y: Y(yv) + 4, "text-anchor": "end", "font-size": 10 }, fmt(yv, 0)));
-    g.appendChild(svg("text", { x: X(xv), y: H - B + 16, "text-anchor": "middle", "font-size": 10 }, fmt(Math.round(xv), 0)));
+    g.appendChild(svg("text", { x: L - 6, y: Y(yv) + 4, "text-anchor": "end", "font-size": 10 }, fmt(yv, yStep < 1 ? 1 : 0)));
   }
+  for (let xv = 0; xv <= x1; xv += xStep)
+    g.appendChild(svg("text", { x: X(xv), y: H - B + 16, "text-anchor": "middle", "font-size": 10 }, fmt(Math.round(xv), 0)));
   g.appendChild(svg("line", { class: "axis", x1: L, x2: L, y1: T, y2: H - B }));
   g.appendChild(svg("line", { class: "axis", x1: L, x2: W - R, y1: H - B, y2: H - B }));
   g.appendChild(svg("text", { x: (L + W - R) / 2, y: H - 6, "text-anchor": "middle", "font-size": 11 }, xLabel));
@@ -201,7 +204,7 @@ function drawChart(series, xLabel) {
     const ly = T + 8 + i * 18;
     g.appendChild(svg("line", { x1: W - R + 12, x2: W - R + 40, y1: ly, y2: ly, stroke: colour, "stroke-width": 2.5,
                                 "stroke-dasharray": s.augmented ? "" : "6 4" }));
-    const label = s.label.length > 24 ? s.label.slice(0, 11) + "…" + s.label.slice(-11) : s.label;
+    const label = s.label.length > 34 ? s.label.slice(0, 16) + "…" + s.label.slice(-16) : s.label;
     g.appendChild(svg("text", { x: W - R + 46, y: ly + 4, "font-size": 11 }, label));
   });
   box.replaceChildren(g);
@@ -212,7 +215,8 @@ function drawChart(series, xLabel) {
 function drawLive(state) {
   drawGraph(state);
   const learners = state.learners || [];
-  drawChart(learners.map(l => ({ label: l.name, augmented: l.augmented, points: l.points })), "gradient step");
+  drawChart(document.getElementById("chart"), learners.map(l => ({ label: l.name, augmented: l.augmented, points: l.points })),
+            "gradient step");
   fillTable(document.getElementById("learners"),
             ["learner", "algorithm", "data", "step", "score", "best", "return", "real seen", "synthetic seen"],
             learners.map(l => row([l.name, l.algorithm, l.augmented ? "real + synthetic" : "real only", fmt(l.step, 0),
@@ -257,12 +261,25 @@ function drawRun(state) {
   const groups = state.groups || [];
   document.getElementById("chart-hint").textContent =
       "Normalized score at each evaluation: the mean over seeds, its band ± one standard deviation (where more than one seed has the step); solid warm lines: real + synthetic data, dashed cool lines: real data only.";
-  drawChart(groups.map(gr => ({ label: gr.label + (gr.seeds > 1 ? ` (${gr.seeds} seeds)` : ""), augmented: gr.augmented,
-                                points: gr.mean, band: gr.seeds > 1 ? gr.band : [] })), "gradient step");
+  // One chart per panel (an experiment's dataset and learner), its conditions as lines.
+  const panels = new Map();
+  for (const gr of groups) { if (!panels.has(gr.panel)) panels.set(gr.panel, []); panels.get(gr.panel).push(gr); }
+  const charts = [];
+  for (const [panel, members] of panels) {
+    const box = el("div", { class: "panel", "data-panel": panel });
+    if (panel) box.appendChild(el("h3", {}, panel));
+    const plot = el("div");
+    box.appendChild(plot);
+    drawChart(plot, members.map(gr => ({ label: gr.line + (gr.seeds > 1 ? ` (${gr.seeds} seeds)` : ""), augmented: gr.augmented,
+                                         points: gr.mean, band: gr.seeds > 1 ? gr.band : [] })), "gradient step");
+    charts.push(box);
+  }
+  document.getElementById("chart").replaceChildren(...charts);
   fillTable(document.getElementById("learners"),
             ["group", "data", "seeds", "last (mean ± std)", "best (mean)", "steps"],
             groups.map(gr => row([gr.label, gr.augmented ? "real + synthetic" : "real only", gr.seeds,
-                                  { text: fmt(gr.last_mean) + " ± " + fmt(gr.last_std), attrs: { "data-score": String(gr.last_mean) } },
+                                  { text: fmt(gr.last_mean) + (gr.seeds > 1 ? " ± " + fmt(gr.last_std) : ""),
+                                    attrs: { "data-score": String(gr.last_mean) } },
                                   fmt(gr.best_mean), fmt(gr.steps, 0)], { "data-learner": gr.label })));
 }
 
