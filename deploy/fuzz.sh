@@ -17,7 +17,7 @@ seconds="${1:-60}"
 shift || true
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] || targets=(fuzz_validate_batch fuzz_checkpoint fuzz_pipeline_yaml fuzz_experiment_yaml fuzz_qos_yaml
-                                    fuzz_d4rl_reader fuzz_stream_reader fuzz_recipe_yaml)
+                                    fuzz_d4rl_reader fuzz_stream_reader fuzz_recipe_yaml fuzz_dashboard)
 command -v clang++ >/dev/null || { echo "fuzz: clang++ is missing (apt-get install clang)" >&2; exit 2; }
 CC=clang CXX=clang++ cmake -S tests/fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build build-fuzz -j"$(nproc 2>/dev/null || echo 2)" --target "${targets[@]}" >/dev/null
@@ -29,6 +29,7 @@ seed() {  # target -> the files its corpus starts from
     fuzz_experiment_yaml) ls deploy/experiments/*.yaml ;;
     fuzz_qos_yaml) ls deploy/qos/*.yaml ;;
     fuzz_recipe_yaml) ls deploy/datasets/*.yaml ;;
+    fuzz_dashboard) ls results/evidence-2026-12-16/hopper-medium-replay/td3bc/real/*.json 2>/dev/null | head -3 ;;
     *) ;;
   esac
 }

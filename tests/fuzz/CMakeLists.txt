@@ -49,3 +49,8 @@ target_link_libraries(fuzz_stream_reader PRIVATE spdlog::spdlog nlohmann_json::n
 # Dataset recipes (hipode-make-datasets).
 fuzz_target(fuzz_recipe_yaml fuzz_recipe_yaml.cpp ${ROOT}/deploy/launcher/recipe.cpp)
 target_link_libraries(fuzz_recipe_yaml PRIVATE yaml-cpp)
+# hipode-dashboard: messages from foreign participants into its view, and run folders' JSON files.
+fuzz_target(fuzz_dashboard fuzz_dashboard.cpp ${ROOT}/consumers/dashboard/pipeline_view.cpp
+            ${ROOT}/consumers/dashboard/run_folder.cpp)
+target_include_directories(fuzz_dashboard PRIVATE ${ROOT}/consumers)
+target_link_libraries(fuzz_dashboard PRIVATE nlohmann_json::nlohmann_json)
