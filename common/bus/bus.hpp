@@ -190,5 +190,8 @@ std::unique_ptr<Participant> make_participant(const BusConfig& config);
 std::unique_ptr<Participant> make_fastdds_participant(const BusConfig& config);
 std::unique_ptr<Participant> make_cyclone_participant(const BusConfig& config);
 std::unique_ptr<Participant> make_inprocess_participant(const BusConfig& config);
+// Whether Fast DDS decodes these bytes as a `type` sample; false (never an exception) for bytes that
+// are not one: such a sample is dropped, and its stream's accounting asks for it again (tests/bus).
+bool fastdds_payload_decodes(MessageType type, const std::vector<uint8_t>& payload);
 
 }  // namespace hipode::bus

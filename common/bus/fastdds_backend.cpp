@@ -10,10 +10,12 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastcdr/exceptions/Exception.h>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <deque>
 #include <map>
@@ -86,11 +88,32 @@ HIPODE_FAST_CONVERSIONS(SeqRange)
 void put(::hipode::SeqRange& dst, const msg::SeqRange& src) { to_fast(dst, src); }
 void get(msg::SeqRange& dst, ::hipode::SeqRange& src) { from_fast(dst, src); }
 
+// fastddsgen 2.9's deserialize catches only NotEnoughMemoryException (eProsima/Fast-DDS-Gen#168,
+// fixed in Fast DDS 2.11): a payload that is not CDR threw BadParamException out of take() and
+// ended a learner, once, under 5% loss and 1% reordering (Hosts.PipelineOverLossyLinks,
+// 2026-12-21). Here any Fast CDR error makes the sample undecodable: Fast DDS drops it, and the
+// stream's accounting asks for the batch again as for any loss.
+template <class Generated>
+class GuardedPubSubType final : public Generated {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return Generated::deserialize(payload, data);
+    } catch (const eprosima::fastcdr::exception::Exception& e) {
+      static std::atomic<int> said{0};
+      if (said.fetch_add(1) < 5)
+        spdlog::warn("Fast DDS: a {} sample could not be decoded ({}); dropped (a stream batch is asked for again)",
+                     this->getName(), e.what());
+      return false;
+    }
+  }
+};
+
 template <class Msg> struct FastTypes;
-#define HIPODE_FAST_TYPES(Name)                 \
-  template <> struct FastTypes<msg::Name> {     \
-    using Data = ::hipode::Name;                \
-    using PubSub = ::hipode::Name##PubSubType;  \
+#define HIPODE_FAST_TYPES(Name)                                    \
+  template <> struct FastTypes<msg::Name> {                        \
+    using Data = ::hipode::Name;                                   \
+    using PubSub = GuardedPubSubType<::hipode::Name##PubSubType>;  \
   };
 HIPODE_MESSAGE_TYPES(HIPODE_FAST_TYPES)
 
@@ -446,6 +469,20 @@ std::unique_ptr<Participant> make_fastdds_participant(const BusConfig& config) {
 QosProfiles load_fastdds_profiles(const BusConfig& config) {
   FastParticipant participant(config);
   return participant.profiles();
+}
+
+// Whether Fast DDS's type support decodes `payload` as a `type` sample (false, never an exception,
+// for bytes that are not one): the guard above, for tests/bus.
+bool fastdds_payload_decodes(MessageType type, const std::vector<uint8_t>& payload) {
+  return visit_message_type(type, [&](auto tag) {
+    using Msg = typename decltype(tag)::type;
+    typename FastTypes<Msg>::PubSub pubsub;
+    typename FastTypes<Msg>::Data data;
+    eprosima::fastrtps::rtps::SerializedPayload_t serialized(static_cast<uint32_t>(payload.size()));
+    std::copy(payload.begin(), payload.end(), serialized.data);
+    serialized.length = static_cast<uint32_t>(payload.size());
+    return pubsub.deserialize(&serialized, &data);
+  });
 }
 
 }  // namespace hipode::bus

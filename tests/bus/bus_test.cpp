@@ -821,3 +821,15 @@ TEST(StreamInProcess, ASeqJumpThenSilenceIsReportedWithTheEndRecordsCounts) {
       << errors;
   EXPECT_EQ(report.to_json()["writers"][0]["expected_batches"], 8);
 }
+
+// A payload that is not CDR (its encapsulation's first byte not 0) or is cut short: dropped by the
+// Fast DDS backend's type support, not thrown through take() (fastddsgen 2.9 lets BadParamException
+// out; a learner died of it once under loss and reordering, Hosts.PipelineOverLossyLinks).
+TEST(FastDdsTypes, APayloadThatIsNotCdrIsDroppedNotThrown) {
+  for (const auto type : {bus::MessageType::TransitionBatch, bus::MessageType::Heartbeat, bus::MessageType::ReaderFeedback,
+                          bus::MessageType::EndOfStream, bus::MessageType::ComponentStatus}) {
+    EXPECT_FALSE(bus::fastdds_payload_decodes(type, {0x07, 0x01, 0x00, 0x00, 0xff, 0xff, 0xff, 0xff}));
+    EXPECT_FALSE(bus::fastdds_payload_decodes(type, {0x00, 0x01, 0x00, 0x00, 0x10}));   // CDR, then cut short
+    EXPECT_FALSE(bus::fastdds_payload_decodes(type, {}));
+  }
+}
