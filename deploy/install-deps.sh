@@ -14,13 +14,13 @@ packages=(
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri                # offscreen rendering (EGL surfaceless)
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libxxhash-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3 iproute2                                                 # iproute2: the two-hosts test (network namespaces)
+  python3 python3-numpy iproute2                                   # the Python door (common/python); iproute2: network namespaces
   openssl libssl-dev                                               # DDS Security: make-security.sh, the files' check
   libboost-dev                                                     # Boost.Beast: hipode-dashboard's HTTP server
   chromium fonts-dejavu-core                                       # the dashboard's tests, in a real (headless) browser
 )
 if [[ "${1:-}" == "--bench" ]]; then
-  packages+=(python3-torch python3-numpy libopenblas0-pthread)
+  packages+=(python3-torch libopenblas0-pthread)
 fi
 if [[ "${1:-}" == "--fuzz" ]]; then
   packages+=(clang libclang-rt-14-dev)

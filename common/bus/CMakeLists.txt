@@ -22,6 +22,9 @@ target_link_libraries(hipode_bus
   PUBLIC spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE hipode_idl_fastdds hipode_idl_cyclone yaml-cpp xxhash::xxhash OpenSSL::Crypto)
 target_compile_options(hipode_bus PRIVATE ${HIPODE_WARNINGS})
+# Position-independent: the Python door's libhipode_capi.so links it (common/python). The bus moves
+# bytes, it computes no floats, so no result depends on this.
+set_target_properties(hipode_bus PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Cyclone DDS loads its security plugins by path (bus/cyclone_backend.cpp).
 find_path(HIPODE_CYCLONE_SECURITY_DIR libdds_security_auth.so

@@ -13,7 +13,7 @@ namespace {
 const std::set<std::string> kTopLevel{"name",    "domain",         "network", "run_root", "status_vendor", "timeout",
                                       "grace",   "progress_every", "dataset", "stages",   "vars",
                                       "security", "hosts",         "host_timeout"};
-const std::set<std::string> kStageKeys{"name", "role", "exe",  "args",   "vendor",
+const std::set<std::string> kStageKeys{"name", "role", "exe",  "script", "args",   "vendor",
                                        "after", "required", "bus", "env", "restart", "host"};
 
 // A host name: also a file and DDS-friendly word.
@@ -180,6 +180,7 @@ std::string Stage::program(const std::string& bin_dir) const {
 
 std::vector<std::string> Stage::command(const std::string& bin_dir, const Pipeline& pipeline) const {
   std::vector<std::string> out{program(bin_dir)};
+  if (!script.empty()) out.push_back(script);  // an interpreter's script comes before the stage's options
   if (bus) {
     out.insert(out.end(), {"--dds", vendor, "--domain", std::to_string(pipeline.domain)});
     if (!pipeline.network.empty()) out.insert(out.end(), {"--network", pipeline.network});
@@ -376,6 +377,7 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
       stage.name = scalar(s, "name");
       stage.role = scalar(s, "role", "tool");
       stage.exe = scalar(s, "exe");
+      stage.script = scalar(s, "script");
       stage.vendor = scalar(s, "vendor", "fastdds");
     } catch (const PipelineError& e) {
       throw PipelineError(where + ": " + e.what());
@@ -429,6 +431,7 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
     std::map<std::string, std::string> stage_vars = vars;
     stage_vars["stage"] = stage.name;
     stage_vars["vendor"] = stage.vendor;
+    stage.script = substitute(stage.script, stage_vars, at + ": script");
     for (const std::string& a : string_list(s["args"], at + ": args")) stage.args.push_back(substitute(a, stage_vars, at));
     if (const YAML::Node env = s["env"]) {
       if (!env.IsMap()) throw PipelineError(at + ": 'env' must be a map of NAME: value");

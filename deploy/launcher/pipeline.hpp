@@ -39,6 +39,7 @@ struct Stage {
   std::string name;   // e.g. produce, augment/shard0, learn/td3bc-real
   std::string role;   // producer | augmenter | consumer | tool
   std::string exe;    // name under the bin dir (or a path with a '/')
+  std::string script; // for an interpreter exe (python3): its script, first on the command line
   std::string vendor; // fastdds | cyclone, passed as --dds
   std::vector<std::string> args;  // after substitution
   std::vector<Dependency> after;

@@ -1,0 +1,33 @@
+# The Python door (common/python/hipode) against the C++ executables, as real DDS processes:
+# each test its own ctest test (python3 -m unittest), label python. Needs python3 and python3-numpy.
+# Debian's python3 (where apt puts python3-numpy) before any other on the PATH (pyenv's, a venv's).
+if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy" RESULT_VARIABLE HIPODE_NUMPY_MISSING OUTPUT_QUIET ERROR_QUIET)
+endif()
+if(NOT Python3_FOUND OR HIPODE_NUMPY_MISSING)
+  message(WARNING "python3 with numpy not found: the Python door's tests (tests/python) are not registered")
+  return()
+endif()
+foreach(test
+    Streams.test_reader_gets_every_bit_of_a_stream_from_each_vendor
+    Streams.test_a_silent_loss_is_repaired_for_the_python_reader
+    Streams.test_a_batch_with_a_nan_is_rejected_and_named_as_in_cpp
+    Streams.test_batches_of_another_size_are_rejected
+    Streams.test_a_python_writers_stream_reconciles_in_hipode_record
+    Streams.test_a_python_stages_status_and_reports_reach_hipode_dashboard
+    Errors.test_errors_say_what_and_where)
+  add_test(NAME Python.${test} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_streams.${test}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(Python.${test} PROPERTIES LABELS "python;process" TIMEOUT ${HIPODE_TIMEOUT_300}
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HIPODE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};PYTHONDONTWRITEBYTECODE=1")
+endforeach()
+foreach(test PythonStage.test_a_python_generators_stream_is_mixed_in_by_hipode_learn)
+  add_test(NAME Python.${test} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_stages.${test}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(Python.${test} PROPERTIES LABELS "python;process" TIMEOUT ${HIPODE_TIMEOUT_300}
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HIPODE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};PYTHONDONTWRITEBYTECODE=1")
+endforeach()
