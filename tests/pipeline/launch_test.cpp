@@ -884,8 +884,10 @@ TEST(LaunchHosts, ALauncherPerHostRunsItsStagesAndBothEndWithTheWholePipeline) {
     EXPECT_EQ(stage(s2, r).at("result").at("rows"), 3000) << r;
   }
   EXPECT_EQ(stage(s2, "produce").at("exit_code"), 0);
-  // produce (h1) waited for the recorders (h2) to be ready: h1 learnt it from h2's launcher.
-  EXPECT_NE(h1.stderr_text().find("record/a @h2"), std::string::npos) << "h1's progress table lacks h2's stages";
+  // h1 follows h2's stages: they are in its summary, as h2's. (Its progress table may never show
+  // them: since the recorders publish their own status, h1 can see them ready and finish within
+  // one progress period.)
+  EXPECT_NE(h1.stdout_text().find("record/a @h2"), std::string::npos) << "h1's summary lacks h2's stages";
   EXPECT_FALSE(fs::exists(logs + "/h2/hopper-random.hdf5")) << "h2 made the dataset it does not use";
 }
 

@@ -12,6 +12,13 @@ if(NOT Python3_FOUND OR HIPODE_NUMPY_MISSING)
   message(WARNING "python3 with numpy not found: the Python door's tests (tests/python) are not registered")
   return()
 endif()
+# One ctest test per unittest test: python3 -m unittest <module>.<Class>.<test>.
+function(hipode_python_test module test)
+  add_test(NAME Python.${test} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${module}.${test}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(Python.${test} PROPERTIES LABELS "python;process" TIMEOUT ${HIPODE_TIMEOUT_300}
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HIPODE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};PYTHONDONTWRITEBYTECODE=1")
+endfunction()
 foreach(test
     Streams.test_reader_gets_every_bit_of_a_stream_from_each_vendor
     Streams.test_a_silent_loss_is_repaired_for_the_python_reader
@@ -20,14 +27,8 @@ foreach(test
     Streams.test_a_python_writers_stream_reconciles_in_hipode_record
     Streams.test_a_python_stages_status_and_reports_reach_hipode_dashboard
     Errors.test_errors_say_what_and_where)
-  add_test(NAME Python.${test} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_streams.${test}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(Python.${test} PROPERTIES LABELS "python;process" TIMEOUT ${HIPODE_TIMEOUT_300}
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HIPODE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};PYTHONDONTWRITEBYTECODE=1")
+  hipode_python_test(test_streams ${test})
 endforeach()
-foreach(test PythonStage.test_a_python_generators_stream_is_mixed_in_by_hipode_learn)
-  add_test(NAME Python.${test} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_stages.${test}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(Python.${test} PROPERTIES LABELS "python;process" TIMEOUT ${HIPODE_TIMEOUT_300}
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HIPODE_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};PYTHONDONTWRITEBYTECODE=1")
-endforeach()
+hipode_python_test(test_stages PythonStage.test_a_python_generators_stream_is_mixed_in_by_hipode_learn)
+hipode_python_test(test_tasks Tasks.test_episodes_are_bit_identical_per_seed_and_end_by_the_tasks_rules)
+hipode_python_test(test_tasks Tasks.test_scores_are_d4rls_and_evaluation_starts_where_hipode_learns_does)

@@ -8,14 +8,6 @@
 
 namespace hipode::nn {
 
-namespace {
-constexpr std::uint64_t kEvaluationSeedStream = 0x3C6EF372FE94F82BULL;
-}  // namespace
-
-std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t episode) {
-  return mix_seed(run_seed, kEvaluationSeedStream, episode);
-}
-
 EvalResult evaluate_policy(Learner& policy, OnlineEnv& env, int episodes, std::uint64_t seed) {
   const int od = env.obs_dim(), ad = env.act_dim();
   Matrix obs(od, 1), action(ad, 1);

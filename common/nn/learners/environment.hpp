@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <span>
 
+#include "nn/learners/evaluation_seed.hpp"  // evaluation_seed(), with which evaluate_policy resets
 #include "nn/learners/learner.hpp"
 
 namespace hipode::nn {
@@ -63,6 +64,5 @@ struct EvalResult {
 // run starts from the same states, so returns are comparable along training.
 // Any learner: its act() is the deterministic evaluation action.
 EvalResult evaluate_policy(Learner& policy, OnlineEnv& env, int episodes, std::uint64_t seed);
-std::uint64_t evaluation_seed(std::uint64_t run_seed, std::int64_t episode);
 
 }  // namespace hipode::nn

@@ -2,7 +2,9 @@
 // catches what the C++ side throws and turns it into -1/NULL and hipode_last_error().
 #include "hipode_capi.h"
 
+#include <cmath>
 #include <cstring>
+#include <span>
 #include <deque>
 #include <exception>
 #include <map>
@@ -17,6 +19,8 @@
 #include "bus/pattern.hpp"
 #include "bus/status.hpp"
 #include "bus/stream.hpp"
+#include "nn/learners/evaluation_seed.hpp"
+#include "tasks/task.hpp"
 
 using namespace hipode;
 
@@ -44,6 +48,12 @@ struct hipode_writer {
 
 struct hipode_status {
   std::unique_ptr<bus::StatusPublisher> status;
+};
+
+struct hipode_episode {
+  std::shared_ptr<const tasks::Task> task;
+  std::unique_ptr<tasks::Episode> episode;
+  bool ready = false;  // reset and not done
 };
 
 namespace {
@@ -373,6 +383,57 @@ int hipode_learner_report(hipode_participant* participant, const char* learner, 
     return 0;
   });
 }
+
+hipode_episode* hipode_episode_new(const char* task) {
+  return guarded("hipode_episode_new", static_cast<hipode_episode*>(nullptr), [&] {
+    auto e = std::make_unique<hipode_episode>();
+    e->task = tasks::Task::make(text(task));
+    e->episode = std::make_unique<tasks::Episode>(e->task);
+    return e.release();
+  });
+}
+
+void hipode_episode_free(hipode_episode* episode) { delete episode; }
+
+int hipode_episode_dims(const hipode_episode* episode, uint32_t* obs_dim, uint32_t* action_dim, uint32_t* max_steps) {
+  if (!episode) return fail("hipode_episode_dims: no episode");
+  if (obs_dim) *obs_dim = uint32_t(episode->task->observation_dim());
+  if (action_dim) *action_dim = uint32_t(episode->task->action_dim());
+  if (max_steps) *max_steps = uint32_t(episode->task->facts().max_episode_steps);
+  return 0;
+}
+
+int hipode_episode_reset(hipode_episode* episode, uint64_t seed, float* obs) {
+  return guarded("hipode_episode_reset", -1, [&] {
+    episode->episode->reset(seed);
+    const auto o = episode->episode->observation();
+    for (size_t i = 0; i < o.size(); ++i) obs[i] = float(o[i]);
+    episode->ready = true;
+    return 0;
+  });
+}
+
+int hipode_episode_step(hipode_episode* episode, const float* action, float* next_obs, double* reward, int* terminated,
+                        int* truncated) {
+  return guarded("hipode_episode_step", -1, [&] {
+    if (!episode->ready) return fail("hipode_episode_step: the episode is done or was never reset (reset it)");
+    const auto result = episode->episode->step(std::span<const float>(action, size_t(episode->task->action_dim())));
+    const auto o = episode->episode->observation();
+    for (size_t i = 0; i < o.size(); ++i) next_obs[i] = float(o[i]);
+    *reward = result.reward;
+    *terminated = result.terminated ? 1 : 0;
+    *truncated = result.truncated ? 1 : 0;
+    episode->ready = !result.done();
+    return 0;
+  });
+}
+
+double hipode_normalized_score(const char* task, double episode_return) {
+  return guarded("hipode_normalized_score", std::nan(""),
+                 [&] { return tasks::d4rl_normalized_score(tasks::parse_task_id(text(task)), episode_return); });
+}
+
+uint64_t hipode_evaluation_seed(uint64_t run_seed, int64_t episode) { return nn::evaluation_seed(run_seed, episode); }
 
 int hipode_fill_pattern(uint64_t seed, uint64_t first, uint32_t count, uint32_t obs_dim, uint32_t action_dim, float* obs,
                         float* actions, float* rewards, float* next_obs, uint8_t* terminals, uint8_t* timeouts) {

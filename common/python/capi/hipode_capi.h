@@ -100,6 +100,24 @@ HIPODE_CAPI_EXPORT int hipode_learner_report(hipode_participant* participant, co
                           uint64_t real_seen, uint64_t synthetic_seen, float return_mean, float return_std,
                           float normalized_score, float best_normalized_score);
 
+/* ---- the MuJoCo tasks (common/tasks): episodes to evaluate a policy in, as hipode-learn does ---- */
+typedef struct hipode_episode hipode_episode;
+/* task: hopper, halfcheetah or walker2d (Gymnasium v4 semantics). */
+HIPODE_CAPI_EXPORT hipode_episode* hipode_episode_new(const char* task);
+HIPODE_CAPI_EXPORT void hipode_episode_free(hipode_episode* episode);
+HIPODE_CAPI_EXPORT int hipode_episode_dims(const hipode_episode* episode, uint32_t* obs_dim, uint32_t* action_dim,
+                                           uint32_t* max_steps);
+/* Gymnasium's reset, bit-identical per seed; obs: obs_dim floats. */
+HIPODE_CAPI_EXPORT int hipode_episode_reset(hipode_episode* episode, uint64_t seed, float* obs);
+/* One step (action: action_dim floats, clipped to the actuators' range by the task); -1 if the
+ * episode is done or was never reset. */
+HIPODE_CAPI_EXPORT int hipode_episode_step(hipode_episode* episode, const float* action, float* next_obs, double* reward,
+                                           int* terminated, int* truncated);
+/* 100 x (return - random) / (expert - random) with D4RL's reference returns of the task. */
+HIPODE_CAPI_EXPORT double hipode_normalized_score(const char* task, double episode_return);
+/* The reset seed of evaluation episode `episode` of a run seeded `run_seed` (hipode-learn's). */
+HIPODE_CAPI_EXPORT uint64_t hipode_evaluation_seed(uint64_t run_seed, int64_t episode);
+
 /* ---- the test pattern of hipode-send-pattern (common/bus/pattern.hpp), to check bits ---- */
 /* Fills the arrays with transitions first .. first+count-1 of the pattern `seed`. */
 HIPODE_CAPI_EXPORT int hipode_fill_pattern(uint64_t seed, uint64_t first, uint32_t count, uint32_t obs_dim, uint32_t action_dim,

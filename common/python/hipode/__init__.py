@@ -22,7 +22,8 @@ import numpy as np
 
 from . import _capi
 
-__all__ = ["HipodeError", "Participant", "Reader", "Writer", "Batch", "Status", "fill_pattern",
+__all__ = ["HipodeError", "Participant", "Reader", "Writer", "Batch", "Status", "fill_pattern", "Episode",
+           "normalized_score", "evaluation_seed", "evaluate",
            "add_bus_arguments", "participant_from", "STARTING", "RUNNING", "DONE", "FAILED"]
 
 STARTING, RUNNING, DONE, FAILED = 0, 1, 2, 3
@@ -302,3 +303,65 @@ def add_bus_arguments(parser):
 def participant_from(args, name="hipode-python"):
     """A Participant from add_bus_arguments' options."""
     return Participant(args.dds, args.domain, network=args.network, qos_dir=args.qos_dir, name=name)
+
+
+class Episode:
+    """An episode of a MuJoCo task (hopper, halfcheetah, walker2d; common/tasks, Gymnasium v4
+    semantics), the one hipode-learn evaluates in: reset by seed, bit-identical per seed."""
+
+    def __init__(self, task):
+        self._h = _check(_capi.episode_new(_b(task)), f"no task '{task}'")
+        self.task = task
+        o, a, m = ctypes.c_uint32(), ctypes.c_uint32(), ctypes.c_uint32()
+        _capi.episode_dims(self._h, ctypes.byref(o), ctypes.byref(a), ctypes.byref(m))
+        self.obs_dim, self.action_dim, self.max_steps = o.value, a.value, m.value
+
+    def close(self):
+        if self._h:
+            _capi.episode_free(self._h)
+            self._h = None
+
+    def __del__(self):
+        self.close()
+
+    def reset(self, seed):
+        obs = np.empty(self.obs_dim, np.float32)
+        _check(_capi.episode_reset(self._h, seed, _ptr(obs, ctypes.c_float)), "reset")
+        return obs
+
+    def step(self, action):
+        """(next_obs, reward, terminated, truncated) after one step with `action` (action_dim)."""
+        action = np.ascontiguousarray(action, np.float32).reshape(self.action_dim)
+        next_obs = np.empty(self.obs_dim, np.float32)
+        reward, terminated, truncated = ctypes.c_double(), ctypes.c_int(), ctypes.c_int()
+        _check(_capi.episode_step(self._h, _ptr(action, ctypes.c_float), _ptr(next_obs, ctypes.c_float),
+                                  ctypes.byref(reward), ctypes.byref(terminated), ctypes.byref(truncated)), "step")
+        return next_obs, reward.value, bool(terminated.value), bool(truncated.value)
+
+
+def normalized_score(task, episode_return):
+    """D4RL's normalized score of a return: 100 x (return - random) / (expert - random)."""
+    return _capi.normalized_score(_b(task), episode_return)
+
+
+def evaluation_seed(run_seed, episode):
+    """The reset seed of evaluation episode `episode` of a run seeded `run_seed`, as hipode-learn's."""
+    return _capi.evaluation_seed(run_seed, episode)
+
+
+def evaluate(policy, task, episodes, run_seed):
+    """hipode-learn's evaluation of a deterministic policy (obs -> action, float32 arrays): episode i
+    reset with evaluation_seed(run_seed, i), run to its end. Returns (mean return, population
+    std, mean normalized score)."""
+    env = Episode(task)
+    returns = []
+    for i in range(episodes):
+        obs, total, done = env.reset(evaluation_seed(run_seed, i)), 0.0, False
+        while not done:
+            obs, reward, terminated, truncated = env.step(policy(obs))
+            total += reward
+            done = terminated or truncated
+        returns.append(total)
+    env.close()
+    mean = float(np.mean(returns))
+    return mean, float(np.std(returns)), normalized_score(task, mean)

@@ -60,6 +60,14 @@ status_free = _fn("hipode_status_free", None, P)
 status_update = _fn("hipode_status_update", c_int, P, c_int, S, u64, u64)
 status_set_metric = _fn("hipode_status_set_metric", c_int, P, S, f64)
 learner_report = _fn("hipode_learner_report", c_int, P, S, S, u64, u64, u64, f32, f32, f32, f32)
+episode_new = _fn("hipode_episode_new", P, S)
+episode_free = _fn("hipode_episode_free", None, P)
+episode_dims = _fn("hipode_episode_dims", c_int, P, ctypes.POINTER(u32), ctypes.POINTER(u32), ctypes.POINTER(u32))
+episode_reset = _fn("hipode_episode_reset", c_int, P, u64, c_float_p)
+episode_step = _fn("hipode_episode_step", c_int, P, c_float_p, c_float_p, ctypes.POINTER(f64), ctypes.POINTER(c_int),
+                   ctypes.POINTER(c_int))
+normalized_score = _fn("hipode_normalized_score", f64, S, f64)
+evaluation_seed = _fn("hipode_evaluation_seed", u64, u64, i64)
 fill_pattern = _fn("hipode_fill_pattern", c_int, u64, u64, u32, u32, u32, c_float_p, c_float_p, c_float_p, c_float_p,
                    c_uint8_p, c_uint8_p)
 
