@@ -95,7 +95,7 @@ function drawGraph(state) {
   }
   const columns = new Map();
   for (const [key, l] of layer) { if (!columns.has(l)) columns.set(l, []); columns.get(l).push(key); }
-  const W = 210, H = 74, GAPX = 60, GAPY = 16;
+  const W = 190, H = 74, GAPX = 44, GAPY = 16;
   let maxRows = 0;
   for (const keys of columns.values()) { keys.sort(); maxRows = Math.max(maxRows, keys.length); }
   const nCols = Math.max(...columns.keys(), 0) + 1;
@@ -134,7 +134,7 @@ function drawGraph(state) {
     const st = c ? c.state : "unknown";
     const n = svg("g", { "data-stage": name, "data-state": st, transform: `translate(${p.x},${p.y})` });
     n.appendChild(svg("rect", { class: "state-" + st, width: W, height: H, rx: 6, "stroke-width": 1.5 }));
-    const label = name.length > 30 ? name.slice(0, 14) + "…" + name.slice(-14) : name;
+    const label = name.length > 27 ? name.slice(0, 13) + "…" + name.slice(-13) : name;
     n.appendChild(svg("text", { x: 8, y: 17, "font-weight": "bold", "font-size": 12 }, label));
     n.appendChild(svg("text", { x: 8, y: 32, "font-size": 10.5, fill: "#444" },
                       c ? `${c.role} · ${c.vendor} · ${st}` : "seen on a stream only"));
