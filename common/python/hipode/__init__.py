@@ -89,7 +89,10 @@ class Participant:
         self.close()
 
     def __del__(self):
-        self.close()
+        try:
+            self.close()
+        except Exception:  # at interpreter exit the C library may already be gone
+            pass
 
     def learner_report(self, learner, algorithm, step, normalized_score, best_normalized_score,
                        real_seen=0, synthetic_seen=0, return_mean=0.0, return_std=0.0):
@@ -322,7 +325,10 @@ class Episode:
             self._h = None
 
     def __del__(self):
-        self.close()
+        try:
+            self.close()
+        except Exception:
+            pass
 
     def reset(self, seed):
         obs = np.empty(self.obs_dim, np.float32)
