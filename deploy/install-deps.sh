@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages hipode needs, skipping those already present.
 #   deploy/install-deps.sh          build, tests and the pipeline
-#   deploy/install-deps.sh --bench  also what the benchmarks compare against (PyTorch, OpenBLAS)
+#   deploy/install-deps.sh --bench  also what the benchmarks compare against (OpenBLAS; PyTorch is in the base set)
 #   deploy/install-deps.sh --fuzz   also clang with libFuzzer and the sanitizer runtimes (deploy/fuzz.sh)
 # Needs root (or sudo) and Debian 12's apt sources.
 set -euo pipefail
@@ -14,13 +14,13 @@ packages=(
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri                # offscreen rendering (EGL surfaceless)
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libxxhash-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3 python3-numpy iproute2                                   # the Python door (common/python); iproute2: network namespaces
+  python3 python3-numpy python3-torch iproute2                     # the Python door (common/python) and its PyTorch learner; iproute2: network namespaces
   openssl libssl-dev                                               # DDS Security: make-security.sh, the files' check
   libboost-dev                                                     # Boost.Beast: hipode-dashboard's HTTP server
   chromium fonts-dejavu-core                                       # the dashboard's tests, in a real (headless) browser
 )
 if [[ "${1:-}" == "--bench" ]]; then
-  packages+=(python3-torch libopenblas0-pthread)
+  packages+=(libopenblas0-pthread)
 fi
 if [[ "${1:-}" == "--fuzz" ]]; then
   packages+=(clang libclang-rt-14-dev)

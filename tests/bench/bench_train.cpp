@@ -1,6 +1,6 @@
 // hipode-bench-train: training-step throughput of the learners (a program that prints
 // figures, not a test). One thread. Beside each of our steps it runs the PyTorch peer
-// (torch_td3bc_step.py timing torch_learners.py: CORL's TD3+BC / IQL / CQL, BCQ's VAE) with
+// (torch_td3bc_step.py timing common/python/hipode_torch/learners.py: CORL's TD3+BC / IQL / CQL, BCQ's VAE) with
 // OpenBLAS preloaded, and it measures this machine's FMA peak with a register-only loop so
 // GFLOP/s can be read against it.
 //

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""PyTorch peer of hipode-bench-train: the training steps of torch_learners.py (CORL's
+"""PyTorch peer of hipode-bench-train: the training steps of common/python/hipode_torch/learners.py (CORL's
 TD3+BC, IQL and CQL, BCQ's VAE) on batches of random transitions already on the CPU,
 timed as the C++ side times its own: warm-up, then the median of several timed repeats,
 batch sampling included. Prints one JSON object.
@@ -24,8 +24,8 @@ import time
 
 import torch
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from torch_learners import TD3_BC, VAE, ContinuousCQL, ImplicitQLearning  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "common", "python"))
+from hipode_torch.learners import TD3_BC, VAE, ContinuousCQL, ImplicitQLearning  # noqa: E402
 
 
 def make_step(algo, args):

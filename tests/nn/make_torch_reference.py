@@ -22,8 +22,8 @@ import sys
 
 import torch
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "bench"))
-from torch_learners import TD3_BC, ContinuousCQL, ImplicitQLearning  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "common", "python"))
+from hipode_torch.learners import TD3_BC, ContinuousCQL, ImplicitQLearning  # noqa: E402
 
 OBS, ACT, HIDDEN, BATCH, STEPS = 3, 2, 16, 8, 4
 

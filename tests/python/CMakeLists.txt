@@ -30,5 +30,6 @@ foreach(test
   hipode_python_test(test_streams ${test})
 endforeach()
 hipode_python_test(test_stages PythonStage.test_a_python_generators_stream_is_mixed_in_by_hipode_learn)
+hipode_python_test(test_stages PythonStage.test_the_pytorch_learner_gives_the_same_scores_for_the_same_seed)
 hipode_python_test(test_tasks Tasks.test_episodes_are_bit_identical_per_seed_and_end_by_the_tasks_rules)
 hipode_python_test(test_tasks Tasks.test_scores_are_d4rls_and_evaluation_starts_where_hipode_learns_does)

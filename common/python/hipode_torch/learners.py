@@ -1,7 +1,8 @@
 """PyTorch versions of hipode's learners, written as their reference implementations write
 them (CORL's td3_bc.py / iql.py / cql.py, BCQ's VAE). Used by the benchmark peer
-(torch_td3bc_step.py) and by tests/nn/make_torch_reference.py, so the benchmark times the
-very step the reference tests check hipode against.
+(tests/bench/torch_td3bc_step.py), by tests/nn/make_torch_reference.py, so the benchmark times the
+very step the reference tests check hipode against, and by the PyTorch learner stage
+(consumers/python/td3bc_learner.py).
 """
 import copy
 
