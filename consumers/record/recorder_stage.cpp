@@ -78,7 +78,7 @@ RecorderStageResult RecorderStage::run(const std::atomic<bool>& stop, const std:
     uint64_t transitions = 0, bytes = 0;
     std::optional<std::chrono::steady_clock::time_point> first, last;
     const auto start = std::chrono::steady_clock::now();
-    auto next_report = start + 2s;
+    auto next_report = start + 2s, next_status = start;
     bool timed_out = false;
     // The description travels on its own topic and can arrive after the last batch; it may
     // also name more writers than seen so far. So a done stream without one waits a little.
@@ -119,8 +119,11 @@ RecorderStageResult RecorderStage::run(const std::atomic<bool>& stop, const std:
           received[s].emplace(std::move(key), std::move(b));
         }
       }
-      status->running(fmt::format("recording {}: {} transitions", fmt::join(streams, ", "), transitions), transitions, 0);
       const auto now = std::chrono::steady_clock::now();
+      if (now >= next_status) {  // the status goes out 4 times a second at most: build its text only then
+        status->running(fmt::format("recording {}: {} transitions", fmt::join(streams, ", "), transitions), transitions, 0);
+        next_status = now + 250ms;
+      }
       if (now > next_report) {
         for (const auto& r : readers) spdlog::info("{}", r->report().summary());
         next_report += 2s;
