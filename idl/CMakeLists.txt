@@ -20,7 +20,6 @@ add_library(hipode_idl_fastdds STATIC ${FAST_SOURCES})
 target_include_directories(hipode_idl_fastdds PUBLIC ${GEN})
 target_link_libraries(hipode_idl_fastdds PUBLIC fastrtps fastcdr)
 set_target_properties(hipode_idl_fastdds PROPERTIES POSITION_INDEPENDENT_CODE ON)  # in libhipode_capi.so too
-set_target_properties(hipode_idl_fastdds PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 set(CYC_OUT ${GEN}/cyclone)
 add_custom_command(
@@ -33,5 +32,4 @@ add_custom_command(
 add_library(hipode_idl_cyclone STATIC ${CYC_OUT}/hipode.c)
 target_include_directories(hipode_idl_cyclone PUBLIC ${GEN})
 target_link_libraries(hipode_idl_cyclone PUBLIC CycloneDDS::ddsc)
-set_target_properties(hipode_idl_cyclone PROPERTIES POSITION_INDEPENDENT_CODE ON)
-set_target_properties(hipode_idl_cyclone PROPERTIES POSITION_INDEPENDENT_CODE ON)
+set_target_properties(hipode_idl_cyclone PROPERTIES POSITION_INDEPENDENT_CODE ON)  # in libhipode_capi.so too

@@ -5,7 +5,7 @@
 add_library(hipode_capi SHARED capi/hipode_capi.cpp)
 # hipode_tasks is built position-independent already; the learners' header-only evaluation seeds
 # need no library (nn/learners/evaluation_seed.hpp).
-target_link_libraries(hipode_capi PRIVATE hipode_bus hipode::tasks nlohmann_json::nlohmann_json Eigen3::Eigen)
+target_link_libraries(hipode_capi PRIVATE hipode_bus hipode_stats hipode::tasks nlohmann_json::nlohmann_json Eigen3::Eigen)
 target_include_directories(hipode_capi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/capi)
 target_compile_options(hipode_capi PRIVATE ${HIPODE_WARNINGS})
 # Only the C ABI is exported; the C++ inside stays private to the library.

@@ -267,9 +267,10 @@ PairedTest paired_t_test(std::span<const double> treatment, std::span<const doub
   return test;
 }
 
-WelchTest welch_t_test(std::span<const double> a, std::span<const double> b) {
+WelchTest welch_t_test(std::span<const double> a, std::span<const double> b, double confidence) {
   check_sample(a, "welch_t_test", "a", 2);
   check_sample(b, "welch_t_test", "b", 2);
+  check_confidence(confidence, "welch_t_test");
   const double na = static_cast<double>(a.size()), nb = static_cast<double>(b.size());
   const double va = unchecked_variance(a) / na, vb = unchecked_variance(b) / nb;  // squared standard errors
   WelchTest test{};
@@ -279,12 +280,17 @@ WelchTest welch_t_test(std::span<const double> a, std::span<const double> b) {
     test.t = test.mean_difference == 0 ? 0 : std::copysign(kInfinity, test.mean_difference);
     test.dof = na + nb - 2;
     test.p_value = test.mean_difference == 0 ? 1 : 0;
+    test.ci_low = test.ci_high = test.mean_difference;
     return test;
   }
   test.mean_difference = unchecked_mean(a) - unchecked_mean(b);
-  test.t = test.mean_difference / std::sqrt(va + vb);
+  const double standard_error = std::sqrt(va + vb);
+  test.t = test.mean_difference / standard_error;
   test.dof = (va + vb) * (va + vb) / (va * va / (na - 1) + vb * vb / (nb - 1));
   test.p_value = two_sided_p(test.t, test.dof);
+  const double half_width = student_t_quantile((1 + confidence) / 2, test.dof) * standard_error;
+  test.ci_low = test.mean_difference - half_width;
+  test.ci_high = test.mean_difference + half_width;
   return test;
 }
 

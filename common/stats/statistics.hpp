@@ -69,11 +69,13 @@ struct WelchTest {
   double t;
   double dof;  // Welch-Satterthwaite
   double p_value;  // two-sided
+  double ci_low, ci_high;  // Welch interval of the mean difference at the requested confidence
 };
 
-// Two-sided Welch t test (unequal variances) of unpaired samples, each of size >= 2. When both
-// samples are constant, p is 0 if the means differ and 1 otherwise, and dof is n_a + n_b - 2.
-WelchTest welch_t_test(std::span<const double> a, std::span<const double> b);
+// Two-sided Welch t test (unequal variances) of unpaired samples, each of size >= 2 (two learners
+// or runs that share no seed). When both samples are constant, p is 0 if the means differ and 1
+// otherwise, dof is n_a + n_b - 2 and the interval collapses to the difference.
+WelchTest welch_t_test(std::span<const double> a, std::span<const double> b, double confidence = 0.95);
 
 // --- Bootstrap and multiple comparisons ------------------------------------------------------
 

@@ -46,10 +46,12 @@ nn::TransitionDataset to_transitions(const data::Dataset& d, size_t rows) {
   return t;
 }
 
+// OPENBLAS_CORETYPE stays unset (OpenBLAS picks its kernels from CPUID; the peer reports which): a
+// forced core the CPU lacks (SkylakeX without AVX-512) dies of SIGILL.
 json run_torch(const std::string& python, const std::string& script, const std::string& openblas, double seconds) {
-  const std::string cmd = "LD_PRELOAD=" + openblas +
-                          " OPENBLAS_CORETYPE=SkylakeX OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 " +
-                          python + " " + script + " --threads 1 --seconds " + std::to_string(seconds) + " 2>&1";
+  const std::string cmd = "env -u OPENBLAS_CORETYPE LD_PRELOAD=" + openblas +
+                          " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 " + python + " " + script +
+                          " --threads 1 --seconds " + std::to_string(seconds) + " 2>&1";
   FILE* f = popen(cmd.c_str(), "r");
   if (!f) return {{"error", "popen failed"}};
   std::string out, last;
@@ -209,7 +211,9 @@ int main(int argc, char** argv) {
   const json& tr = result["train"];
   std::printf("HIPODE training step (hopper shapes, batch 256, one thread): %.1f steps/s", tr["steps_per_s"].get<double>());
   if (result.contains("torch") && result["torch"].contains("steps_per_s"))
-    std::printf("; PyTorch %s: %.1f steps/s (%.2fx)\n", result["torch"]["torch_version"].get<std::string>().c_str(),
+    std::printf("; PyTorch %s (BLAS: %s): %.1f steps/s (%.2fx)\n",
+                result["torch"]["torch_version"].get<std::string>().c_str(),
+                result["torch"].value("blas", json::object()).value("openblas_core", std::string("not OpenBLAS")).c_str(),
                 result["torch"]["steps_per_s"].get<double>(), tr["speedup_vs_torch"].get<double>());
   else
     std::printf("\n");

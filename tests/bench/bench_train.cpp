@@ -147,7 +147,7 @@ struct Options {
   bool json = false, torch = true;
   std::string python = "/usr/bin/python3";
   std::string openblas = "/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0";
-  std::string openblas_coretype = "SkylakeX";
+  std::string openblas_coretype;  // empty: OpenBLAS picks its kernels from CPUID
   std::string torch_script = HIPODE_TORCH_PEER;
 };
 
@@ -173,7 +173,8 @@ class TorchPeer {
     std::vector<std::string> args = {o.python, o.torch_script, "--serve", "--threads", "1",
                                       "--obs", std::to_string(o.obs), "--act", std::to_string(o.act),
                                       "--batch", std::to_string(o.batch), "--hidden", std::to_string(o.hidden)};
-    command_ = "LD_PRELOAD=" + o.openblas + " OPENBLAS_CORETYPE=" + o.openblas_coretype +
+    command_ = "LD_PRELOAD=" + o.openblas +
+               (o.openblas_coretype.empty() ? "" : " OPENBLAS_CORETYPE=" + o.openblas_coretype) +
                " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1";
     for (const auto& a : args) command_ += " " + a;
     pid_ = fork();
@@ -183,7 +184,10 @@ class TorchPeer {
       close(to_child[1]);
       close(from_child[0]);
       setenv("LD_PRELOAD", o.openblas.c_str(), 1);
-      setenv("OPENBLAS_CORETYPE", o.openblas_coretype.c_str(), 1);
+      if (o.openblas_coretype.empty())
+        unsetenv("OPENBLAS_CORETYPE");
+      else
+        setenv("OPENBLAS_CORETYPE", o.openblas_coretype.c_str(), 1);
       setenv("OMP_NUM_THREADS", "1", 1);
       setenv("OPENBLAS_NUM_THREADS", "1", 1);
       setenv("MKL_NUM_THREADS", "1", 1);
@@ -342,11 +346,17 @@ void print_table(const json& r) {
   }
   const json& t = r["torch"];
   if (t.contains("error")) std::printf("\nPyTorch peer: %s\n", t["error"].get<std::string>().c_str());
-  else
-    std::printf("\nPyTorch %s, %d thread, LD_PRELOAD=%s OPENBLAS_CORETYPE=%s\nTD3+BC speed-up: %.2fx (goal >= 1.5x)\n",
+  else {
+    const json blas = t.value("blas", json::object());
+    const std::string core = blas.value("openblas_core", std::string());
+    const std::string forced = blas.value("openblas_coretype_env", std::string());
+    std::printf("\nPyTorch %s, %d thread, LD_PRELOAD=%s; BLAS running: %s (%s)\nTD3+BC speed-up: %.2fx (goal >= 1.5x)\n",
                 t["torch_version"].get<std::string>().c_str(), t["threads"].get<int>(),
-                t["preloaded"].get<std::string>().c_str(), t["openblas_coretype"].get<std::string>().c_str(),
+                t["preloaded"].get<std::string>().c_str(),
+                core.empty() ? "not OpenBLAS" : ("OpenBLAS, " + core + " kernels").c_str(),
+                forced.empty() ? "picked from CPUID" : ("OPENBLAS_CORETYPE=" + forced).c_str(),
                 r["td3_bc_speedup_vs_torch"].get<double>());
+  }
 }
 
 }  // namespace
@@ -366,7 +376,9 @@ int main(int argc, char** argv) {
   app.add_flag("!--no-torch", o.torch, "skip the PyTorch peer");
   app.add_option("--python", o.python, "python interpreter with torch")->capture_default_str();
   app.add_option("--openblas", o.openblas, "OpenBLAS library preloaded into the peer")->capture_default_str();
-  app.add_option("--openblas-coretype", o.openblas_coretype, "OPENBLAS_CORETYPE for the peer")->capture_default_str();
+  app.add_option("--openblas-coretype", o.openblas_coretype,
+                 "OPENBLAS_CORETYPE for the peer (default: unset, OpenBLAS picks from CPUID; a core the CPU lacks, e.g. "
+                 "SkylakeX without AVX-512, dies of SIGILL)");
   app.add_option("--torch-script", o.torch_script, "the PyTorch peer script")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 

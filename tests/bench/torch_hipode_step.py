@@ -12,6 +12,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from blas_probe import blas_in_use  # beside this script
+
 
 def mlp(inp, hidden, out, out_act=None):
     layers, last = [], inp
@@ -110,7 +112,7 @@ def main():
         step()
         steps += 1
     wall = time.perf_counter() - start
-    print(json.dumps({"torch_version": torch.__version__, "threads": a.threads, "steps": steps,
+    print(json.dumps({"torch_version": torch.__version__, "threads": a.threads, "blas": blas_in_use(), "steps": steps,
                       "steps_per_s": steps / wall,
                       "model_steps_per_s": {k: steps / v for k, v in seconds.items() if v > 0 and k != "batches"}}))
 

@@ -10,9 +10,9 @@ alternate its own repeats with the peer's (fair when other processes load the co
   quit
 
 Run with one thread and OpenBLAS (Debian torch links libblas.so.3; with the reference BLAS
-it is ~20x slower), e.g.
+it is ~20x slower; OpenBLAS picks its kernels from CPUID, and the report says which: "blas"), e.g.
   LD_PRELOAD=/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0 \\
-  OPENBLAS_CORETYPE=SkylakeX OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \\
+  OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \\
   /usr/bin/python3 torch_td3bc_step.py --algo td3_bc,iql --seconds 2
 """
 import argparse
@@ -26,6 +26,7 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "common", "python"))
 from hipode_torch.learners import TD3_BC, VAE, ContinuousCQL, ImplicitQLearning  # noqa: E402
+from blas_probe import blas_in_use  # noqa: E402  (beside this script)
 
 
 def make_step(algo, args):
@@ -91,7 +92,7 @@ def main():
         "torch_version": torch.__version__,
         "threads": torch.get_num_threads(),
         "preloaded": os.environ.get("LD_PRELOAD", ""),
-        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE", ""),
+        "blas": blas_in_use(),
     }
     if args.serve:
         print(json.dumps(info), flush=True)

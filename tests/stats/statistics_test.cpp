@@ -233,6 +233,12 @@ TEST(StatsWelchTTest, EqualVariancesAndSizesGiveTwiceNMinusOneDof) {
   EXPECT_NEAR(test.dof, 4.0, 1e-14);
   const double u = 3.6742346141747673 / std::sqrt(4.375);
   EXPECT_NEAR(test.p_value, 2 * (0.5 - 0.375 * u * (1 - 13.5 / 52.5)), 1e-12);
+  // 95% interval: -3 -+ t(0.975, 4) sqrt(2/3), t(0.975, 4) = 2.7764451051977987 (printed tables: 2.776).
+  EXPECT_NEAR(test.ci_low, -3 - 2.7764451051977987 * std::sqrt(2.0 / 3.0), 1e-9);
+  EXPECT_NEAR(test.ci_high, -3 + 2.7764451051977987 * std::sqrt(2.0 / 3.0), 1e-9);
+  // 90%: t(0.95, 4) = 2.1318467863266499 (tables: 2.132).
+  const WelchTest narrower = welch_t_test(Sample{1, 2, 3}, Sample{4, 5, 6}, 0.90);
+  EXPECT_NEAR(narrower.ci_high, -3 + 2.1318467863266499 * std::sqrt(2.0 / 3.0), 1e-9);
 }
 
 TEST(StatsWelchTTest, ConstantSamplesAndInvalidInputs) {
@@ -244,6 +250,9 @@ TEST(StatsWelchTTest, ConstantSamplesAndInvalidInputs) {
   const WelchTest same = welch_t_test(Sample{0.1, 0.1, 0.1}, Sample{0.1, 0.1, 0.1, 0.1});
   EXPECT_EQ(same.p_value, 1.0);
   EXPECT_EQ(same.mean_difference, 0.0);
+  EXPECT_EQ(differ.ci_low, differ.mean_difference);
+  EXPECT_EQ(differ.ci_high, differ.mean_difference);
+  expect_invalid([] { welch_t_test(Sample{1, 2}, Sample{2, 1}, 1.0); }, "welch_t_test", "confidence");
   expect_invalid([] { welch_t_test(Sample{1}, Sample{1, 2}); }, "welch_t_test", "a has 1 values, needs at least 2");
   expect_invalid([] { welch_t_test(Sample{1, 2}, Sample{}); }, "welch_t_test", "b has 0 values");
 }

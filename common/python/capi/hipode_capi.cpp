@@ -20,6 +20,7 @@
 #include "bus/status.hpp"
 #include "bus/stream.hpp"
 #include "nn/learners/evaluation_seed.hpp"
+#include "stats/statistics.hpp"
 #include "tasks/task.hpp"
 
 using namespace hipode;
@@ -434,6 +435,16 @@ double hipode_normalized_score(const char* task, double episode_return) {
 }
 
 uint64_t hipode_evaluation_seed(uint64_t run_seed, int64_t episode) { return nn::evaluation_seed(run_seed, episode); }
+
+int hipode_welch_t_test(const double* a, size_t na, const double* b, size_t nb, double confidence, double* out) {
+  return guarded("hipode_welch_t_test", -1, [&] {
+    if ((!a && na) || (!b && nb) || !out) throw std::invalid_argument("null array");
+    const stats::WelchTest test = stats::welch_t_test({a, na}, {b, nb}, confidence);
+    const double values[] = {test.mean_difference, test.t, test.dof, test.p_value, test.ci_low, test.ci_high};
+    std::memcpy(out, values, sizeof values);
+    return 0;
+  });
+}
 
 int hipode_fill_pattern(uint64_t seed, uint64_t first, uint32_t count, uint32_t obs_dim, uint32_t action_dim, float* obs,
                         float* actions, float* rewards, float* next_obs, uint8_t* terminals, uint8_t* timeouts) {

@@ -1,5 +1,5 @@
-/* hipode's bus as a C ABI (libhipode_capi.so), for languages that call C: the Python package
- * common/python/hipode/ binds it with ctypes. The same accounted streams as the C++ stages
+/* hipode's bus, tasks and statistics as a C ABI (libhipode_capi.so), for languages that call C: the
+ * Python package common/python/hipode/ binds it with ctypes. The same accounted streams as the C++ stages
  * (common/bus/stream.hpp): a reader proves every batch by seq and digest, rejects what fails its
  * checks, asks for repairs and reports; a writer numbers, digests, keeps for replay and ends its
  * stream with a count. Both DDS vendors, chosen per participant.
@@ -117,6 +117,12 @@ HIPODE_CAPI_EXPORT int hipode_episode_step(hipode_episode* episode, const float*
 HIPODE_CAPI_EXPORT double hipode_normalized_score(const char* task, double episode_return);
 /* The reset seed of evaluation episode `episode` of a run seeded `run_seed` (hipode-learn's). */
 HIPODE_CAPI_EXPORT uint64_t hipode_evaluation_seed(uint64_t run_seed, int64_t episode);
+
+/* ---- statistics (common/stats), one implementation for hipode-experiment's reports and Python ---- */
+/* Two-sided Welch t test of unpaired samples a (na >= 2) and b (nb >= 2), with the Welch interval of
+ * mean(a) - mean(b) at `confidence` in (0, 1). out: mean_difference, t, dof, p_value, ci_low, ci_high. */
+HIPODE_CAPI_EXPORT int hipode_welch_t_test(const double* a, size_t na, const double* b, size_t nb, double confidence,
+                                           double* out);
 
 /* ---- the test pattern of hipode-send-pattern (common/bus/pattern.hpp), to check bits ---- */
 /* Fills the arrays with transitions first .. first+count-1 of the pattern `seed`. */

@@ -23,7 +23,7 @@ import numpy as np
 from . import _capi
 
 __all__ = ["HipodeError", "Participant", "Reader", "Writer", "Batch", "Status", "fill_pattern", "Episode",
-           "normalized_score", "evaluation_seed", "evaluate",
+           "normalized_score", "evaluation_seed", "evaluate", "WelchTest", "welch_t_test",
            "add_bus_arguments", "participant_from", "STARTING", "RUNNING", "DONE", "FAILED"]
 
 STARTING, RUNNING, DONE, FAILED = 0, 1, 2, 3
@@ -371,3 +371,24 @@ def evaluate(policy, task, episodes, run_seed):
     env.close()
     mean = float(np.mean(returns))
     return mean, float(np.std(returns)), normalized_score(task, mean)
+
+
+@dataclass
+class WelchTest:
+    mean_difference: float  # mean(a) - mean(b)
+    t: float
+    dof: float  # Welch-Satterthwaite
+    p_value: float  # two-sided
+    ci_low: float  # Welch interval of the mean difference
+    ci_high: float
+
+
+def welch_t_test(a, b, confidence=0.95):
+    """Two-sided Welch t test of two unpaired samples (each of at least 2 values), the one
+    hipode-experiment's reports use (common/stats): e.g. the scores of two learners over seeds."""
+    a = np.ascontiguousarray(a, np.float64).ravel()
+    b = np.ascontiguousarray(b, np.float64).ravel()
+    out = np.empty(6, np.float64)
+    _check(_capi.welch_t_test(_ptr(a, ctypes.c_double), a.size, _ptr(b, ctypes.c_double), b.size, confidence,
+                              _ptr(out, ctypes.c_double)), "welch_t_test")
+    return WelchTest(*(float(v) for v in out))

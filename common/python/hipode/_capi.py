@@ -68,6 +68,8 @@ episode_step = _fn("hipode_episode_step", c_int, P, c_float_p, c_float_p, ctypes
                    ctypes.POINTER(c_int))
 normalized_score = _fn("hipode_normalized_score", f64, S, f64)
 evaluation_seed = _fn("hipode_evaluation_seed", u64, u64, i64)
+c_double_p = ctypes.POINTER(f64)
+welch_t_test = _fn("hipode_welch_t_test", c_int, c_double_p, ctypes.c_size_t, c_double_p, ctypes.c_size_t, f64, c_double_p)
 fill_pattern = _fn("hipode_fill_pattern", c_int, u64, u64, u32, u32, u32, c_float_p, c_float_p, c_float_p, c_float_p,
                    c_uint8_p, c_uint8_p)
 
