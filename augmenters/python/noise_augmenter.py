@@ -5,7 +5,8 @@ user's own method (a SynthER-style model, a PyTorch generator) on hipode's bus.
 It reads the whole real stream (every writer, proven complete), makes `--amount` x real synthetic
 transitions by taking real ones and adding noise to the state and next state, sigma x the state's
 standard deviation per dimension (actions and rewards kept), and publishes them as an accounted
-synthetic stream that hipode-learn mixes in (--synthetic-stream). Same seed, same stream.
+synthetic stream that hipode-learn mixes in (--synthetic-stream). Same seed and the same rows in,
+the same stream out, whatever order they arrived in.
 
 In a pipeline description (deploy/README.md):
     - name: augment/noise
@@ -27,6 +28,20 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "python"))
 import hipode  # noqa: E402  (PYTHONPATH=build/python, or the build tree beside the source)
+
+
+FIELDS = ("obs", "actions", "rewards", "next_obs", "terminals", "timeouts", "episode_ids", "step_ids")
+
+
+def canonical(real):
+    """The rows in an order of their contents alone: by episode and step (the dataset's order for a
+    producer's stream), ties by the rows' bytes. Arrival order is not one: a batch lost and repaired
+    comes after later ones, so drawing rows by arrival position made another stream for the same
+    seed (seen under load in Python.PythonStage.test_the_pytorch_learner_gives_the_same_scores_...)."""
+    n = len(real["rewards"])
+    packed = np.concatenate([np.ascontiguousarray(real[k]).reshape(n, -1).view(np.uint8) for k in FIELDS], axis=1)
+    order = np.lexsort([*packed.T[::-1], real["step_ids"], real["episode_ids"]])  # the last key sorts first
+    return {k: v[order] for k, v in real.items()}
 
 
 def generate(real, amount, sigma, seed):
@@ -79,8 +94,7 @@ def main():
             print(json.dumps({"name": args.name, "real_received": received, "input_complete": False,
                               "input": report}), flush=True)
             return 1
-        real = {k: np.concatenate([getattr(b, k) for b in parts]) for k in
-                ("obs", "actions", "rewards", "next_obs", "terminals", "timeouts", "episode_ids", "step_ids")}
+        real = canonical({k: np.concatenate([getattr(b, k) for b in parts]) for k in FIELDS})
         synth = generate(real, args.amount, args.sigma, args.seed)
         m, obs_dim, action_dim = len(synth["rewards"]), real["obs"].shape[1], real["actions"].shape[1]
         status.metric("candidates", m)
