@@ -48,9 +48,9 @@ class Stats(unittest.TestCase):
 class CrossCheck(unittest.TestCase):
     def test_the_verdict_follows_the_welch_interval_of_the_last_evaluations(self):
         with tempfile.TemporaryDirectory() as root:
+            cpp = [[20, 27, 29, 30, 31], [18, 25, 30, 28, 29], [22, 26, 27, 31, 30]]
             same = os.path.join(root, "same")
-            write_run(same, {"cpp": [[20, 27, 29, 30, 31], [18, 25, 30, 28, 29], [22, 26, 27, 31, 30]],
-                             "torch": [[19, 28, 28, 31, 29], [21, 24, 31, 30, 30], [17, 27, 29, 27, 32]]})
+            write_run(same, {"cpp": cpp, "torch": [[19, 28, 28, 31, 29], [21, 24, 31, 30, 30], [17, 27, 29, 27, 32]]})
             result = cross_check(same)
             self.assertEqual(result.returncode, 0, result.stdout + result.stderr)
             self.assertIn("AGREE", result.stdout)
@@ -58,8 +58,7 @@ class CrossCheck(unittest.TestCase):
             self.assertIn("| mean_last_3 | 29.4 +- 0.5 | 29.7 +- 0.6 |", result.stdout)
             # A learner 10 points better at every seed, with the same spread: the interval excludes 0.
             apart = os.path.join(root, "apart")
-            write_run(apart, {"cpp": [[20, 27, 29, 30, 31], [18, 25, 30, 28, 29], [22, 26, 27, 31, 30]],
-                              "torch": [[30, 37, 39, 40, 41], [28, 35, 40, 38, 39], [32, 36, 37, 41, 40]]})
+            write_run(apart, {"cpp": cpp, "torch": [[score + 10 for score in curve] for curve in cpp]})
             result = cross_check(apart)
             self.assertEqual(result.returncode, 1, result.stdout + result.stderr)
             self.assertIn("DISAGREE", result.stdout)
