@@ -2,12 +2,27 @@
 
 #include <unistd.h>
 
+#include <chrono>
+#include <cstdlib>
+#include <thread>
+
 #include "bus/stream.hpp"
 
 namespace hipode::bus {
 
+namespace {
+uint32_t status_readers_from_environment() {
+  const char* v = std::getenv("HIPODE_STATUS_READERS");
+  if (!v || !*v) return 0;
+  char* end = nullptr;
+  const unsigned long n = std::strtoul(v, &end, 10);
+  return end && *end == '\0' && n < 1024 ? uint32_t(n) : 0;
+}
+}  // namespace
+
 StatusPublisher::StatusPublisher(Participant& participant, std::string component_name, std::string role)
-    : writer_(participant.writer<msg::ComponentStatus>(kStatusTopic, "status")) {
+    : expected_readers(status_readers_from_environment()),
+      writer_(participant.writer<msg::ComponentStatus>(kStatusTopic, "status")) {
   last_.component_name = std::move(component_name);
   last_.role = std::move(role);
   last_.vendor = to_string(participant.vendor());
@@ -39,8 +54,13 @@ void StatusPublisher::update(msg::ComponentState state, const std::string& detai
   last_sent_ns_ = now;
   // A final word is often the last thing a process writes before it exits: make sure the
   // readers (the launcher) have it before the participant goes away.
-  if (state == msg::ComponentState::Done || state == msg::ComponentState::Failed)
+  if (state == msg::ComponentState::Done || state == msg::ComponentState::Failed) {
+    // A reader matched late still gets this last word: the status topic is transient-local.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(final_match_timeout_ms);
+    while (writer_.matched_readers() < expected_readers && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     writer_.wait_for_acknowledgments(std::chrono::milliseconds(final_ack_timeout_ms));
+  }
 }
 
 }  // namespace hipode::bus

@@ -43,6 +43,13 @@ class StatusPublisher {
   const msg::ComponentStatus& last() const { return last_; }
   int min_period_ms = 250;
   int final_ack_timeout_ms = 2000;  // Done/Failed wait this long for readers' acknowledgments
+  // How many status readers the pipeline has (hipode-launch sets HIPODE_STATUS_READERS: its
+  // launchers and the dashboard it started), and how long a final word waits for that many to
+  // match before it waits for their acknowledgments. A stage that ends within its first second
+  // would otherwise be gone before a reader of the other vendor had discovered it (a 0.5 s
+  // producer under load: the dashboard never heard of it).
+  uint32_t expected_readers = 0;
+  int final_match_timeout_ms = 5000;
 
  private:
   Writer<msg::ComponentStatus> writer_;

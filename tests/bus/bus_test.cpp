@@ -15,6 +15,7 @@
 #include "bus/digest.hpp"
 #include "bus/pattern.hpp"
 #include "bus/qos.hpp"
+#include "bus/status.hpp"
 #include "bus/stream.hpp"
 #include "bus/validate.hpp"
 #include "support/process.hpp"
@@ -374,6 +375,47 @@ TEST(InProcessBus, EveryReaderOfTheTopicAndDomainGetsEverySampleAndLateJoinersTh
   bus::BusConfig secured = config_for(bus::Vendor::InProcess, 5);
   secured.security_dir = "/nonexistent";
   EXPECT_THROW(bus::make_participant(secured), bus::BusError);
+}
+
+// A stage that ends before a status reader of the other vendor discovered it: its last word waits
+// for the readers hipode-launch says the pipeline has (HIPODE_STATUS_READERS), and the late reader
+// still gets it (transient-local); with none coming, the wait is bounded.
+TEST(StatusPublisher, AFinalWordWaitsForTheExpectedReadersToMatch) {
+  auto stage = bus::make_participant(config_for(bus::Vendor::FastDDS, 84));
+  bus::StatusPublisher status(*stage, "produce/shard0", "producer");
+  status.expected_readers = 1;
+  status.final_match_timeout_ms = 20000;  // far above discovery under load: the test is that it stops at the match
+  std::unique_ptr<bus::Participant> board;
+  bus::Reader<msg::ComponentStatus> statuses;
+  std::thread late([&] {
+    std::this_thread::sleep_for(1s);
+    board = bus::make_participant(config_for(bus::Vendor::Cyclone, 84));
+    statuses = board->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
+  });
+  const auto start = std::chrono::steady_clock::now();
+  status.done("published 3000", 0, 3000);
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  late.join();
+  EXPECT_GE(waited, 0.9) << "the last word did not wait for the reader";
+  EXPECT_LT(waited, 19.0) << "the reader matched but the wait went on to its limit";
+  std::vector<msg::ComponentStatus> got;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  bool done = false;
+  while (!done && std::chrono::steady_clock::now() < deadline) {
+    got.clear();
+    statuses.take(got);
+    for (const auto& s : got) done |= s.component_name == "produce/shard0" && s.state == msg::ComponentState::Done;
+    if (!done) std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_TRUE(done) << "the late reader never got the final status";
+
+  bus::StatusPublisher alone(*stage, "nobody/listens", "tool");
+  alone.expected_readers = 3;  // one matched (the board), three expected: the wait ends at its limit
+  alone.final_match_timeout_ms = 300;
+  alone.final_ack_timeout_ms = 300;
+  const auto t = std::chrono::steady_clock::now();
+  alone.failed("gave up");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(), 3.0);
 }
 
 TEST(InProcessBus, AStreamIsAccountedAndRepairedAsOverDds) {
