@@ -1,6 +1,7 @@
 // hipode-bench-augment: what the HIPODE augmenter costs and what it gives.
 //   1. training steps/s of the whole step and of each model's update (one thread, hopper
-//      shapes), beside the same step in PyTorch (torch_hipode_step.py) measured in this run;
+//      shapes), beside the same step in PyTorch (torch_hipode_step.py) measured in this run, as a
+//      user writes it and as a careful user tunes it (--tuned); the speed-up is against the faster;
 //   2. synthetic transitions/s of generation (K candidates scored, inverse, forward check);
 //   3. 1, 2 and 4 hipode-augment shards as processes on one dataset (default: 1M random-policy
 //      hopper transitions, made once into --cache): wall time and quality (acceptance rate,
@@ -48,10 +49,11 @@ nn::TransitionDataset to_transitions(const data::Dataset& d, size_t rows) {
 
 // OPENBLAS_CORETYPE stays unset (OpenBLAS picks its kernels from CPUID; the peer reports which): a
 // forced core the CPU lacks (SkylakeX without AVX-512) dies of SIGILL.
-json run_torch(const std::string& python, const std::string& script, const std::string& openblas, double seconds) {
+json run_torch(const std::string& python, const std::string& script, const std::string& openblas, double seconds,
+               bool tuned) {
   const std::string cmd = "env -u OPENBLAS_CORETYPE LD_PRELOAD=" + openblas +
                           " OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 " + python + " " + script +
-                          " --threads 1 --seconds " + std::to_string(seconds) + " 2>&1";
+                          " --threads 1 --seconds " + std::to_string(seconds) + (tuned ? " --tuned" : "") + " 2>&1";
   FILE* f = popen(cmd.c_str(), "r");
   if (!f) return {{"error", "popen failed"}};
   std::string out, last;
@@ -90,7 +92,7 @@ int main(int argc, char** argv) {
   app.add_option("--shards", shard_counts, "shard counts to run")->delimiter(',')->capture_default_str();
   app.add_option("--python", python, "python with torch for the peer")->capture_default_str();
   app.add_option("--openblas", openblas, "OpenBLAS preloaded for the peer")->capture_default_str();
-  app.add_flag("!--no-torch", torch, "skip the PyTorch peer");
+  app.add_flag("!--no-torch", torch, "skip the PyTorch peers");
   CLI11_PARSE(app, argc, argv);
 
   fs::create_directories(cache);
@@ -143,9 +145,17 @@ int main(int argc, char** argv) {
                           {"candidates_per_s", 20000.0 * c.candidates / gs}};
   }
   if (torch) {
-    const json t = run_torch(python, script, openblas, seconds);
-    result["torch"] = t;
-    if (t.contains("steps_per_s")) result["train"]["speedup_vs_torch"] = result["train"]["steps_per_s"].get<double>() / t["steps_per_s"].get<double>();
+    double strongest = 0;
+    for (const bool tuned : {false, true}) {
+      const json t = run_torch(python, script, openblas, seconds, tuned);
+      const std::string variant = tuned ? "tuned" : "plain";
+      result["torch_" + variant] = t;
+      if (t.contains("steps_per_s") && t["steps_per_s"].get<double>() > strongest) {
+        strongest = t["steps_per_s"].get<double>();
+        result["train"]["strongest_peer"] = variant;
+      }
+    }
+    if (strongest > 0) result["train"]["speedup_vs_strongest_peer"] = result["train"]["steps_per_s"].get<double>() / strongest;
   }
 
   // ---- 3. shards as processes ----
@@ -209,20 +219,31 @@ int main(int argc, char** argv) {
     return 0;
   }
   const json& tr = result["train"];
-  std::printf("HIPODE training step (hopper shapes, batch 256, one thread): %.1f steps/s", tr["steps_per_s"].get<double>());
-  if (result.contains("torch") && result["torch"].contains("steps_per_s"))
-    std::printf("; PyTorch %s (BLAS: %s): %.1f steps/s (%.2fx)\n",
-                result["torch"]["torch_version"].get<std::string>().c_str(),
-                result["torch"].value("blas", json::object()).value("openblas_core", std::string("not OpenBLAS")).c_str(),
-                result["torch"]["steps_per_s"].get<double>(), tr["speedup_vs_torch"].get<double>());
-  else
-    std::printf("\n");
-  std::printf("%-12s %14s %14s\n", "model", "hipode upd/s", "torch upd/s");
+  std::printf("HIPODE training step (hopper shapes, batch 256, one thread): %.1f steps/s\n", tr["steps_per_s"].get<double>());
+  for (const char* variant : {"plain", "tuned"}) {
+    const std::string key = std::string("torch_") + variant;
+    if (!result.contains(key)) continue;
+    const json& t = result[key];
+    if (t.contains("steps_per_s"))
+      std::printf("PyTorch %s, %s (BLAS: %s): %.1f steps/s\n", t["torch_version"].get<std::string>().c_str(), variant,
+                  t.value("blas", json::object()).value("openblas_core", std::string("not OpenBLAS")).c_str(),
+                  t["steps_per_s"].get<double>());
+    else
+      std::printf("PyTorch %s: %s\n", variant, t.value("error", std::string("failed")).c_str());
+  }
+  if (tr.contains("speedup_vs_strongest_peer"))
+    std::printf("speed-up against the faster peer (%s): %.2fx\n", tr["strongest_peer"].get<std::string>().c_str(),
+                tr["speedup_vs_strongest_peer"].get<double>());
+  std::printf("%-12s %14s %16s %16s\n", "model", "hipode upd/s", "torch plain upd/s", "torch tuned upd/s");
   for (const auto& [k, v] : tr["model_steps_per_s"].items()) {
-    double t = 0;
-    if (result.contains("torch") && result["torch"].contains("model_steps_per_s"))
-      t = result["torch"]["model_steps_per_s"].value(k, 0.0);
-    std::printf("%-12s %14.1f %14.1f\n", k.c_str(), v.get<double>(), t);
+    std::printf("%-12s %14.1f", k.c_str(), v.get<double>());
+    for (const char* variant : {"torch_plain", "torch_tuned"}) {
+      double t = 0;
+      if (result.contains(variant) && result[variant].contains("model_steps_per_s"))
+        t = result[variant]["model_steps_per_s"].value(k, 0.0);
+      std::printf(" %16.1f", t);
+    }
+    std::printf("\n");
   }
   const json& g = result["generate"];
   std::printf("generation: %.0f states/s, %.0f synthetic transitions/s, %.0f candidates/s\n",

@@ -1,13 +1,15 @@
 // hipode-bench-train: training-step throughput of the learners (a program that prints
-// figures, not a test). One thread. Beside each of our steps it runs the PyTorch peer
-// (torch_td3bc_step.py timing common/python/hipode_torch/learners.py: CORL's TD3+BC / IQL / CQL, BCQ's VAE) with
-// OpenBLAS preloaded, and it measures this machine's FMA peak with a register-only loop so
-// GFLOP/s can be read against it.
+// figures, not a test). One thread. Beside each of our steps it runs two PyTorch peers with
+// OpenBLAS preloaded (torch_td3bc_step.py): CORL's code as written (common/python/hipode_torch/learners.py:
+// TD3+BC / IQL / CQL, BCQ's VAE) and the same math tuned as a careful user would
+// (torch_tuned_steps.py, whose --check shows it is the same math); the speed-up is stated against
+// the faster of the two. It measures this machine's FMA peak with a register-only loop so GFLOP/s
+// can be read against it.
 //
 //   hipode-bench-train            # table
 //   hipode-bench-train --json     # one JSON object
 // Timings are the median of --repeats runs of --seconds each, ours alternating with the
-// peer's; other processes on the cores lower both, so compare figures from one run.
+// peers'; other processes on the cores lower all of them, so compare figures from one run.
 #include <immintrin.h>
 #include <csignal>
 #include <sys/wait.h>
@@ -160,17 +162,18 @@ json rate_json(const Rate& r, double flops_per_step, double peak_gflops) {
           {"fraction_of_fma_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0}};
 }
 
-// The PyTorch peer as a child process answering "time <algo> <seconds>" on its stdin, so
+// A PyTorch peer as a child process answering "time <algo> <seconds>" on its stdin, so
 // our repeats and its repeats alternate: load from other processes hits both alike.
+// variant: "corl" (CORL's code as written) or "tuned" (torch_tuned_steps.py).
 class TorchPeer {
  public:
-  explicit TorchPeer(const Options& o) {
+  TorchPeer(const Options& o, const std::string& variant) : variant_(variant) {
     int to_child[2], from_child[2];
     if (pipe(to_child) != 0 || pipe(from_child) != 0) {
       error_ = "pipe() failed";
       return;
     }
-    std::vector<std::string> args = {o.python, o.torch_script, "--serve", "--threads", "1",
+    std::vector<std::string> args = {o.python, o.torch_script, "--serve", "--variant", variant, "--threads", "1",
                                       "--obs", std::to_string(o.obs), "--act", std::to_string(o.act),
                                       "--batch", std::to_string(o.batch), "--hidden", std::to_string(o.hidden)};
     command_ = "LD_PRELOAD=" + o.openblas +
@@ -219,6 +222,7 @@ class TorchPeer {
     if (pid_ > 0) waitpid(pid_, nullptr, 0);
   }
   bool ok() const { return error_.empty(); }
+  const std::string& variant() const { return variant_; }
   const std::string& error() const { return error_; }
   const std::string& command() const { return command_; }
   const json& info() const { return info_; }
@@ -251,6 +255,7 @@ class TorchPeer {
     }
   }
 
+  std::string variant_;
   pid_t pid_ = -1;
   FILE* to_ = nullptr;
   FILE* from_ = nullptr;
@@ -263,40 +268,52 @@ double median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
-// Our repeats alternate with the peer's (when there is one).
+using Peers = std::vector<TorchPeer*>;  // the peers that started
+
+// Our repeats alternate with the peers' repeats. Per peer variant v: torch_<v>_steps_per_s;
+// the faster peer is "strongest_peer", and speedup_vs_strongest_peer is against it.
 json bench_alternating(const std::string& algo, const std::function<void()>& step, int warmup, double flops,
-                       const Options& o, double peak, TorchPeer* peer) {
+                       const Options& o, double peak, const Peers& peers) {
   for (int i = 0; i < warmup; ++i) step();
-  std::vector<double> ours, theirs;
+  std::vector<double> ours;
+  std::vector<std::vector<double>> theirs(peers.size());
   for (int r = 0; r < o.repeats; ++r) {
     ours.push_back(time_steps(step, 0, o.seconds, 1).steps_per_s);
-    if (peer && peer->ok()) theirs.push_back(peer->time(algo, o.seconds));
+    for (size_t p = 0; p < peers.size(); ++p)
+      if (peers[p]->ok()) theirs[p].push_back(peers[p]->time(algo, o.seconds));
   }
   Rate rate{median(ours), ours};
   json j = rate_json(rate, flops, peak);
-  if (peer && peer->ok() && theirs.size() == ours.size()) {
-    const double t = median(theirs);
-    j["torch_steps_per_s"] = t;
-    j["torch_steps_per_s_all"] = theirs;
-    j["torch_gflops"] = t * flops / 1e9;
-    j["speedup_vs_torch"] = rate.steps_per_s / t;
+  double strongest = 0;
+  for (size_t p = 0; p < peers.size(); ++p) {
+    if (!peers[p]->ok() || theirs[p].size() != ours.size()) continue;
+    const std::string key = "torch_" + peers[p]->variant();
+    const double t = median(theirs[p]);
+    j[key + "_steps_per_s"] = t;
+    j[key + "_steps_per_s_all"] = theirs[p];
+    j[key + "_gflops"] = t * flops / 1e9;
+    if (t > strongest) {
+      strongest = t;
+      j["strongest_peer"] = peers[p]->variant();
+    }
   }
+  if (strongest > 0) j["speedup_vs_strongest_peer"] = rate.steps_per_s / strongest;
   return j;
 }
 
 template <typename LearnerT>
 json bench_learner(const std::string& algo, LearnerT& learner, const TransitionDataset& data, const Options& o,
-                   double peak, TorchPeer* peer) {
+                   double peak, const Peers& peers) {
   Rng rng(1);
   Batch batch;
   auto step = [&] {
     sample_batch(data, learner.normalizer(), o.batch, rng, batch);
     learner.train_step(batch);
   };
-  return bench_alternating(algo, step, algo == "cql" ? 3 : 20, learner.flops_per_step(o.batch), o, peak, peer);
+  return bench_alternating(algo, step, algo == "cql" ? 3 : 20, learner.flops_per_step(o.batch), o, peak, peers);
 }
 
-json bench_cvae(const Options& o, double peak, TorchPeer* peer) {
+json bench_cvae(const Options& o, double peak, const Peers& peers) {
   ParamLayout layout;
   CvaeSpec spec;
   spec.obs_dim = o.obs;
@@ -321,7 +338,7 @@ json bench_cvae(const Options& o, double peak, TorchPeer* peer) {
   };
   // forward + backward (dW and dX): three products per layer
   const double flops = 3.0 * 2.0 * vae.forward_macs_per_sample() * o.batch;
-  json j = bench_alternating("cvae", step, 10, flops, o, peak, peer);
+  json j = bench_alternating("cvae", step, 10, flops, o, peak, peers);
   j["config"] = {{"hidden", spec.hidden}, {"latent", spec.latent_dim}, {"batch", o.batch}};
   return j;
 }
@@ -331,32 +348,45 @@ void print_table(const json& r) {
               r["repeats"].get<int>(), r["seconds"].get<double>(), r["obs"].get<int>(), r["act"].get<int>(),
               r["batch"].get<int>());
   std::printf("FMA peak (register-only loop): %.1f GFLOP/s\n\n", r["fma_peak_gflops"].get<double>());
-  std::printf("%-24s %9s %11s %8s %8s | %12s %8s %8s\n", "step", "steps/s", "MFLOP/step", "GFLOP/s", "of peak",
-              "torch steps/s", "GFLOP/s", "speed-up");
+  std::printf("%-24s %9s %11s %8s %8s | %-22s %-22s %s\n", "step", "steps/s", "MFLOP/step", "GFLOP/s", "of peak",
+              "CORL: steps/s GFLOP/s", "tuned: steps/s GFLOP/s", "speed-up vs the faster");
   for (const char* key : {"td3_bc", "iql", "cql", "cvae"}) {
     const json& x = r[key];
     std::printf("%-24s %9.1f %11.1f %8.1f %7.0f%% |", x["label"].get<std::string>().c_str(),
                 x["steps_per_s"].get<double>(), x["mflop_per_step"].get<double>(), x["gflops"].get<double>(),
                 100 * x["fraction_of_fma_peak"].get<double>());
-    if (x.contains("torch_steps_per_s"))
-      std::printf(" %12.1f %8.1f %7.2fx\n", x["torch_steps_per_s"].get<double>(), x["torch_gflops"].get<double>(),
-                  x["speedup_vs_torch"].get<double>());
+    for (const char* variant : {"corl", "tuned"}) {
+      const std::string k = std::string("torch_") + variant;
+      if (x.contains(k + "_steps_per_s"))
+        std::printf(" %13.1f %8.1f", x[k + "_steps_per_s"].get<double>(), x[k + "_gflops"].get<double>());
+      else
+        std::printf(" %22s", "-");
+    }
+    if (x.contains("speedup_vs_strongest_peer"))
+      std::printf("  %6.2fx (%s)\n", x["speedup_vs_strongest_peer"].get<double>(),
+                  x["strongest_peer"].get<std::string>().c_str());
     else
-      std::printf(" %12s\n", "-");
+      std::printf("\n");
   }
-  const json& t = r["torch"];
-  if (t.contains("error")) std::printf("\nPyTorch peer: %s\n", t["error"].get<std::string>().c_str());
-  else {
+  std::printf("\n");
+  for (const json& t : r["torch"]) {
+    const std::string variant = t.value("variant", std::string("?"));
+    if (t.contains("error")) {
+      std::printf("PyTorch peer %s: %s\n", variant.c_str(), t["error"].get<std::string>().c_str());
+      continue;
+    }
     const json blas = t.value("blas", json::object());
     const std::string core = blas.value("openblas_core", std::string());
     const std::string forced = blas.value("openblas_coretype_env", std::string());
-    std::printf("\nPyTorch %s, %d thread, LD_PRELOAD=%s; BLAS running: %s (%s)\nTD3+BC speed-up: %.2fx (goal >= 1.5x)\n",
+    std::printf("PyTorch peer %s: PyTorch %s, %d thread, LD_PRELOAD=%s; BLAS running: %s (%s)\n", variant.c_str(),
                 t["torch_version"].get<std::string>().c_str(), t["threads"].get<int>(),
                 t["preloaded"].get<std::string>().c_str(),
                 core.empty() ? "not OpenBLAS" : ("OpenBLAS, " + core + " kernels").c_str(),
-                forced.empty() ? "picked from CPUID" : ("OPENBLAS_CORETYPE=" + forced).c_str(),
-                r["td3_bc_speedup_vs_torch"].get<double>());
+                forced.empty() ? "picked from CPUID" : ("OPENBLAS_CORETYPE=" + forced).c_str());
   }
+  if (r.contains("td3_bc_speedup_vs_strongest_peer"))
+    std::printf("TD3+BC speed-up against the faster peer: %.2fx (goal >= 1.5x)\n",
+                r["td3_bc_speedup_vs_strongest_peer"].get<double>());
 }
 
 }  // namespace
@@ -366,20 +396,20 @@ int main(int argc, char** argv) {
   Eigen::setNbThreads(1);
   std::signal(SIGPIPE, SIG_IGN);  // a dead peer must turn into an error message, not kill us
   Options o;
-  CLI::App app{"Training-step throughput of hipode's learners beside a PyTorch TD3+BC step"};
+  CLI::App app{"Training-step throughput of hipode's learners beside two PyTorch peers (CORL as written, and tuned)"};
   app.add_flag("--json", o.json, "print one JSON object instead of a table");
   app.add_option("--seconds", o.seconds, "seconds per timed repeat")->capture_default_str();
   app.add_option("--repeats", o.repeats, "timed repeats (the median is reported)")->capture_default_str();
   app.add_option("--batch", o.batch, "batch size")->capture_default_str();
   app.add_option("--obs", o.obs, "observation size (Hopper: 11)")->capture_default_str();
   app.add_option("--act", o.act, "action size (Hopper: 3)")->capture_default_str();
-  app.add_flag("!--no-torch", o.torch, "skip the PyTorch peer");
+  app.add_flag("!--no-torch", o.torch, "skip the PyTorch peers");
   app.add_option("--python", o.python, "python interpreter with torch")->capture_default_str();
-  app.add_option("--openblas", o.openblas, "OpenBLAS library preloaded into the peer")->capture_default_str();
+  app.add_option("--openblas", o.openblas, "OpenBLAS library preloaded into the peers")->capture_default_str();
   app.add_option("--openblas-coretype", o.openblas_coretype,
-                 "OPENBLAS_CORETYPE for the peer (default: unset, OpenBLAS picks from CPUID; a core the CPU lacks, e.g. "
+                 "OPENBLAS_CORETYPE for the peers (default: unset, OpenBLAS picks from CPUID; a core the CPU lacks, e.g. "
                  "SkylakeX without AVX-512, dies of SIGILL)");
-  app.add_option("--torch-script", o.torch_script, "the PyTorch peer script")->capture_default_str();
+  app.add_option("--torch-script", o.torch_script, "the PyTorch peer script (run with --variant corl and tuned)")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   json r;
@@ -393,9 +423,13 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 5; ++i) peak = std::max(peak, measure_fma_peak_gflops(0.2));
   r["fma_peak_gflops"] = peak;
 
-  std::unique_ptr<TorchPeer> peer;
-  if (o.torch) peer = std::make_unique<TorchPeer>(o);
-  TorchPeer* p = peer && peer->ok() ? peer.get() : nullptr;
+  std::vector<std::unique_ptr<TorchPeer>> peers;
+  Peers running;
+  if (o.torch)
+    for (const char* variant : {"corl", "tuned"}) {
+      peers.push_back(std::make_unique<TorchPeer>(o, variant));
+      if (peers.back()->ok()) running.push_back(peers.back().get());
+    }
 
   const TransitionDataset data = random_dataset(o.obs, o.act, 100000, 3);
   const StateNormalizer norm = StateNormalizer::fit(data);
@@ -403,33 +437,34 @@ int main(int argc, char** argv) {
     Td3BcConfig config;
     config.actor_hidden = config.critic_hidden = {o.hidden, o.hidden};
     Td3Bc learner(config, o.obs, o.act, norm);
-    r["td3_bc"] = bench_learner("td3_bc", learner, data, o, peak, p);
+    r["td3_bc"] = bench_learner("td3_bc", learner, data, o, peak, running);
     r["td3_bc"]["label"] = "td3_bc 256x256";
   }
   {
     IqlConfig config;
     Iql learner(config, o.obs, o.act, norm);
-    r["iql"] = bench_learner("iql", learner, data, o, peak, p);
+    r["iql"] = bench_learner("iql", learner, data, o, peak, running);
     r["iql"]["label"] = "iql 256x256";
   }
   {
     CqlConfig config;
     Cql learner(config, o.obs, o.act, norm);
-    r["cql"] = bench_learner("cql", learner, data, o, peak, p);
+    r["cql"] = bench_learner("cql", learner, data, o, peak, running);
     r["cql"]["label"] = "cql 3x256, 10 actions";
   }
-  r["cvae"] = bench_cvae(o, peak, p);
+  r["cvae"] = bench_cvae(o, peak, running);
   r["cvae"]["label"] = "cvae 750x750 (BCQ)";
 
-  if (!o.torch) {
-    r["torch"] = {{"error", "skipped (--no-torch)"}};
-  } else if (!peer->ok()) {
-    r["torch"] = {{"error", peer->error()}, {"command", peer->command()}};
-  } else {
-    r["torch"] = peer->info();
-    r["torch"]["command"] = peer->command();
-    if (r["td3_bc"].contains("speedup_vs_torch")) r["td3_bc_speedup_vs_torch"] = r["td3_bc"]["speedup_vs_torch"];
+  r["torch"] = json::array();
+  if (!o.torch) r["torch"].push_back({{"error", "skipped (--no-torch)"}});
+  for (const auto& peer : peers) {
+    json t = peer->ok() ? peer->info() : json{{"error", peer->error()}};
+    t["variant"] = peer->variant();
+    t["command"] = peer->command();
+    r["torch"].push_back(t);
   }
+  if (r["td3_bc"].contains("speedup_vs_strongest_peer"))
+    r["td3_bc_speedup_vs_strongest_peer"] = r["td3_bc"]["speedup_vs_strongest_peer"];
 
   if (o.json) std::cout << r.dump() << std::endl;
   else print_table(r);

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """PyTorch peer of hipode-bench-train: the training steps of common/python/hipode_torch/learners.py (CORL's
-TD3+BC, IQL and CQL, BCQ's VAE) on batches of random transitions already on the CPU,
+TD3+BC, IQL and CQL, BCQ's VAE; --variant corl) or the same math tuned as a careful user would
+(torch_tuned_steps.py; --variant tuned) on batches of random transitions already on the CPU,
 timed as the C++ side times its own: warm-up, then the median of several timed repeats,
 batch sampling included. Prints one JSON object.
 
@@ -27,10 +28,15 @@ import torch
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "common", "python"))
 from hipode_torch.learners import TD3_BC, VAE, ContinuousCQL, ImplicitQLearning  # noqa: E402
 from blas_probe import blas_in_use  # noqa: E402  (beside this script)
+from torch_tuned_steps import make_tuned_step  # noqa: E402  (beside this script)
 
 
 def make_step(algo, args):
-    """A callable doing one training step on a fresh batch, and the learner."""
+    """A callable doing one training step on a batch."""
+    if args.variant == "tuned":
+        if algo not in ("td3_bc", "iql", "cql", "cvae"):
+            raise SystemExit(f"unknown --algo {algo}")
+        return make_tuned_step(algo, args.obs, args.act, args.hidden)
     if algo == "td3_bc":
         learner = TD3_BC(args.obs, args.act, args.hidden)
         return learner.train
@@ -65,6 +71,8 @@ def time_steps(step, sample, warmup, seconds, repeats):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--algo", default="td3_bc", help="comma-separated: td3_bc, iql, cql, cvae")
+    parser.add_argument("--variant", choices=("corl", "tuned"), default="corl",
+                        help="CORL's code as written, or the same math tuned (torch_tuned_steps.py)")
     parser.add_argument("--obs", type=int, default=11)
     parser.add_argument("--act", type=int, default=3)
     parser.add_argument("--hidden", type=int, default=256)
@@ -89,6 +97,7 @@ def main():
 
     info = {
         "implementation": "pytorch",
+        "variant": args.variant,
         "torch_version": torch.__version__,
         "threads": torch.get_num_threads(),
         "preloaded": os.environ.get("LD_PRELOAD", ""),
