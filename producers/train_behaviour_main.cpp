@@ -242,7 +242,7 @@ int main(int argc, char** argv) {
                                             << eval.length_mean << ',' << name << '\n';
         redraw_returns_chart(dir, index, *task);
         const nn::Metrics& m = trainer.last_update();
-        auto metric = [&](const char* key) { return m.count(key) ? m.at(key) : 0.0; };
+        auto metric = [&](const char* key) { return m.value_or(key, 0.0); };
         const nlohmann::json line = {{"step", t},
                                      {"time", now_utc()},
                                      {"episodes", trainer.episodes_started()},

@@ -5,6 +5,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "nn/learners/cql.hpp"
 #include "nn/learners/iql.hpp"
@@ -198,6 +200,33 @@ TEST(LearnerCheckpoint, ResumeIsBitExact) {
   CqlConfig cql;
   cql.actor_hidden = cql.critic_hidden = {16, 16};
   expect_bit_exact_resume<Cql>(cql, data, "cql");
+}
+
+// A step's metrics: in name order (as std::map listed them, so metrics.jsonl and the learner
+// report read as before), a name set twice holds its last value, too many names are an error.
+TEST(LearnerMetrics, ListInNameOrderAndRefuseMoreThanTheirCapacity) {
+  Metrics metrics;
+  EXPECT_TRUE(metrics.empty());
+  metrics["q1_mean"] = 3.0;
+  metrics["critic_loss"] = 1.0;
+  metrics["lambda"] = 2.0;
+  metrics["actor_loss"] = 4.0;
+  metrics["critic_loss"] = 5.0;
+  std::vector<std::string> names;
+  std::vector<double> values;
+  for (const auto& [name, value] : metrics) {
+    names.emplace_back(name);
+    values.push_back(value);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"actor_loss", "critic_loss", "lambda", "q1_mean"}));
+  EXPECT_EQ(values, (std::vector<double>{4.0, 5.0, 2.0, 3.0}));
+  EXPECT_EQ(metrics.value_or("lambda", -1.0), 2.0);
+  EXPECT_EQ(metrics.value_or("alpha", -1.0), -1.0);
+  static const char* const kNames[] = {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "m", "n", "o", "p"};
+  Metrics full;
+  for (const char* name : kNames) full[name] = 1.0;
+  EXPECT_EQ(full.size(), Metrics::kCapacity);
+  EXPECT_THROW(full["q"], std::length_error);
 }
 
 }  // namespace

@@ -1,10 +1,12 @@
 // The small interface every offline learner implements, and the helpers they share.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <cstring>
-#include <map>
+#include <stdexcept>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -15,8 +17,43 @@
 
 namespace hipode::nn {
 
-// Scalar training diagnostics of one step, by name (CORL's log_dict).
-using Metrics = std::map<std::string, double>;
+// Scalar training diagnostics of one step, by name (CORL's log_dict). Names are string literals
+// and the list is a fixed array kept in name order (the order std::map gave, so metrics.jsonl and
+// the LearnerReport read as before): a training step allocates nothing for its metrics.
+class Metrics {
+ public:
+  struct Entry {
+    const char* name;
+    double value;
+  };
+  static constexpr int kCapacity = 16;
+
+  // The value named `name` (a string literal), added as 0 if absent.
+  double& operator[](const char* name) {
+    int i = 0;
+    while (i < size_ && std::strcmp(entries_[i].name, name) < 0) ++i;
+    if (i < size_ && std::strcmp(entries_[i].name, name) == 0) return entries_[i].value;
+    if (size_ == kCapacity) throw std::length_error("Metrics: more than 16 metrics in one step");
+    for (int j = size_; j > i; --j) entries_[j] = entries_[j - 1];
+    ++size_;
+    entries_[i] = {name, 0.0};
+    return entries_[i].value;
+  }
+  // The value named `name`, or `absent` if the step did not set it.
+  double value_or(std::string_view name, double absent) const {
+    for (int i = 0; i < size_; ++i)
+      if (name == entries_[i].name) return entries_[i].value;
+    return absent;
+  }
+  const Entry* begin() const { return entries_.data(); }
+  const Entry* end() const { return entries_.data() + size_; }
+  int size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+
+ private:
+  std::array<Entry, kCapacity> entries_{};
+  int size_ = 0;
+};
 
 // Weights, gradients and optimizer of one trained network.
 struct TrainedNet {
