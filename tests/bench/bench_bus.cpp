@@ -10,13 +10,14 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <regex>
-#include <sstream>
 #include <thread>
 
 #include "bus/messages.hpp"
+#include "ddsperf.hpp"
 #include "support/process.hpp"
 
+using hipode::bench::Rate;
+using hipode::bench::ddsperf;
 using hipode::testing::Process;
 using nlohmann::json;
 using namespace std::chrono_literals;
@@ -32,41 +33,6 @@ size_t payload_bytes(uint32_t batch) {
   return b.payload_bytes();
 }
 
-struct Rate {
-  double samples_per_s = 0;
-  double megabytes_per_s = 0;
-};
-
-// ddsperf pub/sub over the same Cyclone configuration hipode uses; the
-// median of the sub's per-second rates after the first second.
-Rate ddsperf(size_t size, int domain, int seconds, const std::string& qos_dir, const std::string& logs) {
-  setenv("CYCLONEDDS_URI", ("file://" + qos_dir + "/cyclone-loopback.xml").c_str(), 1);
-  const std::string d = std::to_string(domain), dur = std::to_string(seconds + 1);
-  Process sub("/usr/bin/ddsperf", {"-i", d, "-D", dur, "-Qminmatch:1", "sub"}, logs, "ddsperf-sub-" + std::to_string(size));
-  std::this_thread::sleep_for(300ms);
-  Process pub("/usr/bin/ddsperf", {"-i", d, "-D", std::to_string(seconds), "pub", "size", std::to_string(size)}, logs,
-              "ddsperf-pub-" + std::to_string(size));
-  pub.wait(std::chrono::seconds(seconds + 10));
-  sub.wait(std::chrono::seconds(seconds + 10));
-  unsetenv("CYCLONEDDS_URI");
-  // "... size 46000 total 129688 lost 0 delta 23794 lost 0 rate 23.79 kS/s 8756.40 Mb/s ..."
-  static const std::regex line(R"(size (\d+) total \d+ lost \d+ delta \d+ lost \d+ rate ([0-9.]+) kS/s ([0-9.]+) Mb/s)");
-  std::vector<double> rates;
-  std::istringstream in(sub.stdout_text());
-  for (std::string l; std::getline(in, l);) {
-    std::smatch m;
-    if (std::regex_search(l, m, line)) rates.push_back(std::stod(m[2]) * 1000);
-  }
-  if (rates.size() > 2) rates.erase(rates.begin());  // the first second includes start-up
-  if (rates.empty()) {
-    std::cerr << "ddsperf gave no rate for size " << size << "; see " << logs << "\n";
-    return {};
-  }
-  std::sort(rates.begin(), rates.end());
-  const double median = rates[rates.size() / 2];
-  return {median, median * size / 1e6};
-}
-
 struct Run {
   std::string writer, reader;
   uint32_t batch = 0;
@@ -77,8 +43,9 @@ struct Run {
 };
 
 Run stream_run(const std::string& writer, const std::string& reader, uint32_t batch, uint64_t transitions, int domain,
-               const std::string& logs) {
-  const std::vector<std::string> common{"--domain", std::to_string(domain), "--log-level", "warn"};
+               const std::string& qos_dir, const std::string& logs) {
+  // Both processes read the QoS folder measured (ddsperf reads its cyclone-loopback.xml).
+  const std::vector<std::string> common{"--domain", std::to_string(domain), "--log-level", "warn", "--qos-dir", qos_dir};
   const std::string label = writer + "-" + reader + "-b" + std::to_string(batch);
   std::vector<std::string> rargs{"--dds", reader, "--json", "--timeout", "300"};
   rargs.insert(rargs.end(), common.begin(), common.end());
@@ -115,17 +82,29 @@ int main(int argc, char** argv) {
   int domain = 150, ddsperf_seconds = 5;
   bool as_json = false;
   std::string qos_dir = HIPODE_QOS_DIR;
+  std::vector<std::string> pair_names{"fastdds:fastdds", "cyclone:cyclone", "fastdds:cyclone", "cyclone:fastdds"};
   app.add_option("--batch", batches, "batch sizes (transitions per sample)")->capture_default_str();
   app.add_option("--scale", scale, "multiplies the transitions per run (seconds of streaming at 1)")->capture_default_str();
   app.add_option("--domain", domain, "DDS domain for the runs")->capture_default_str();
   app.add_option("--ddsperf-seconds", ddsperf_seconds, "seconds of each ddsperf measurement")->capture_default_str();
-  app.add_option("--qos-dir", qos_dir, "hipode's QoS folder")->capture_default_str();
+  app.add_option("--qos-dir", qos_dir, "hipode's QoS folder (a copy with other settings: to measure them)")
+      ->capture_default_str();
+  app.add_option("--pairs", pair_names, "writer:reader vendor pairs to run")
+      ->delimiter(',')
+      ->check([](const std::string& p) -> std::string {
+        const auto colon = p.find(':');
+        auto vendor = [](const std::string& v) { return v == "fastdds" || v == "cyclone"; };
+        if (colon == std::string::npos || !vendor(p.substr(0, colon)) || !vendor(p.substr(colon + 1)))
+          return "'" + p + "' is not writer:reader with fastdds or cyclone each, e.g. fastdds:cyclone";
+        return "";
+      })
+      ->capture_default_str();
   app.add_flag("--json", as_json, "print one JSON object of the figures");
   CLI11_PARSE(app, argc, argv);
 
   const std::string logs = hipode::testing::make_log_dir("bench-bus");
-  const std::vector<std::pair<std::string, std::string>> pairs{
-      {"fastdds", "fastdds"}, {"cyclone", "cyclone"}, {"fastdds", "cyclone"}, {"cyclone", "fastdds"}};
+  std::vector<std::pair<std::string, std::string>> pairs;
+  for (const auto& p : pair_names) pairs.emplace_back(p.substr(0, p.find(':')), p.substr(p.find(':') + 1));
   json out;
   out["payload"] = {{"obs_dim", kObs}, {"action_dim", kAction}, {"bytes_per_transition", payload_bytes(1)}};
   out["runs"] = json::array();
@@ -140,7 +119,7 @@ int main(int argc, char** argv) {
     const uint64_t transitions =
         static_cast<uint64_t>(scale * (batch == 1 ? 200000 : batch <= 64 ? 5000000 : batch <= 256 ? 15000000 : 25000000));
     for (const auto& [w, r] : pairs) {
-      const Run run = stream_run(w, r, batch, transitions, domain + 1, logs);
+      const Run run = stream_run(w, r, batch, transitions, domain + 1, qos_dir, logs);
       const double ratio = peer.megabytes_per_s > 0 ? run.megabytes_per_s / peer.megabytes_per_s : 0.0;
       out["runs"].push_back({{"writer", w}, {"reader", r}, {"batch", batch}, {"payload_bytes", bytes},
                              {"transitions", transitions}, {"ok", run.ok}, {"transitions_per_s", run.transitions_per_s},
