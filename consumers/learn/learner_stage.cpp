@@ -110,6 +110,7 @@ void LearnerStage::poll_all(std::chrono::milliseconds timeout) {
   for (std::size_t s = 0; s < readers_.size(); ++s) {
     incoming_.clear();
     readers_[s]->poll(incoming_, timeout);
+    if (!incoming_.empty() && !first_batch_at_) first_batch_at_ = Clock::now();
     for (auto& b : incoming_) {
       received_transitions_ += b.count;
       if (replay_)
@@ -119,6 +120,7 @@ void LearnerStage::poll_all(std::chrono::milliseconds timeout) {
     }
     ensure_replay();
   }
+  if (first_batch_at_ && !streams_done_at_ && all_done()) streams_done_at_ = Clock::now();
 }
 
 bool LearnerStage::synthetic_done() const {
@@ -473,6 +475,10 @@ LearnerStageResult LearnerStage::finish() {
                    {"steps_per_s", rate},
                    {"train_seconds", outcome_.train_seconds},
                    {"eval_seconds", outcome_.eval_seconds},
+                   // From the first batch to every stream done (null: they never were).
+                   {"receive_seconds", first_batch_at_ && streams_done_at_
+                                           ? nlohmann::json(std::chrono::duration<double>(*streams_done_at_ - *first_batch_at_).count())
+                                           : nlohmann::json()},
                    {"last_score", evaluations.empty() ? 0.0 : finite_or(evaluations.back().normalized, 0.0)},
                    {"best_score", evaluations.empty() ? 0.0 : finite_or(evaluations.back().best_normalized, 0.0)},
                    {"last_return_mean", evaluations.empty() ? 0.0 : finite_or(evaluations.back().return_mean, 0.0)},

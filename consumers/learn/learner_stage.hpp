@@ -9,6 +9,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -106,6 +107,8 @@ class LearnerStage {
   std::vector<std::pair<std::size_t, msg::TransitionBatch>> pending_;  // before the real data's dims are known
   std::vector<msg::TransitionBatch> incoming_;
   std::uint64_t received_transitions_ = 0;
+  // When the first batch arrived and when every stream was done: the report's receive_seconds.
+  std::optional<std::chrono::steady_clock::time_point> first_batch_at_, streams_done_at_;
   std::optional<tasks::TaskId> task_id_;
   std::string normalizer_source_;
   std::optional<TrainingRun> run_;

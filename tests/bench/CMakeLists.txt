@@ -37,3 +37,13 @@ target_link_libraries(hipode-bench-soak PRIVATE hipode_bus hipode_plot hipode_te
   nlohmann_json::nlohmann_json spdlog::spdlog)
 add_dependencies(hipode-bench-soak hipode-send-pattern)
 target_compile_options(hipode-bench-soak PRIVATE ${HIPODE_WARNINGS})
+
+# --- hipode-bench-pipeline (processes): a file -> hipode-produce -> 3 hipode-learn replays, + 2 synthetic streams ---
+if(TARGET hipode_actors)
+  add_executable(hipode-bench-pipeline bench_pipeline.cpp)
+  target_link_libraries(hipode-bench-pipeline PRIVATE hipode::actors hipode_bus hipode_runtime hipode_test_support
+    CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_compile_definitions(hipode-bench-pipeline PRIVATE HIPODE_QOS_DIR="${PROJECT_SOURCE_DIR}/deploy/qos")
+  add_dependencies(hipode-bench-pipeline hipode-produce hipode-learn)
+  target_compile_options(hipode-bench-pipeline PRIVATE ${HIPODE_WARNINGS})
+endif()
