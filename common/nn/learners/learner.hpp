@@ -49,6 +49,14 @@ class Metrics {
   const Entry* end() const { return entries_.data() + size_; }
   int size() const { return size_; }
   bool empty() const { return size_ == 0; }
+  // The same names with the same values (bit-exact resume compares two steps' metrics).
+  friend bool operator==(const Metrics& a, const Metrics& b) {
+    if (a.size_ != b.size_) return false;
+    for (int i = 0; i < a.size_; ++i)
+      if (std::strcmp(a.entries_[i].name, b.entries_[i].name) != 0 || a.entries_[i].value != b.entries_[i].value)
+        return false;
+    return true;
+  }
 
  private:
   std::array<Entry, kCapacity> entries_{};
