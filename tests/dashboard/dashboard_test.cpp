@@ -105,6 +105,13 @@ TEST(Dashboard, ShowsARunningPipelineLiveAndANewScoreWithinTwoSeconds) {
                 logs, "dashboard");
   DumpOnFailure dump_board{&board};
   const std::string url = start_dashboard(board);
+  // The test is also a learner (below): its report writer matched with the dashboard before the
+  // pipeline starts, since the launcher (the other reader) may have ended with the pipeline by then.
+  auto participant = bus::make_participant(bus_config(126));
+  auto reports = participant->writer<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
+  // Measured from a matched writer: discovery is not the dashboard's latency.
+  for (int i = 0; i < 400 && reports.matched_readers() < 1; ++i) std::this_thread::sleep_for(50ms);
+  ASSERT_GE(reports.matched_readers(), 1u) << "the dashboard reads learner reports";
   Process launcher(kLaunch, {kTiny, "--run-dir", run, "--set", "domain=126", "--timeout", "150"}, logs, "launch");
   DumpOnFailure dump{&launcher};
   Browser browser(logs);
@@ -119,11 +126,6 @@ TEST(Dashboard, ShowsARunningPipelineLiveAndANewScoreWithinTwoSeconds) {
     EXPECT_TRUE(browser.wait_until("document.querySelector('[data-stream=" + js_string(stream) + "]')", 10s)) << stream;
 
   // A score reported on the bus is on the page within 2 s: the test is a learner here.
-  auto participant = bus::make_participant(bus_config(126));
-  auto reports = participant->writer<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
-  // Measured from a matched writer: discovery is not the dashboard's latency.
-  for (int i = 0; i < 400 && reports.matched_readers() < 2; ++i) std::this_thread::sleep_for(50ms);
-  ASSERT_GE(reports.matched_readers(), 2u) << "the dashboard and the launcher read learner reports";
   double slowest = 0;
   for (int i = 0; i < 3; ++i) {
     msg::LearnerReport r;
