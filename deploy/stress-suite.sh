@@ -128,6 +128,10 @@ if [[ $netns -eq 1 ]]; then
     ns="hipode-stress-$$"
     ip netns add "$ns"
     ip netns exec "$ns" ip link set lo up
+    # Ephemeral ports below every DDS domain's (7400 + 250 d): the tests use domains whose ports lie
+    # in the kernel's default ephemeral range, where a socket of one test hears another's domain
+    # (docs/bus.md, "Domains and ephemeral ports").
+    ip netns exec "$ns" sysctl -q -w net.ipv4.ip_local_port_range="1024 7399"
     run=(ip netns exec "$ns")
   else
     echo "stress-suite: not root: rounds share the host's loopback with other runs (--no-netns implied)" >&2

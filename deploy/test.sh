@@ -33,6 +33,10 @@ run_suite() {
     trap 'ip netns del "$test_ns" 2>/dev/null || true' EXIT
     ip netns add "$test_ns"
     ip netns exec "$test_ns" ip link set lo up
+    # Ephemeral ports below every DDS domain's (7400 + 250 d): the tests use domains whose ports lie
+    # in the kernel's default ephemeral range, where a socket of one test hears another's domain
+    # (docs/bus.md, "Domains and ephemeral ports").
+    ip netns exec "$test_ns" sysctl -q -w net.ipv4.ip_local_port_range="1024 7399"
     run=(ip netns exec "$test_ns")
   fi
   local rc=0

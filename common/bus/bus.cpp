@@ -4,8 +4,13 @@
 #include <netdb.h>
 #include <sys/socket.h>
 
+#include <spdlog/spdlog.h>
+
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <mutex>
+#include <set>
 #include <sstream>
 
 #ifndef HIPODE_DEFAULT_QOS_DIR
@@ -138,7 +143,40 @@ std::string BusConfig::describe() const {
   return s.str();
 }
 
+PortSpan domain_ports(uint32_t domain) {
+  const int base = 7400 + 250 * int(domain);
+  return {base, base + 11 + 2 * 31};  // d3 = 11 plus PG = 2 per participant index, up to index 31
+}
+
+std::optional<PortSpan> ephemeral_ports() {
+  std::ifstream in("/proc/sys/net/ipv4/ip_local_port_range");
+  PortSpan span;
+  if (!(in >> span.first >> span.last)) return std::nullopt;
+  return span;
+}
+
+bool overlaps(PortSpan a, PortSpan b) { return a.first <= b.last && b.first <= a.last; }
+
+namespace {
+// Said once per process and domain: the pipeline works, but another domain's process may hear it.
+void warn_if_ephemeral(uint32_t domain) {
+  static std::mutex mutex;
+  static std::set<uint32_t> warned;
+  const std::optional<PortSpan> ephemeral = ephemeral_ports();
+  const PortSpan ports = domain_ports(domain);
+  if (!ephemeral || !overlaps(ports, *ephemeral)) return;
+  std::lock_guard lock(mutex);
+  if (!warned.insert(domain).second) return;
+  spdlog::warn("DDS domain {} uses UDP ports {}-{}, inside this host's ephemeral ports {}-{} "
+               "(net.ipv4.ip_local_port_range): a socket the kernel gives another process there hears this domain, "
+               "and DDS does not check domain ids (docs/bus.md, \"Domains and ephemeral ports\"); use a domain below "
+               "102 or above 214, or move the ephemeral range (e.g. sysctl net.ipv4.ip_local_port_range=\"1024 7399\")",
+               domain, ports.first, ports.last, ephemeral->first, ephemeral->last);
+}
+}  // namespace
+
 std::unique_ptr<Participant> make_participant(const BusConfig& config) {
+  if (config.vendor != Vendor::InProcess) warn_if_ephemeral(config.domain_id);
   switch (config.vendor) {
     case Vendor::FastDDS: return make_fastdds_participant(config);
     case Vendor::Cyclone: return make_cyclone_participant(config);

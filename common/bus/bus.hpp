@@ -186,6 +186,19 @@ class Participant {
 
 std::unique_ptr<Participant> make_participant(const BusConfig& config);
 
+// Domains whose ports the kernel may hand out as ephemeral ones. RTPS gives domain d the UDP ports
+// 7400 + 250 d + 0..73 (participant indices 0..31); neither vendor checks the domain id a
+// participant announces, so a socket another process was given on one of those ports (Cyclone
+// binds its transmit socket to an ephemeral port) hears domain d's discovery and matches it: a
+// Cyclone reader on domain 139 took a whole stream from a Fast DDS writer on domain 213 (docs/bus.md).
+struct PortSpan {
+  int first = 0, last = 0;
+};
+PortSpan domain_ports(uint32_t domain);
+// The kernel's ephemeral port range (net.ipv4.ip_local_port_range of this network namespace).
+std::optional<PortSpan> ephemeral_ports();
+bool overlaps(PortSpan a, PortSpan b);
+
 // Backend factories (fastdds_backend.cpp, cyclone_backend.cpp, inprocess_backend.cpp).
 std::unique_ptr<Participant> make_fastdds_participant(const BusConfig& config);
 std::unique_ptr<Participant> make_cyclone_participant(const BusConfig& config);

@@ -377,6 +377,26 @@ TEST(InProcessBus, EveryReaderOfTheTopicAndDomainGetsEverySampleAndLateJoinersTh
   EXPECT_THROW(bus::make_participant(secured), bus::BusError);
 }
 
+// Which domains another process's ephemeral socket can hear (bus.hpp): with Linux's default
+// ephemeral range 32768-60999, domains 102 to 214.
+TEST(DomainPorts, TheDomainsInsideTheEphemeralRangeAreTheOnesNamed) {
+  EXPECT_EQ(bus::domain_ports(0).first, 7400);
+  EXPECT_EQ(bus::domain_ports(0).last, 7473);
+  EXPECT_EQ(bus::domain_ports(139).first, 42150);
+  const bus::PortSpan linux_default{32768, 60999};
+  std::vector<uint32_t> inside;
+  for (uint32_t d = 0; d <= 232; ++d)
+    if (bus::overlaps(bus::domain_ports(d), linux_default)) inside.push_back(d);
+  ASSERT_FALSE(inside.empty());
+  EXPECT_EQ(inside.front(), 102u);
+  EXPECT_EQ(inside.back(), 214u);
+  EXPECT_EQ(inside.size(), 113u);
+  // The suite's own namespace (deploy/test.sh) keeps them below every domain.
+  const auto here = bus::ephemeral_ports();
+  ASSERT_TRUE(here.has_value());
+  EXPECT_LE(here->first, here->last);
+}
+
 // A stage that ends before a status reader of the other vendor discovered it: its last word waits
 // for the readers hipode-launch says the pipeline has (HIPODE_STATUS_READERS), and the late reader
 // still gets it (transient-local); with none coming, the wait is bounded.
