@@ -142,6 +142,14 @@ def main():
     parser.add_argument("--record", help="write the result as JSON here (e.g. results/torch-cross-check/<date>.json)")
     args = parser.parse_args()
     sys.path.insert(0, os.path.join(os.path.abspath(args.bin_dir), "..", "python"))  # the build's hipode package
+    try:
+        import hipode  # noqa: F401  (compare() uses it: fail here, before a run of a quarter of an hour)
+        import numpy  # noqa: F401
+    except ImportError as e:
+        print(f"cross_check: {e}: needs Debian's python3-numpy and the build's hipode package "
+              f"({os.path.join(os.path.abspath(args.bin_dir), '..', 'python')}; build with deploy/build.sh, "
+              f"or give --bin-dir)", file=sys.stderr)
+        return 2
 
     start = time.monotonic()
     try:

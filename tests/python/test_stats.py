@@ -78,6 +78,14 @@ class CrossCheck(unittest.TestCase):
             result = cross_check(os.path.join(root, "more"))
             self.assertEqual(result.returncode, 2)
             self.assertIn("cpp-s0/evaluations.csv: not an evaluations.csv with step and normalized columns", result.stderr)
+            # No hipode package where --bin-dir points (and none on the path): said before anything runs.
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+            result = subprocess.run([sys.executable, CROSS_CHECK, "--from", root, "--bin-dir",
+                                     os.path.join(root, "no-build", "bin")], capture_output=True, text=True,
+                                    timeout=60, env=env)
+            self.assertEqual(result.returncode, 2, result.stderr)
+            self.assertIn("No module named 'hipode'", result.stderr)
+            self.assertNotIn("Traceback", result.stderr)
 
 
 if __name__ == "__main__":
