@@ -433,6 +433,9 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   EXPECT_EQ(report.value("steps", 0), 300);
   EXPECT_EQ(report.value("vendor", ""), c.learner);
   EXPECT_GT(report.value("steps_per_s", 0.0), 0.0);
+  // From its first batch to both streams done (hipode-bench-pipeline reads it).
+  ASSERT_TRUE(report["receive_seconds"].is_number()) << report.dump();
+  EXPECT_GT(report["receive_seconds"].get<double>(), 0.0);
   ASSERT_EQ(report["streams"].size(), 2u);
   EXPECT_EQ(report["streams"][1].value("stream", ""), "synthetic");
   EXPECT_TRUE(report["streams"][1].value("complete", false));
