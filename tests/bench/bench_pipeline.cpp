@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -59,7 +60,7 @@ struct Stream {
 
 struct Options {
   std::size_t rows = 1000000, synthetic_rows = 500000;
-  int learners = 3, batch = 256, domain = 140;
+  int learners = 3, batch = 256, domain = 230;  // ports above the default ephemeral range (docs/bus.md)
   std::string vendor = "fastdds", cache = "cache/bench", qos_dir = HIPODE_QOS_DIR;
   int ddsperf_seconds = 5;
 };
@@ -100,8 +101,9 @@ json run_phase(const Options& o, const std::string& phase, const std::vector<Str
                                   std::to_string(o.batch), "--wait-readers", std::to_string(o.learners),
                                   "--expect-readers", std::to_string(o.learners), "--linger", "120", "--json"};
     if (s.origin == "synthetic") args.insert(args.end(), {"--generator-id", s.writer});
-    producers.push_back(std::make_unique<testing::Process>(kBin + "/hipode-produce", args, dir,
-                                                           "produce-" + s.writer.substr(s.writer.rfind('/') + 1)));
+    std::string label = "produce-" + s.name;  // produce-real, produce-synthetic-shard0, ...
+    std::replace(label.begin(), label.end(), '/', '-');
+    producers.push_back(std::make_unique<testing::Process>(kBin + "/hipode-produce", args, dir, label));
   }
   json out{{"phase", phase}, {"producers", json::array()}, {"learners", json::array()}};
   bool ok = true;

@@ -124,7 +124,7 @@ def main():
             folder = make_qos_dir(args.qos, variant, into)
             runs = []
             for repeat in range(args.repeats):
-                command = [args.bench, "--qos-dir", folder, "--pairs", args.pairs, "--batch", args.batch,
+                command = [args.bench, "--qos-dir", folder, "--pairs", args.pairs, "--batch", *args.batch.split(","),
                            "--scale", args.scale, "--json"]
                 print(f"{variant} ({repeat + 1}/{args.repeats}): {' '.join(command)}", file=sys.stderr, flush=True)
                 done = subprocess.run(command, capture_output=True, text=True)
