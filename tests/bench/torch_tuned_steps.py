@@ -28,7 +28,7 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "common", "python"))
 from hipode_torch.learners import (EXP_ADV_MAX, TD3_BC, VAE, Actor, ContinuousCQL, Critic, GaussianPolicy,  # noqa: E402
-                                   ImplicitQLearning, QFunction, TanhGaussianPolicy, TwinQ, ValueFunction,
+                                   ImplicitQLearning, TwinQ, ValueFunction,
                                    asymmetric_l2_loss)
 
 
@@ -154,25 +154,21 @@ class TunedIQL:
 
 
 
-class TunedCQL:
-    def __init__(self, state_dim, action_dim, hidden, n_hidden=3, discount=0.99, tau=5e-3, qf_lr=3e-4,
-                 policy_lr=3e-5, cql_n_actions=10, cql_alpha=10.0):
-        self.actor = TanhGaussianPolicy(state_dim, action_dim, hidden, n_hidden)
-        self.critic_1 = QFunction(state_dim, action_dim, hidden, n_hidden)
-        self.critic_2 = QFunction(state_dim, action_dim, hidden, n_hidden)
-        self.target_critic_1 = frozen_copy(self.critic_1)
-        self.target_critic_2 = frozen_copy(self.critic_2)
-        self.log_alpha = torch.nn.Parameter(torch.zeros(()))
+class TunedCQL(ContinuousCQL):
+    """CORL's networks and hyperparameters (ContinuousCQL's constructor); foreach optimizers, frozen
+    targets and the tuned step below."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.target_critic_1.requires_grad_(False)
+        self.target_critic_2.requires_grad_(False)
         self.critic_params = list(self.critic_1.parameters()) + list(self.critic_2.parameters())
         self.target_params = list(self.target_critic_1.parameters()) + list(self.target_critic_2.parameters())
-        self.actor_optimizer = adam(self.actor.parameters(), policy_lr)
-        self.critic_optimizer = adam(self.critic_params, qf_lr)
-        self.alpha_optimizer = adam([self.log_alpha], policy_lr)
-        self.target_entropy = -float(action_dim)
-        self.random_density = torch.log(torch.tensor(0.5 ** action_dim))
-        self.discount, self.tau, self.action_dim = discount, tau, action_dim
-        self.cql_n_actions, self.cql_alpha = cql_n_actions, cql_alpha
-        self.total_it = 0
+        lr = lambda optimizer: optimizer.param_groups[0]["lr"]  # noqa: E731
+        self.actor_optimizer = adam(self.actor.parameters(), lr(self.actor_optimizer))
+        self.critic_optimizer = adam(self.critic_params, lr(self.critic_optimizer))
+        self.alpha_optimizer = adam([self.log_alpha], lr(self.alpha_optimizer))
+        self.random_density = torch.log(torch.tensor(0.5 ** self.action_dim))
 
     def load_from(self, corl):
         for name in ("actor", "critic_1", "critic_2", "target_critic_1", "target_critic_2"):
@@ -262,7 +258,7 @@ def make_tuned_step(algo, obs, act, hidden):
     """A callable doing one tuned training step on a batch (as torch_td3bc_step.py's make_step)."""
     _, tuned = make_pair(algo, obs, act, hidden)
     if algo == "cql":
-        return lambda batch: tuned.train(batch, ContinuousCQL.draw_noise(tuned, batch[0].shape[0]))
+        return lambda batch: tuned.train(batch, tuned.draw_noise(batch[0].shape[0]))
     if algo == "cvae":
         return tuned.train_step
     return tuned.train
