@@ -114,6 +114,9 @@ class RawWriter {
   // Blocks while the reliable history is full (flow control); throws BusError
   // if the vendor refuses the sample.
   virtual void write(const void* message) = 0;
+  // Sends at once what a writer whose profile lets it hold samples (qos.hpp, `hold`) still holds;
+  // it would go within that time anyway. For before a pause or another topic's word on the same data.
+  virtual void flush() {}
   virtual uint32_t matched_readers() const = 0;
   // Waits until every matched reliable reader acknowledged what was written; false on timeout.
   // Used before a process exits after its last word (a sample still in flight when the
@@ -137,6 +140,7 @@ class Writer {
   Writer() = default;
   explicit Writer(std::unique_ptr<RawWriter> raw) : raw_(std::move(raw)) {}
   void write(const T& message) { raw_->write(&message); }
+  void flush() { raw_->flush(); }
   uint32_t matched_readers() const { return raw_->matched_readers(); }
   bool wait_for_acknowledgments(std::chrono::milliseconds timeout) { return raw_->wait_for_acknowledgments(timeout); }
   explicit operator bool() const { return raw_ != nullptr; }

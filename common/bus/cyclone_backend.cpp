@@ -1,14 +1,21 @@
 // Cyclone DDS 0.10 backend: hipode::msg types <-> idlc's generated C structs.
 // Writing borrows the C++ buffers (no copy before serialization); reading
-// copies out of loaned samples.
+// copies out of samples the reader keeps (Cyclone refills their arrays).
 #include <dds/dds.h>
 
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <condition_variable>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <type_traits>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -138,11 +145,98 @@ QosPtr to_dds_qos(const QosPolicy& p) {
 
 // ---- endpoints ---------------------------------------------------------------------
 
+// Write batching is one switch for the whole process in Cyclone 0.10 (dds_write_set_batch): once on,
+// a write leaves its sample in the writer's packet until the packet fills, the history is full or
+// dds_write_flush; nothing sends a lone sample later. So every CycloneWriter flushes after each
+// write, except a writer whose profile lets it hold samples: that one registers here, and this
+// thread flushes it at most `hold` after the first sample it held.
+class HeldWrites {
+ public:
+  struct Writer {
+    dds_entity_t entity;
+    std::chrono::nanoseconds hold;
+    std::atomic<bool> holding{false};
+  };
+
+  static HeldWrites& instance() {
+    static HeldWrites flusher;
+    return flusher;
+  }
+
+  // After a write by `w`: the first sample held since the last flush starts its clock.
+  void held(const std::shared_ptr<Writer>& w) {
+    if (w->holding.exchange(true, std::memory_order_acq_rel)) return;
+    std::lock_guard lock(mutex_);
+    due_.push_back({std::chrono::steady_clock::now() + w->hold, w});
+    wake_.notify_one();
+  }
+
+ private:
+  struct Due {
+    std::chrono::steady_clock::time_point at;
+    std::shared_ptr<Writer> writer;
+  };
+
+  HeldWrites() : thread_([this] { run(); }) {}
+  ~HeldWrites() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+
+  void run() {
+    std::unique_lock lock(mutex_);
+    std::vector<std::shared_ptr<Writer>> now_due;
+    while (!stop_) {
+      if (due_.empty()) {
+        wake_.wait(lock);
+        continue;
+      }
+      const auto first = std::min_element(due_.begin(), due_.end(), [](const Due& a, const Due& b) { return a.at < b.at; });
+      if (wake_.wait_until(lock, first->at) != std::cv_status::timeout && !stop_) continue;
+      const auto now = std::chrono::steady_clock::now();
+      for (auto it = due_.begin(); it != due_.end();) {
+        if (it->at <= now) {
+          now_due.push_back(std::move(it->writer));
+          it = due_.erase(it);
+        } else {
+          ++it;
+        }
+      }
+      lock.unlock();
+      for (const auto& w : now_due) {
+        // Cleared first: a write racing with this flush registers again (one flush too many at worst).
+        w->holding.store(false, std::memory_order_release);
+        dds_write_flush(w->entity);  // a deleted writer's handle is refused, harmlessly
+      }
+      now_due.clear();
+      lock.lock();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::vector<Due> due_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
 template <class Msg>
 class CycloneWriter final : public RawWriter {
  public:
-  CycloneWriter(dds_entity_t writer, std::string topic) : writer_(writer), topic_(std::move(topic)) {}
-  ~CycloneWriter() override { dds_delete(writer_); }
+  CycloneWriter(dds_entity_t writer, std::string topic, std::chrono::milliseconds hold)
+      : writer_(writer), topic_(std::move(topic)) {
+    if (hold.count() > 0) held_ = std::make_shared<HeldWrites::Writer>(writer, hold);
+  }
+  ~CycloneWriter() override { dds_delete(writer_); }  // deleting sends what it held
+
+  void flush() override {
+    if (held_) held_->holding.store(false, std::memory_order_release);
+    dds_write_flush(writer_);
+  }
 
   void write(const void* message) override {
     typename CycloneTypes<Msg>::Data sample{};
@@ -152,7 +246,11 @@ class CycloneWriter final : public RawWriter {
     // (a slow reader); that is flow control, so wait again.
     for (int blocked = 1;; ++blocked) {
       const dds_return_t rc = dds_write(writer_, &sample);
-      if (rc == DDS_RETCODE_OK) return;
+      if (rc == DDS_RETCODE_OK) {
+        if (held_) HeldWrites::instance().held(held_);
+        else dds_write_flush(writer_);
+        return;
+      }
       if (rc == DDS_RETCODE_TIMEOUT && blocked % 10 == 0)
         spdlog::warn("Cyclone DDS: writes on '{}' blocked for {} max_blocking_time periods: a matched reader is not "
                      "taking data (or died and its lease has not expired yet)",
@@ -173,6 +271,7 @@ class CycloneWriter final : public RawWriter {
  private:
   dds_entity_t writer_;
   std::string topic_;
+  std::shared_ptr<HeldWrites::Writer> held_;  // null: sent at once
 };
 
 template <class Msg>
@@ -187,24 +286,26 @@ class CycloneReader final : public RawReader {
     dds_delete(waitset_);
     dds_delete(condition_);
     dds_delete(reader_);
+    for (auto& sample : samples_) dds_sample_free(&sample, CycloneTypes<Msg>::descriptor(), DDS_FREE_CONTENTS);
   }
 
   size_t take(void* out, size_t max) override {
     auto& messages = *static_cast<std::vector<Msg>*>(out);
-    constexpr int kChunk = 64;
     size_t taken = 0;
     while (taken < max) {
-      void* samples[kChunk] = {nullptr};  // null first entry: Cyclone loans the samples
+      // Into this reader's own samples, not loaned ones: Cyclone reuses their arrays and strings
+      // from one take to the next instead of allocating and freeing each of them per sample.
+      void* samples[kChunk];
+      for (int i = 0; i < kChunk; ++i) samples[i] = &samples_[i];
       dds_sample_info_t infos[kChunk];
       const int want = static_cast<int>(std::min<size_t>(kChunk, max - taken));
       const dds_return_t n = dds_take(reader_, samples, infos, want, want);
       if (n < 0) throw BusError("Cyclone DDS: take failed: " + cyclone_error(n));
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
-        from_cyclone(messages.emplace_back(), *static_cast<const typename CycloneTypes<Msg>::Data*>(samples[i]));
+        from_cyclone(messages.emplace_back(), samples_[i]);
         ++taken;
       }
-      if (n > 0) dds_return_loan(reader_, samples, n);
       if (n < want) break;
     }
     return taken;
@@ -222,9 +323,11 @@ class CycloneReader final : public RawReader {
   }
 
  private:
+  static constexpr int kChunk = 64;
   dds_entity_t reader_;
   dds_entity_t waitset_ = 0;
   dds_entity_t condition_ = 0;
+  std::array<typename CycloneTypes<Msg>::Data, kChunk> samples_{};
 };
 
 // ---- participant ---------------------------------------------------------------------
@@ -308,6 +411,7 @@ class CycloneParticipant final : public Participant {
  public:
   explicit CycloneParticipant(const BusConfig& config) : Participant(config), profiles_(cyclone_profiles(config)) {
     ensure_domain(config);
+    dds_write_set_batch(true);  // for the writers allowed to hold samples; the others flush (HeldWrites)
     QosPtr qos(dds_create_qos());
     dds_qset_entity_name(qos.get(), config.participant_name.c_str());
     if (!config.security_dir.empty()) add_security(config, qos.get());
@@ -364,7 +468,7 @@ class CycloneParticipant final : public Participant {
     if (writer < 0)
       throw BusError("Cyclone DDS: no writer for topic '" + topic_name + "' with profile '" + profile_name +
                      "': " + cyclone_error(writer));
-    return std::make_unique<CycloneWriter<Msg>>(writer, topic_name);
+    return std::make_unique<CycloneWriter<Msg>>(writer, topic_name, profile(profile_name).writer.hold);
   }
 
   template <class Msg>

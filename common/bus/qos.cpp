@@ -21,12 +21,13 @@ std::string QosPolicy::describe() const {
       << (durability == Durability::TransientLocal ? "transient_local" : "volatile") << ", "
       << (history == History::KeepAll ? "keep_all" : "keep_last " + std::to_string(depth))
       << ", limits " << max_samples << "/" << max_instances << "/" << max_samples_per_instance;
+  if (hold.count()) out << ", hold " << hold.count() << "ms";
   return out.str();
 }
 
 namespace {
 
-QosPolicy parse_policy(const YAML::Node& node, const std::string& where) {
+QosPolicy parse_policy(const YAML::Node& node, const std::string& where, bool writer) {
   auto fail = [&](const std::string& what) -> QosPolicy {
     throw BusError(where + ": " + what);
   };
@@ -61,6 +62,11 @@ QosPolicy parse_policy(const YAML::Node& node, const std::string& where) {
         p.max_instances = value.as<int32_t>();
       } else if (key == "max_samples_per_instance") {
         p.max_samples_per_instance = value.as<int32_t>();
+      } else if (key == "hold_ms" && writer) {
+        p.hold = std::chrono::milliseconds(value.as<int64_t>());
+        if (p.hold.count() < 0 || p.hold.count() > 1000) fail("hold_ms " + std::to_string(p.hold.count()) + " is not 0..1000");
+      } else if (key == "hold_ms") {
+        fail("hold_ms is a writer setting (how long a written sample may wait for the next ones)");
       } else {
         fail("unknown key '" + key + "'");
       }
@@ -90,8 +96,8 @@ QosProfiles load_qos_yaml(const std::string& path) {
       const auto name = entry.first.as<std::string>();
       const std::string where = path + ": profile '" + name + "'";
       if (!entry.second.IsMap()) throw BusError(where + " must be a map with 'writer' and 'reader'");
-      result[name] = QosProfile{parse_policy(entry.second["writer"], where + " writer"),
-                                parse_policy(entry.second["reader"], where + " reader")};
+      result[name] = QosProfile{parse_policy(entry.second["writer"], where + " writer", true),
+                                parse_policy(entry.second["reader"], where + " reader", false)};
     }
   } catch (const YAML::Exception& e) {
     throw BusError(path + ": " + e.what());  // a key or value of the wrong shape
@@ -103,7 +109,7 @@ QosProfiles load_qos_yaml(const std::string& path) {
 }
 
 std::string compare(const QosPolicy& a, const QosPolicy& b) {
-  std::ostringstream diff;
+  std::ostringstream diff;  // `hold` is Cyclone's alone (qos.hpp)
   if (a.reliability != b.reliability) diff << " reliability;";
   if (a.reliability == QosPolicy::Reliability::Reliable && a.max_blocking_time != b.max_blocking_time)
     diff << " max_blocking_time " << a.max_blocking_time.count() << " vs " << b.max_blocking_time.count() << ";";

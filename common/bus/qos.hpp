@@ -28,6 +28,11 @@ struct QosPolicy {
   int32_t max_samples = -1;                          // -1: unlimited
   int32_t max_instances = -1;
   int32_t max_samples_per_instance = -1;
+  // Cyclone only, writers only (`hold_ms` in cyclone-qos.yaml): how long a written sample may wait
+  // to share one packet with the samples written after it (Cyclone's write batching, which ddsperf
+  // uses). 0 sends each sample at once. Not a DDS policy (LATENCY_BUDGET is request-offered and
+  // makes Cyclone send from a queue thread); Fast DDS has no batching, so compare() skips it.
+  std::chrono::milliseconds hold{0};
 
   // Samples a transient-local writer keeps for late joiners, per instance
   // (-1: all that the history keeps). Fast DDS keeps its writer history;

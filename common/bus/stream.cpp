@@ -178,6 +178,7 @@ void StreamWriter::finish(msg::StreamStatus status, const std::string& reason) {
     end.described = description_sent_.has_value();
     end_sent_ = end;
   }
+  data_.flush();  // the last batches before the record that counts them
   end_.write(end);
   publish_heartbeat();
   if (status == msg::StreamStatus::Aborted)

@@ -109,7 +109,10 @@ class StreamWriter {
   bool wait_for_matched_readers(uint32_t count, std::chrono::milliseconds timeout);
   // Waits until every matched reader acknowledged every batch sent so far (they are in its DDS
   // history, whatever becomes of this process); false on timeout.
-  bool wait_for_delivery(std::chrono::milliseconds timeout) { return data_.wait_for_acknowledgments(timeout); }
+  bool wait_for_delivery(std::chrono::milliseconds timeout) {
+    data_.flush();
+    return data_.wait_for_acknowledgments(timeout);
+  }
 
   uint64_t writer_id() const { return writer_id_; }
   uint64_t incarnation() const { return incarnation_; }

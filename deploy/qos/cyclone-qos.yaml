@@ -3,10 +3,13 @@
 # tests/bus/bus_test.cpp (Qos.*) compares every profile, writer and reader side.
 # Transient-local writers keep `max_samples_per_instance` (KEEP_ALL) or `depth`
 # (KEEP_LAST) samples per instance for late joiners: Cyclone's own default is 1.
+# `hold_ms` (writers, Cyclone only: Fast DDS has no write batching) lets a sample wait that long
+# for the next ones to share its packet, as ddsperf batches its writes (docs/bus.md, "Throughput").
 profiles:
   stream_data:        # transition batches: flow control + a late-joiner window
     writer: {reliability: reliable, max_blocking_time_ms: 1000, durability: transient_local,
-             history: keep_all, max_samples: 512, max_instances: 1, max_samples_per_instance: 512}
+             history: keep_all, max_samples: 512, max_instances: 1, max_samples_per_instance: 512,
+             hold_ms: 5}
     reader: {reliability: reliable, max_blocking_time_ms: 1000, durability: transient_local,
              history: keep_all, max_samples: 4096, max_instances: 1, max_samples_per_instance: 4096}
   stream_control:     # descriptions and end-of-stream records, one per key

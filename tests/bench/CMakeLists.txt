@@ -47,3 +47,10 @@ if(TARGET hipode_actors)
   add_dependencies(hipode-bench-pipeline hipode-produce hipode-learn)
   target_compile_options(hipode-bench-pipeline PRIVATE ${HIPODE_WARNINGS})
 endif()
+
+# --- hipode-bench-fastdds-peer: Fast DDS's own stream rate on fastdds.xml, bench-bus's Fast DDS peer ---
+add_executable(hipode-bench-fastdds-peer fastdds_peer.cpp)
+target_link_libraries(hipode-bench-fastdds-peer PRIVATE fastrtps CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(hipode-bench-fastdds-peer PRIVATE HIPODE_QOS_DIR="${PROJECT_SOURCE_DIR}/deploy/qos")
+target_compile_options(hipode-bench-fastdds-peer PRIVATE ${HIPODE_WARNINGS})
+add_dependencies(hipode-bench-bus hipode-bench-fastdds-peer)

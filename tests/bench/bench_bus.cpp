@@ -1,7 +1,8 @@
 // hipode-bench-bus: transitions/s and MB/s of accounted transition streams for
 // every vendor pair and batch size, each beside ddsperf's figure for the same
 // payload size measured in the same run (Cyclone's own tool: the transport
-// ceiling). Writer and reader are separate processes (hipode-send-pattern
+// ceiling), and the Fast DDS -> Fast DDS rows also beside Fast DDS's own rate on the
+// same fastdds.xml (hipode-bench-fastdds-peer). Writer and reader are separate processes (hipode-send-pattern
 // --cycle, hipode-verify-stream), as in a pipeline. Not a test: it prints figures.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <string>
 #include <iostream>
 #include <thread>
 
@@ -73,6 +75,38 @@ Run stream_run(const std::string& writer, const std::string& reader, uint32_t ba
   return run;
 }
 
+std::string fmt_number(double value, int decimals) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
+// Fast DDS's own rate for `size`-byte samples on the same fastdds.xml (hipode-bench-fastdds-peer):
+// the Fast DDS -> Fast DDS rows' peer, as ddsperf is Cyclone's. MB/s, 0 if it failed.
+double fastdds_own_rate(size_t size, uint64_t samples, int domain, const std::string& qos_dir, const std::string& logs) {
+  const std::vector<std::string> common{"--size", std::to_string(size), "--samples", std::to_string(samples),
+                                        "--domain", std::to_string(domain), "--qos-dir", qos_dir};
+  std::vector<std::string> sargs{"sub"}, pargs{"pub"};
+  sargs.insert(sargs.end(), common.begin(), common.end());
+  pargs.insert(pargs.end(), common.begin(), common.end());
+  const std::string label = "fastdds-peer-" + std::to_string(size);
+  Process sub(kBin + "/hipode-bench-fastdds-peer", sargs, logs, label + "-sub");
+  sub.wait_for_line("ready", 60s);
+  Process pub(kBin + "/hipode-bench-fastdds-peer", pargs, logs, label + "-pub");
+  if (!sub.wait(320s)) {
+    std::cerr << label << ": the Fast DDS peer did not finish; see " << logs << "\n";
+    return 0;
+  }
+  pub.wait(60s);
+  try {
+    const json j = json::parse(sub.last_stdout_line());
+    return j.value("ok", false) ? j.value("megabytes_per_s", 0.0) : 0.0;
+  } catch (const std::exception& e) {
+    std::cerr << label << ": no report (" << e.what() << ")\n";
+    return 0;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -109,8 +143,9 @@ int main(int argc, char** argv) {
   out["payload"] = {{"obs_dim", kObs}, {"action_dim", kAction}, {"bytes_per_transition", payload_bytes(1)}};
   out["runs"] = json::array();
   if (!as_json)
-    std::printf("%-8s %-8s %6s %10s %14s %10s %14s %10s %8s %9s\n", "writer", "reader", "batch", "payload_B",
-                "transitions/s", "MB/s", "ddsperf_smp/s", "ddsperf_MB/s", "of_dds%", "repaired");
+    std::printf("%-8s %-8s %6s %10s %14s %10s %14s %10s %8s %12s %8s %9s\n", "writer", "reader", "batch", "payload_B",
+                "transitions/s", "MB/s", "ddsperf_smp/s", "ddsperf_MB/s", "of_dds%", "fastdds_MB/s", "of_fast%",
+                "repaired");
   for (uint32_t batch : batches) {
     const size_t bytes = payload_bytes(batch);
     const Rate peer = ddsperf(bytes, domain, ddsperf_seconds, qos_dir, logs);
@@ -121,15 +156,29 @@ int main(int argc, char** argv) {
     for (const auto& [w, r] : pairs) {
       const Run run = stream_run(w, r, batch, transitions, domain + 1, qos_dir, logs);
       const double ratio = peer.megabytes_per_s > 0 ? run.megabytes_per_s / peer.megabytes_per_s : 0.0;
-      out["runs"].push_back({{"writer", w}, {"reader", r}, {"batch", batch}, {"payload_bytes", bytes},
-                             {"transitions", transitions}, {"ok", run.ok}, {"transitions_per_s", run.transitions_per_s},
-                             {"megabytes_per_s", run.megabytes_per_s}, {"repaired_batches", run.repaired},
-                             {"ddsperf_samples_per_s", peer.samples_per_s}, {"ddsperf_megabytes_per_s", peer.megabytes_per_s},
-                             {"fraction_of_ddsperf", ratio}});
-      if (!as_json)
-        std::printf("%-8s %-8s %6u %10zu %14.0f %10.1f %14.0f %10.1f %7.0f%% %9llu%s\n", w.c_str(), r.c_str(), batch,
-                    bytes, run.transitions_per_s, run.megabytes_per_s, peer.samples_per_s, peer.megabytes_per_s,
-                    100 * ratio, static_cast<unsigned long long>(run.repaired), run.ok ? "" : "  (FAILED)");
+      // Fast DDS -> Fast DDS also beside Fast DDS itself, the same number of samples.
+      const bool fast_pair = w == "fastdds" && r == "fastdds";
+      const double fast_own =
+          fast_pair ? fastdds_own_rate(bytes, transitions / batch, domain + 2, qos_dir, logs) : 0.0;
+      const double of_fast = fast_own > 0 ? run.megabytes_per_s / fast_own : 0.0;
+      json row{{"writer", w}, {"reader", r}, {"batch", batch}, {"payload_bytes", bytes},
+               {"transitions", transitions}, {"ok", run.ok}, {"transitions_per_s", run.transitions_per_s},
+               {"megabytes_per_s", run.megabytes_per_s}, {"repaired_batches", run.repaired},
+               {"ddsperf_samples_per_s", peer.samples_per_s}, {"ddsperf_megabytes_per_s", peer.megabytes_per_s},
+               {"fraction_of_ddsperf", ratio}};
+      if (fast_pair) {
+        row["fastdds_own_megabytes_per_s"] = fast_own;
+        row["fraction_of_fastdds_own"] = of_fast;
+      }
+      out["runs"].push_back(row);
+      if (!as_json) {
+        const std::string own = fast_pair ? fmt_number(fast_own, 1) : "-";
+        const std::string own_ratio = fast_pair ? fmt_number(100 * of_fast, 0) + "%" : "-";
+        std::printf("%-8s %-8s %6u %10zu %14.0f %10.1f %14.0f %10.1f %7.0f%% %12s %8s %9llu%s\n", w.c_str(), r.c_str(),
+                    batch, bytes, run.transitions_per_s, run.megabytes_per_s, peer.samples_per_s, peer.megabytes_per_s,
+                    100 * ratio, own.c_str(), own_ratio.c_str(), static_cast<unsigned long long>(run.repaired),
+                    run.ok ? "" : "  (FAILED)");
+      }
       std::fflush(stdout);
     }
   }

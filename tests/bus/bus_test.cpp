@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -135,6 +136,129 @@ TEST(Qos, BadProfileFileIsAClearError) {
   } catch (const bus::BusError& e) {
     EXPECT_NE(std::string(e.what()).find("reliability 'sometimes'"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("stream_data"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Qos, HoldIsAWriterSettingOfAtMostASecond) {
+  const bus::BusConfig config = config_for(bus::Vendor::Cyclone, 90);
+  EXPECT_GT(bus::load_qos_yaml(config.qos_dir + "/cyclone-qos.yaml").at("stream_data").writer.hold.count(), 0)
+      << "the shipped stream_data writer packs small batches (docs/bus.md)";
+  const std::string dir = hipode::testing::make_log_dir("Qos.HoldIsAWriterSettingOfAtMostASecond");
+  const auto error_of = [&](const std::string& writer, const std::string& reader) -> std::string {
+    const std::string path = dir + "/hold-qos.yaml";
+    std::ofstream(path) << "profiles:\n  stream_data:\n    writer: {" << writer << "}\n    reader: {" << reader << "}\n";
+    try {
+      bus::load_qos_yaml(path);
+    } catch (const bus::BusError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of("", "hold_ms: 5").find("hold_ms is a writer setting"), std::string::npos);
+  EXPECT_NE(error_of("hold_ms: 5000", "").find("hold_ms 5000 is not 0..1000"), std::string::npos);
+  EXPECT_EQ(error_of("hold_ms: 5", "").find("hold_ms"), std::string::npos);  // fails later: profiles missing
+}
+
+// ---- Cyclone's write batching: a held sample goes out within its hold, others at once ----
+
+namespace {
+
+// A copy of deploy/qos whose best-effort `heartbeat` writer holds samples `hold_ms`: best effort
+// has no heartbeat or repair that could send a held sample, so only the flushing does.
+std::string qos_dir_with_heartbeat_hold(const std::string& from, const std::string& dir, int hold_ms) {
+  std::filesystem::create_directories(dir);
+  for (const auto& entry : std::filesystem::directory_iterator(from))
+    std::filesystem::copy_file(entry.path(), dir + "/" + entry.path().filename().string(),
+                               std::filesystem::copy_options::overwrite_existing);
+  std::ifstream in(dir + "/cyclone-qos.yaml");
+  std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t writer = yaml.find("writer:", yaml.find("\n  heartbeat:"));
+  const size_t end = yaml.find('}', writer);
+  if (writer == std::string::npos || end == std::string::npos) throw std::runtime_error("no heartbeat writer in " + from);
+  yaml.insert(end, ", hold_ms: " + std::to_string(hold_ms));
+  std::ofstream(dir + "/cyclone-qos.yaml") << yaml;
+  return dir;
+}
+
+// Writes one heartbeat at a time from Cyclone to a Fast DDS reader in this process (over the
+// network, not Cyclone's local delivery), each after the one before arrived or was given up;
+// returns how long the first one that arrived took from its write, or nullopt.
+std::optional<std::chrono::milliseconds> lone_sample_delay(const std::string& qos_dir, uint32_t domain) {
+  bus::BusConfig cyclone_config = config_for(bus::Vendor::Cyclone, domain);
+  cyclone_config.qos_dir = qos_dir;  // Fast DDS reads the shipped profiles (once per process)
+  auto cyclone = bus::make_participant(cyclone_config);
+  auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, domain));
+  auto reader = fast->reader<msg::Heartbeat>("t/lone", "heartbeat");
+  auto writer = cyclone->writer<msg::Heartbeat>("t/lone", "heartbeat");
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
+  while (writer.matched_readers() == 0 || reader.matched_writers() == 0) {
+    if (std::chrono::steady_clock::now() > deadline) return std::nullopt;
+    std::this_thread::sleep_for(10ms);
+  }
+  for (uint64_t i = 1; std::chrono::steady_clock::now() < deadline; ++i) {
+    msg::Heartbeat beat;
+    beat.stream = "lone";
+    beat.writer_id = i;  // the key: one instance each
+    const auto written = std::chrono::steady_clock::now();
+    writer.write(beat);
+    // Best effort: a sample sent before the reader is ready is lost, so a few may not come.
+    const auto give_up = written + 2s * hipode::testing::time_scale();
+    std::vector<msg::Heartbeat> got;
+    while (got.empty() && std::chrono::steady_clock::now() < give_up) {
+      reader.wait(5ms);
+      reader.take(got);
+    }
+    if (!got.empty() && got.back().writer_id == i)
+      return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - written);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+TEST(CycloneWriteBatching, ALoneSampleOfAHoldingWriterGoesOutWhenItsHoldEnds) {
+  const std::string dir = hipode::testing::make_log_dir("CycloneWriteBatching.ALoneSample");
+  const std::string qos = qos_dir_with_heartbeat_hold(config_for(bus::Vendor::Cyclone, 74).qos_dir, dir + "/qos", 200);
+  const auto delay = lone_sample_delay(qos, 74);
+  ASSERT_TRUE(delay) << "a held sample never went out: nothing flushed it";
+  EXPECT_GE(delay->count(), 190) << "sent before its hold ended: the writer did not hold it";
+  EXPECT_LT(*delay, 1500ms * hipode::testing::time_scale());
+}
+
+TEST(CycloneWriteBatching, AWriterWithoutHoldSendsEachSampleAtOnce) {
+  // Batching is on for the whole process; a writer that may not hold flushes every write.
+  const auto delay = lone_sample_delay(config_for(bus::Vendor::Cyclone, 75).qos_dir, 75);
+  ASSERT_TRUE(delay) << "a sample of a writer without hold stayed in its packet";
+  EXPECT_LT(*delay, 1000ms * hipode::testing::time_scale());
+}
+
+TEST(CycloneWriteBatching, AReaderThatKeepsItsSamplesGivesEachBatchItsOwnSizeAndNames) {
+  // The reader's samples keep their arrays from take to take: a small batch after a big one, a
+  // short name after a long one, must come out at their own sizes.
+  auto p = bus::make_participant(config_for(bus::Vendor::Cyclone, 76));
+  auto reader = p->reader<msg::TransitionBatch>("t/sizes", "stream_data");
+  auto writer = p->writer<msg::TransitionBatch>("t/sizes", "stream_data");
+  msg::TransitionBatch big = pattern_batch(0, 300), small = pattern_batch(300, 3);
+  big.writer_name = "a-writer-name-longer-than-any-short-string-buffer";
+  small.writer_name = "w";
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
+  std::vector<msg::TransitionBatch> got;
+  for (int round = 0; round < 3; ++round) {
+    writer.write(big);
+    writer.write(small);
+  }
+  while (got.size() < 6 && std::chrono::steady_clock::now() < deadline) {
+    reader.wait(50ms);
+    reader.take(got);
+  }
+  ASSERT_EQ(got.size(), 6u);
+  for (size_t i = 0; i < got.size(); ++i) {
+    const msg::TransitionBatch& want = i % 2 ? small : big;
+    SCOPED_TRACE(i);
+    EXPECT_EQ(got[i].count, want.count);
+    EXPECT_EQ(got[i].obs.size(), want.obs.size());
+    EXPECT_EQ(got[i].writer_name, want.writer_name);
+    EXPECT_EQ(bus::payload_digest(got[i]), want.digest);
   }
 }
 
