@@ -135,17 +135,24 @@ def main():
     if args.json:
         print(json.dumps(results))
         return
-    print("| variant | writer | reader | batch | MB/s (runs) | ddsperf MB/s | of ddsperf | complete |")
-    print("|---|---|---|---:|---:|---:|---:|---|")
+    print("| variant | writer | reader | batch | MB/s (runs) | ddsperf MB/s | of ddsperf | Fast DDS's own MB/s | of Fast DDS's own | complete |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---|")
+
+    def median(values):
+        values = sorted(values)
+        return values[len(values) // 2]
+
     for variant, runs in results.items():
         for i, first in enumerate(runs[0]):
             same = [r[i] for r in runs]
             rates = sorted(r["megabytes_per_s"] for r in same)
-            peers = sorted(r["ddsperf_megabytes_per_s"] for r in same)
-            median, peer = rates[len(rates) // 2], peers[len(peers) // 2]
+            rate, peer = median(rates), median(r["ddsperf_megabytes_per_s"] for r in same)
             shown = ", ".join(f"{x:.0f}" for x in rates)
-            print(f"| {variant} | {first['writer']} | {first['reader']} | {first['batch']} | {median:.0f} ({shown}) | "
-                  f"{peer:.0f} | {100 * median / peer if peer else 0:.0f}% | "
+            # hipode-bench-fastdds-peer on the same variant's fastdds.xml (Fast -> Fast rows only)
+            own = median(r.get("fastdds_own_megabytes_per_s", 0) for r in same)
+            own_cells = f"{own:.0f} | {100 * rate / own:.0f}%" if own else "- | -"
+            print(f"| {variant} | {first['writer']} | {first['reader']} | {first['batch']} | {rate:.0f} ({shown}) | "
+                  f"{peer:.0f} | {100 * rate / peer if peer else 0:.0f}% | {own_cells} | "
                   f"{'yes' if all(r['ok'] for r in same) else 'NO'} |")
 
 
