@@ -151,6 +151,8 @@ struct Options {
   std::string openblas = "/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0";
   std::string openblas_coretype;  // empty: OpenBLAS picks its kernels from CPUID
   std::string torch_script = HIPODE_TORCH_PEER;
+  std::vector<std::string> steps{"td3_bc", "iql", "cql", "cvae"};  // which to time (e.g. one, under perf)
+  bool wants(const std::string& step) const { return std::find(steps.begin(), steps.end(), step) != steps.end(); }
 };
 
 json rate_json(const Rate& r, double flops_per_step, double peak_gflops) {
@@ -351,6 +353,7 @@ void print_table(const json& r) {
   std::printf("%-24s %9s %11s %8s %8s | %-22s %-22s %s\n", "step", "steps/s", "MFLOP/step", "GFLOP/s", "of peak",
               "CORL: steps/s GFLOP/s", "tuned: steps/s GFLOP/s", "speed-up vs the faster");
   for (const char* key : {"td3_bc", "iql", "cql", "cvae"}) {
+    if (!r.contains(key)) continue;
     const json& x = r[key];
     std::printf("%-24s %9.1f %11.1f %8.1f %7.0f%% |", x["label"].get<std::string>().c_str(),
                 x["steps_per_s"].get<double>(), x["mflop_per_step"].get<double>(), x["gflops"].get<double>(),
@@ -409,6 +412,10 @@ int main(int argc, char** argv) {
   app.add_option("--openblas-coretype", o.openblas_coretype,
                  "OPENBLAS_CORETYPE for the peers (default: unset, OpenBLAS picks from CPUID; a core the CPU lacks, e.g. "
                  "SkylakeX without AVX-512, dies of SIGILL)");
+  app.add_option("--steps", o.steps, "the steps to time")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"td3_bc", "iql", "cql", "cvae"}))
+      ->capture_default_str();
   app.add_option("--torch-script", o.torch_script, "the PyTorch peer script (run with --variant corl and tuned)")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
@@ -433,27 +440,29 @@ int main(int argc, char** argv) {
 
   const TransitionDataset data = random_dataset(o.obs, o.act, 100000, 3);
   const StateNormalizer norm = StateNormalizer::fit(data);
-  {
+  if (o.wants("td3_bc")) {
     Td3BcConfig config;
     config.actor_hidden = config.critic_hidden = {o.hidden, o.hidden};
     Td3Bc learner(config, o.obs, o.act, norm);
     r["td3_bc"] = bench_learner("td3_bc", learner, data, o, peak, running);
     r["td3_bc"]["label"] = "td3_bc 256x256";
   }
-  {
+  if (o.wants("iql")) {
     IqlConfig config;
     Iql learner(config, o.obs, o.act, norm);
     r["iql"] = bench_learner("iql", learner, data, o, peak, running);
     r["iql"]["label"] = "iql 256x256";
   }
-  {
+  if (o.wants("cql")) {
     CqlConfig config;
     Cql learner(config, o.obs, o.act, norm);
     r["cql"] = bench_learner("cql", learner, data, o, peak, running);
     r["cql"]["label"] = "cql 3x256, 10 actions";
   }
-  r["cvae"] = bench_cvae(o, peak, running);
-  r["cvae"]["label"] = "cvae 750x750 (BCQ)";
+  if (o.wants("cvae")) {
+    r["cvae"] = bench_cvae(o, peak, running);
+    r["cvae"]["label"] = "cvae 750x750 (BCQ)";
+  }
 
   r["torch"] = json::array();
   if (!o.torch) r["torch"].push_back({{"error", "skipped (--no-torch)"}});
