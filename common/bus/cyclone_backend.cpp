@@ -195,8 +195,10 @@ class HeldWrites {
         wake_.wait(lock);
         continue;
       }
-      const auto first = std::min_element(due_.begin(), due_.end(), [](const Due& a, const Due& b) { return a.at < b.at; });
-      if (wake_.wait_until(lock, first->at) != std::cv_status::timeout && !stop_) continue;
+      // A copy: while this waits, held() may grow due_ and move its elements.
+      const auto first_due =
+          std::min_element(due_.begin(), due_.end(), [](const Due& a, const Due& b) { return a.at < b.at; })->at;
+      if (wake_.wait_until(lock, first_due) != std::cv_status::timeout && !stop_) continue;
       const auto now = std::chrono::steady_clock::now();
       for (auto it = due_.begin(); it != due_.end();) {
         if (it->at <= now) {
