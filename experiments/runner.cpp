@@ -92,6 +92,24 @@ std::string last_line(const fs::path& path) {
   return last;
 }
 
+// The learner's own rate in its latest progress line ("step 164131/200000 (158 steps/s), ..."),
+// from the end of its log; nullopt before the first.
+std::optional<double> latest_steps_per_s(const fs::path& log) {
+  std::ifstream in(log, std::ios::binary | std::ios::ate);
+  if (!in) return std::nullopt;
+  const std::streamoff size = in.tellg();
+  const std::streamoff from = std::max<std::streamoff>(0, size - 8192);
+  in.seekg(from);
+  std::string tail(static_cast<std::size_t>(size - from), '\0');
+  in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+  const std::size_t unit = tail.rfind(" steps/s)");
+  if (unit == std::string::npos) return std::nullopt;
+  const std::size_t open = tail.rfind('(', unit);
+  if (open == std::string::npos) return std::nullopt;
+  const double rate = std::strtod(tail.c_str() + open + 1, nullptr);
+  return rate > 0 ? std::optional<double>(rate) : std::nullopt;
+}
+
 std::string tail_of(const fs::path& path, std::size_t lines) {
   std::ifstream in(path);
   std::vector<std::string> all;
@@ -532,9 +550,16 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     }
   }
   s.paused = s.runner_pid && fs::exists(e.work_dir / "paused");
-  // Rates from finished records: seconds per job by kind (and learner algorithm).
-  std::map<std::string, std::pair<double, int>> seconds;  // key -> (sum, count)
+  // What a job of each kind (and learner algorithm) takes, from the most recent evidence: the
+  // records may come from other machines and sessions (one slower machine's records once made the
+  // ETA six times too long). First the rate of that kind's learners running now (their latest
+  // progress lines), then the record of that kind that finished last, then a guess from the budget.
   auto key_of = [](const Job& j) { return std::string(to_string(j.kind)) + "/" + j.algo; };
+  struct Latest {
+    std::string finished;
+    double seconds = 0, eval_seconds = 0;
+  };
+  std::map<std::string, Latest> latest;  // key -> the record finished last
   for (const auto& j : jobs) {
     if (!fs::exists(j.record)) continue;
     try {
@@ -542,11 +567,18 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       const double t = j.kind == JobKind::kLearn
                            ? r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0)
                            : r.value("wall_seconds", 0.0);
-      if (t > 0) {
-        seconds[key_of(j)].first += t;
-        seconds[key_of(j)].second += 1;
-      }
+      const std::string finished = r.value("finished", std::string());  // ISO 8601 UTC: sorts as text
+      Latest& l = latest[key_of(j)];
+      if (t > 0 && (l.seconds == 0 || finished >= l.finished)) l = {finished, t, r.value("eval_seconds", 0.0)};
     } catch (const std::exception&) {
+    }
+  }
+  std::map<std::string, std::pair<double, int>> live_rates;  // key -> (sum of steps/s, count)
+  for (const auto& j : jobs) {
+    if (j.kind != JobKind::kLearn || !running.count(j.id) || fs::exists(j.record)) continue;
+    if (const auto rate = latest_steps_per_s(j.run_dir / "learn.err")) {
+      live_rates[key_of(j)].first += *rate;
+      live_rates[key_of(j)].second += 1;
     }
   }
   double work_left = 0;
@@ -597,9 +629,13 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       } else {
         ++s.left;
       }
-      const auto it = seconds.find(key_of(j));
-      if (it != seconds.end()) {
-        work_left += fraction_left * it->second.first / it->second.second;
+      const auto live = live_rates.find(key_of(j));
+      const auto done_last = latest.find(key_of(j));
+      if (live != live_rates.end()) {
+        const double eval = done_last != latest.end() ? done_last->second.eval_seconds : 0.0;
+        work_left += fraction_left * (double(e.budget.learn_steps) * live->second.second / live->second.first + eval);
+      } else if (done_last != latest.end() && done_last->second.seconds > 0) {
+        work_left += fraction_left * done_last->second.seconds;
       } else {
         work_left += fraction_left * guess(j);
         s.eta_guessed = true;
