@@ -159,7 +159,7 @@ int main(int argc, char** argv) {
       // Fast DDS -> Fast DDS also beside Fast DDS itself, the same number of samples.
       const bool fast_pair = w == "fastdds" && r == "fastdds";
       const double fast_own =
-          fast_pair ? fastdds_own_rate(bytes, transitions / batch, domain + 2, qos_dir, logs) : 0.0;
+          fast_pair ? fastdds_own_rate(bytes, transitions / batch, domain + 3, qos_dir, logs) : 0.0;
       const double of_fast = fast_own > 0 ? run.megabytes_per_s / fast_own : 0.0;
       json row{{"writer", w}, {"reader", r}, {"batch", batch}, {"payload_bytes", bytes},
                {"transitions", transitions}, {"ok", run.ok}, {"transitions_per_s", run.transitions_per_s},
