@@ -1,0 +1,44 @@
+# The held-out diagnosis of the evidence experiment (issue 17, item 8): should HIPODE not beat real
+# only and NoV in deploy/experiments/evidence.yaml, which of its levers moves the gain, measured on
+# hopper-medium alone, a dataset evidence.yaml does not report. Written down before evidence.yaml
+# answers; nothing here is picked from its scores, and a setting this finds is tried on evidence's
+# datasets only as a new condition, reported apart from the fixed protocol's answer.
+# Run:  build/bin/hipode-experiment run deploy/experiments/diagnosis-hopper-medium.yaml --jobs 2
+# The synthetic share and amount are budget settings, one value per experiment: sweep them as
+# experiments of their own names, e.g.
+#       ... --set name=diagnosis-share-0.3 --set budget.synthetic_share=0.3
+#       ... --set name=diagnosis-amount-1 --set budget.synthetic_amount=1.0
+#       ... --set name=diagnosis-steps-40k --set budget.augment_steps=40000
+# (share 0.05, 0.1, 0.3, 0.5; amount 0.25, 0.5, 1; model steps 20k, 40k). The report's fidelity
+# table (state error against MuJoCo, false and missed terminals) and value lift sit beside the scores.
+name: diagnosis-hopper-medium
+
+datasets:
+  - hopper-medium
+
+conditions:
+  real: {}
+  hipode: {augment: []}                                      # the defaults
+  nov: {augment: [--selection, random]}                      # without the value net
+  task-rt: {augment: [--reward, task, --termination, task]}  # the task's reward and health rule
+  no-forward: {augment: [--no-forward-check]}                # without the forward check
+  k4: {augment: [--candidates, "4"]}                         # K, the candidates per state
+  k20: {augment: [--candidates, "20"]}
+  clip1: {augment: [--prior-clip, "1.0"]}                    # wider CVAE samples (default 0.5)
+  horizon3: {augment: [--horizon, "3"]}                      # three-step rollouts from data states
+  repeat: {augment: [--method, repeat]}                      # baselines: the data's own transitions
+  state-noise: {augment: [--method, state-noise]}            #   and noisy copies of them
+
+learners:
+  td3bc: {algo: td3bc}
+
+seeds: [0, 1, 2, 3, 4]
+augment_seeds: [0]
+
+budget:                         # evidence.yaml's
+  learn_steps: 200000
+  eval_every: 10000
+  eval_episodes: 10
+  synthetic_share: 0.1
+  synthetic_amount: 0.5
+  augment_steps: 20000
