@@ -101,6 +101,19 @@ TEST(ExperimentPlan, EveryJobInDatasetOrderWithItsNeedsAndCommand) {
   EXPECT_EQ(experiment::plan(quick, "/b").size(), 2u + 2u + 2u + 4u);
 }
 
+TEST(ExperimentPlan, EveryShippedDescriptionPlans) {
+  size_t descriptions = 0;
+  for (const auto& entry : fs::directory_iterator(HIPODE_EXPERIMENTS_DIR)) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    ++descriptions;
+    const auto e = experiment::load_experiment(entry.path().string());
+    const auto jobs = experiment::plan(e, "/b");
+    EXPECT_FALSE(jobs.empty());
+  }
+  EXPECT_GE(descriptions, 2u);
+}
+
 TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
   const std::string dir = make_log_dir(test_name());
   auto refused = [&](const std::string& text, const std::string& expected) {
