@@ -220,6 +220,9 @@ void StreamWriter::publish_heartbeat() {
   beat.incarnation = incarnation_;
   beat.batches_published = batches_published_;
   beat.transitions_published = transitions_published_;
+  // Every batch counted above was written; what the data writer still holds of them goes out
+  // before the heartbeat that counts them, or a reader of a slow stream would ask for it as lost.
+  data_.flush();
   {
     std::lock_guard lock(mutex_);
     beat.replay_floor = replay_floor();

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -163,21 +164,28 @@ TEST(Qos, HoldIsAWriterSettingOfAtMostASecond) {
 
 namespace {
 
-// A copy of deploy/qos whose best-effort `heartbeat` writer holds samples `hold_ms`: best effort
-// has no heartbeat or repair that could send a held sample, so only the flushing does.
-std::string qos_dir_with_heartbeat_hold(const std::string& from, const std::string& dir, int hold_ms) {
+// A copy of deploy/qos (in `dir`) whose cyclone-qos.yaml `edit` changes.
+std::string qos_copy(const std::string& from, const std::string& dir, const std::function<void(std::string&)>& edit) {
   std::filesystem::create_directories(dir);
   for (const auto& entry : std::filesystem::directory_iterator(from))
     std::filesystem::copy_file(entry.path(), dir + "/" + entry.path().filename().string(),
                                std::filesystem::copy_options::overwrite_existing);
   std::ifstream in(dir + "/cyclone-qos.yaml");
   std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const size_t writer = yaml.find("writer:", yaml.find("\n  heartbeat:"));
-  const size_t end = yaml.find('}', writer);
-  if (writer == std::string::npos || end == std::string::npos) throw std::runtime_error("no heartbeat writer in " + from);
-  yaml.insert(end, ", hold_ms: " + std::to_string(hold_ms));
+  edit(yaml);
   std::ofstream(dir + "/cyclone-qos.yaml") << yaml;
   return dir;
+}
+
+// ... whose best-effort `heartbeat` writer holds samples `hold_ms`: best effort has no heartbeat
+// or repair that could send a held sample, so only the flushing does.
+std::string qos_dir_with_heartbeat_hold(const std::string& from, const std::string& dir, int hold_ms) {
+  return qos_copy(from, dir, [&](std::string& yaml) {
+    const size_t writer = yaml.find("writer:", yaml.find("\n  heartbeat:"));
+    const size_t end = yaml.find('}', writer);
+    if (writer == std::string::npos || end == std::string::npos) throw std::runtime_error("no heartbeat writer in " + from);
+    yaml.insert(end, ", hold_ms: " + std::to_string(hold_ms));
+  });
 }
 
 // Writes one heartbeat at a time from Cyclone to a Fast DDS reader in this process (over the
@@ -230,6 +238,62 @@ TEST(CycloneWriteBatching, AWriterWithoutHoldSendsEachSampleAtOnce) {
   const auto delay = lone_sample_delay(config_for(bus::Vendor::Cyclone, 75).qos_dir, 75);
   ASSERT_TRUE(delay) << "a sample of a writer without hold stayed in its packet";
   EXPECT_LT(*delay, 1000ms * hipode::testing::time_scale());
+}
+
+TEST(CycloneWriteBatching, ASlowStreamOfAHoldingWriterIsNeverAskedForABatchStillHeld) {
+  // A batch every 400 ms from a Cyclone writer holding 150 ms, to a Fast DDS reader (the network,
+  // not Cyclone's local delivery). The writer's heartbeats (every 200 ms, never held) count what was
+  // published: one counting a batch still held would make the reader, 400 ms after the last data
+  // and so past its tail grace, ask for that batch as lost.
+  const std::string dir = hipode::testing::make_log_dir("CycloneWriteBatching.ASlowStream");
+  const std::string qos = qos_copy(config_for(bus::Vendor::Cyclone, 77).qos_dir, dir + "/qos", [](std::string& yaml) {
+    const size_t at = yaml.find("hold_ms: 5}");
+    if (at == std::string::npos) throw std::runtime_error("stream_data's writer has no hold_ms: 5 in cyclone-qos.yaml");
+    yaml.replace(at, 11, "hold_ms: 150}");
+  });
+  {
+    // Cyclone's own heartbeats (10 ms here) would have the reader ask DDS for a held sample, so
+    // that nothing is held for long: 1 s, so that the holding is what is tested.
+    std::ifstream in(qos + "/cyclone-loopback.xml");
+    std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string shipped = "<HeartbeatInterval min=\"1ms\" minsched=\"2ms\">10ms</HeartbeatInterval>";
+    const size_t at = xml.find(shipped);
+    ASSERT_NE(at, std::string::npos) << "cyclone-loopback.xml's HeartbeatInterval changed";
+    xml.replace(at, shipped.size(), "<HeartbeatInterval min=\"1s\" minsched=\"1s\">1s</HeartbeatInterval>");
+    std::ofstream(qos + "/cyclone-loopback.xml") << xml;
+  }
+  bus::BusConfig cyclone_config = config_for(bus::Vendor::Cyclone, 77);
+  cyclone_config.qos_dir = qos;
+  auto cyclone = bus::make_participant(cyclone_config);
+  auto fast = bus::make_participant(config_for(bus::Vendor::FastDDS, 77));
+  bus::StreamWriterOptions wo;
+  wo.obs_dim = 11;
+  wo.action_dim = 3;
+  bus::StreamReaderOptions ro;
+  ro.obs_dim = 11;
+  ro.action_dim = 3;
+  ro.expected_writers = 1;
+  bus::StreamReader reader(*fast, ro);
+  bus::StreamWriter writer(*cyclone, wo);
+  ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s * hipode::testing::time_scale()));
+  std::this_thread::sleep_for(500ms);  // matching is not readiness: let both sides see each other
+  std::vector<msg::TransitionBatch> got;
+  constexpr uint64_t kBatches = 8;
+  for (uint64_t i = 0; i < kBatches; ++i) {
+    msg::TransitionBatch b = writer.recycled_batch();
+    bus::fill_pattern(b, 3, i * 4, 4, 11, 3);
+    writer.publish(std::move(b));
+    const auto next = std::chrono::steady_clock::now() + 400ms;
+    while (std::chrono::steady_clock::now() < next) reader.poll(got, 20ms);
+  }
+  writer.finish();
+  const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
+  while (!reader.complete() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+  const bus::StreamReport report = reader.report();
+  ASSERT_TRUE(reader.complete()) << report.to_json().dump();
+  EXPECT_EQ(got.size(), kBatches);
+  EXPECT_EQ(report.writers[0].replay_requests, 0u) << "asked for a batch still held: " << report.to_json().dump();
+  EXPECT_EQ(writer.batches_resent(), 0u);
 }
 
 TEST(CycloneWriteBatching, AReaderThatKeepsItsSamplesGivesEachBatchItsOwnSizeAndNames) {
