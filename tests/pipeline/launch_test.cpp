@@ -400,9 +400,12 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
   report.step = 1000;
   report.normalized_score = 55.5f;
   report.best_normalized_score = 60.0f;
+  // The recorders publish their own status; under load it may reach the launcher a table after
+  // the test's own rows (stress round of 2026-12-24), so the wait is for both.
+  const std::regex recorder_row("record/b +cyclone +[0-9]+ +running, ready +[0-9]+ +running +0 +0 .*recording real: 0 transitions");
   const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
-  bool shown = false;
-  while (!shown && std::chrono::steady_clock::now() < deadline) {
+  bool shown = false, recorder_shown = false;
+  while (!(shown && recorder_shown) && std::chrono::steady_clock::now() < deadline) {
     status.running("publishing 42 rows", 42, 7);
     outsider.running("just looking", 1, 2);
     reports.write(report);
@@ -410,13 +413,12 @@ TEST(Launch, ProgressTableShowsTheStagesStatusAndLearnerReportsFromTheBus) {
     const std::string err = launcher.stderr_text();
     shown = err.find("publishing 42 rows") != std::string::npos && err.find("55.5 / 60") != std::string::npos &&
             err.find("somebody/else (not launched)") != std::string::npos;
+    recorder_shown = std::regex_search(err, recorder_row);
   }
   EXPECT_TRUE(shown) << launcher.stderr_text();
   EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("produce +fastdds +- +waiting \\(for record/a done\\) +- +running +42 +7")))
       << launcher.stderr_text();
-  // The recorders publish their own status.
-  EXPECT_TRUE(std::regex_search(launcher.stderr_text(), std::regex("record/b +cyclone +[0-9]+ +running, ready +[0-9]+ +running +0 +0 .*recording real: 0 transitions")))
-      << launcher.stderr_text();
+  EXPECT_TRUE(recorder_shown) << launcher.stderr_text();
   launcher.kill(SIGINT);
   ASSERT_EQ(launcher.wait(20s).value_or(-1), 4);
   const json summary = read_json(run + "/summary.json");
