@@ -371,8 +371,9 @@ int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions
   spdlog::info("experiment {}: {} jobs to do of {} planned, {} at a time, commit {}", e.name, total, jobs.size(),
                options.jobs, commit);
 
+  const std::string runner_started = now_utc();
   auto write_state = [&] {
-    nlohmann::json state{{"pid", ::getpid()}, {"started", now_utc()}, {"jobs", options.jobs}, {"commit", commit}};
+    nlohmann::json state{{"pid", ::getpid()}, {"started", runner_started}, {"jobs", options.jobs}, {"commit", commit}};
     state["running"] = nlohmann::json::array();
     for (const auto& r : running)
       state["running"].push_back({{"id", r.job->id},
@@ -540,11 +541,13 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
   Status s;
   std::map<std::string, nlohmann::json> running;
   int slots = 1;
+  std::string runner_started;  // UTC; empty without a live runner
   const fs::path state_path = e.work_dir / "runner.json";
   if (fs::exists(state_path)) {
     const auto state = nlohmann::json::parse(std::ifstream(state_path), nullptr, false);
     if (!state.is_discarded() && process_alive(state.value("pid", 0))) {
       s.runner_pid = state.value("pid", 0);
+      runner_started = state.value("started", std::string());
       slots = std::max(1, state.value("jobs", 1));
       for (const auto& r : state["running"]) running[r.value("id", "")] = r;
     }
@@ -552,14 +555,17 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
   s.paused = s.runner_pid && fs::exists(e.work_dir / "paused");
   // What a job of each kind (and learner algorithm) takes, from the most recent evidence: the
   // records may come from other machines and sessions (one slower machine's records once made the
-  // ETA six times too long). First the rate of that kind's learners running now (their latest
-  // progress lines), then the record of that kind that finished last, then a guess from the budget.
+  // ETA six times too long). First the records this runner made (this machine, whole runs), then
+  // the rate of that kind's learners running now (their latest progress lines: what the last
+  // minute allowed), then the record of that kind that finished last, then a guess from the budget.
   auto key_of = [](const Job& j) { return std::string(to_string(j.kind)) + "/" + j.algo; };
-  struct Latest {
-    std::string finished;
-    double seconds = 0, eval_seconds = 0;
+  struct Measured {
+    double this_runner_sum = 0;
+    int this_runner_count = 0;
+    std::string last_finished;
+    double last_seconds = 0, last_eval_seconds = 0;
   };
-  std::map<std::string, Latest> latest;  // key -> the record finished last
+  std::map<std::string, Measured> measured;  // by key_of
   for (const auto& j : jobs) {
     if (!fs::exists(j.record)) continue;
     try {
@@ -567,9 +573,18 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       const double t = j.kind == JobKind::kLearn
                            ? r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0)
                            : r.value("wall_seconds", 0.0);
+      if (t <= 0) continue;
       const std::string finished = r.value("finished", std::string());  // ISO 8601 UTC: sorts as text
-      Latest& l = latest[key_of(j)];
-      if (t > 0 && (l.seconds == 0 || finished >= l.finished)) l = {finished, t, r.value("eval_seconds", 0.0)};
+      Measured& m = measured[key_of(j)];
+      if (!runner_started.empty() && finished >= runner_started) {
+        m.this_runner_sum += t;
+        ++m.this_runner_count;
+      }
+      if (m.last_seconds == 0 || finished >= m.last_finished) {
+        m.last_finished = finished;
+        m.last_seconds = t;
+        m.last_eval_seconds = r.value("eval_seconds", 0.0);
+      }
     } catch (const std::exception&) {
     }
   }
@@ -630,12 +645,14 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
         ++s.left;
       }
       const auto live = live_rates.find(key_of(j));
-      const auto done_last = latest.find(key_of(j));
-      if (live != live_rates.end()) {
-        const double eval = done_last != latest.end() ? done_last->second.eval_seconds : 0.0;
+      const auto m = measured.find(key_of(j));
+      if (m != measured.end() && m->second.this_runner_count > 0) {
+        work_left += fraction_left * m->second.this_runner_sum / m->second.this_runner_count;
+      } else if (live != live_rates.end()) {
+        const double eval = m != measured.end() ? m->second.last_eval_seconds : 0.0;
         work_left += fraction_left * (double(e.budget.learn_steps) * live->second.second / live->second.first + eval);
-      } else if (done_last != latest.end() && done_last->second.seconds > 0) {
-        work_left += fraction_left * done_last->second.seconds;
+      } else if (m != measured.end() && m->second.last_seconds > 0) {
+        work_left += fraction_left * m->second.last_seconds;
       } else {
         work_left += fraction_left * guess(j);
         s.eta_guessed = true;

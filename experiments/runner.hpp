@@ -27,8 +27,9 @@ struct RunOptions {
 // Runs what is left; returns the number of jobs that failed (their logs are named on stderr).
 int run_plan(const Experiment& experiment, const std::vector<Job>& jobs, const RunOptions& options);
 
-// What is done, running and left, with an ETA from the most recent rates: the learners running now,
-// else the record of each kind that finished last (records of other machines are not this one's).
+// What is done, running and left, with an ETA from the most recent rates: the runs this runner
+// finished, else its learners running now, else the record of each kind that finished last
+// (records of other machines and sessions are not this one's).
 struct StatusLine {
   std::string id;
   std::string state;     // done | running | waiting | failed | left

@@ -198,15 +198,15 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   EXPECT_EQ(text_of(report), first);
 }
 
-// The ETA follows the newest evidence: an older record of a slower machine does not count once a
-// newer one exists, and a learner running now counts before either.
-TEST(ExperimentStatus, TheEtaFollowsTheNewestRecordAndTheLearnersRunningNow) {
+// The ETA follows the newest evidence: the runs this runner finished, else the learners running
+// now, else the newest record (an older record of a slower machine does not count beside it).
+TEST(ExperimentStatus, TheEtaFollowsThisRunnersRecordsThenTheLearnersRunningNowThenTheNewestRecord) {
   const std::string dir = make_log_dir(test_name());
   const auto e = experiment::load_experiment(write_description(dir, R"(name: eta
 datasets: [hopper-random]
 conditions: {real: {}}
 learners: {td3bc: {algo: td3bc}}
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3]
 budget: {learn_steps: 1000, eval_every: 500}
 )" + std::string("results_dir: ") + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir + "/data\n"));
   const auto jobs = experiment::plan(e, "/b");
@@ -217,17 +217,18 @@ budget: {learn_steps: 1000, eval_every: 500}
   };
   const auto& dataset = job("dataset/hopper-random");
   experiment::write_json_atomically(dataset.record, json{{"kind", "dataset"}, {"wall_seconds", 5.0}});
+  const auto record_of = [](const std::string& finished, double train_seconds) {
+    return json{{"kind", "learn"}, {"finished", finished}, {"train_seconds", train_seconds}, {"eval_seconds", 10.0},
+                {"summary", {{"last", 1.0}, {"last_k_mean", 1.0}, {"best", 1.0}}}};
+  };
   // s1 on a slow machine long ago, s0 here lately: 1010 s and 110 s, train plus evaluation.
-  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s1").record,
-      json{{"kind", "learn"}, {"finished", "2026-01-01T00:00:00Z"}, {"train_seconds", 1000.0}, {"eval_seconds", 10.0},
-           {"summary", {{"last", 1.0}, {"last_k_mean", 1.0}, {"best", 1.0}}}});
-  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record,
-      json{{"kind", "learn"}, {"finished", "2026-02-01T00:00:00Z"}, {"train_seconds", 100.0}, {"eval_seconds", 10.0},
-           {"summary", {{"last", 1.0}, {"last_k_mean", 1.0}, {"best", 1.0}}}});
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s1").record, record_of("2026-01-01T00:00:00Z", 1000));
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record, record_of("2026-02-01T00:00:00Z", 100));
+  const auto& s3 = job("learn/hopper-random/td3bc/real/s3");
   experiment::Status s = experiment::experiment_status(e, jobs);
-  EXPECT_EQ(s.left, 1u);
+  EXPECT_EQ(s.left, 2u);
   EXPECT_FALSE(s.eta_guessed);
-  EXPECT_DOUBLE_EQ(s.eta_seconds, 110.0) << "s2 at the newest record's time (the mean of both is 560)";
+  EXPECT_DOUBLE_EQ(s.eta_seconds, 2 * 110.0) << "s2 and s3 at the newest record's time (the mean of both is 560)";
 
   // s2 running (a runner of 2 jobs: this process stands in for it), half done at 50 steps/s now.
   const auto& s2 = job("learn/hopper-random/td3bc/real/s2");
@@ -236,11 +237,19 @@ budget: {learn_steps: 1000, eval_every: 500}
   std::ofstream(s2.run_dir / "learn.err") << "[info] step 400/1000 (80 steps/s), ...\n"
                                           << "[info] step 500: return 1.0\n[info] step 520/1000 (50 steps/s), ...\n";
   experiment::write_json_atomically(e.work_dir / "runner.json",
-      json{{"pid", static_cast<int>(getpid())}, {"jobs", 2}, {"running", json::array({{{"id", s2.id}}})}});
+      json{{"pid", static_cast<int>(getpid())}, {"started", "2026-03-01T00:00:00Z"}, {"jobs", 2},
+           {"running", json::array({{{"id", s2.id}}})}});
   s = experiment::experiment_status(e, jobs);
   EXPECT_EQ(s.running, 1u);
-  // Half of (1000 steps / 50 steps/s + 10 s of evaluation), over 2 jobs at a time.
-  EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * (1000.0 / 50 + 10) / 2);
+  // The kind's rate now is 50 steps/s: s2 has half of (1000 steps / 50 steps/s + 10 s of
+  // evaluation) left, s3 all of it; 2 at a time.
+  EXPECT_DOUBLE_EQ(s.eta_seconds, (0.5 * (1000.0 / 50 + 10) + (1000.0 / 50 + 10)) / 2);
+
+  // Once this runner finished a run of the kind (s3, after its start), its whole-run time counts
+  // before the last minute's rate.
+  experiment::write_json_atomically(s3.record, record_of("2026-04-01T00:00:00Z", 200));
+  s = experiment::experiment_status(e, jobs);
+  EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * 210 / 2);
 }
 
 // The whole thing on tiny budgets: the hopper-random recipe at 1/200 size (5 000 rows), a HIPODE
