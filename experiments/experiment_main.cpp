@@ -112,6 +112,7 @@ int main(int argc, char** argv) {
     if (*run_cmd) {
       runtime::stop_on_signals();
       run_options.stop = &runtime::stop_requested();
+      run_options.binaries_from = bin_dir;
       return experiment::run_plan(e, jobs, run_options) == 0 ? 0 : 1;
     }
     if (*status_cmd) {

@@ -314,9 +314,40 @@ void claim_run_dir(const Job& j) {
   write_json_atomically(mark, here);
 }
 
-int run_plan(const Experiment& e, const std::vector<Job>& jobs, const RunOptions& options) {
+namespace {
+
+// The programs of `from` that `planned` runs, copied to `into` (replacing an earlier copy), and
+// `planned` with those commands pointing at the copies.
+std::vector<Job> run_from_a_copy(const std::vector<Job>& planned, const fs::path& from, const fs::path& into) {
+  const fs::path source = fs::canonical(from);
+  if (fs::exists(into) && fs::equivalent(source, into)) return planned;
+  std::set<std::string> programs;
+  for (const auto& j : planned)
+    for (const auto& c : j.commands)
+      if (!c.argv.empty() && fs::path(c.argv[0]).parent_path() == source)
+        programs.insert(fs::path(c.argv[0]).filename().string());
+  const fs::path fresh = into.string() + ".new";
+  fs::remove_all(fresh);
+  fs::create_directories(fresh);
+  for (const auto& program : programs) fs::copy_file(source / program, fresh / program);
+  fs::remove_all(into);
+  fs::rename(fresh, into);
+  std::vector<Job> jobs = planned;
+  for (auto& j : jobs)
+    for (auto& c : j.commands)
+      if (!c.argv.empty() && programs.count(fs::path(c.argv[0]).filename().string()) &&
+          fs::path(c.argv[0]).parent_path() == source)
+        c.argv[0] = (into / fs::path(c.argv[0]).filename()).string();
+  return jobs;
+}
+
+}  // namespace
+
+int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOptions& options) {
   fs::create_directories(e.work_dir);
   const RunnerLock lock(e.work_dir / "runner.lock");
+  const std::vector<Job> jobs =
+      options.binaries_from.empty() ? planned : run_from_a_copy(planned, options.binaries_from, e.work_dir / "bin");
   const fs::path state_path = e.work_dir / "runner.json";
   if (fs::exists(state_path)) {
     // A runner that was killed (SIGKILL) leaves its jobs running: never start them twice.

@@ -22,6 +22,10 @@ struct RunOptions {
   std::vector<std::string> only;   // job id prefixes to run (and what they need); empty: all
   const std::atomic<bool>* stop = nullptr;
   double progress_seconds = 60;    // a status line every N seconds
+  // The folder of the hipode executables the jobs run. Once the runner holds its lock it copies
+  // them to work/<name>/bin/ and runs the jobs from there, so that a build made meanwhile cannot
+  // change (or, half written, break) a running experiment. Empty: the jobs' commands as planned.
+  fs::path binaries_from;
 };
 
 // Runs what is left; returns the number of jobs that failed (their logs are named on stderr).

@@ -314,6 +314,12 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   EXPECT_EQ(learn["real_transitions"], 5000);
   EXPECT_EQ(learn["synthetic_transitions"], 2500);
   EXPECT_FALSE(learn["commit"].get<std::string>().empty());
+  // The jobs ran copies of the programs, made once the runner held its lock: a build made
+  // meanwhile cannot change a running experiment.
+  const fs::path copies = e.work_dir / "bin";
+  EXPECT_EQ(learn["command"][0], (copies / "hipode-learn").string()) << learn["command"].dump();
+  EXPECT_TRUE(fs::exists(copies / "hipode-augment"));
+  EXPECT_FALSE(fs::exists(copies / "hipode-experiment")) << "only what the jobs run";
   const json synthetic = experiment::read_json(jobs[1].record);
   EXPECT_TRUE(synthetic["fidelity"].contains("rows_measured")) << synthetic.dump();
   EXPECT_GT(synthetic["augment"].value("accepted", 0), 2500);
