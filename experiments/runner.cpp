@@ -335,8 +335,7 @@ std::vector<Job> run_from_a_copy(const std::vector<Job>& planned, const fs::path
   std::vector<Job> jobs = planned;
   for (auto& j : jobs)
     for (auto& c : j.commands)
-      if (!c.argv.empty() && programs.count(fs::path(c.argv[0]).filename().string()) &&
-          fs::path(c.argv[0]).parent_path() == source)
+      if (!c.argv.empty() && fs::path(c.argv[0]).parent_path() == source)
         c.argv[0] = (into / fs::path(c.argv[0]).filename()).string();
   return jobs;
 }
