@@ -9,6 +9,7 @@ set(ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json REQUIRED)
+find_package(spdlog REQUIRED)  # its fmt formats validate.cpp's error messages
 find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)
 find_library(XXHASH_LIBRARY xxhash REQUIRED)
 
@@ -24,6 +25,7 @@ endfunction()
 
 # Batch validation: the check every received batch goes through before it is accepted.
 fuzz_target(fuzz_validate_batch fuzz_validate_batch.cpp ${ROOT}/common/bus/validate.cpp ${ROOT}/common/bus/digest.cpp)
+target_link_libraries(fuzz_validate_batch PRIVATE spdlog::spdlog)
 # Checkpoint files (every learner's, the augmenter's and hipode-learn's run state use this reader).
 fuzz_target(fuzz_checkpoint fuzz_checkpoint.cpp ${ROOT}/common/nn/checkpoint.cpp ${ROOT}/common/nn/params.cpp)
 target_link_libraries(fuzz_checkpoint PRIVATE Eigen3::Eigen)
@@ -42,7 +44,6 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 fuzz_target(fuzz_d4rl_reader fuzz_d4rl_reader.cpp ${ROOT}/common/data/d4rl_hdf5.cpp ${ROOT}/common/data/dataset.cpp)
 target_link_libraries(fuzz_d4rl_reader PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
 # The stream reader's accept path (every stage that reads a stream) on an in-memory participant.
-find_package(spdlog REQUIRED)
 fuzz_target(fuzz_stream_reader fuzz_stream_reader.cpp ${ROOT}/common/bus/stream.cpp ${ROOT}/common/bus/validate.cpp
             ${ROOT}/common/bus/digest.cpp ${ROOT}/common/bus/bus.cpp)
 target_link_libraries(fuzz_stream_reader PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
