@@ -16,15 +16,20 @@ set(CMAKE_MAP_IMPORTED_CONFIG_RELEASE "NONE;Release;")
 set(CMAKE_MAP_IMPORTED_CONFIG_RELWITHDEBINFO "NONE;RelWithDebInfo;Release;")
 set(CMAKE_MAP_IMPORTED_CONFIG_DEBUG "NONE;Debug;")
 
-# One instruction set for every build, not -march=native: the same code compiled for another vector
-# width sums in another order, and every data file and score downstream differs (docs/evidence.md).
-# x86-64-v3 is AVX2+FMA, which the training code needs to be fast. "native" is allowed for speed on
-# a CPU with more (AVX-512 has its own GEMM kernel), but its files will not match the records.
-set(HIPODE_ISA "x86-64-v3" CACHE STRING "the -march every file is compiled for: x86-64-v3 (default), x86-64-v4, native, ...")
+# The instruction set: "auto" (the default) takes x86-64-v4 (AVX-512) where the CPU has it, else
+# x86-64-v3 (AVX2 + FMA, which the training code needs to be fast). Both compute the same floats: the
+# numeric code defines one arithmetic whatever the vector width (common/runtime/build_info.hpp), so
+# the choice is speed alone (AVX-512 trains about twice as fast: docs/speed.md). A build below v3
+# computes other floats; its files and records are refused beside these (docs/evidence.md).
+set(HIPODE_ISA "auto" CACHE STRING "the -march every file is compiled for: auto (default: x86-64-v4 if this CPU has it, else x86-64-v3), x86-64-v3, x86-64-v4, native, ...")
+include(cmake/CheckIsa.cmake)  # resolves "auto" and refuses what this CPU cannot run
 # FMA contraction is pinned too, so that a compiler whose default differs makes the same arithmetic.
-add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${HIPODE_ISA}> $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=fast>)
-add_compile_definitions(HIPODE_BUILD_ISA="${HIPODE_ISA}")
-include(cmake/CheckIsa.cmake)
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${HIPODE_MARCH}> $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=fast>)
+add_compile_definitions(HIPODE_BUILD_ISA="${HIPODE_MARCH}")
+# Eigen's "fast math" replaces sqrt by a reciprocal-square-root estimate and one Newton step, whose
+# last bits differ between its AVX2 (12-bit estimate) and AVX-512 (14-bit) code: off, so every sqrt
+# is correctly rounded and a seed trains the same networks on both (common/nn/portable_math.hpp).
+add_compile_definitions(EIGEN_FAST_MATH=0)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 # Sanitized builds (deploy/test.sh --sanitize, --tsan; each in its own build folder): every target

@@ -60,9 +60,9 @@ std::string current_commit() {
 }
 
 // What made a record, beyond the commit: the CPU, the instruction set the build was compiled for
-// (CMakeLists.txt, HIPODE_ISA), the compiler and the C library (its libm picks its exp/log by CPU).
-// Another vector width sums in another order, so its floats, and every file and score downstream,
-// differ.
+// (CMakeLists.txt, HIPODE_ISA), its arithmetic (runtime/build_info.hpp: the same for every build of
+// at least AVX2 + FMA), the compiler and the C library (its libm picks its exp/log by CPU).
+// Another arithmetic computes other floats, and every file and score downstream differs.
 nlohmann::json machine_description() {
   std::string cpu = "?";
   std::ifstream info("/proc/cpuinfo");
@@ -73,14 +73,19 @@ nlohmann::json machine_description() {
     }
   return {{"cpu", cpu},
           {"build_isa", runtime::build_isa()},
+          {"arithmetic", runtime::arithmetic()},
           {"compiler", runtime::compiler_version()},
           {"libc", gnu_get_libc_version()}};
 }
 
 // The part of a machine description that decides the floats: all of it but the CPU (another CPU
-// computes the same with the same build; the data files' digests show whether it does).
+// computes the same with the same build; the data files' digests show whether it does) and the
+// instruction set when an arithmetic is named (x86-64-v3 and -v4 builds compute the same). A
+// record without one was made before the arithmetic was defined: its instruction set stays, so it
+// matches no build of today.
 nlohmann::json build_of(nlohmann::json machine) {
   machine.erase("cpu");
+  if (machine.contains("arithmetic")) machine.erase("build_isa");
   return machine;
 }
 

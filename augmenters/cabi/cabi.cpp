@@ -32,6 +32,7 @@
 #include "nn/learners/learner.hpp"
 #include "nn/models.hpp"
 #include "plot/plot.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::augment {
 namespace {
@@ -217,8 +218,8 @@ class Cabi final : public SyntheticMethod {
     if (o_.termination == Source::kLearned) {
       const Matrix& z = termination_.forward(termination_net_.params, term_ws_, b_next_);
       const Eigen::ArrayXXf za = z.array();
-      termination_loss = ((za.max(0.0f) + (-za.abs()).exp().log1p()) - b_d_.array() * za).cast<double>().mean();
-      grad_ = ((1.0f / (1.0f + (-za).exp()) - b_d_.array()) / float(n)).matrix();
+      termination_loss = nn::mean_in_double(nn::softplus(za.matrix()).array() - b_d_.array() * za);
+      grad_ = ((nn::sigmoid(za.matrix()).array() - b_d_.array()) / float(n)).matrix();
       termination_net_.params.zero_grad();
       termination_.backward(termination_net_.params, term_ws_, grad_, nullptr);
       termination_net_.adam.step(termination_net_.params);
@@ -412,7 +413,7 @@ class Cabi final : public SyntheticMethod {
     for (Eigen::Index i = 0; i < m; ++i) {
       const int k = static_cast<int>(rng_.below(std::uint64_t(c_.members)));
       rng_.fill_normal(eps);
-      sample.col(i) = ws.mean[k].col(i) + (ws.log_std[k].col(i).array().exp() * eps.col(0).array()).matrix();
+      sample.col(i) = ws.mean[k].col(i) + (nn::exp(ws.log_std[k].col(i)).array() * eps.col(0).array()).matrix();
     }
     // Both models predict a standardized delta: F's of s' - s, B's of s - s' (its negative), so
     // the forward step s' - s they imply is sign x sample x std + mean.
@@ -425,14 +426,19 @@ class Cabi final : public SyntheticMethod {
       for (int k = 0; k < c_.members; ++k) avg += ws.mean[k].topRows(od_);
       avg /= float(c_.members);
       *disagreement = RowVector::Zero(m);
-      for (int k = 0; k < c_.members; ++k)
-        *disagreement = disagreement->cwiseMax((ws.mean[k].topRows(od_) - avg).colwise().norm());
+      RowVector squares;
+      for (int k = 0; k < c_.members; ++k) {
+        nn::column_sums(squares, (ws.mean[k].topRows(od_) - avg).cwiseAbs2());
+        *disagreement = disagreement->cwiseMax(squares.cwiseSqrt());
+      }
     }
   }
 
   // Mean squared difference of raw states a and b per column, in standardized units.
   RowVector distance(const Matrix& a, const Matrix& b) const {
-    return ((a - b).array().colwise() / st_.s_std.array()).square().colwise().mean().matrix();
+    RowVector sums;
+    nn::column_sums(sums, ((a - b).array().colwise() / st_.s_std.array()).square().matrix());
+    return sums / static_cast<float>(a.rows());
   }
 
   // Rollouts of o_.horizon steps from the rows `src`: forward from their states, or backward
@@ -541,12 +547,12 @@ class Cabi final : public SyntheticMethod {
         backward_.forward(backward_net_.params, ws_b_, k, in);
         bmean += ws_b_.mean[k];
       }
-      fwd += w * m * ((fmean.topRows(od_) / float(c_.members)) - b_delta_).array().square().cast<double>().mean();
-      bwd += w * m * ((bmean.topRows(od_) / float(c_.members)) + b_delta_).array().square().cast<double>().mean();
+      fwd += w * m * nn::mean_in_double(((fmean.topRows(od_) / float(c_.members)) - b_delta_).array().square());
+      bwd += w * m * nn::mean_in_double(((bmean.topRows(od_) / float(c_.members)) + b_delta_).array().square());
       const Matrix zero = Matrix::Zero(forward_policy_.spec().latent_dim, m);
       nn::CvaeWorkspace ws;
-      fpol += w * m * (forward_policy_.decode(forward_policy_net_.params, ws, b_s_, zero) - b_a_).array().square().cast<double>().mean();
-      bpol += w * m * (backward_policy_.decode(backward_policy_net_.params, ws, b_next_, zero) - b_a_).array().square().cast<double>().mean();
+      fpol += w * m * nn::mean_in_double((forward_policy_.decode(forward_policy_net_.params, ws, b_s_, zero) - b_a_).array().square());
+      bpol += w * m * nn::mean_in_double((backward_policy_.decode(backward_policy_net_.params, ws, b_next_, zero) - b_a_).array().square());
     }
     j["forward_delta_mse"] = fwd;    // standardized state-delta units, ensemble mean
     j["backward_delta_mse"] = bwd;

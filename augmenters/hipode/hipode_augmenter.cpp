@@ -12,6 +12,7 @@
 #include "nn/checkpoint.hpp"
 #include "nn/losses.hpp"
 #include "method_support.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::augment {
 
@@ -259,8 +260,8 @@ TrainLog Augmenter::train_step() {
   const Matrix& v = value_.forward(value_net_.params, value_ws_, b_s_);
   adv_ = target_ - v;
   weight_ = (adv_.array() < 0.0f).select(1.0f - config_.expectile, RowVector::Constant(n, config_.expectile));
-  log.value_loss = (weight_.array() * adv_.array().square()).cast<double>().mean();
-  log.value_mean = v.mean();
+  log.value_loss = nn::mean_in_double(weight_.array() * adv_.array().square());
+  log.value_mean = nn::mean(v);
   dv_ = (-2.0f * inv_n) * (weight_.array() * adv_.array()).matrix();
   value_net_.params.zero_grad();
   value_.backward(value_net_.params, value_ws_, dv_, nullptr);
@@ -276,8 +277,8 @@ TrainLog Augmenter::train_step() {
     }
     const Matrix& vn = value_.forward(value_net_.params, value_neg_ws_, b_neg_);
     const Eigen::ArrayXXf above = vn.array() - stats_.value_floor;
-    log.negative_penalty = config_.negative_weight * above.square().cast<double>().mean();
-    log.negative_value_mean = vn.mean();
+    log.negative_penalty = config_.negative_weight * nn::mean_in_double(above.square());
+    log.negative_value_mean = nn::mean(vn);
     const RowVector dneg = ((2.0f * config_.negative_weight * inv_n) * above).matrix();
     value_.backward(value_net_.params, value_neg_ws_, dneg, nullptr);
   }
@@ -323,9 +324,8 @@ TrainLog Augmenter::train_step() {
     if (config_.termination == Source::kLearned) {
       const Matrix& z = termination_.forward(term_net_.params, term_ws_, b_next_);
       const Eigen::ArrayXXf za = z.array();
-      log.termination_loss =
-          ((za.max(0.0f) + (-za.abs()).exp().log1p()) - b_d_.array() * za).cast<double>().mean();
-      grad_ = ((1.0f / (1.0f + (-za).exp()) - b_d_.array()) * inv_n).matrix();
+      log.termination_loss = nn::mean_in_double(nn::softplus(z).array() - b_d_.array() * za);
+      grad_ = ((nn::sigmoid(z).array() - b_d_.array()) * inv_n).matrix();
       term_net_.params.zero_grad();
       termination_.backward(term_net_.params, term_ws_, grad_, nullptr);
       term_net_.adam.step(term_net_.params);
@@ -392,7 +392,10 @@ RowVector Augmenter::forward_error(ConstMatrixRef raw_s, ConstMatrixRef a, Const
     mean += forward_ws_.mean[k];
   }
   mean /= static_cast<float>(config_.forward_members);
-  return ((mean - delta).colwise().squaredNorm() / static_cast<float>(obs_dim_)).cwiseSqrt();
+  // Each column's squared norm in nn::sum's order (Eigen's squaredNorm depends on the vector width).
+  RowVector squares;
+  nn::column_sums(squares, (mean - delta).cwiseAbs2());
+  return (squares / static_cast<float>(obs_dim_)).cwiseSqrt();
 }
 
 void Augmenter::calibrate() {
@@ -442,7 +445,7 @@ HoldoutErrors Augmenter::holdout_errors() {
       e.reward_mse += w * nn::mse_loss(r, b_r_);
     }
     const RowVector v = value_.forward(value_net_.params, value_ws_, b_s_);
-    e.value_mae += w * (v - target_).cwiseAbs().cast<double>().mean();
+    e.value_mae += w * nn::mean_in_double((v - target_).cwiseAbs());
     Matrix raw_s(obs_dim_, m), raw_next(obs_dim_, m);
     for (Eigen::Index i = 0; i < m; ++i) {
       raw_s.col(i) = Eigen::Map<const Vector>(&data_.obs[part[i] * obs_dim_], obs_dim_);

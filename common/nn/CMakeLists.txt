@@ -13,7 +13,8 @@ add_library(hipode_nn STATIC
   losses.cpp
   mlp.cpp
   models.cpp
-  params.cpp)
+  params.cpp
+  portable_math.cpp)
 target_include_directories(hipode_nn PUBLIC ${PROJECT_SOURCE_DIR}/common)
 target_link_libraries(hipode_nn PUBLIC Eigen3::Eigen hipode_random PRIVATE xxhash::xxhash)
 target_compile_options(hipode_nn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})

@@ -1,8 +1,10 @@
 #include "nn/gemm.hpp"
 
+#include <array>
 #include <stdexcept>
+#include <utility>
 
-#if defined(__AVX512F__)
+#if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
 #endif
 
@@ -65,140 +67,253 @@ void transpose(long rows, long cols, const float* src, long lds, float* dst, lon
     for (long i = 0; i < full_rows; i += 16) transpose_16x16(src + i + j * lds, lds, dst + j + i * ldd, ldd);
   // Ragged edges: the last rows (all columns) and the last columns (full rows only).
   if (full_rows < rows) transpose_scalar(rows - full_rows, cols, src + full_rows, lds, dst + full_rows * ldd, ldd);
-  if (full_cols < cols)
-    transpose_scalar(full_rows, cols - full_cols, src + full_cols * lds, lds, dst + full_cols, ldd);
+  if (full_cols < cols) transpose_scalar(full_rows, cols - full_cols, src + full_cols * lds, lds, dst + full_cols, ldd);
 #else
   transpose_scalar(rows, cols, src, lds, dst, ldd);
 #endif
 }
 
-#if defined(__AVX512F__)
+// The arithmetic every kernel below performs, whatever its vector width, so that every build
+// (x86-64-v3, x86-64-v4) gives the same bits: each C(i, j) accumulates its products in k order
+// with one fused multiply-add per k, from zero, within chunks of kGemmDepthBlock; the first chunk's
+// sum is stored (or added to C's old value), each later chunk's sum is added to what is stored;
+// after the last chunk the bias is added, then ReLU is applied. tests/nn/gemm_test.cpp checks
+// every kernel against a scalar loop of exactly this arithmetic.
+//
+// K is split into chunks so the A panel of one chunk (M x 256 floats, 256 KiB for M = 256)
+// stays in L2 while all column blocks pass: without it the dW product of a large batch
+// (CQL: K = 31 x 256) re-streamed all of A from memory for every column block.
+#if defined(__AVX2__) && defined(__FMA__)
 
 namespace {
 
-constexpr long kRowTile = 32;  // two zmm of rows
-constexpr int kColTile = 12;   // 24 accumulators + 2 A registers + 1 broadcast <= 32 zmm
-
-// One (<= 32) x NR tile of C over the full K. mask0/mask1 cover the rows present.
-// What the tile does with its accumulators: optionally add C's old value, then optionally
-// add the bias, then optionally clamp at zero.
+// What a tile does with its accumulators: optionally add C's old value, then optionally add the
+// bias, then optionally clamp at zero.
 struct Store {
   bool accumulate = false;
   bool bias = false;
   bool relu = false;
 };
 
-template <int NR>
-inline void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
-                 __mmask16 mask0, __mmask16 mask1, Store store, const float* bias) {
-  __m512 acc0[NR], acc1[NR];
-#pragma GCC unroll 12
-  for (int j = 0; j < NR; ++j) {
-    acc0[j] = _mm512_setzero_ps();
-    acc1[j] = _mm512_setzero_ps();
-  }
-  const bool full = mask0 == 0xFFFF && mask1 == 0xFFFF;
-  for (long k = 0; k < k_len; ++k) {
-    const float* ak = a + k * lda;
-    const __m512 a0 = full ? _mm512_loadu_ps(ak) : _mm512_maskz_loadu_ps(mask0, ak);
-    const __m512 a1 = full ? _mm512_loadu_ps(ak + 16) : _mm512_maskz_loadu_ps(mask1, ak + 16);
-    const float* bk = b + k * b_k;
-#pragma GCC unroll 12
-    for (int j = 0; j < NR; ++j) {
-      const __m512 bb = _mm512_set1_ps(bk[j * b_j]);
-      acc0[j] = _mm512_fmadd_ps(a0, bb, acc0[j]);
-      acc1[j] = _mm512_fmadd_ps(a1, bb, acc1[j]);
-    }
-  }
-  __m512 bias0 = _mm512_setzero_ps(), bias1 = _mm512_setzero_ps();
-  if (store.bias) {
-    bias0 = _mm512_maskz_loadu_ps(mask0, bias);
-    bias1 = _mm512_maskz_loadu_ps(mask1, bias + 16);
-  }
-  const __m512 zero = _mm512_setzero_ps();
-#pragma GCC unroll 12
-  for (int j = 0; j < NR; ++j) {
-    float* cj = c + j * ldc;
-    __m512 r0 = acc0[j], r1 = acc1[j];
-    if (store.accumulate) {
-      r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(mask0, cj));
-      r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
-    }
-    if (store.bias) {
-      r0 = _mm512_add_ps(r0, bias0);
-      r1 = _mm512_add_ps(r1, bias1);
-    }
-    if (store.relu) {
-      r0 = _mm512_max_ps(r0, zero);
-      r1 = _mm512_max_ps(r1, zero);
-    }
-    _mm512_mask_storeu_ps(cj, mask0, r0);
-    _mm512_mask_storeu_ps(cj + 16, mask1, r1);
-  }
-}
+#if defined(__AVX512F__)
 
-template <int NR>
-void column_block(long m, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
-                  Store store, const float* bias) {
-  for (long i = 0; i < m; i += kRowTile) {
-    const long rows = m - i < kRowTile ? m - i : kRowTile;
+struct Avx512Tile {
+  static constexpr long kRowTile = 32;  // two zmm of rows
+  static constexpr int kColTile = 12;   // 24 accumulators + 2 A registers + 1 broadcast <= 32 zmm
+
+  // One (<= 32) x NR tile of C over one depth chunk.
+  template <int NR>
+  static void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+                   long rows, Store store, const float* bias) {
     const __mmask16 mask0 = rows >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << rows) - 1);
     const __mmask16 mask1 = rows >= 32 ? 0xFFFF : rows <= 16 ? 0 : static_cast<__mmask16>((1u << (rows - 16)) - 1);
-    tile<NR>(k, a + i, lda, b, b_k, b_j, c + i, ldc, mask0, mask1, store, bias ? bias + i : nullptr);
+    __m512 acc0[NR], acc1[NR];
+#pragma GCC unroll 12
+    for (int j = 0; j < NR; ++j) {
+      acc0[j] = _mm512_setzero_ps();
+      acc1[j] = _mm512_setzero_ps();
+    }
+    const bool full = rows == kRowTile;
+    for (long k = 0; k < k_len; ++k) {
+      const float* ak = a + k * lda;
+      const __m512 a0 = full ? _mm512_loadu_ps(ak) : _mm512_maskz_loadu_ps(mask0, ak);
+      const __m512 a1 = full ? _mm512_loadu_ps(ak + 16) : _mm512_maskz_loadu_ps(mask1, ak + 16);
+      const float* bk = b + k * b_k;
+#pragma GCC unroll 12
+      for (int j = 0; j < NR; ++j) {
+        const __m512 bb = _mm512_set1_ps(bk[j * b_j]);
+        acc0[j] = _mm512_fmadd_ps(a0, bb, acc0[j]);
+        acc1[j] = _mm512_fmadd_ps(a1, bb, acc1[j]);
+      }
+    }
+    __m512 bias0 = _mm512_setzero_ps(), bias1 = _mm512_setzero_ps();
+    if (store.bias) {
+      bias0 = _mm512_maskz_loadu_ps(mask0, bias);
+      bias1 = _mm512_maskz_loadu_ps(mask1, bias + 16);
+    }
+    const __m512 zero = _mm512_setzero_ps();
+#pragma GCC unroll 12
+    for (int j = 0; j < NR; ++j) {
+      float* cj = c + j * ldc;
+      __m512 r0 = acc0[j], r1 = acc1[j];
+      if (store.accumulate) {
+        r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(mask0, cj));
+        r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
+      }
+      if (store.bias) {
+        r0 = _mm512_add_ps(r0, bias0);
+        r1 = _mm512_add_ps(r1, bias1);
+      }
+      if (store.relu) {
+        r0 = _mm512_max_ps(r0, zero);
+        r1 = _mm512_max_ps(r1, zero);
+      }
+      _mm512_mask_storeu_ps(cj, mask0, r0);
+      _mm512_mask_storeu_ps(cj + 16, mask1, r1);
+    }
+  }
+};
+
+#endif
+
+// Built into AVX-512 builds too, so their tests check it against the AVX-512 tile on one machine.
+struct Avx2Tile {
+  static constexpr long kRowTile = 16;  // two ymm of rows
+  static constexpr int kColTile = 6;    // 12 accumulators + 2 A registers + 1 broadcast <= 16 ymm
+
+  // Lane l of the mask is loaded / stored when l < n (n may be <= 0 or >= 8).
+  static __m256i lanes_below(long n) {
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const int bound = static_cast<int>(n < 0 ? 0 : n > 8 ? 8 : n);
+    return _mm256_cmpgt_epi32(_mm256_set1_epi32(bound), lane);
+  }
+
+  // One (<= 16) x NR tile of C over one depth chunk; the same arithmetic as the AVX-512 tile.
+  template <int NR>
+  static void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+                   long rows, Store store, const float* bias) {
+    const __m256i mask0 = lanes_below(rows), mask1 = lanes_below(rows - 8);
+    __m256 acc0[NR], acc1[NR];
+#pragma GCC unroll 6
+    for (int j = 0; j < NR; ++j) {
+      acc0[j] = _mm256_setzero_ps();
+      acc1[j] = _mm256_setzero_ps();
+    }
+    const bool full = rows == kRowTile;
+    for (long k = 0; k < k_len; ++k) {
+      const float* ak = a + k * lda;
+      const __m256 a0 = full ? _mm256_loadu_ps(ak) : _mm256_maskload_ps(ak, mask0);
+      const __m256 a1 = full ? _mm256_loadu_ps(ak + 8) : _mm256_maskload_ps(ak + 8, mask1);
+      const float* bk = b + k * b_k;
+#pragma GCC unroll 6
+      for (int j = 0; j < NR; ++j) {
+        const __m256 bb = _mm256_broadcast_ss(bk + j * b_j);
+        acc0[j] = _mm256_fmadd_ps(a0, bb, acc0[j]);
+        acc1[j] = _mm256_fmadd_ps(a1, bb, acc1[j]);
+      }
+    }
+    __m256 bias0 = _mm256_setzero_ps(), bias1 = _mm256_setzero_ps();
+    if (store.bias) {
+      bias0 = _mm256_maskload_ps(bias, mask0);
+      bias1 = _mm256_maskload_ps(bias + 8, mask1);
+    }
+    const __m256 zero = _mm256_setzero_ps();
+#pragma GCC unroll 6
+    for (int j = 0; j < NR; ++j) {
+      float* cj = c + j * ldc;
+      __m256 r0 = acc0[j], r1 = acc1[j];
+      if (store.accumulate) {
+        r0 = _mm256_add_ps(r0, _mm256_maskload_ps(cj, mask0));
+        r1 = _mm256_add_ps(r1, _mm256_maskload_ps(cj + 8, mask1));
+      }
+      if (store.bias) {
+        r0 = _mm256_add_ps(r0, bias0);
+        r1 = _mm256_add_ps(r1, bias1);
+      }
+      if (store.relu) {
+        r0 = _mm256_max_ps(r0, zero);
+        r1 = _mm256_max_ps(r1, zero);
+      }
+      _mm256_maskstore_ps(cj, mask0, r0);
+      _mm256_maskstore_ps(cj + 8, mask1, r1);
+    }
+  }
+};
+
+template <class Tile, int NR>
+void column_block(long m, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+                  Store store, const float* bias) {
+  for (long i = 0; i < m; i += Tile::kRowTile) {
+    const long rows = m - i < Tile::kRowTile ? m - i : Tile::kRowTile;
+    Tile::template tile<NR>(k, a + i, lda, b, b_k, b_j, c + i, ldc, rows, store, bias ? bias + i : nullptr);
   }
 }
 
 using ColumnBlockFn = void (*)(long, long, const float*, long, const float*, long, long, float*, long, Store,
                                const float*);
-constexpr ColumnBlockFn kColumnBlocks[kColTile + 1] = {
-    nullptr,          column_block<1>, column_block<2>, column_block<3>,  column_block<4>,
-    column_block<5>,  column_block<6>, column_block<7>, column_block<8>,  column_block<9>,
-    column_block<10>, column_block<11>, column_block<12>};
+// [cols] -> the column block of that many columns (1..kColTile).
+template <class Tile, int... NR>
+constexpr auto column_blocks(std::integer_sequence<int, NR...>) {
+  return std::array<ColumnBlockFn, sizeof...(NR) + 1>{nullptr, column_block<Tile, NR + 1>...};
+}
 
-// K is split into chunks so the A panel of one chunk (M x 256 floats, 256 KiB for M = 256)
-// stays in L2 while all column blocks pass: without it the dW product of a large batch
-// (CQL: K = 31 x 256) re-streamed all of A from memory for every column block.
-constexpr long kDepthBlock = 256;
-
+template <class Tile>
 void gemm_depth_chunk(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c,
                       long ldc, Store store, const float* bias) {
+  static constexpr auto kColumnBlocks = column_blocks<Tile>(std::make_integer_sequence<int, Tile::kColTile>{});
   // Row blocks of 256 keep the A block (256 x depth) in L2 for wide layers (BCQ's 750);
-  // within a row block, one B block (depth x 12) stays in L1 while the row tiles stream by.
+  // within a row block, one B block (depth x kColTile) stays in L1 while the row tiles stream by.
   constexpr long kRowBlock = 256;
   for (long i0 = 0; i0 < m; i0 += kRowBlock) {
     const long rows = m - i0 < kRowBlock ? m - i0 : kRowBlock;
-    for (long j = 0; j < n; j += kColTile) {
-      const long cols = n - j < kColTile ? n - j : kColTile;
+    for (long j = 0; j < n; j += Tile::kColTile) {
+      const long cols = n - j < Tile::kColTile ? n - j : Tile::kColTile;
       kColumnBlocks[cols](rows, k, a + i0, lda, b + j * b_j, b_k, b_j, c + i0 + j * ldc, ldc, store,
                           bias ? bias + i0 : nullptr);
     }
   }
 }
 
-}  // namespace
-
-bool gemm_kernel_available(long m) { return m >= 16; }
-
-void gemm(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
-          GemmEpilogue epilogue, const float* bias) {
+template <class Tile>
+void gemm_with_tile(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c,
+                    long ldc, GemmEpilogue epilogue, const float* bias) {
   const bool accumulate = epilogue == GemmEpilogue::kAccumulate;
   const bool with_bias = epilogue == GemmEpilogue::kBias || epilogue == GemmEpilogue::kBiasRelu;
   const bool relu = epilogue == GemmEpilogue::kBiasRelu;
-  for (long k0 = 0; k0 < k; k0 += kDepthBlock) {
-    const long depth = k - k0 < kDepthBlock ? k - k0 : kDepthBlock;
+  // k = 0 still makes one (empty) chunk: C = bias, or C unchanged when accumulating.
+  for (long k0 = 0; k0 == 0 || k0 < k; k0 += kGemmDepthBlock) {
+    const long depth = k - k0 < kGemmDepthBlock ? k - k0 : kGemmDepthBlock;
     const bool first = k0 == 0, last = k0 + depth >= k;
     // Later chunks add to what earlier ones stored; bias and ReLU only once, at the end.
     const Store store{accumulate || !first, with_bias && last, relu && last};
-    gemm_depth_chunk(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, b_j, c, ldc, store, bias);
+    gemm_depth_chunk<Tile>(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, b_j, c, ldc, store, bias);
   }
 }
 
-#else  // no AVX-512: callers use Eigen
+}  // namespace
+
+bool gemm_kernel_available(long m) { return m >= 1; }
+
+std::vector<GemmKernel> gemm_kernels_built() {
+#if defined(__AVX512F__)
+  return {GemmKernel::kAvx2, GemmKernel::kAvx512};
+#else
+  return {GemmKernel::kAvx2};
+#endif
+}
+
+void gemm_with(GemmKernel kernel, long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j,
+               float* c, long ldc, GemmEpilogue epilogue, const float* bias) {
+#if defined(__AVX512F__)
+  if (kernel == GemmKernel::kAvx512)
+    return gemm_with_tile<Avx512Tile>(m, n, k, a, lda, b, b_k, b_j, c, ldc, epilogue, bias);
+#endif
+  if (kernel != GemmKernel::kAvx2) throw std::invalid_argument("hipode::nn::gemm_with: kernel not built");
+  gemm_with_tile<Avx2Tile>(m, n, k, a, lda, b, b_k, b_j, c, ldc, epilogue, bias);
+}
+
+void gemm(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
+          GemmEpilogue epilogue, const float* bias) {
+#if defined(__AVX512F__)
+  gemm_with_tile<Avx512Tile>(m, n, k, a, lda, b, b_k, b_j, c, ldc, epilogue, bias);
+#else
+  gemm_with_tile<Avx2Tile>(m, n, k, a, lda, b, b_k, b_j, c, ldc, epilogue, bias);
+#endif
+}
+
+#else  // no AVX2 + FMA: callers use Eigen (another arithmetic: see above)
 
 bool gemm_kernel_available(long) { return false; }
 
+std::vector<GemmKernel> gemm_kernels_built() { return {}; }
+
+void gemm_with(GemmKernel, long, long, long, const float*, long, const float*, long, long, float*, long, GemmEpilogue,
+               const float*) {
+  throw std::logic_error("hipode::nn::gemm_with: built without AVX2 + FMA");
+}
+
 void gemm(long, long, long, const float*, long, const float*, long, long, float*, long, GemmEpilogue, const float*) {
-  throw std::logic_error("hipode::nn::gemm: built without AVX-512; check gemm_kernel_available() first");
+  throw std::logic_error("hipode::nn::gemm: built without AVX2 + FMA; check gemm_kernel_available() first");
 }
 
 #endif

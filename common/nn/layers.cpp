@@ -1,6 +1,7 @@
 #include "nn/layers.hpp"
 
 #include "nn/gemm.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
@@ -12,8 +13,9 @@ namespace {
 }();
 }  // namespace
 
-// Products go to the register-tiled kernel (nn/gemm.hpp) when it covers the shape, else
-// to Eigen; both give the same result up to float summation order.
+// Products go to the register-tiled kernel (nn/gemm.hpp), which every build of at least AVX2 + FMA
+// has; Eigen only for builds below that (another summation order). Sums and tanh come from
+// nn/portable_math.hpp, for the same reason: the same bits on every vector width.
 
 void linear_forward(Matrix& out, ConstMatrixRef W, ConstMatrixRef b, ConstMatrixRef in) {
   ensure_shape(out, W.rows(), in.cols());
@@ -46,7 +48,7 @@ void linear_backward_params(MatrixRef dW, MatrixRef db, ConstMatrixRef dout, Con
   } else {
     dW.noalias() += dout * in.transpose();
   }
-  db.col(0) += dout.rowwise().sum();
+  add_row_sums(db, dout);
 }
 
 void linear_backward_input(Matrix& dinp, ConstMatrixRef dout, ConstMatrixRef W) {
@@ -74,7 +76,8 @@ void relu_backward(MatrixRef grad, ConstMatrixRef out) {
 
 void tanh_forward(Matrix& out, ConstMatrixRef in) {
   ensure_shape(out, in.rows(), in.cols());
-  out = in.array().tanh().matrix();
+  out = in;
+  tanh_in_place(out);
 }
 
 void tanh_backward(MatrixRef grad, ConstMatrixRef out) {
@@ -88,8 +91,8 @@ void layernorm_forward(Matrix& out, RowVector& mean, RowVector& rstd, ConstMatri
   mean.resize(in.cols());
   rstd.resize(in.cols());
   for (Eigen::Index c = 0; c < in.cols(); ++c) {
-    const float m = in.col(c).mean();
-    const float var = (in.col(c).array() - m).square().sum() / static_cast<float>(n);
+    const float m = nn::mean(in.col(c));
+    const float var = nn::sum((in.col(c).array() - m).square()) / static_cast<float>(n);
     const float r = 1.0f / std::sqrt(var + kLayerNormEps);
     mean(c) = m;
     rstd(c) = r;
@@ -107,8 +110,8 @@ void layernorm_backward(Matrix& dinp, MatrixRef dgamma, MatrixRef dbeta, ConstMa
     Eigen::ArrayXf dxhat = dout.col(c).array() * gamma.col(0).array();
     dgamma.col(0).array() += dout.col(c).array() * xhat;
     dbeta.col(0) += dout.col(c);
-    const float mean_dxhat = dxhat.mean();
-    const float mean_dxhat_xhat = (dxhat * xhat).mean();
+    const float mean_dxhat = nn::mean(dxhat);
+    const float mean_dxhat_xhat = nn::mean(dxhat * xhat);
     dinp.col(c) = (rstd(c) * (dxhat - mean_dxhat - xhat * mean_dxhat_xhat)).matrix();
   }
 }

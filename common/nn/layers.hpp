@@ -10,7 +10,8 @@
 
 namespace hipode::nn {
 
-// Eigen sizes its product blocks from the cache sizes it reads from the CPU, and a product deeper
+// For Eigen's products (the layers' fallback below AVX2 + FMA, nn/gemm.hpp, and any product written
+// with Eigen elsewhere): Eigen sizes its product blocks from the cache sizes it reads from the CPU, and a product deeper
 // than one block (k above ~288 floats for a 32 KiB L1) sums its blocks separately: the same build
 // would compute other floats on a CPU with another L1 (48 KiB on newer Intel cores). This library
 // pins them to Eigen's own x86 defaults when it loads (layers.cpp), so results depend on the build

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "nn/layers.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
@@ -77,7 +78,7 @@ const Matrix& Mlp::forward(const Parameters& params, MlpWorkspace& ws, ConstMatr
       linear_forward(y, params.value(l.weight), params.value(l.bias), x);
     }
     if (l.activation == Activation::kReLU) y = y.cwiseMax(0.0f);
-    if (l.activation == Activation::kTanh) y = y.array().tanh().matrix();
+    if (l.activation == Activation::kTanh) tanh_in_place(y);
   }
   return ws.out.back();
 }

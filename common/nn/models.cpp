@@ -4,14 +4,15 @@
 #include <stdexcept>
 
 #include "nn/losses.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
 namespace {
 
-// Stable softplus and logistic sigmoid, elementwise.
-Eigen::ArrayXXf softplus(const Eigen::ArrayXXf& x) { return x.max(0.0f) + (-x.abs()).exp().log1p(); }
-Eigen::ArrayXXf sigmoid(const Eigen::ArrayXXf& x) { return 1.0f / (1.0f + (-x).exp()); }
+// Stable softplus and logistic sigmoid of arrays (nn/portable_math.hpp).
+Eigen::ArrayXXf softplus_array(const Eigen::ArrayXXf& x) { return softplus(x.matrix()).array(); }
+Eigen::ArrayXXf sigmoid_array(const Eigen::ArrayXXf& x) { return sigmoid(x.matrix()).array(); }
 
 void concat_rows(Matrix& out, ConstMatrixRef top, ConstMatrixRef bottom) {
   if (top.cols() != bottom.cols()) throw std::invalid_argument("concat_rows: batch sizes differ");
@@ -103,22 +104,23 @@ void TanhGaussianPolicy::sample(const Parameters& params, TanhGaussianWorkspace&
                    .max(spec_.log_std_min)
                    .min(spec_.log_std_max)
                    .matrix();
-  ws.std = ws.log_std.array().exp().matrix();
+  ws.std = ws.log_std;
+  exp_in_place(ws.std);
   ws.pre_tanh = out.topRows(act_dim_) + ws.std.cwiseProduct(ws.noise);
-  ws.tanh_u = ws.pre_tanh.array().tanh().matrix();
+  ws.tanh_u = ws.pre_tanh;
+  tanh_in_place(ws.tanh_u);
   ws.action = spec_.max_action * ws.tanh_u;
   const Eigen::ArrayXXf u = ws.pre_tanh.array();
-  const Eigen::ArrayXXf log_det = 2.0f * (static_cast<float>(M_LN2) - u - softplus(-2.0f * u));
-  ws.log_prob = (-0.5f * ws.noise.array().square() - ws.log_std.array() - static_cast<float>(kHalfLog2Pi) - log_det)
-                    .colwise()
-                    .sum()
-                    .matrix();
+  const Eigen::ArrayXXf log_det = 2.0f * (static_cast<float>(M_LN2) - u - softplus_array(-2.0f * u));
+  column_sums(ws.log_prob, (-0.5f * ws.noise.array().square() - ws.log_std.array() -
+                            static_cast<float>(kHalfLog2Pi) - log_det)
+                               .matrix());
 }
 
 void TanhGaussianPolicy::deterministic_action(const Parameters& params, TanhGaussianWorkspace& ws,
                                               ConstMatrixRef obs, Matrix& action) const {
   const Matrix& out = mlp_.forward(params, ws.mlp, obs);
-  action = spec_.max_action * out.topRows(act_dim_).array().tanh().matrix();
+  action = spec_.max_action * nn::tanh(out.topRows(act_dim_));
 }
 
 void TanhGaussianPolicy::backward(Parameters& params, TanhGaussianWorkspace& ws, ConstMatrixRef daction,
@@ -170,7 +172,10 @@ void GaussianPolicy::backward(Parameters& params, GaussianPolicyWorkspace& ws, C
   mlp_.backward(params, ws.mlp, ws.dmean, nullptr);
   const auto raw = params.value(log_std_view_).col(0).array();
   const Eigen::ArrayXf inside = (raw > kLogStdMin && raw < kLogStdMax).cast<float>();
-  params.grad(log_std_view_).col(0).array() += ws.dlog_std.rowwise().sum().array() * inside;
+  thread_local Matrix dlog_std_sum;
+  dlog_std_sum.setZero(ws.dlog_std.rows(), 1);
+  add_row_sums(dlog_std_sum, ws.dlog_std);
+  params.grad(log_std_view_).col(0).array() += dlog_std_sum.col(0).array() * inside;
 }
 
 // ---- Cvae ---------------------------------------------------------------------------------
@@ -196,7 +201,8 @@ CvaeLosses Cvae::loss(Parameters& params, CvaeWorkspace& ws, ConstMatrixRef obs,
   const Matrix& enc = encoder_.forward(params, ws.encoder, ws.enc_input);
   ws.z_mean = enc.topRows(latent);
   ws.z_log_std = enc.bottomRows(latent).cwiseMax(spec_.log_std_min).cwiseMin(spec_.log_std_max);
-  ws.z_std = ws.z_log_std.array().exp().matrix();
+  ws.z_std = ws.z_log_std;
+  exp_in_place(ws.z_std);
   ws.z = ws.z_mean + ws.z_std.cwiseProduct(noise);
   concat_rows(ws.dec_input, obs, ws.z);
   const Matrix& dec = decoder_.forward(params, ws.decoder, ws.dec_input);
@@ -205,11 +211,11 @@ CvaeLosses Cvae::loss(Parameters& params, CvaeWorkspace& ws, ConstMatrixRef obs,
   CvaeLosses losses;
   losses.recon = mse_loss(ws.recon, act);
   const double n = static_cast<double>(ws.z_mean.size());
-  losses.kl = -0.5 *
-              (1.0 + 2.0 * ws.z_log_std.cast<double>().array() - ws.z_mean.cast<double>().array().square() -
-               ws.z_std.cast<double>().array().square())
-                  .sum() /
-              n;
+  // Each term in double, as before, summed in nn/portable_math.hpp's order.
+  const Eigen::ArrayXXd kl_terms = 1.0 + 2.0 * ws.z_log_std.cast<double>().array() -
+                                   ws.z_mean.cast<double>().array().square() -
+                                   ws.z_std.cast<double>().array().square();
+  losses.kl = -0.5 * sum(kl_terms.data(), static_cast<long>(kl_terms.size())) / n;
   losses.total = losses.recon + spec_.kl_weight * losses.kl;
   if (!accumulate_grads) return losses;
 
@@ -259,8 +265,8 @@ void EnsembleMlp::forward(const Parameters& params, EnsembleWorkspace& ws, int m
   const Matrix& out = members_[member].forward(params, ws.mlp[member], input);
   ws.mean[member] = out.topRows(d);
   ws.raw[member] = out.bottomRows(d);
-  const Eigen::ArrayXXf upper = spec_.max_log_std - softplus(spec_.max_log_std - ws.raw[member].array());
-  ws.log_std[member] = (spec_.min_log_std + softplus(upper - spec_.min_log_std)).matrix();
+  const Eigen::ArrayXXf upper = spec_.max_log_std - softplus_array(spec_.max_log_std - ws.raw[member].array());
+  ws.log_std[member] = (spec_.min_log_std + softplus_array(upper - spec_.min_log_std)).matrix();
 }
 
 double EnsembleMlp::nll(Parameters& params, EnsembleWorkspace& ws, const std::vector<Matrix>& inputs,
@@ -273,14 +279,14 @@ double EnsembleMlp::nll(Parameters& params, EnsembleWorkspace& ws, const std::ve
     forward(params, ws, k, inputs[k]);
     gaussian_log_prob(ws.log_prob, targets[k], ws.mean[k], ws.log_std[k]);
     const double scale = 1.0 / (static_cast<double>(e) * targets[k].size());
-    total -= ws.log_prob.cast<double>().sum() * scale;
+    total -= sum_in_double(ws.log_prob.data(), static_cast<long>(ws.log_prob.size())) * scale;
     if (!accumulate_grads) continue;
     const RowVector dlogp = RowVector::Constant(targets[k].cols(), static_cast<float>(-scale));
     gaussian_log_prob_backward(ws.dmean, ws.dlog_std, dlogp, targets[k], ws.mean[k], ws.log_std[k]);
     const Eigen::ArrayXXf raw = ws.raw[k].array();
-    const Eigen::ArrayXXf upper = spec_.max_log_std - softplus(spec_.max_log_std - raw);
+    const Eigen::ArrayXXf upper = spec_.max_log_std - softplus_array(spec_.max_log_std - raw);
     const Eigen::ArrayXXf draw =
-        ws.dlog_std.array() * sigmoid(upper - spec_.min_log_std) * sigmoid(spec_.max_log_std - raw);
+        ws.dlog_std.array() * sigmoid_array(upper - spec_.min_log_std) * sigmoid_array(spec_.max_log_std - raw);
     ensure_shape(ws.dout, 2 * spec_.output_dim, raw.cols());
     ws.dout.topRows(spec_.output_dim) = ws.dmean;
     ws.dout.bottomRows(spec_.output_dim) = draw.matrix();

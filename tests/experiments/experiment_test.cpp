@@ -16,6 +16,7 @@
 #include "experiment.hpp"
 #include "report.hpp"
 #include "runner.hpp"
+#include "runtime/build_info.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
 
@@ -344,6 +345,7 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   const json remade_record = experiment::read_json(jobs[1].record);
   EXPECT_TRUE(remade_record.contains("machine")) << "records say which CPU and ISA made them";
   EXPECT_EQ(remade_record["machine"].value("build_isa", "?"), HIPODE_BUILD_ISA) << remade_record["machine"].dump();
+  EXPECT_EQ(remade_record["machine"].value("arithmetic", "?"), runtime::arithmetic()) << remade_record["machine"].dump();
 
   // A data file at hand that is not the one its record describes (another machine made it, or
   // other code) is refused before anything starts, naming it: its results and the recorded ones
@@ -362,8 +364,9 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
       << refused.stderr_text();
   EXPECT_FALSE(fs::exists(jobs[5].record)) << "nothing ran";
 
-  // A record made by another build (another instruction set) is refused too, naming the record:
-  // its score cannot be checked against anything and would be averaged with this build's.
+  // A record made by another build (another arithmetic) is refused too, naming the record: its
+  // score cannot be checked against anything and would be averaged with this build's. Another
+  // instruction set of the same arithmetic (an x86-64-v4 build beside this one) is not another build.
   {
     std::fstream f(jobs[1].data_file, std::ios::in | std::ios::out | std::ios::binary);
     f.seekg(-16, std::ios::end);
@@ -372,7 +375,8 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
     f.put(char(c ^ 0x5a));  // the file its record describes again
   }
   json other_build = experiment::read_json(jobs[2].record);
-  other_build["machine"]["build_isa"] = "native";
+  other_build["machine"]["build_isa"] = "x86-64-v2";
+  other_build["machine"]["arithmetic"] = "x86-64-v2 2";
   std::ofstream(jobs[2].record) << other_build.dump(1);
   Process mixed(kExperiment, {"run", description, "--nice", "0"}, dir, "run-6");
   EXPECT_NE(mixed.wait(60s).value_or(-1), 0);
@@ -382,7 +386,8 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
 
   // A run folder another build started is not resumed: its checkpoints would make a run that is
   // neither build's. The job fails naming the folder; the others are untouched.
-  other_build["machine"]["build_isa"] = HIPODE_BUILD_ISA;
+  other_build["machine"]["build_isa"] = std::string(HIPODE_BUILD_ISA) == "x86-64-v4" ? "x86-64-v3" : "x86-64-v4";
+  other_build["machine"]["arithmetic"] = runtime::arithmetic();
   std::ofstream(jobs[2].record) << other_build.dump(1);
   const fs::path mark = jobs[5].run_dir / "build.json";
   ASSERT_TRUE(fs::exists(mark)) << "the runner marks each run folder with its build";

@@ -8,6 +8,7 @@ add_executable(hipode_nn_tests
   learners_test.cpp
   models_test.cpp
   learner_reference_test.cpp
+  portable_math_test.cpp
   rng_test.cpp)
 target_link_libraries(hipode_nn_tests PRIVATE hipode_learners GTest::gtest_main)
 target_compile_options(hipode_nn_tests PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})

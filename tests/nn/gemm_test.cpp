@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
+
 #include "nn/rng.hpp"
 #include "nn/tensor.hpp"
 
@@ -28,7 +31,7 @@ TEST_P(Gemm, MatchesEigenForEveryEpilogueAndLayout) {
   rng.fill_normal(c0);
   rng.fill_normal(bias);
   const Matrix ref = a * b;
-  const float tol = 1e-4f * static_cast<float>(k);
+  const float tol = 1e-4f * static_cast<float>(std::max(k, 1L));
   for (bool transposed : {false, true}) {
     const float* bp = transposed ? bt.data() : b.data();
     const long b_k = transposed ? n : 1, b_j = transposed ? 1 : k;
@@ -45,10 +48,63 @@ TEST_P(Gemm, MatchesEigenForEveryEpilogueAndLayout) {
   }
 }
 
+// The arithmetic gemm.cpp defines, one scalar fused multiply-add at a time: every kernel (AVX2's
+// 16x6 tile, AVX-512's 32x12) must give exactly these bits, so builds of either width train the
+// same networks from the same seed.
+Matrix defined_arithmetic(long m, long n, long k, const Matrix& a, const Matrix& b, const Matrix& c_old,
+                          GemmEpilogue epilogue, const Vector& bias) {
+  Matrix c(m, n);
+  for (long j = 0; j < n; ++j)
+    for (long i = 0; i < m; ++i) {
+      float stored = c_old(i, j);
+      for (long k0 = 0; k0 == 0 || k0 < k; k0 += kGemmDepthBlock) {
+        float acc = 0.0f;
+        for (long kk = k0; kk < std::min(k, k0 + kGemmDepthBlock); ++kk) acc = std::fma(a(i, kk), b(kk, j), acc);
+        stored = (k0 == 0 && epilogue != GemmEpilogue::kAccumulate) ? acc : acc + stored;
+      }
+      if (epilogue == GemmEpilogue::kBias || epilogue == GemmEpilogue::kBiasRelu) stored = stored + bias(i);
+      if (epilogue == GemmEpilogue::kBiasRelu) stored = stored > 0.0f ? stored : 0.0f;
+      c(i, j) = stored;
+    }
+  return c;
+}
+
+bool same_bits(const Matrix& x, const Matrix& y) {
+  return x.size() == y.size() && std::memcmp(x.data(), y.data(), sizeof(float) * x.size()) == 0;
+}
+
+TEST_P(Gemm, GivesTheBitsOfItsDefinedArithmeticOnEveryVectorWidth) {
+  const auto [m, n, k] = GetParam();
+  if (!gemm_kernel_available(m)) GTEST_SKIP() << "kernel not built for this CPU / shape";
+  Rng rng(static_cast<std::uint64_t>(m * 7919 + n * 31 + k));
+  Matrix a(m, k), b(k, n), bt(n, k), c0(m, n);
+  Vector bias(m);
+  rng.fill_normal(a);
+  rng.fill_normal(b);
+  bt = b.transpose();
+  rng.fill_normal(c0);
+  rng.fill_normal(bias);
+  for (GemmEpilogue e : {GemmEpilogue::kStore, GemmEpilogue::kAccumulate, GemmEpilogue::kBias,
+                         GemmEpilogue::kBiasRelu}) {
+    const Matrix expected = defined_arithmetic(m, n, k, a, b, c0, e, bias);
+    for (GemmKernel kernel : gemm_kernels_built())
+      for (bool transposed : {false, true}) {
+        Matrix c = c0;
+        gemm_with(kernel, m, n, k, a.data(), m, transposed ? bt.data() : b.data(), transposed ? n : 1,
+                  transposed ? 1 : k, c.data(), m, e, bias.data());
+        EXPECT_TRUE(same_bits(c, expected))
+            << (kernel == GemmKernel::kAvx512 ? "AVX-512" : "AVX2") << " tile, epilogue " << static_cast<int>(e)
+            << (transposed ? ", B^T" : "") << ": largest difference " << (c - expected).cwiseAbs().maxCoeff();
+      }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, Gemm,
                          ::testing::Values(Shape{256, 256, 256}, Shape{256, 256, 14}, Shape{256, 14, 256},
                                            Shape{750, 256, 9}, Shape{33, 7, 5}, Shape{16, 1, 1}, Shape{47, 25, 3},
-                                           Shape{64, 13, 300}, Shape{40, 30, 1000}));
+                                           Shape{64, 13, 300}, Shape{40, 30, 1000}, Shape{1, 256, 256},
+                                           Shape{3, 256, 256}, Shape{11, 256, 7}, Shape{256, 256, 513},
+                                           Shape{5, 3, 0}));
 
 TEST(Transpose, MatchesEigenIncludingRaggedEdges) {
   Rng rng(5);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -201,6 +202,59 @@ TEST(LearnerCheckpoint, ResumeIsBitExact) {
   cql.actor_hidden = cql.critic_hidden = {16, 16};
   expect_bit_exact_resume<Cql>(cql, data, "cql");
 }
+
+// The bits a seed trains to. Every build of at least AVX2 + FMA (x86-64-v3, x86-64-v4, native)
+// must reproduce them: the kernels (gemm_test.cpp) and sums and transcendentals
+// (portable_math_test.cpp) define one arithmetic whatever the vector width, and this holds the
+// result, so a difference between two builds or two machines fails here and not in an experiment
+// whose records no longer match. A deliberate change of the arithmetic changes these digests: then
+// records made before it are of another arithmetic (docs/evidence.md, "Reproducibility"), and the
+// digests below are replaced by the ones the failure prints.
+template <typename LearnerT, typename ConfigT>
+std::uint64_t training_digest(ConfigT config, const TransitionDataset& data, int steps) {
+  const StateNormalizer normalizer = StateNormalizer::fit(data);
+  LearnerT learner(config, 2, 1, normalizer);
+  Rng rng(11);
+  Batch batch;
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the bytes of every metric and action
+  auto mix = [&h](const void* p, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<const unsigned char*>(p)[i]) * 1099511628211ull;
+  };
+  for (int i = 0; i < steps; ++i) {
+    sample_batch(data, normalizer, 300, rng, batch);  // 300: the dW products sum two depth chunks
+    for (const Metrics::Entry& e : learner.train_step(batch)) {
+      mix(e.name, std::strlen(e.name));
+      mix(&e.value, sizeof e.value);
+    }
+  }
+  Matrix obs(2, 41), actions;
+  for (long j = 0; j < obs.cols(); ++j) obs.col(j) << -1.0f + 0.05f * static_cast<float>(j), 0.3f;
+  learner.act(obs, actions);
+  mix(actions.data(), sizeof(float) * actions.size());
+  return h;
+}
+
+#if defined(__AVX2__) && defined(__FMA__)
+TEST(LearnerReproducibility, ASeedTrainsToTheSameBitsOnEveryBuild) {
+  testing::PointMassLqr lqr;
+  Rng rng(3);
+  const TransitionDataset data = lqr.make_dataset(rng, 20, 30, 0.5, 0.3);
+  // Widths that fill whole register tiles and leave partial ones on both vector widths.
+  Td3BcConfig td3;
+  td3.actor_hidden = td3.critic_hidden = {64, 48};
+  IqlConfig iql;
+  iql.hidden = {64, 48};
+  CqlConfig cql;
+  cql.actor_hidden = cql.critic_hidden = {48, 40};
+  const std::uint64_t digests[3] = {training_digest<Td3Bc>(td3, data, 20), training_digest<Iql>(iql, data, 20),
+                                    training_digest<Cql>(cql, data, 4)};
+  const std::uint64_t expected[3] = {0xfa2f47672dd3806dull, 0x11a35d9a7bcf9a5dull, 0x27547bb821395d62ull};
+  const char* names[3] = {"TD3+BC", "IQL", "CQL"};
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(digests[i], expected[i]) << names[i] << " trained to other bits on this build (" << HIPODE_BUILD_ISA
+                                       << "): digest 0x" << std::hex << digests[i] << "ull";
+}
+#endif
 
 // A step's metrics: in name order (as std::map listed them, so metrics.jsonl and the learner
 // report read as before), a name set twice holds its last value, too many names are an error.

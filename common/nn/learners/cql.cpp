@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "nn/losses.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
@@ -51,14 +52,15 @@ Metrics Cql::train_step(const Batch& b, const CqlNoise& noise) {
   actor_.sample(actor_net_.params, ws_pi_, b.obs, noise.policy);
   const float log_alpha = alpha_net_.params.values()(0);
   const float alpha = config_.use_automatic_entropy_tuning ? std::exp(log_alpha) * config_.alpha_multiplier : 0.0f;
-  const double mean_entropy_gap = (ws_pi_.log_prob.array() + target_entropy_).cast<double>().mean();
+  const double mean_entropy_gap = mean_in_double(ws_pi_.log_prob.array() + target_entropy_);
   const double alpha_loss = -log_alpha * mean_entropy_gap;
 
   critic_.forward(critic_net_.params, ws_critic_pi_, b.obs, ws_pi_.action);
   const Matrix& qp1 = critic_.q_value(ws_critic_pi_, 0);
   const Matrix& qp2 = critic_.q_value(ws_critic_pi_, 1);
-  const double policy_loss =
-      (alpha * ws_pi_.log_prob.array().cast<double>() - qp1.cwiseMin(qp2).array().cast<double>()).mean();
+  const Eigen::ArrayXXd policy_terms =
+      alpha * ws_pi_.log_prob.array().cast<double>() - qp1.cwiseMin(qp2).array().cast<double>();
+  const double policy_loss = sum(policy_terms.data(), static_cast<long>(policy_terms.size())) / static_cast<double>(n);
   // d/dQ of -min(Q1, Q2): -1/B to the smaller critic only (torch.min's gradient routing).
   dq_pi1_ = (qp1.array() <= qp2.array()).select(-inv_n, Eigen::ArrayXXf::Zero(1, n)).matrix();
   dq_pi2_ = (qp1.array() <= qp2.array()).select(0.0f, Eigen::ArrayXXf::Constant(1, n, -inv_n)).matrix();
@@ -108,12 +110,13 @@ Metrics Cql::train_step(const Batch& b, const CqlNoise& noise) {
         cat(2 * k + j) = q(0, n + 2 * m + i * k + j) - ws_cur_rep_.log_prob(i * k + j);
       }
       const float peak = cat.maxCoeff();
-      const Eigen::ArrayXf e = ((cat - peak) / temp).exp();
-      const float sum = e.sum();
+      Eigen::VectorXf e = ((cat - peak) / temp).matrix();
+      exp_in_place(e);
+      const float sum = nn::sum(e.data(), static_cast<long>(e.size()));
       const float ood = temp * (std::log(sum) + peak / temp);
       diff_sum += ood - q(0, i);
       // d/dcat of temp * logsumexp(cat / temp) is softmax(cat / temp).
-      const Eigen::ArrayXf w = (config_.cql_alpha * inv_n) * e / sum;
+      const Eigen::ArrayXf w = (config_.cql_alpha * inv_n) * e.array() / sum;
       for (int j = 0; j < k; ++j) {
         dq_big_[c](0, n + i * k + j) = w(j);
         dq_big_[c](0, n + m + i * k + j) = w(k + j);
@@ -137,7 +140,7 @@ Metrics Cql::train_step(const Batch& b, const CqlNoise& noise) {
   metrics["policy_loss"] = policy_loss;
   metrics["alpha_loss"] = alpha_loss;
   metrics["alpha"] = alpha;
-  metrics["log_pi"] = ws_pi_.log_prob.mean();
+  metrics["log_pi"] = mean(ws_pi_.log_prob);
   metrics["qf1_loss"] = qf_loss[0];
   metrics["qf2_loss"] = qf_loss[1];
   metrics["cql_diff1"] = cql_diff[0];

@@ -1,6 +1,7 @@
 #include "nn/learners/iql.hpp"
 
 #include "nn/losses.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
@@ -37,7 +38,7 @@ Metrics Iql::train_step(const Batch& b) {
   const Matrix& v = v_.forward(v_net_.params, ws_v_, b.obs);
   adv_ = target_q_ - v;
   weight_ = (adv_.array() < 0.0f).select(1.0f - config_.expectile, RowVector::Constant(n, config_.expectile));
-  const double v_loss = (weight_.array() * adv_.array().square()).cast<double>().mean();
+  const double v_loss = mean_in_double(weight_.array() * adv_.array().square());
   dv_ = (-2.0f * inv_n) * (weight_.array() * adv_.array()).matrix();
   v_net_.params.zero_grad();
   v_.backward(v_net_.params, ws_v_, dv_, nullptr);
@@ -57,9 +58,9 @@ Metrics Iql::train_step(const Batch& b) {
   soft_update(q_target_, q_net_.params, config_.tau);
 
   // ---- Policy: L = mean( min(exp(beta adv), max) * -log pi(a|s) ), cosine lr ----
-  const RowVector exp_adv = (config_.beta * adv_.array()).exp().min(config_.exp_adv_max).matrix();
+  const RowVector exp_adv = nn::exp(config_.beta * adv_).cwiseMin(config_.exp_adv_max);
   const RowVector& logp = actor_.log_prob(actor_net_.params, ws_actor_, b.obs, b.actions);
-  const double policy_loss = -(exp_adv.array() * logp.array()).cast<double>().mean();
+  const double policy_loss = -mean_in_double(exp_adv.array() * logp.array());
   dlogp_ = -inv_n * exp_adv;
   actor_net_.params.zero_grad();
   actor_.backward(actor_net_.params, ws_actor_, b.actions, dlogp_);
@@ -71,7 +72,7 @@ Metrics Iql::train_step(const Batch& b) {
   metrics["q_loss"] = q_loss;
   metrics["actor_loss"] = policy_loss;
   metrics["actor_lr"] = actor_lr;
-  metrics["adv_mean"] = adv_.mean();
+  metrics["adv_mean"] = mean(adv_);
   return metrics;
 }
 

@@ -45,10 +45,17 @@ StateNormalizer StateNormalizer::fit(const TransitionDataset& data, float eps) {
   data.validate();
   // Statistics of `obs` only, as CORL's compute_mean_std(dataset["observations"]); in double.
   ConstMatrixMap obs(data.obs.data(), data.obs_dim, static_cast<Eigen::Index>(data.size()));
+  // Each row summed over the columns in order (Eigen's rowwise() sums in an order that depends on
+  // the build's vector width: nn/portable_math.hpp).
   const Eigen::MatrixXd o = obs.cast<double>();
-  const Eigen::VectorXd mean = o.rowwise().mean();
+  const double count = static_cast<double>(o.cols());
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(o.rows());
+  for (Eigen::Index c = 0; c < o.cols(); ++c) mean += o.col(c);
+  mean /= count;
   // Population std (numpy's default ddof=0).
-  const Eigen::VectorXd var = (o.colwise() - mean).array().square().rowwise().mean();
+  Eigen::VectorXd var = Eigen::VectorXd::Zero(o.rows());
+  for (Eigen::Index c = 0; c < o.cols(); ++c) var += (o.col(c) - mean).array().square().matrix();
+  var /= count;
   StateNormalizer n;
   n.mean = mean.cast<float>();
   n.std = (var.array().sqrt() + eps).cast<float>().matrix();

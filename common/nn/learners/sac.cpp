@@ -7,6 +7,7 @@
 
 #include "nn/losses.hpp"
 #include "nn/rng.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
@@ -97,8 +98,9 @@ Metrics Sac::train_step(const Batch& b, const SacNoise& noise) {
   critic_.forward(critic_net_.params, ws_critic_pi_, b.obs, ws_pi_.action);
   const Matrix& qp1 = critic_.q_value(ws_critic_pi_, 0);
   const Matrix& qp2 = critic_.q_value(ws_critic_pi_, 1);
-  const double policy_loss =
-      (alpha * ws_pi_.log_prob.array().cast<double>() - qp1.cwiseMin(qp2).array().cast<double>()).mean();
+  const Eigen::ArrayXXd policy_terms =
+      alpha * ws_pi_.log_prob.array().cast<double>() - qp1.cwiseMin(qp2).array().cast<double>();
+  const double policy_loss = sum(policy_terms.data(), static_cast<long>(policy_terms.size())) / static_cast<double>(n);
   // d/dQ of -min(Q1, Q2): -1/B to the smaller critic only (torch.min's gradient routing).
   dq_pi1_ = (qp1.array() <= qp2.array()).select(-inv_n, Eigen::ArrayXXf::Zero(1, n)).matrix();
   dq_pi2_ = (qp1.array() <= qp2.array()).select(0.0f, Eigen::ArrayXXf::Constant(1, n, -inv_n)).matrix();
@@ -108,7 +110,7 @@ Metrics Sac::train_step(const Batch& b, const SacNoise& noise) {
   actor_.backward(actor_net_.params, ws_pi_, dpi_action_, dlogp_pi_);
 
   // ---- Temperature loss -log_alpha mean(log pi + target_entropy), log pi detached ----
-  const double entropy_gap = (ws_pi_.log_prob.array() + target_entropy_).cast<double>().mean();
+  const double entropy_gap = mean_in_double(ws_pi_.log_prob.array() + target_entropy_);
   const double alpha_loss = -static_cast<double>(alpha_net_.params.values()(0)) * entropy_gap;
 
   // ---- Soft TD target r + gamma (1 - d) (min Q'(s', a') - alpha log pi(a'|s')), a' ~ pi(s') ----
@@ -142,10 +144,10 @@ Metrics Sac::train_step(const Batch& b, const SacNoise& noise) {
   metrics["policy_loss"] = policy_loss;
   metrics["alpha_loss"] = alpha_loss;
   metrics["alpha"] = alpha;
-  metrics["log_pi"] = ws_pi_.log_prob.mean();
+  metrics["log_pi"] = mean(ws_pi_.log_prob);
   metrics["q1_loss"] = q1_loss;
   metrics["q2_loss"] = q2_loss;
-  metrics["q1_mean"] = q1.mean();
+  metrics["q1_mean"] = mean(q1);
   return metrics;
 }
 

@@ -1,6 +1,7 @@
 #include "nn/learners/td3_bc.hpp"
 
 #include "nn/losses.hpp"
+#include "nn/portable_math.hpp"
 
 namespace hipode::nn {
 
@@ -50,15 +51,15 @@ Metrics Td3Bc::train_step(const Batch& b) {
   critic_.backward(critic_net_.params, ws_critic_, dq1_, dq2_, nullptr);
   critic_net_.adam.step(critic_net_.params);
   metrics["critic_loss"] = critic_loss;
-  metrics["q1_mean"] = q1.mean();
+  metrics["q1_mean"] = mean(q1);
 
   // ---- Delayed actor update and target updates ----
   if (total_it_ % config_.policy_freq == 0) {
     const Matrix& pi = actor_.forward(actor_net_.params, ws_actor_, b.obs);
     critic_.forward(critic_net_.params, ws_critic_pi_, b.obs, pi, 0);
     const Matrix& q = critic_.q_value(ws_critic_pi_, 0);
-    const double lambda = config_.alpha / q.cwiseAbs().cast<double>().mean();  // detached
-    const double actor_loss = -lambda * q.cast<double>().mean() + mse_loss(pi, b.actions);
+    const double lambda = config_.alpha / mean_in_double(q.cwiseAbs());  // detached
+    const double actor_loss = -lambda * mean_in_double(q) + mse_loss(pi, b.actions);
     // dL/dQ = -lambda / B; the critic only passes dQ/da back (its grads are not wanted).
     ensure_shape(dq1_, 1, n);
     dq1_.setConstant(static_cast<float>(-lambda / static_cast<double>(n)));
