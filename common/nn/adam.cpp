@@ -1,5 +1,7 @@
 #include "nn/adam.hpp"
 
+#include "nn/portable_math.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -26,8 +28,9 @@ void Adam::step(Parameters& params, float lr) {
   auto p = params.values().array();
   auto m = state_.m.array();
   auto v = state_.v.array();
-  // Whole-buffer array expressions so Eigen vectorises sqrt and division (a scalar loop was
-  // 12% of a TD3+BC step); both are correctly rounded, so results match the scalar formula.
+  // Whole-buffer passes, vectorised (a scalar loop was 12% of a TD3+BC step); sqrt and division are
+  // correctly rounded (nn/portable_math.hpp's sqrt: Eigen's own is an estimate under its fast math,
+  // and scalar without it), so results match the scalar formula on every build.
   if (wd != 0.0f) {
     const Eigen::ArrayXf g = params.grads().array() + wd * p;
     m = b1 * m + (1.0f - b1) * g;
@@ -37,7 +40,9 @@ void Adam::step(Parameters& params, float lr) {
     m = b1 * m + (1.0f - b1) * g;
     v = b2 * v + (1.0f - b2) * g.square();
   }
-  p -= step_size * (m / (v.sqrt() / bias_correction2_sqrt + eps));
+  denominator_ = state_.v;
+  sqrt_in_place(denominator_);
+  p -= step_size * (m / (denominator_.array() / bias_correction2_sqrt + eps));
 }
 
 float cosine_annealing_lr(float base_lr, std::int64_t step, std::int64_t total_steps, float min_lr) {

@@ -43,6 +43,7 @@ class Adam {
  private:
   AdamConfig config_;
   AdamState state_;
+  Vector denominator_;  // scratch of step(): sqrt(v), then the whole denominator
 };
 
 // torch.optim.lr_scheduler.CosineAnnealingLR in closed form:

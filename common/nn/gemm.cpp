@@ -1,8 +1,10 @@
 #include "nn/gemm.hpp"
 
 #include <array>
+#include <cmath>
 #include <stdexcept>
 #include <utility>
+#include <vector>
 
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
@@ -95,14 +97,36 @@ struct Store {
   bool relu = false;
 };
 
+// One vector register of floats, for the narrow path (gemm_narrow_chunk).
+struct Ymm {
+  static constexpr int kWidth = 8;
+  using V = __m256;
+  static V zero() { return _mm256_setzero_ps(); }
+  static V load(const float* p) { return _mm256_loadu_ps(p); }
+  static V broadcast(float x) { return _mm256_set1_ps(x); }
+  static V fma(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
+  static void store(float* p, V v) { _mm256_storeu_ps(p, v); }
+};
+
 #if defined(__AVX512F__)
+
+struct Zmm {
+  static constexpr int kWidth = 16;
+  using V = __m512;
+  static V zero() { return _mm512_setzero_ps(); }
+  static V load(const float* p) { return _mm512_loadu_ps(p); }
+  static V broadcast(float x) { return _mm512_set1_ps(x); }
+  static V fma(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
+  static void store(float* p, V v) { _mm512_storeu_ps(p, v); }
+};
 
 struct Avx512Tile {
   static constexpr long kRowTile = 32;  // two zmm of rows
   static constexpr int kColTile = 12;   // 24 accumulators + 2 A registers + 1 broadcast <= 32 zmm
+  using Vec = Zmm;
 
   // One (<= 32) x NR tile of C over one depth chunk.
-  template <int NR>
+  template <int NR, bool kBothHalves>
   static void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
                    long rows, Store store, const float* bias) {
     const __mmask16 mask0 = rows >= 16 ? 0xFFFF : static_cast<__mmask16>((1u << rows) - 1);
@@ -111,25 +135,25 @@ struct Avx512Tile {
 #pragma GCC unroll 12
     for (int j = 0; j < NR; ++j) {
       acc0[j] = _mm512_setzero_ps();
-      acc1[j] = _mm512_setzero_ps();
+      acc1[j] = _mm512_setzero_ps();  // unused (removed) when !kBothHalves
     }
     const bool full = rows == kRowTile;
     for (long k = 0; k < k_len; ++k) {
       const float* ak = a + k * lda;
       const __m512 a0 = full ? _mm512_loadu_ps(ak) : _mm512_maskz_loadu_ps(mask0, ak);
-      const __m512 a1 = full ? _mm512_loadu_ps(ak + 16) : _mm512_maskz_loadu_ps(mask1, ak + 16);
+      const __m512 a1 = !kBothHalves ? a0 : full ? _mm512_loadu_ps(ak + 16) : _mm512_maskz_loadu_ps(mask1, ak + 16);
       const float* bk = b + k * b_k;
 #pragma GCC unroll 12
       for (int j = 0; j < NR; ++j) {
         const __m512 bb = _mm512_set1_ps(bk[j * b_j]);
         acc0[j] = _mm512_fmadd_ps(a0, bb, acc0[j]);
-        acc1[j] = _mm512_fmadd_ps(a1, bb, acc1[j]);
+        if constexpr (kBothHalves) acc1[j] = _mm512_fmadd_ps(a1, bb, acc1[j]);
       }
     }
     __m512 bias0 = _mm512_setzero_ps(), bias1 = _mm512_setzero_ps();
     if (store.bias) {
       bias0 = _mm512_maskz_loadu_ps(mask0, bias);
-      bias1 = _mm512_maskz_loadu_ps(mask1, bias + 16);
+      if constexpr (kBothHalves) bias1 = _mm512_maskz_loadu_ps(mask1, bias + 16);
     }
     const __m512 zero = _mm512_setzero_ps();
 #pragma GCC unroll 12
@@ -138,18 +162,18 @@ struct Avx512Tile {
       __m512 r0 = acc0[j], r1 = acc1[j];
       if (store.accumulate) {
         r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(mask0, cj));
-        r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
+        if constexpr (kBothHalves) r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(mask1, cj + 16));
       }
       if (store.bias) {
         r0 = _mm512_add_ps(r0, bias0);
-        r1 = _mm512_add_ps(r1, bias1);
+        if constexpr (kBothHalves) r1 = _mm512_add_ps(r1, bias1);
       }
       if (store.relu) {
         r0 = _mm512_max_ps(r0, zero);
-        r1 = _mm512_max_ps(r1, zero);
+        if constexpr (kBothHalves) r1 = _mm512_max_ps(r1, zero);
       }
       _mm512_mask_storeu_ps(cj, mask0, r0);
-      _mm512_mask_storeu_ps(cj + 16, mask1, r1);
+      if constexpr (kBothHalves) _mm512_mask_storeu_ps(cj + 16, mask1, r1);
     }
   }
 };
@@ -160,6 +184,7 @@ struct Avx512Tile {
 struct Avx2Tile {
   static constexpr long kRowTile = 16;  // two ymm of rows
   static constexpr int kColTile = 6;    // 12 accumulators + 2 A registers + 1 broadcast <= 16 ymm
+  using Vec = Ymm;
 
   // Lane l of the mask is loaded / stored when l < n (n may be <= 0 or >= 8).
   static __m256i lanes_below(long n) {
@@ -169,7 +194,7 @@ struct Avx2Tile {
   }
 
   // One (<= 16) x NR tile of C over one depth chunk; the same arithmetic as the AVX-512 tile.
-  template <int NR>
+  template <int NR, bool kBothHalves>
   static void tile(long k_len, const float* a, long lda, const float* b, long b_k, long b_j, float* c, long ldc,
                    long rows, Store store, const float* bias) {
     const __m256i mask0 = lanes_below(rows), mask1 = lanes_below(rows - 8);
@@ -177,25 +202,25 @@ struct Avx2Tile {
 #pragma GCC unroll 6
     for (int j = 0; j < NR; ++j) {
       acc0[j] = _mm256_setzero_ps();
-      acc1[j] = _mm256_setzero_ps();
+      acc1[j] = _mm256_setzero_ps();  // unused (removed) when !kBothHalves
     }
     const bool full = rows == kRowTile;
     for (long k = 0; k < k_len; ++k) {
       const float* ak = a + k * lda;
       const __m256 a0 = full ? _mm256_loadu_ps(ak) : _mm256_maskload_ps(ak, mask0);
-      const __m256 a1 = full ? _mm256_loadu_ps(ak + 8) : _mm256_maskload_ps(ak + 8, mask1);
+      const __m256 a1 = !kBothHalves ? a0 : full ? _mm256_loadu_ps(ak + 8) : _mm256_maskload_ps(ak + 8, mask1);
       const float* bk = b + k * b_k;
 #pragma GCC unroll 6
       for (int j = 0; j < NR; ++j) {
         const __m256 bb = _mm256_broadcast_ss(bk + j * b_j);
         acc0[j] = _mm256_fmadd_ps(a0, bb, acc0[j]);
-        acc1[j] = _mm256_fmadd_ps(a1, bb, acc1[j]);
+        if constexpr (kBothHalves) acc1[j] = _mm256_fmadd_ps(a1, bb, acc1[j]);
       }
     }
     __m256 bias0 = _mm256_setzero_ps(), bias1 = _mm256_setzero_ps();
     if (store.bias) {
       bias0 = _mm256_maskload_ps(bias, mask0);
-      bias1 = _mm256_maskload_ps(bias + 8, mask1);
+      if constexpr (kBothHalves) bias1 = _mm256_maskload_ps(bias + 8, mask1);
     }
     const __m256 zero = _mm256_setzero_ps();
 #pragma GCC unroll 6
@@ -204,18 +229,18 @@ struct Avx2Tile {
       __m256 r0 = acc0[j], r1 = acc1[j];
       if (store.accumulate) {
         r0 = _mm256_add_ps(r0, _mm256_maskload_ps(cj, mask0));
-        r1 = _mm256_add_ps(r1, _mm256_maskload_ps(cj + 8, mask1));
+        if constexpr (kBothHalves) r1 = _mm256_add_ps(r1, _mm256_maskload_ps(cj + 8, mask1));
       }
       if (store.bias) {
         r0 = _mm256_add_ps(r0, bias0);
-        r1 = _mm256_add_ps(r1, bias1);
+        if constexpr (kBothHalves) r1 = _mm256_add_ps(r1, bias1);
       }
       if (store.relu) {
         r0 = _mm256_max_ps(r0, zero);
-        r1 = _mm256_max_ps(r1, zero);
+        if constexpr (kBothHalves) r1 = _mm256_max_ps(r1, zero);
       }
       _mm256_maskstore_ps(cj, mask0, r0);
-      _mm256_maskstore_ps(cj + 8, mask1, r1);
+      if constexpr (kBothHalves) _mm256_maskstore_ps(cj + 8, mask1, r1);
     }
   }
 };
@@ -225,7 +250,11 @@ void column_block(long m, long k, const float* a, long lda, const float* b, long
                   Store store, const float* bias) {
   for (long i = 0; i < m; i += Tile::kRowTile) {
     const long rows = m - i < Tile::kRowTile ? m - i : Tile::kRowTile;
-    Tile::template tile<NR>(k, a + i, lda, b, b_k, b_j, c + i, ldc, rows, store, bias ? bias + i : nullptr);
+    // A tile whose rows fit one register's lanes skips the other register (few-row outputs).
+    if (rows > Tile::kRowTile / 2)
+      Tile::template tile<NR, true>(k, a + i, lda, b, b_k, b_j, c + i, ldc, rows, store, bias ? bias + i : nullptr);
+    else
+      Tile::template tile<NR, false>(k, a + i, lda, b, b_k, b_j, c + i, ldc, rows, store, bias ? bias + i : nullptr);
   }
 }
 
@@ -254,19 +283,74 @@ void gemm_depth_chunk(long m, long n, long k, const float* a, long lda, const fl
   }
 }
 
+// C(i, j) once its chunk's sum is in registers: the same epilogue as the tiles', one element at a time.
+inline void finish(float sum, long i, long j, float* c, long ldc, Store store, const float* bias) {
+  float r = sum;
+  if (store.accumulate) r = r + c[i + j * ldc];
+  if (store.bias) r = r + bias[i];
+  if (store.relu) r = r > 0.0f ? r : 0.0f;  // as max_ps(r, 0): NaN and -0 give +0
+  c[i + j * ldc] = r;
+}
+
+// NV vectors of C's row i, from column j, over one depth chunk; bt(j, k) = bt[j + k ldbt] = B(k, j).
+template <class Vec, int NV>
+void narrow_block(long i, long j, long k_len, const float* a, long lda, const float* bt, long ldbt, float* c,
+                  long ldc, Store store, const float* bias) {
+  typename Vec::V acc[NV];
+  for (int r = 0; r < NV; ++r) acc[r] = Vec::zero();
+  for (long k = 0; k < k_len; ++k) {
+    const typename Vec::V ak = Vec::broadcast(a[i + k * lda]);
+    const float* bk = bt + j + k * ldbt;
+    for (int r = 0; r < NV; ++r) acc[r] = Vec::fma(ak, Vec::load(bk + r * Vec::kWidth), acc[r]);
+  }
+  float sums[NV * Vec::kWidth];
+  for (int r = 0; r < NV; ++r) Vec::store(sums + r * Vec::kWidth, acc[r]);
+  for (int l = 0; l < NV * Vec::kWidth; ++l) finish(sums[l], i, j + l, c, ldc, store, bias);
+}
+
+// Outputs of a few rows (a critic's Q, an actor's action): the tile's lanes would run along rows
+// that are not there, so here they run along C's columns, the same arithmetic per element (one
+// fused multiply-add per k, from zero, in k order).
+template <class Vec>
+void gemm_narrow_chunk(long m, long n, long k_len, const float* a, long lda, const float* bt, long ldbt, float* c,
+                       long ldc, Store store, const float* bias) {
+  constexpr int kVectors = 8;
+  for (long i = 0; i < m; ++i) {
+    long j = 0;
+    for (; j + kVectors * Vec::kWidth <= n; j += kVectors * Vec::kWidth)
+      narrow_block<Vec, kVectors>(i, j, k_len, a, lda, bt, ldbt, c, ldc, store, bias);
+    for (; j + Vec::kWidth <= n; j += Vec::kWidth)
+      narrow_block<Vec, 1>(i, j, k_len, a, lda, bt, ldbt, c, ldc, store, bias);
+    for (; j < n; ++j) {
+      float sum = 0.0f;
+      for (long k = 0; k < k_len; ++k) sum = std::fma(a[i + k * lda], bt[j + k * ldbt], sum);
+      finish(sum, i, j, c, ldc, store, bias);
+    }
+  }
+}
+
 template <class Tile>
 void gemm_with_tile(long m, long n, long k, const float* a, long lda, const float* b, long b_k, long b_j, float* c,
                     long ldc, GemmEpilogue epilogue, const float* bias) {
   const bool accumulate = epilogue == GemmEpilogue::kAccumulate;
   const bool with_bias = epilogue == GemmEpilogue::kBias || epilogue == GemmEpilogue::kBiasRelu;
   const bool relu = epilogue == GemmEpilogue::kBiasRelu;
+  // A few rows and B^T's layout (the output layers' dW): the lanes run along C's columns
+  // (gemm_narrow_chunk), which reads B one row at a time. Other few-row products (their forward,
+  // whose B is column-major) use the tile's half-height variant: transposing B cost more than it saved.
+  const bool narrow = m < Tile::kRowTile / 2 && b_j == 1;
+  const float* bt = b;
+  const long ldbt = b_k;
   // k = 0 still makes one (empty) chunk: C = bias, or C unchanged when accumulating.
   for (long k0 = 0; k0 == 0 || k0 < k; k0 += kGemmDepthBlock) {
     const long depth = k - k0 < kGemmDepthBlock ? k - k0 : kGemmDepthBlock;
     const bool first = k0 == 0, last = k0 + depth >= k;
     // Later chunks add to what earlier ones stored; bias and ReLU only once, at the end.
     const Store store{accumulate || !first, with_bias && last, relu && last};
-    gemm_depth_chunk<Tile>(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, b_j, c, ldc, store, bias);
+    if (narrow)
+      gemm_narrow_chunk<typename Tile::Vec>(m, n, depth, a + k0 * lda, lda, bt + k0 * ldbt, ldbt, c, ldc, store, bias);
+    else
+      gemm_depth_chunk<Tile>(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, b_j, c, ldc, store, bias);
   }
 }
 

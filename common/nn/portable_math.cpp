@@ -99,6 +99,12 @@ void log1p_in_place(MatrixRef x) {
       x, [](const auto& p) { return Eigen::internal::plog1p(p); }, [](float v) { return std::log1p(v); });
 }
 
+void sqrt_in_place(MatrixRef x) {
+  apply_in_place(
+      x, [](const auto& p) { return Eigen::internal::Packet8f(_mm256_sqrt_ps(p)); },
+      [](float v) { return std::sqrt(v); });
+}
+
 Matrix exp(ConstMatrixRef x) {
   Matrix y = x;
   exp_in_place(y);

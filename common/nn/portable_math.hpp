@@ -13,7 +13,7 @@
 //              then ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
 //   row sums:  out(i) = ((0 + x(i, 0)) + x(i, 1)) + ...  (column order)
 //   exp, tanh, log1p: Eigen's AVX2 (Packet8f) approximations for every element, whatever the
-//              build's width; a short tail is padded to one packet.
+//              build's width; a short tail is padded to one packet. sqrt: correctly rounded.
 #pragma once
 
 #include <Eigen/Core>
@@ -55,6 +55,9 @@ void column_sums(RowVector& out, ConstMatrixRef x);
 void exp_in_place(MatrixRef x);
 void tanh_in_place(MatrixRef x);
 void log1p_in_place(MatrixRef x);
+// Correctly rounded, vectorised (Eigen's .sqrt() is an estimate under EIGEN_FAST_MATH, and scalar
+// with it off, which CMakeLists.txt sets).
+void sqrt_in_place(MatrixRef x);
 
 // By value, for expressions: evaluates x, then applies the function.
 Matrix exp(ConstMatrixRef x);

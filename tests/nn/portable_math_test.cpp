@@ -118,6 +118,15 @@ TEST(PortableElementwise, AnElementsValueDoesNotDependOnWhereItSits) {
   expect_position_independent([](MatrixRef m) { tanh_in_place(m); }, x, "tanh");
   const Matrix positive = x.cwiseAbs();
   expect_position_independent([](MatrixRef m) { log1p_in_place(m); }, positive, "log1p");
+  expect_position_independent([](MatrixRef m) { sqrt_in_place(m); }, positive, "sqrt");
+}
+
+TEST(PortableElementwise, SqrtIsCorrectlyRounded) {
+  Matrix x(1, 1001);
+  for (long i = 0; i < x.cols(); ++i) x(0, i) = std::ldexp(1.0f + 0.001f * static_cast<float>(i), static_cast<int>(i % 41) - 20);
+  Matrix y = x;
+  sqrt_in_place(y);
+  for (long i = 0; i < x.cols(); ++i) ASSERT_TRUE(same_bits(y(0, i), std::sqrt(x(0, i)))) << x(0, i);
 }
 
 TEST(PortableElementwise, AreCloseToLibm) {
