@@ -23,8 +23,10 @@ set(CMAKE_MAP_IMPORTED_CONFIG_DEBUG "NONE;Debug;")
 # computes other floats; its files and records are refused beside these (docs/evidence.md).
 set(HIPODE_ISA "auto" CACHE STRING "the -march every file is compiled for: auto (default: x86-64-v4 if this CPU has it, else x86-64-v3), x86-64-v3, x86-64-v4, native, ...")
 include(cmake/CheckIsa.cmake)  # resolves "auto" and refuses what this CPU cannot run
-# FMA contraction is pinned too, so that a compiler whose default differs makes the same arithmetic.
-add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${HIPODE_MARCH}> $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=fast>)
+# No FMA contraction: whether GCC fuses an a * b + c of element-wise code depends on how it vectorised
+# and optimised the loop (a sanitized build of the same source trained to other bits with contraction
+# on); off, every fused multiply-add is one the source writes (the GEMM kernels, Eigen's exp and tanh).
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${HIPODE_MARCH}> $<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>)
 add_compile_definitions(HIPODE_BUILD_ISA="${HIPODE_MARCH}")
 # Eigen's "fast math" replaces sqrt by a reciprocal-square-root estimate and one Newton step, whose
 # last bits differ between its AVX2 (12-bit estimate) and AVX-512 (14-bit) code: off, so every sqrt

@@ -11,7 +11,7 @@ namespace hipode::runtime {
 
 // Raised whenever a change makes a seed train to other bits on purpose (learners_test.cpp's
 // digests change with it): files and records of the earlier arithmetic are then refused.
-inline constexpr int kArithmeticVersion = 2;
+inline constexpr int kArithmeticVersion = 3;
 
 // The -march every file was compiled for (CMakeLists.txt, HIPODE_ISA).
 inline std::string build_isa() {
@@ -22,7 +22,7 @@ inline std::string build_isa() {
 #endif
 }
 
-// "portable-fma 2" on every AVX2 + FMA build; else named after the instruction set.
+// "portable-fma 3" on every AVX2 + FMA build; else named after the instruction set.
 inline std::string arithmetic() {
 #if defined(__AVX2__) && defined(__FMA__)
   return "portable-fma " + std::to_string(kArithmeticVersion);
@@ -33,7 +33,7 @@ inline std::string arithmetic() {
 
 inline std::string compiler_version() { return __VERSION__; }
 
-// "portable-fma 2, gcc 12.2.0": the value of a dataset's "build" metadata.
+// "portable-fma 3, gcc 12.2.0": the value of a dataset's "build" metadata.
 inline std::string build_description() { return arithmetic() + ", gcc " + compiler_version(); }
 
 }  // namespace hipode::runtime

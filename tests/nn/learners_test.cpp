@@ -209,7 +209,8 @@ TEST(LearnerCheckpoint, ResumeIsBitExact) {
 // result, so a difference between two builds or two machines fails here and not in an experiment
 // whose records no longer match. A deliberate change of the arithmetic changes these digests: then
 // records made before it are of another arithmetic (docs/evidence.md, "Reproducibility"), and the
-// digests below are replaced by the ones the failure prints.
+// digests below are replaced by the ones the failure prints. Sanitized builds (deploy/test.sh
+// --sanitize) compute the same bits too.
 template <typename LearnerT, typename ConfigT>
 std::uint64_t training_digest(ConfigT config, const TransitionDataset& data, int steps) {
   const StateNormalizer normalizer = StateNormalizer::fit(data);
@@ -248,7 +249,7 @@ TEST(LearnerReproducibility, ASeedTrainsToTheSameBitsOnEveryBuild) {
   cql.actor_hidden = cql.critic_hidden = {48, 40};
   const std::uint64_t digests[3] = {training_digest<Td3Bc>(td3, data, 20), training_digest<Iql>(iql, data, 20),
                                     training_digest<Cql>(cql, data, 4)};
-  const std::uint64_t expected[3] = {0xfa2f47672dd3806dull, 0x11a35d9a7bcf9a5dull, 0x27547bb821395d62ull};
+  const std::uint64_t expected[3] = {0xcc623f496eae1919ull, 0xb711310a5506f472ull, 0xc2c75e8149c6509cull};
   const char* names[3] = {"TD3+BC", "IQL", "CQL"};
   for (int i = 0; i < 3; ++i)
     EXPECT_EQ(digests[i], expected[i]) << names[i] << " trained to other bits on this build (" << HIPODE_BUILD_ISA
