@@ -211,7 +211,7 @@ CvaeLosses Cvae::loss(Parameters& params, CvaeWorkspace& ws, ConstMatrixRef obs,
   CvaeLosses losses;
   losses.recon = mse_loss(ws.recon, act);
   const double n = static_cast<double>(ws.z_mean.size());
-  // Each term in double, as before, summed in nn/portable_math.hpp's order.
+  // Each term in double, summed in nn/portable_math.hpp's order.
   const Eigen::ArrayXXd kl_terms = 1.0 + 2.0 * ws.z_log_std.cast<double>().array() -
                                    ws.z_mean.cast<double>().array().square() -
                                    ws.z_std.cast<double>().array().square();
