@@ -339,8 +339,6 @@ void gemm_with_tile(long m, long n, long k, const float* a, long lda, const floa
   // (gemm_narrow_chunk), which reads B one row at a time. Other few-row products (their forward,
   // whose B is column-major) use the tile's half-height variant: transposing B cost more than it saved.
   const bool narrow = m < Tile::kRowTile / 2 && b_j == 1;
-  const float* bt = b;
-  const long ldbt = b_k;
   // k = 0 still makes one (empty) chunk: C = bias, or C unchanged when accumulating.
   for (long k0 = 0; k0 == 0 || k0 < k; k0 += kGemmDepthBlock) {
     const long depth = k - k0 < kGemmDepthBlock ? k - k0 : kGemmDepthBlock;
@@ -348,7 +346,7 @@ void gemm_with_tile(long m, long n, long k, const float* a, long lda, const floa
     // Later chunks add to what earlier ones stored; bias and ReLU only once, at the end.
     const Store store{accumulate || !first, with_bias && last, relu && last};
     if (narrow)
-      gemm_narrow_chunk<typename Tile::Vec>(m, n, depth, a + k0 * lda, lda, bt + k0 * ldbt, ldbt, c, ldc, store, bias);
+      gemm_narrow_chunk<typename Tile::Vec>(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, c, ldc, store, bias);
     else
       gemm_depth_chunk<Tile>(m, n, depth, a + k0 * lda, lda, b + k0 * b_k, b_k, b_j, c, ldc, store, bias);
   }

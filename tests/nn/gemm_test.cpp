@@ -19,17 +19,24 @@ void PrintTo(const Shape& s, std::ostream* os) { *os << "m " << s.m << ", n " <<
 
 class Gemm : public ::testing::TestWithParam<Shape> {};
 
+// Random operands of one shape: A, B and B^T (both layouts the kernels take), C's old value, a bias.
+struct Operands {
+  Matrix a, b, bt, c0;
+  Vector bias;
+  Operands(long m, long n, long k, std::uint64_t seed) : a(m, k), b(k, n), c0(m, n), bias(m) {
+    Rng rng(seed);
+    rng.fill_normal(a);
+    rng.fill_normal(b);
+    bt = b.transpose();
+    rng.fill_normal(c0);
+    rng.fill_normal(bias);
+  }
+};
+
 TEST_P(Gemm, MatchesEigenForEveryEpilogueAndLayout) {
   const auto [m, n, k] = GetParam();
   if (!gemm_kernel_available(m)) GTEST_SKIP() << "kernel not built for this CPU / shape";
-  Rng rng(static_cast<std::uint64_t>(m * 1000 + n * 10 + k));
-  Matrix a(m, k), b(k, n), bt(n, k), c0(m, n);
-  Vector bias(m);
-  rng.fill_normal(a);
-  rng.fill_normal(b);
-  bt = b.transpose();
-  rng.fill_normal(c0);
-  rng.fill_normal(bias);
+  const auto [a, b, bt, c0, bias] = Operands(m, n, k, static_cast<std::uint64_t>(m * 1000 + n * 10 + k));
   const Matrix ref = a * b;
   const float tol = 1e-4f * static_cast<float>(std::max(k, 1L));
   for (bool transposed : {false, true}) {
@@ -76,14 +83,7 @@ bool same_bits(const Matrix& x, const Matrix& y) {
 TEST_P(Gemm, GivesTheBitsOfItsDefinedArithmeticOnEveryVectorWidth) {
   const auto [m, n, k] = GetParam();
   if (!gemm_kernel_available(m)) GTEST_SKIP() << "kernel not built for this CPU / shape";
-  Rng rng(static_cast<std::uint64_t>(m * 7919 + n * 31 + k));
-  Matrix a(m, k), b(k, n), bt(n, k), c0(m, n);
-  Vector bias(m);
-  rng.fill_normal(a);
-  rng.fill_normal(b);
-  bt = b.transpose();
-  rng.fill_normal(c0);
-  rng.fill_normal(bias);
+  const auto [a, b, bt, c0, bias] = Operands(m, n, k, static_cast<std::uint64_t>(m * 7919 + n * 31 + k));
   for (GemmEpilogue e : {GemmEpilogue::kStore, GemmEpilogue::kAccumulate, GemmEpilogue::kBias,
                          GemmEpilogue::kBiasRelu}) {
     const Matrix expected = defined_arithmetic(m, n, k, a, b, c0, e, bias);
