@@ -25,7 +25,8 @@ void print_status(const experiment::Experiment& e, const experiment::Status& s, 
   std::cout << "experiment " << e.name << ": " << s.done << " done, " << s.running << " running, " << s.left
             << " left of " << total << "; runner "
             << (s.runner_pid ? fmt::format("pid {}{}", s.runner_pid, s.paused ? " (paused)" : "") : "not running")
-            << fmt::format("; about {:.1f} h to go{}\n", s.eta_seconds / 3600,
+            << fmt::format("; about {:.1f} h to go at {} {} at a time{}\n", s.eta_seconds / 3600, s.eta_jobs,
+                           s.eta_jobs == 1 ? "job" : "jobs",
                            s.eta_guessed ? " (partly guessed from the budget: some kinds of job have not finished once)" : "");
   if (isatty(STDOUT_FILENO) && total > 0) {
     const int width = 50, filled = int(width * double(s.done) / double(total));

@@ -696,6 +696,7 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     s.lines.push_back(line);
   }
   s.eta_seconds = work_left / slots;
+  s.eta_jobs = slots;
   return s;
 }
 

@@ -41,7 +41,8 @@ struct StatusLine {
 };
 struct Status {
   std::size_t done = 0, running = 0, left = 0, failed = 0;
-  double eta_seconds = 0;          // at the runner's jobs at a time (1 if no runner runs)
+  double eta_seconds = 0;          // at eta_jobs jobs at a time
+  int eta_jobs = 1;                // the runner's --jobs; 1 if no runner runs
   bool eta_guessed = false;        // some kinds of job have no finished run to measure yet
   int runner_pid = 0;              // 0: no runner running
   bool paused = false;

@@ -230,6 +230,7 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_EQ(s.left, 2u);
   EXPECT_FALSE(s.eta_guessed);
   EXPECT_DOUBLE_EQ(s.eta_seconds, 2 * 110.0) << "s2 and s3 at the newest record's time (the mean of both is 560)";
+  EXPECT_EQ(s.eta_jobs, 1) << "no runner runs: one job at a time";
 
   // s2 running (a runner of 2 jobs: this process stands in for it), half done at 50 steps/s now.
   const auto& s2 = job("learn/hopper-random/td3bc/real/s2");
@@ -245,6 +246,7 @@ budget: {learn_steps: 1000, eval_every: 500}
   // The kind's rate now is 50 steps/s: s2 has half of (1000 steps / 50 steps/s + 10 s of
   // evaluation) left, s3 all of it; 2 at a time.
   EXPECT_DOUBLE_EQ(s.eta_seconds, (0.5 * (1000.0 / 50 + 10) + (1000.0 / 50 + 10)) / 2);
+  EXPECT_EQ(s.eta_jobs, 2);
 
   // Once this runner finished a run of the kind (s3, after its start), its whole-run time counts
   // before the last minute's rate.
