@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <set>
@@ -112,8 +113,8 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     }
   }
   static const std::set<std::string> known{"name",   "datasets",      "conditions", "learners",    "seeds",
-                                           "augment_seeds", "budget", "dataset_scale", "data_dir", "work_dir",
-                                           "results_dir"};
+                                           "augment_seeds", "budget", "goal", "dataset_scale", "data_dir",
+                                           "work_dir", "results_dir"};
   for (const auto& kv : root)
     if (!known.count(kv.first.as<std::string>())) fail(path, "unknown key '" + kv.first.as<std::string>() + "'");
 
@@ -194,6 +195,32 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     fail(path, "budget: steps, eval_every, eval_episodes and augment_steps must be positive");
   if (!(b.synthetic_share > 0 && b.synthetic_share < 1)) fail(path, "budget.synthetic_share must lie in (0, 1)");
   if (!(b.synthetic_amount > 0)) fail(path, "budget.synthetic_amount must be positive");
+  if (const YAML::Node g = root["goal"]) {
+    if (!g.IsMap()) fail(path, "'goal' must be a mapping");
+    Goal goal;
+    for (const auto& kv : g) {
+      const auto key = kv.first.as<std::string>();
+      const std::string where = "goal." + key;
+      if (key == "treatment") goal.treatment = read_scalar<std::string>(path, kv.second, where);
+      else if (key == "control") goal.control = read_scalar<std::string>(path, kv.second, where);
+      else if (key == "mean_gain") goal.mean_gain = read_scalar<double>(path, kv.second, where);
+      else if (key == "ci_above_zero") goal.ci_above_zero = read_scalar<double>(path, kv.second, where);
+      else if (key == "no_significant_loss") goal.no_significant_loss = read_scalar<bool>(path, kv.second, where);
+      else if (key == "above") goal.above = read_strings(path, kv.second, where);
+      else fail(path, "unknown key '" + where + "'");
+    }
+    auto is_condition = [&](const std::string& c) {
+      return std::any_of(e.conditions.begin(), e.conditions.end(), [&](const Condition& x) { return x.name == c; });
+    };
+    if (!is_condition(goal.treatment) || !is_condition(goal.control) || goal.treatment == goal.control)
+      fail(path, "goal: 'treatment' and 'control' must name two of the conditions");
+    for (const auto& c : goal.above)
+      if (!is_condition(c) || c == goal.treatment)
+        fail(path, "goal.above: '" + c + "' is not a condition other than the treatment");
+    if (!std::isfinite(goal.mean_gain)) fail(path, "goal.mean_gain must be a number");
+    if (!(goal.ci_above_zero >= 0 && goal.ci_above_zero <= 1)) fail(path, "goal.ci_above_zero must lie in [0, 1]");
+    e.goal = goal;
+  }
   if (root["dataset_scale"]) {
     e.dataset_scale = read_scalar<double>(path, root["dataset_scale"], "dataset_scale");
     if (!(e.dataset_scale > 0)) fail(path, "'dataset_scale' must be positive");

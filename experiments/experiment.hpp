@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -48,6 +49,19 @@ struct Budget {
   std::int64_t augment_steps = 20000;
 };
 
+// What the experiment set out to show, fixed before any result and checked by `report` for every
+// learner: the treatment's paired gain over the control (same seed), pooled over the learner's
+// datasets, at least `mean_gain`; its CI above 0 on at least the fraction `ci_above_zero` of them;
+// no Holm-significant loss on any (if `no_significant_loss`); and a pooled paired gain above 0
+// over each condition of `above`.
+struct Goal {
+  std::string treatment, control;
+  double mean_gain = 0;
+  double ci_above_zero = 0;
+  bool no_significant_loss = true;
+  std::vector<std::string> above;
+};
+
 struct Experiment {
   std::string name;
   fs::path description;                   // the YAML file
@@ -57,6 +71,7 @@ struct Experiment {
   std::vector<std::uint64_t> seeds;
   std::vector<std::uint64_t> augment_seeds;
   Budget budget;
+  std::optional<Goal> goal;               // none: the report checks no goal
   double dataset_scale = 1;               // hipode-make-datasets --scale (1: D4RL sizes; tests use less)
   // Where things go; relative to the working directory (the repository root).
   fs::path data_dir = "data";

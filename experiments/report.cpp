@@ -36,9 +36,11 @@ std::string p_text(double p) { return p < 0.001 ? "<0.001" : fmt::format("{:.3f}
 
 // Runs of one (dataset, learner, condition), by seed.
 using Runs = std::map<std::uint64_t, Json>;
+using RunsByCell = std::map<std::tuple<std::string, std::string, std::string>, Runs>;  // (dataset, learner, condition)
 
 struct Comparison {
   std::string dataset, learner, treatment, control;
+  std::vector<double> differences;  // treatment - control, by seed
   std::size_t pairs = 0;
   stats::Interval gain{0, 0, 0};
   double p = 1, p_holm = 1;
@@ -65,6 +67,47 @@ std::string number_text(double v, const char* format = "{:.4f}") {
   return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : "-";
 }
 
+// The paired comparisons of treatment against control for one learner, one per dataset with
+// runs of both; Holm's correction over those with at least 2 pairs.
+std::vector<Comparison> compare(const Experiment& e, const RunsByCell& runs, const LearnerSpec& l,
+                                const std::string& treatment, const std::string& control, const std::string& metric,
+                                const ReportOptions& options) {
+  std::vector<Comparison> out;
+  std::vector<std::size_t> family;
+  for (const auto& dataset : e.datasets) {
+    if (!e.learner_runs_on(l, dataset)) continue;
+    const auto t = runs.find({dataset, l.name, treatment}), c = runs.find({dataset, l.name, control});
+    if (t == runs.end() || c == runs.end()) continue;
+    std::vector<double> x, y;
+    Comparison cmp;
+    cmp.dataset = dataset;
+    cmp.learner = l.name;
+    cmp.treatment = treatment;
+    cmp.control = control;
+    for (const auto& [seed, r] : t->second)
+      if (c->second.count(seed)) {
+        x.push_back(r["summary"][metric].get<double>());
+        y.push_back(c->second.at(seed)["summary"][metric].get<double>());
+        cmp.differences.push_back(x.back() - y.back());
+      }
+    if (cmp.differences.empty()) continue;
+    cmp.pairs = cmp.differences.size();
+    cmp.gain = stats::bootstrap_mean_ci(cmp.differences, options.confidence, options.resamples,
+                                        seed_of(dataset + l.name + treatment + control));
+    if (cmp.pairs >= 2) {
+      cmp.p = stats::paired_t_test(x, y, options.confidence).p_value;
+      cmp.tested = true;
+      family.push_back(out.size());
+    }
+    out.push_back(std::move(cmp));
+  }
+  std::vector<double> ps;
+  for (const auto i : family) ps.push_back(out[i].p);
+  const auto adjusted = stats::holm_adjust(ps);
+  for (std::size_t k = 0; k < family.size(); ++k) out[family[k]].p_holm = adjusted[k];
+  return out;
+}
+
 }  // namespace
 
 fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const ReportOptions& options) {
@@ -77,7 +120,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   if (!metric_names.count(primary)) throw ExperimentError("report: unknown primary metric '" + primary + "'");
 
   // ---- The records -------------------------------------------------------------------------
-  std::map<std::tuple<std::string, std::string, std::string>, Runs> runs;  // (dataset, learner, condition)
+  RunsByCell runs;
   std::map<std::string, Json> dataset_records;                            // dataset -> record
   std::map<std::pair<std::string, std::string>, std::vector<Json>> synthetic_records;  // (dataset, condition)
   std::size_t planned_learn = 0, missing = 0;
@@ -191,35 +234,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
       contrasts.emplace_back("hipode", c.name);
   std::vector<Comparison> comparisons;
   for (const auto& l : e.learners)
-    for (const auto& [treatment, control] : contrasts) {
-      std::vector<std::size_t> family;  // one per dataset: Holm's correction runs over these
-      for (const auto& dataset : e.datasets) {
-        if (!e.learner_runs_on(l, dataset)) continue;
-        const auto t = runs.find({dataset, l.name, treatment}), c = runs.find({dataset, l.name, control});
-        if (t == runs.end() || c == runs.end()) continue;
-        std::vector<double> x, y, d;
-        for (const auto& [seed, r] : t->second)
-          if (c->second.count(seed)) {
-            x.push_back(r["summary"][primary].get<double>());
-            y.push_back(c->second.at(seed)["summary"][primary].get<double>());
-            d.push_back(x.back() - y.back());
-          }
-        if (d.empty()) continue;
-        Comparison cmp{dataset, l.name, treatment, control, d.size()};
-        cmp.gain = stats::bootstrap_mean_ci(d, options.confidence, options.resamples,
-                                            seed_of(dataset + l.name + treatment + control));
-        if (d.size() >= 2) {
-          cmp.p = stats::paired_t_test(x, y, options.confidence).p_value;
-          cmp.tested = true;
-          family.push_back(comparisons.size());
-        }
-        comparisons.push_back(cmp);
-      }
-      std::vector<double> ps;
-      for (const auto i : family) ps.push_back(comparisons[i].p);
-      const auto adjusted = stats::holm_adjust(ps);
-      for (std::size_t k = 0; k < family.size(); ++k) comparisons[family[k]].p_holm = adjusted[k];
-    }
+    for (const auto& [treatment, control] : contrasts)
+      for (auto& c : compare(e, runs, l, treatment, control, primary, options)) comparisons.push_back(std::move(c));
   md << "## Paired differences (" << metric_names.at(primary)
      << ", same seed)\n\nGain = treatment - control per seed, averaged; CI = "
      << fmt::format("{:.0f}", options.confidence * 100)
@@ -295,6 +311,89 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     }
   }
   md << "\n";
+
+  // ---- The goal ----------------------------------------------------------------------------
+  if (e.goal) {
+    const Goal& g = *e.goal;
+    md << "## The goal, checked\n\nSet in `" << e.description.string()
+       << "` before any result. Gains are paired (same seed) in " << metric_names.at(primary)
+       << "; a pooled gain is the mean over every pair of the learner's datasets, its CI a stratified bootstrap "
+          "(pairs resampled within each dataset). A criterion is decided once every planned pair is in.\n\n"
+          "| learner | criterion | wanted | measured | met |\n|---|---|---|---|---|\n";
+    std::vector<std::string> verdicts;
+    for (const auto& l : e.learners) {
+      std::size_t planned_datasets = 0;
+      for (const auto& dataset : e.datasets) planned_datasets += e.learner_runs_on(l, dataset) ? 1 : 0;
+      // Every planned pair of every contrast the goal names is in.
+      auto complete = [&](const std::vector<Comparison>& cs) {
+        return cs.size() == planned_datasets &&
+               std::all_of(cs.begin(), cs.end(), [&](const Comparison& c) { return c.pairs == e.seeds.size(); });
+      };
+      auto pooled = [&](const std::vector<Comparison>& cs, const std::string& label) {
+        std::vector<std::vector<double>> per_dataset;
+        for (const auto& c : cs) per_dataset.push_back(c.differences);
+        return stats::aggregate_mean(per_dataset, options.confidence, options.resamples, seed_of("goal" + l.name + label));
+      };
+      const std::string contrast = g.treatment + " - " + g.control;
+      const auto vs_control = compare(e, runs, l, g.treatment, g.control, primary, options);
+      bool decided = complete(vs_control);
+      std::size_t pairs_in = 0, pairs_planned = 0;  // over every contrast the goal names
+      auto count_pairs = [&](const std::vector<Comparison>& cs) {
+        for (const auto& c : cs) pairs_in += c.pairs;
+        pairs_planned += planned_datasets * e.seeds.size();
+      };
+      count_pairs(vs_control);
+      struct Row {
+        std::string criterion, wanted, measured;
+        bool met;
+      };
+      std::vector<Row> rows;
+      if (!vs_control.empty()) {
+        const auto gain = pooled(vs_control, contrast);
+        rows.push_back({contrast + ", pooled over datasets", fmt::format("at least {:+.1f}", g.mean_gain),
+                        fmt::format("{:+.1f} [{:+.1f}, {:+.1f}]", gain.estimate, gain.low, gain.high),
+                        gain.estimate >= g.mean_gain});
+      }
+      std::size_t above_zero = 0;
+      std::string losses;
+      for (const auto& c : vs_control) {
+        above_zero += c.gain.low > 0 ? 1 : 0;
+        if (c.tested && c.p_holm < 0.05 && c.gain.estimate < 0) losses += (losses.empty() ? "" : ", ") + c.dataset;
+      }
+      const auto needed = std::size_t(std::ceil(g.ci_above_zero * double(planned_datasets) - 1e-9));
+      rows.push_back({"datasets where the CI of " + contrast + " lies above 0",
+                      fmt::format("at least {} of {}", needed, planned_datasets),
+                      fmt::format("{} of {}", above_zero, vs_control.size()), above_zero >= needed});
+      if (g.no_significant_loss)
+        rows.push_back({"datasets with a significant loss (Holm p < 0.05)", "none", losses.empty() ? "none" : losses,
+                        losses.empty()});
+      for (const auto& other : g.above) {
+        const auto vs_other = compare(e, runs, l, g.treatment, other, primary, options);
+        decided &= complete(vs_other);
+        count_pairs(vs_other);
+        if (vs_other.empty()) {
+          rows.push_back({g.treatment + " - " + other + ", pooled over datasets", "above 0", "no pairs", false});
+          continue;
+        }
+        const auto gain = pooled(vs_other, g.treatment + " - " + other);
+        rows.push_back({g.treatment + " - " + other + ", pooled over datasets", "above 0",
+                        fmt::format("{:+.1f} [{:+.1f}, {:+.1f}]", gain.estimate, gain.low, gain.high),
+                        gain.estimate > 0});
+      }
+      std::size_t met = 0;
+      for (const auto& r : rows) {
+        met += r.met ? 1 : 0;
+        md << "| " << l.name << " | " << r.criterion << " | " << r.wanted << " | " << r.measured << " | "
+           << (decided ? (r.met ? "yes" : "**no**") : "(interim)") << " |\n";
+      }
+      verdicts.push_back(decided ? fmt::format("**{}: the goal is {}** ({} of {} criteria met).", l.name,
+                                               met == rows.size() ? "met" : "not met", met, rows.size())
+                                 : fmt::format("**{}: not decided yet** ({} of the {} planned pairs in).", l.name,
+                                               pairs_in, pairs_planned));
+    }
+    md << "\n";
+    for (const auto& v : verdicts) md << v << "\n\n";
+  }
 
   // ---- The synthetic data ------------------------------------------------------------------
   md << "## The synthetic data and its fidelity against the simulator\n\n"

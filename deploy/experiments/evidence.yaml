@@ -39,3 +39,15 @@ budget:
   synthetic_share: 0.1          # synthetic samples per batch (HIPODE: "a low synthetic portion")
   synthetic_amount: 0.5         # synthetic transitions per real one, the same for every condition
   augment_steps: 20000          # gradient steps of every augmenter model
+
+# The issue's goal, fixed before any result; `report` checks it for every learner ("The goal,
+# checked"): the pooled paired gain of HIPODE over real only (mean of the last 5 evaluations) at
+# least 3 normalized points, its 95% CI above 0 on at least half of the datasets, no significant
+# loss on any, and HIPODE above NoV.
+goal:
+  treatment: hipode
+  control: real
+  mean_gain: 3
+  ci_above_zero: 0.5
+  no_significant_loss: true
+  above: [nov]

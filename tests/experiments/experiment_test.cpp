@@ -139,6 +139,10 @@ TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
           "walker2d-random");
   refused(base + "seeds: []\n", "'seeds'");
   refused(base + "seeds: [0]\nbudget: {synthetic_share: 1.5}\n", "synthetic_share");
+  refused(base + "seeds: [0]\ngoal: {treatment: hipode, control: real}\n", "two of the conditions");
+  refused(base + "seeds: [0]\ngoal: {treatment: real, control: real}\n", "two of the conditions");
+  refused(base + "seeds: [0]\ngoal: {treatment: real, contrl: real}\n", "goal.contrl");
+  refused(base + "seeds: [0]\ngoal: [hipode]\n", "'goal' must be a mapping");
 }
 
 TEST(ExperimentSummary, LastMeanOfTheLastFiveAndBest) {
@@ -197,6 +201,60 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   const std::string first = md;
   experiment::write_report(e, jobs, options);
   EXPECT_EQ(text_of(report), first);
+}
+
+// The goal of the description, checked from hand-made records: each criterion's figure follows
+// from them alone, and nothing is decided before every planned pair is in.
+TEST(ExperimentReport, TheGoalIsCheckedOnceEveryPairIsIn) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(write_description(dir, R"(name: goal
+datasets: [hopper-random, walker2d-random]
+conditions: {real: {}, hipode: {augment: []}, nov: {augment: [--selection, random]}}
+learners: {td3bc: {algo: td3bc}}
+seeds: [3, 7]
+goal: {treatment: hipode, control: real, mean_gain: 1, ci_above_zero: 0.5, no_significant_loss: true, above: [nov]}
+)" + std::string("results_dir: ") + dir + "/results\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  auto learn_record = [&](const std::string& dataset, const std::string& condition, int seed, double score) {
+    json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
+    json r{{"kind", "learn"}, {"dataset", dataset}, {"learner", "td3bc"}, {"condition", condition}, {"seed", seed},
+           {"evaluations", evaluations}, {"summary", experiment::summarize_evaluations(evaluations)}};
+    experiment::write_json_atomically(e.results_dir / dataset / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+  };
+  // hopper-random: hipode - real = 4, 2 (CI [2, 4], above 0); hipode - nov = -1, -1.
+  // walker2d-random: hipode - real = -1, -1 (equal non-zero differences: p = 0, a significant
+  // loss after Holm too); hipode - nov = +1, +1. Pooled: hipode - real (4 + 2 - 1 - 1) / 4 = +1.0
+  // (the goal's 1: met); hipode - nov 0 (not above 0).
+  learn_record("hopper-random", "real", 3, 10);
+  learn_record("hopper-random", "real", 7, 20);
+  learn_record("hopper-random", "hipode", 3, 14);
+  learn_record("hopper-random", "hipode", 7, 22);
+  learn_record("hopper-random", "nov", 3, 15);
+  learn_record("hopper-random", "nov", 7, 23);
+  learn_record("walker2d-random", "real", 3, 30);
+  learn_record("walker2d-random", "real", 7, 40);
+  learn_record("walker2d-random", "hipode", 3, 29);
+  learn_record("walker2d-random", "hipode", 7, 39);
+  learn_record("walker2d-random", "nov", 3, 28);
+  experiment::ReportOptions options;
+  options.out_dir = dir + "/report";
+  options.resamples = 2000;
+  std::string md = text_of(experiment::write_report(e, jobs, options));
+  EXPECT_NE(md.find("**td3bc: not decided yet** (7 of the 8 planned pairs in)."), std::string::npos) << md;
+  EXPECT_NE(md.find("| td3bc | hipode - real, pooled over datasets | at least +1.0 | +1.0 ["), std::string::npos) << md;
+  EXPECT_NE(md.find("| (interim) |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| **no** |"), std::string::npos) << md;
+
+  learn_record("walker2d-random", "nov", 7, 38);
+  md = text_of(experiment::write_report(e, jobs, options));
+  EXPECT_NE(md.find("| td3bc | hipode - real, pooled over datasets | at least +1.0 | +1.0 ["), std::string::npos) << md;
+  EXPECT_NE(md.find("| td3bc | datasets where the CI of hipode - real lies above 0 | at least 1 of 2 | 1 of 2 | yes |"),
+            std::string::npos) << md;
+  EXPECT_NE(md.find("| td3bc | datasets with a significant loss (Holm p < 0.05) | none | walker2d-random | **no** |"),
+            std::string::npos) << md;
+  EXPECT_NE(md.find("| td3bc | hipode - nov, pooled over datasets | above 0 | +0.0 ["), std::string::npos) << md;
+  EXPECT_NE(md.find("**td3bc: the goal is not met** (2 of 4 criteria met)."), std::string::npos) << md;
+  EXPECT_EQ(md.find("(interim)"), std::string::npos) << md;
 }
 
 // The ETA follows the newest evidence: the runs this runner finished, else the learners running
