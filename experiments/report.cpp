@@ -42,7 +42,8 @@ struct Comparison {
   std::string dataset, learner, treatment, control;
   std::vector<double> differences;  // treatment - control, by seed
   std::size_t pairs = 0;
-  stats::Interval gain{0, 0, 0};
+  stats::Interval gain{0, 0, 0};      // bootstrap percentile CI of the mean difference
+  stats::Interval t_interval{0, 0, 0};  // the paired t-test's interval (wider at few pairs)
   double p = 1, p_holm = 1;
   bool tested = false;  // at least 2 pairs
 };
@@ -95,7 +96,9 @@ std::vector<Comparison> compare(const Experiment& e, const RunsByCell& runs, con
     cmp.gain = stats::bootstrap_mean_ci(cmp.differences, options.confidence, options.resamples,
                                         seed_of(dataset + l.name + treatment + control));
     if (cmp.pairs >= 2) {
-      cmp.p = stats::paired_t_test(x, y, options.confidence).p_value;
+      const auto test = stats::paired_t_test(x, y, options.confidence);
+      cmp.p = test.p_value;
+      cmp.t_interval = {test.mean_difference, test.ci_low, test.ci_high};
       cmp.tested = true;
       family.push_back(out.size());
     }
@@ -239,14 +242,18 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   md << "## Paired differences (" << metric_names.at(primary)
      << ", same seed)\n\nGain = treatment - control per seed, averaged; CI = "
      << fmt::format("{:.0f}", options.confidence * 100)
-     << "% percentile bootstrap of the mean difference; p = two-sided paired t-test; Holm = p corrected over the "
-        "datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05, said only once every planned seed "
-        "is in (before that a row is interim: a t-test on two or three pairs means little).\n\n"
-        "| learner | contrast | dataset | pairs | gain | CI | p | Holm p | |\n|---|---|---|---:|---:|---|---:|---:|---|\n";
+     << "% percentile bootstrap of the mean difference; t CI = the paired t-test's interval (at five pairs about 1.6 "
+        "times as wide: the percentile bootstrap undercovers at so few); p = two-sided paired t-test; Holm = p "
+        "corrected over the datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05, said only once "
+        "every planned seed is in (before that a row is interim: a t-test on two or three pairs means little).\n\n"
+        "| learner | contrast | dataset | pairs | gain | CI | t CI | p | Holm p | |\n"
+        "|---|---|---|---:|---:|---|---|---:|---:|---|\n";
   for (const auto& c : comparisons)
     md << "| " << c.learner << " | " << c.treatment << " - " << c.control << " | " << c.dataset << " | " << c.pairs
        << " | " << fmt::format("{:+.1f}", c.gain.estimate) << " | "
-       << fmt::format("[{:+.1f}, {:+.1f}]", c.gain.low, c.gain.high) << " | " << (c.tested ? p_text(c.p) : "")
+       << fmt::format("[{:+.1f}, {:+.1f}]", c.gain.low, c.gain.high) << " | "
+       << (c.tested ? fmt::format("[{:+.1f}, {:+.1f}]", c.t_interval.low, c.t_interval.high) : "") << " | "
+       << (c.tested ? p_text(c.p) : "")
        << " | " << (c.tested ? p_text(c.p_holm) : "") << " | "
        << (c.pairs < e.seeds.size() ? fmt::format("interim: {} of {} seeds", c.pairs, e.seeds.size())
            : c.tested && c.p_holm < 0.05 ? (c.gain.estimate > 0 ? "**gain**" : "**loss**")
@@ -318,7 +325,9 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     md << "## The goal, checked\n\nSet in `" << e.description.string()
        << "` before any result. Gains are paired (same seed) in " << metric_names.at(primary)
        << "; a pooled gain is the mean over every pair of the learner's datasets, its CI a stratified bootstrap "
-          "(pairs resampled within each dataset). A criterion is decided once every planned pair is in.\n\n"
+          "(pairs resampled within each dataset). The CI of a dataset's gain is the bootstrap one, as the protocol "
+          "fixed; beside it, how many datasets the stricter t interval puts above 0. A criterion is decided once "
+          "every planned pair is in.\n\n"
           "| learner | criterion | wanted | measured | met |\n|---|---|---|---|---|\n";
     std::vector<std::string> verdicts;
     for (const auto& l : e.learners) {
@@ -354,16 +363,18 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
                         fmt::format("{:+.1f} [{:+.1f}, {:+.1f}]", gain.estimate, gain.low, gain.high),
                         gain.estimate >= g.mean_gain});
       }
-      std::size_t above_zero = 0;
+      std::size_t above_zero = 0, t_above_zero = 0;
       std::string losses;
       for (const auto& c : vs_control) {
         above_zero += c.gain.low > 0 ? 1 : 0;
+        t_above_zero += c.tested && c.t_interval.low > 0 ? 1 : 0;
         if (c.tested && c.p_holm < 0.05 && c.gain.estimate < 0) losses += (losses.empty() ? "" : ", ") + c.dataset;
       }
       const auto needed = std::size_t(std::ceil(g.ci_above_zero * double(planned_datasets) - 1e-9));
       rows.push_back({"datasets where the CI of " + contrast + " lies above 0",
                       fmt::format("at least {} of {}", needed, planned_datasets),
-                      fmt::format("{} of {}", above_zero, vs_control.size()), above_zero >= needed});
+                      fmt::format("{} of {} (t interval: {})", above_zero, vs_control.size(), t_above_zero),
+                      above_zero >= needed});
       if (g.no_significant_loss)
         rows.push_back({"datasets with a significant loss (Holm p < 0.05)", "none", losses.empty() ? "none" : losses,
                         losses.empty()});

@@ -192,6 +192,8 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 | +2.5 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 0.344 | 0.344 |"), std::string::npos) << md;
   EXPECT_NE(md.find("[+1.0, +4.0]"), std::string::npos) << md;
+  // The t interval: 2.5 -+ t(0.975, 1) 12.706 x 2.121 / sqrt 2 = [-16.6, +21.6].
+  EXPECT_NE(md.find("| [+1.0, +4.0] | [-16.6, +21.6] | 0.344 |"), std::string::npos) << md;
   for (const char* png : {"curves-hopper-random-td3bc.png", "forest-td3bc.png"}) {
     const cv::Mat image = cv::imread((fs::path(options.out_dir) / "plots" / png).string());
     EXPECT_FALSE(image.empty()) << png;
@@ -248,7 +250,7 @@ goal: {treatment: hipode, control: real, mean_gain: 1, ci_above_zero: 0.5, no_si
   learn_record("walker2d-random", "nov", 7, 38);
   md = text_of(experiment::write_report(e, jobs, options));
   EXPECT_NE(md.find("| td3bc | hipode - real, pooled over datasets | at least +1.0 | +1.0 ["), std::string::npos) << md;
-  EXPECT_NE(md.find("| td3bc | datasets where the CI of hipode - real lies above 0 | at least 1 of 2 | 1 of 2 | yes |"),
+  EXPECT_NE(md.find("| td3bc | datasets where the CI of hipode - real lies above 0 | at least 1 of 2 | 1 of 2 (t interval: 0) | yes |"),
             std::string::npos) << md;
   EXPECT_NE(md.find("| td3bc | datasets with a significant loss (Holm p < 0.05) | none | walker2d-random | **no** |"),
             std::string::npos) << md;
