@@ -2,7 +2,8 @@
 # (augmenter_test.cpp: HIPODE; cabi_test.cpp: CABI), and hipode-augment as whole processes over DDS, domains 201..209
 # (augment_process_test.cpp).
 add_executable(hipode_augment_tests augmenter_test.cpp cabi_test.cpp)
-target_link_libraries(hipode_augment_tests PRIVATE hipode_augment hipode::actors GTest::gtest_main)
+target_link_libraries(hipode_augment_tests PRIVATE hipode_augment hipode::actors hipode_test_support
+  GTest::gtest_main)
 target_include_directories(hipode_augment_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/nn)
 target_compile_options(hipode_augment_tests PRIVATE ${HIPODE_WARNINGS})
 gtest_discover_tests(hipode_augment_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "augment" TIMEOUT ${HIPODE_TIMEOUT_120})

@@ -3,7 +3,6 @@
 // value V*(s) = -s'Ps from the discounted Riccati equation). Data: a timid, noisy
 // controller. One trained augmenter is shared by the tests of this suite.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -13,6 +12,7 @@
 #include "hipode/hipode_augmenter.hpp"
 #include "hipode/task_model.hpp"
 #include "point_mass_lqr.hpp"
+#include "support/scratch_dir.hpp"
 #include "tasks/task.hpp"
 
 namespace hipode::augment {
@@ -186,10 +186,8 @@ TEST(Augmenter, CheckpointResumeIsBitExact) {
   Lqr p;
   HipodeConfig c = small_config();
   c.train_steps = 400;
-  // Per process: two suites at once (two checkouts, one machine) would share the file.
-  const auto dir = std::filesystem::temp_directory_path() / ("hipode_augmenter_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "resume.ckpt").string();
+  const hipode::testing::ScratchDir dir("hipode_augmenter_test");
+  const std::string path = dir.file("resume.ckpt");
   Augmenter straight(c, p.data);
   Augmenter first(c, p.data);
   while (!straight.trained()) straight.train_step();

@@ -3,7 +3,6 @@
 // check keeps the imagined transitions that obey them best, both directions contribute, the
 // rewards are the true ones, a checkpoint resumes bit-exactly, and wrong settings are named.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -11,6 +10,7 @@
 #include "method.hpp"
 #include "nn/checkpoint.hpp"
 #include "point_mass_lqr.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace hipode::augment {
 namespace {
@@ -95,9 +95,8 @@ TEST(Cabi, CheckpointResumeIsBitExactAndOtherOptionsAreRefused) {
   const Problem p;
   MethodOptions o = small_options();
   o.train_steps = 300;
-  const auto dir = std::filesystem::temp_directory_path() / ("hipode_cabi_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "resume.ckpt").string();
+  const hipode::testing::ScratchDir dir("hipode_cabi_test");
+  const std::string path = dir.file("resume.ckpt");
   auto straight = make_method("cabi", o, p.data);
   auto first = make_method("cabi", o, p.data);
   while (!straight->trained()) straight->train_step();
@@ -130,7 +129,6 @@ TEST(Cabi, CheckpointResumeIsBitExactAndOtherOptionsAreRefused) {
   } catch (const nn::CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("other cabi options"), std::string::npos) << e.what();
   }
-  std::filesystem::remove_all(dir);
 }
 
 TEST(Cabi, WrongSettingsAndInputAreNamed) {

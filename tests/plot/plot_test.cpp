@@ -1,7 +1,6 @@
 // Unit tests of common/plot: each chart is drawn to a temporary PNG, read back and checked
 // pixel by pixel where the drawing is known (frame border, band fills, reference line, title).
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -14,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "plot/plot.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace plot = hipode::plot;
 namespace fs = std::filesystem;
@@ -24,10 +24,9 @@ namespace {
 const cv::Vec3b kBlue{180, 119, 31}, kOrange{14, 127, 255}, kBorder{90, 90, 90}, kReference{70, 70, 70};
 
 std::string temp_png(const std::string& name) {
-  // Per process: two suites at once (two checkouts, one machine) would write the same files.
-  const fs::path dir = fs::temp_directory_path() / ("hipode-plot-test-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return (dir / (name + ".png")).string();
+  // One folder for the process, removed when it exits.
+  static const hipode::testing::ScratchDir dir("hipode-plot-test");
+  return dir.file(name + ".png");
 }
 
 // The plotting area, found from its border: the first and last rows that are mostly border

@@ -82,7 +82,7 @@ Browser::Browser(const std::string& log_dir, int width, int height) {
                                "--remote-debugging-address=127.0.0.1", "--remote-debugging-port=0",
                                "--user-data-dir=" + profile,
                                "--window-size=" + std::to_string(width) + "," + std::to_string(height), "about:blank"},
-      log_dir, "chromium");
+      log_dir, "chromium", std::vector<std::string>{"TMPDIR=" + scratch_.path().string()});
   // chromium writes the port it chose into the profile once it listens.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60 * time_scale());
   uint16_t port = 0;

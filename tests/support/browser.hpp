@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "support/process.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace hipode::testing {
 
@@ -39,6 +40,9 @@ class Browser {
  private:
   nlohmann::json call(const std::string& method, const nlohmann::json& params);
   struct Connection;
+  // chromium's TMPDIR: it keeps its singleton socket there (a socket path must be short: not the
+  // log folder) and a killed chromium leaves it behind; removed after chromium.
+  ScratchDir scratch_{"hipode-chromium"};
   std::unique_ptr<Process> chromium_;
   std::unique_ptr<Connection> connection_;
   int next_id_ = 1;

@@ -22,11 +22,11 @@ int time_scale();
 class Process : public runtime::ChildProcess {
  public:
   // Starts `program` (a path) with `args`; stdout and stderr go to files in
-  // `log_dir` named after `label`.
+  // `log_dir` named after `label`; `environment` entries ("NAME=value") override the parent's.
   Process(const std::string& program, const std::vector<std::string>& args, const std::string& log_dir,
-          const std::string& label)
+          const std::string& label, const std::vector<std::string>& environment = {})
       : ChildProcess(program, args, log_dir + "/" + label + ".out", log_dir + "/" + label + ".err", label,
-                     runtime::ChildOptions::stopping_with_parent()) {}
+                     options_with(environment)) {}
   // The deadlines a test gives, times time_scale(): sanitized builds run 2-5 times slower.
   std::optional<int> wait(std::chrono::milliseconds timeout) { return ChildProcess::wait(timeout * time_scale()); }
   std::optional<int> poll() { return ChildProcess::wait(std::chrono::milliseconds(0)); }
@@ -34,6 +34,13 @@ class Process : public runtime::ChildProcess {
   // took 16 s to say "ready" at load 15 on 2 cores, and 20 s once did not suffice).
   std::optional<std::string> wait_for_line(const std::string& prefix, std::chrono::milliseconds timeout) {
     return ChildProcess::wait_for_line(prefix, timeout * time_scale());
+  }
+
+ private:
+  static runtime::ChildOptions options_with(const std::vector<std::string>& environment) {
+    runtime::ChildOptions o = runtime::ChildOptions::stopping_with_parent();
+    o.environment = environment;
+    return o;
   }
 };
 
