@@ -33,6 +33,10 @@ void print_status(const experiment::Experiment& e, const experiment::Status& s, 
     std::cout << "[" << std::string(std::size_t(filled), '#') << std::string(std::size_t(width - filled), '.') << "] "
               << fmt::format("{:.0f}%", 100.0 * double(s.done) / double(total)) << "\n";
   }
+  // Each dataset's block answers once it is whole; the first unfinished one is being worked on.
+  std::cout << "  blocks:";
+  for (const auto& b : s.blocks) std::cout << fmt::format(" {} {}/{}", b.dataset, b.done, b.total);
+  std::cout << "\n";
   for (const auto& l : s.lines)
     if (all_lines || l.state == "running")
       std::cout << fmt::format("  {:8} {:52} {}\n", l.state, l.id, l.detail);

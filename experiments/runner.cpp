@@ -646,11 +646,16 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     }
     return 0.0;
   };
+  for (const auto& dataset : e.datasets) s.blocks.push_back({dataset, 0, 0});
   for (const auto& j : jobs) {
     StatusLine line{j.id, "left", ""};
+    const auto block = std::find_if(s.blocks.begin(), s.blocks.end(),
+                                    [&](const BlockStatus& b) { return b.dataset == j.dataset; });
+    if (block != s.blocks.end()) ++block->total;
     if (fs::exists(j.record)) {
       line.state = "done";
       ++s.done;
+      if (block != s.blocks.end()) ++block->done;
       if (j.kind == JobKind::kLearn) {
         try {
           const auto r = read_json(j.record);

@@ -39,8 +39,14 @@ struct StatusLine {
   std::string state;     // done | running | waiting | failed | left
   std::string detail;    // e.g. "step 120000/200000, 62.1"
 };
+// One dataset's block: its jobs (data, synthetic files, learner runs), which answer together.
+struct BlockStatus {
+  std::string dataset;
+  std::size_t done = 0, total = 0;
+};
 struct Status {
   std::size_t done = 0, running = 0, left = 0, failed = 0;
+  std::vector<BlockStatus> blocks;  // in run order
   double eta_seconds = 0;          // at eta_jobs jobs at a time
   int eta_jobs = 1;                // the runner's --jobs; 1 if no runner runs
   bool eta_guessed = false;        // some kinds of job have no finished run to measure yet

@@ -291,6 +291,10 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_FALSE(s.eta_guessed);
   EXPECT_DOUBLE_EQ(s.eta_seconds, 2 * 110.0) << "s2 and s3 at the newest record's time (the mean of both is 560)";
   EXPECT_EQ(s.eta_jobs, 1) << "no runner runs: one job at a time";
+  ASSERT_EQ(s.blocks.size(), 1u);
+  EXPECT_EQ(s.blocks[0].dataset, "hopper-random");
+  EXPECT_EQ(s.blocks[0].total, 5u) << "the dataset and four learner runs";
+  EXPECT_EQ(s.blocks[0].done, 3u) << "the dataset, s0 and s1";
 
   // s2 running (a runner of 2 jobs: this process stands in for it), half done at 50 steps/s now.
   const auto& s2 = job("learn/hopper-random/td3bc/real/s2");
