@@ -29,36 +29,27 @@ int main(int argc, char** argv) {
   CLI::App app{"Make the D4RL-style datasets of the recipe files (deploy/datasets/<task>.yaml) with hipode-collect.\n"
                "  hipode-make-datasets                      every kind of every task at D4RL size\n"
                "  hipode-make-datasets --task hopper --kind medium-replay --scale 0.2"};
-  std::string recipes_dir = std::string(HIPODE_SOURCE_DIR) + "/deploy/datasets", out_dir = "data", bin_dir = self_dir();
-  std::vector<std::string> tasks, kinds;
-  double scale = 1;
-  bool use_default = false, force = false, json_out = false, list = false;
-  app.add_option("--task", tasks, "the recipe file <recipes>/<task>.yaml (repeatable; default: every recipe there)");
-  app.add_option("--kind", kinds, "kinds to make (repeatable; default: every kind of each recipe)");
-  auto* scale_option = app.add_option("--scale", scale, "multiply every segment's steps by this")
+  launch::DatasetRequest request;
+  request.recipes_dir = std::string(HIPODE_SOURCE_DIR) + "/deploy/datasets";
+  request.bin_dir = self_dir();
+  bool json_out = false, list = false;
+  app.add_option("--task", request.tasks, "the recipe file <recipes>/<task>.yaml (repeatable; default: every recipe there)");
+  app.add_option("--kind", request.kinds, "kinds to make (repeatable; default: every kind of each recipe)");
+  auto* scale_option = app.add_option("--scale", request.scale, "multiply every segment's steps by this")
                            ->check(CLI::Range(1e-6, 100.0))
                            ->capture_default_str();
-  app.add_flag("--default", use_default,
+  app.add_flag("--default", request.use_default,
                "each recipe's default kind and scale (the main job's embedded dataset); recipes without one are "
                "skipped unless named by --task")
       ->excludes(scale_option);
-  app.add_option("--recipes", recipes_dir, "folder of the recipe files")->capture_default_str();
-  app.add_option("--out-dir", out_dir, "where the files go")->capture_default_str();
-  app.add_option("--bin-dir", bin_dir, "where hipode-collect is")->capture_default_str();
-  app.add_flag("--force", force, "make the files again even if they match their recipe");
+  app.add_option("--recipes", request.recipes_dir, "folder of the recipe files")->capture_default_str();
+  app.add_option("--out-dir", request.out_dir, "where the files go")->capture_default_str();
+  app.add_option("--bin-dir", request.bin_dir, "where hipode-collect is")->capture_default_str();
+  app.add_flag("--force", request.force, "make the files again even if they match their recipe");
   app.add_flag("--list", list, "print the file each kind would make and exit");
   app.add_flag("--json", json_out, "print a JSON summary as the last stdout line");
   CLI11_PARSE(app, argc, argv);
 
-  launch::DatasetRequest request;
-  request.recipes_dir = recipes_dir;
-  request.tasks = tasks;
-  request.kinds = kinds;
-  request.scale = scale;
-  request.use_default = use_default;
-  request.out_dir = out_dir;
-  request.bin_dir = bin_dir;
-  request.force = force;
   try {
     launch::DatasetMaker maker(request);
     if (list) {
