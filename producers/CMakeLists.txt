@@ -20,8 +20,15 @@ add_executable(hipode-collect collect_main.cpp)
 target_link_libraries(hipode-collect PRIVATE hipode_collect hipode::actors hipode_runtime)
 target_compile_options(hipode-collect PRIVATE ${HIPODE_WARNINGS})
 
-# hipode-train-behaviour: online SAC behaviour policies per task, checkpointed and resumable.
+# hipode_behaviour: one behaviour-policy run (online SAC, checkpointed, resumable) as a class
+# (behaviour/behaviour_run.*).
+add_library(hipode_behaviour STATIC behaviour/behaviour_run.cpp)
+target_include_directories(hipode_behaviour PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hipode_behaviour PUBLIC hipode_learners hipode::tasks
+  PRIVATE hipode_plot nlohmann_json::nlohmann_json)
+target_compile_options(hipode_behaviour PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+
+# hipode-train-behaviour: its command line.
 add_executable(hipode-train-behaviour train_behaviour_main.cpp)
-target_link_libraries(hipode-train-behaviour PRIVATE hipode_learners hipode::tasks hipode_runtime hipode_plot
-  CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hipode-train-behaviour PRIVATE hipode_behaviour hipode_runtime CLI11::CLI11)
 target_compile_options(hipode-train-behaviour PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
