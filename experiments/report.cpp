@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -239,11 +240,21 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   for (const auto& l : e.learners)
     for (const auto& [treatment, control] : contrasts)
       for (auto& c : compare(e, runs, l, treatment, control, primary, options)) comparisons.push_back(std::move(c));
+  // How much wider the t interval is than a percentile bootstrap at the planned number of pairs n:
+  // the bootstrap of a mean spreads like a normal of sd s sqrt((n - 1) / n) / sqrt(n).
+  std::string t_width_note;
+  if (e.seeds.size() >= 2) {
+    const double n = double(e.seeds.size()), q = 0.5 + options.confidence / 2;
+    const double ratio = stats::student_t_quantile(q, n - 1) /
+                         (stats::student_t_quantile(q, std::numeric_limits<double>::infinity()) * std::sqrt((n - 1) / n));
+    t_width_note = fmt::format(" (at {} pairs about {:.1f} times as wide: the percentile bootstrap undercovers at so few)",
+                               e.seeds.size(), ratio);
+  }
   md << "## Paired differences (" << metric_names.at(primary)
      << ", same seed)\n\nGain = treatment - control per seed, averaged; CI = "
      << fmt::format("{:.0f}", options.confidence * 100)
-     << "% percentile bootstrap of the mean difference; t CI = the paired t-test's interval (at five pairs about 1.6 "
-        "times as wide: the percentile bootstrap undercovers at so few); p = two-sided paired t-test; Holm = p "
+     << "% percentile bootstrap of the mean difference; t CI = the paired t-test's interval"
+     << t_width_note << "; p = two-sided paired t-test; Holm = p "
         "corrected over the datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05, said only once "
         "every planned seed is in (before that a row is interim: a t-test on two or three pairs means little).\n\n"
         "| learner | contrast | dataset | pairs | gain | CI | t CI | p | Holm p | |\n"

@@ -194,6 +194,8 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   EXPECT_NE(md.find("[+1.0, +4.0]"), std::string::npos) << md;
   // The t interval: 2.5 -+ t(0.975, 1) 12.706 x 2.121 / sqrt 2 = [-16.6, +21.6].
   EXPECT_NE(md.find("| [+1.0, +4.0] | [-16.6, +21.6] | 0.344 |"), std::string::npos) << md;
+  // t(0.975, 1) 12.706 / (z 1.960 x sqrt(1 / 2)) = 9.2.
+  EXPECT_NE(md.find("at 2 pairs about 9.2 times as wide"), std::string::npos) << md;
   for (const char* png : {"curves-hopper-random-td3bc.png", "forest-td3bc.png"}) {
     const cv::Mat image = cv::imread((fs::path(options.out_dir) / "plots" / png).string());
     EXPECT_FALSE(image.empty()) << png;
