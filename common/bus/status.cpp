@@ -10,18 +10,16 @@
 
 namespace hipode::bus {
 
-namespace {
-uint32_t status_readers_from_environment() {
-  const char* v = std::getenv("HIPODE_STATUS_READERS");
+uint32_t readers_from_environment(const char* variable) {
+  const char* v = std::getenv(variable);
   if (!v || !*v) return 0;
   char* end = nullptr;
   const unsigned long n = std::strtoul(v, &end, 10);
   return end && *end == '\0' && n < 1024 ? uint32_t(n) : 0;
 }
-}  // namespace
 
 StatusPublisher::StatusPublisher(Participant& participant, std::string component_name, std::string role)
-    : expected_readers(status_readers_from_environment()),
+    : expected_readers(readers_from_environment("HIPODE_STATUS_READERS")),
       writer_(participant.writer<msg::ComponentStatus>(kStatusTopic, "status")) {
   last_.component_name = std::move(component_name);
   last_.role = std::move(role);
@@ -50,17 +48,14 @@ void StatusPublisher::update(msg::ComponentState state, const std::string& detai
   last_.items_out = items_out;
   last_.time_ns = now;
   if (!force && !changed && last_sent_ns_ && now - last_sent_ns_ < uint64_t(min_period_ms) * 1000000ull) return;
+  const uint32_t matched = writer_.matched_readers();
   writer_.write(last_);
   last_sent_ns_ = now;
   // A final word is often the last thing a process writes before it exits: make sure the
-  // readers (the launcher) have it before the participant goes away.
-  if (state == msg::ComponentState::Done || state == msg::ComponentState::Failed) {
-    // A reader matched late still gets this last word: the status topic is transient-local.
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(final_match_timeout_ms);
-    while (writer_.matched_readers() < expected_readers && std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    writer_.wait_for_acknowledgments(std::chrono::milliseconds(final_ack_timeout_ms));
-  }
+  // readers (the launcher, the dashboard) have it before the participant goes away.
+  if (state == msg::ComponentState::Done || state == msg::ComponentState::Failed)
+    deliver_last_word(writer_, last_, matched, expected_readers, std::chrono::milliseconds(final_match_timeout_ms),
+                      std::chrono::milliseconds(final_ack_timeout_ms));
 }
 
 }  // namespace hipode::bus

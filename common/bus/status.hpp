@@ -5,7 +5,9 @@
 // profile "status" is reliable + transient-local, so a late reader sees the latest.
 #pragma once
 
+#include <chrono>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -16,6 +18,23 @@ namespace hipode::bus {
 
 inline constexpr const char* kStatusTopic = "hipode/status";
 inline constexpr const char* kLearnerReportTopic = "hipode/learner_report";
+
+// Delivers the last sample a process writes on one of these topics before it exits: waits up to
+// `match_timeout` for `expected_readers` to match, writes the sample again if readers matched
+// after it was written (`matched_when_written`), then waits up to `ack_timeout` for every matched
+// reader's acknowledgment. Written again because transient-local history did not reach a Fast DDS
+// reader matched late to a Cyclone writer before the writer exited, though the writer's wait for
+// acknowledgments had returned (tests/pipeline/learn_test.cpp, LearnReports); a live sample does.
+// Another reader taking a lost one's place within the wait is not noticed (counts only).
+template <class T>
+void deliver_last_word(Writer<T>& writer, const T& sample, uint32_t matched_when_written, uint32_t expected_readers,
+                       std::chrono::milliseconds match_timeout, std::chrono::milliseconds ack_timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + match_timeout;
+  while (writer.matched_readers() < expected_readers && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  if (writer.matched_readers() > matched_when_written) writer.write(sample);
+  writer.wait_for_acknowledgments(ack_timeout);
+}
 
 class StatusPublisher {
  public:
@@ -56,5 +75,10 @@ class StatusPublisher {
   msg::ComponentStatus last_;
   uint64_t last_sent_ns_ = 0;
 };
+
+// How many readers of a topic a pipeline says it has, from an environment variable hipode-launch
+// sets for every stage (HIPODE_STATUS_READERS, HIPODE_REPORT_READERS); 0 if it is unset or not a
+// whole number below 1024.
+uint32_t readers_from_environment(const char* variable);
 
 }  // namespace hipode::bus

@@ -356,7 +356,9 @@ void LearnerStage::train(const std::atomic<bool>& stop, const std::function<void
           report.metric_names.push_back(k);
           report.metric_values.push_back(float(v));
         }
+        matched_at_last_report_ = learner_reports_.matched_readers();
         learner_reports_.write(report);
+        last_report_ = std::move(report);
       };
     }
     trained_ = true;
@@ -454,8 +456,16 @@ LearnerStageResult LearnerStage::finish() {
                               unclean.empty() ? "" : fmt::format("; stream {}", fmt::join(unclean, ", stream "))),
                   received_transitions_, uint64_t(step));
   }
-  // The last report is often written just before exit: let matched readers have it (as the status).
-  if (learner_reports_) learner_reports_.wait_for_acknowledgments(2s);
+  // The last report is often written just before exit: as the status does, let the pipeline's
+  // report readers (HIPODE_REPORT_READERS: the dashboard hipode-launch started) match and have it.
+  // A reader of the other vendor can see this writer well before this writer sees it.
+  if (learner_reports_ && last_report_) {
+    const uint32_t expected = bus::readers_from_environment("HIPODE_REPORT_READERS");
+    if (learner_reports_.matched_readers() < expected)
+      spdlog::info("{}: waiting up to 10 s for {} of {} report readers to match (HIPODE_REPORT_READERS)", c.name,
+                   expected - learner_reports_.matched_readers(), expected);
+    bus::deliver_last_word(learner_reports_, *last_report_, matched_at_last_report_, expected, 10s, 2s);
+  }
   spdlog::info("{}: {} steps{}; {} real + {} synthetic transitions; {}", c.name, step,
                outcome_.resumed_from ? fmt::format(" (resumed at {})", outcome_.resumed_from) : "", real_seen(),
                synthetic_seen(), complete ? "complete" : "NOT complete");

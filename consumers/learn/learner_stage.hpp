@@ -99,6 +99,8 @@ class LearnerStage {
   std::vector<std::unique_ptr<bus::StreamReader>> readers_;
   std::optional<bus::StatusPublisher> status_;
   bus::Writer<msg::LearnerReport> learner_reports_;
+  std::optional<msg::LearnerReport> last_report_;  // for its delivery at the end (bus/status.hpp)
+  uint32_t matched_at_last_report_ = 0;
   bus::DimsCheck dims_check_;
 
   // What the run has so far.

@@ -593,6 +593,8 @@ class Run {
   uint32_t status_readers() const {
     return (participant_ ? 1u : 0u) + uint32_t(hosts_seen_.size()) + (dashboard_ && dashboard_->running() ? 1u : 0u);
   }
+  // The readers of learner reports it knows: the dashboard it started.
+  uint32_t report_readers() const { return dashboard_ && dashboard_->running() ? 1u : 0u; }
 
   // hipode-dashboard on the pipeline's bus (config_.dashboard_port), its URL on stderr. A dashboard
   // that does not start is said and left out: the pipeline does not need it.
@@ -915,8 +917,10 @@ class Run {
         // A stream writer that fails says it will be back, so its readers wait for its next incarnation.
         if (r.stage->restart.on_failure)
           environment.push_back("HIPODE_RESTARTS_LEFT=" + std::to_string(r.stage->restart.tries - r.restarts));
-        // Its last status waits for the pipeline's status readers to match (bus/status.hpp).
+        // Its last status waits for the pipeline's status readers to match (bus/status.hpp), and a
+        // learner's last report for the report readers (the dashboard).
         environment.push_back("HIPODE_STATUS_READERS=" + std::to_string(status_readers()));
+        environment.push_back("HIPODE_REPORT_READERS=" + std::to_string(report_readers()));
         r.child = std::make_unique<runtime::ChildProcess>(
             command[0], std::vector<std::string>(command.begin() + 1, command.end()), base + ".out", base + ".err",
             r.stage->name,

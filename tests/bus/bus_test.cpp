@@ -587,38 +587,47 @@ TEST(DomainPorts, TheDomainsInsideTheEphemeralRangeAreTheOnesNamed) {
 
 // A stage that ends before a status reader of the other vendor discovered it: its last word waits
 // for the readers hipode-launch says the pipeline has (HIPODE_STATUS_READERS), and the late reader
-// still gets it (transient-local); with none coming, the wait is bounded.
+// gets it though the stage's participant is gone right after; with none coming, the wait is
+// bounded. Both directions: a Fast DDS reader matched late to a Cyclone writer did not get the
+// transient-local history before the writer went (bus::deliver_last_word writes it again).
 TEST(StatusPublisher, AFinalWordWaitsForTheExpectedReadersToMatch) {
-  auto stage = bus::make_participant(config_for(bus::Vendor::FastDDS, 84));
-  bus::StatusPublisher status(*stage, "produce/shard0", "producer");
-  status.expected_readers = 1;
-  status.final_match_timeout_ms = 20000;  // far above discovery under load: the test is that it stops at the match
-  std::unique_ptr<bus::Participant> board;
-  bus::Reader<msg::ComponentStatus> statuses;
-  std::thread late([&] {
-    std::this_thread::sleep_for(1s);
-    board = bus::make_participant(config_for(bus::Vendor::Cyclone, 84));
-    statuses = board->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
-  });
-  const auto start = std::chrono::steady_clock::now();
-  status.done("published 3000", 0, 3000);
-  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  late.join();
-  EXPECT_GE(waited, 0.9) << "the last word did not wait for the reader";
-  EXPECT_LT(waited, 19.0) << "the reader matched but the wait went on to its limit";
-  std::vector<msg::ComponentStatus> got;
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
-  bool done = false;
-  while (!done && std::chrono::steady_clock::now() < deadline) {
-    got.clear();
-    statuses.take(got);
-    for (const auto& s : got) done |= s.component_name == "produce/shard0" && s.state == msg::ComponentState::Done;
-    if (!done) std::this_thread::sleep_for(20ms);
+  for (const auto& [writer_vendor, reader_vendor, domain] :
+       {std::tuple{bus::Vendor::FastDDS, bus::Vendor::Cyclone, 84}, std::tuple{bus::Vendor::Cyclone, bus::Vendor::FastDDS, 85}}) {
+    SCOPED_TRACE(std::string(bus::to_string(writer_vendor)) + " stage, " + bus::to_string(reader_vendor) + " reader");
+    std::unique_ptr<bus::Participant> board;
+    bus::Reader<msg::ComponentStatus> statuses;
+    {
+      auto stage = bus::make_participant(config_for(writer_vendor, domain));
+      bus::StatusPublisher status(*stage, "produce/shard0", "producer");
+      status.expected_readers = 1;
+      status.final_match_timeout_ms = 20000;  // far above discovery under load: the test is that it stops at the match
+      std::thread late([&] {
+        std::this_thread::sleep_for(1s);
+        board = bus::make_participant(config_for(reader_vendor, domain));
+        statuses = board->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
+      });
+      const auto start = std::chrono::steady_clock::now();
+      status.done("published 3000", 0, 3000);
+      const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      late.join();
+      EXPECT_GE(waited, 0.9) << "the last word did not wait for the reader";
+      EXPECT_LT(waited, 19.0) << "the reader matched but the wait went on to its limit";
+    }  // the stage's participant goes, as when its process exits
+    std::vector<msg::ComponentStatus> got;
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    bool done = false;
+    while (!done && std::chrono::steady_clock::now() < deadline) {
+      got.clear();
+      statuses.take(got);
+      for (const auto& s : got) done |= s.component_name == "produce/shard0" && s.state == msg::ComponentState::Done;
+      if (!done) std::this_thread::sleep_for(20ms);
+    }
+    EXPECT_TRUE(done) << "the late reader never got the final status";
   }
-  EXPECT_TRUE(done) << "the late reader never got the final status";
 
+  auto stage = bus::make_participant(config_for(bus::Vendor::FastDDS, 84));
   bus::StatusPublisher alone(*stage, "nobody/listens", "tool");
-  alone.expected_readers = 3;  // one matched (the board), three expected: the wait ends at its limit
+  alone.expected_readers = 3;  // none matched, three expected: the wait ends at its limit
   alone.final_match_timeout_ms = 300;
   alone.final_ack_timeout_ms = 300;
   const auto t = std::chrono::steady_clock::now();

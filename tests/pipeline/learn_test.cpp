@@ -363,10 +363,13 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
   std::vector<msg::LearnerReport> reports_seen;
   std::vector<msg::ComponentStatus> statuses_seen;
+  // This test is the pipeline's one report reader (hipode-launch would say so): its last report
+  // waits for this reader to match. Seeing the writer from here does not mean the writer sees this
+  // reader yet: a Cyclone learner once ended its 300 steps before it had, and no report arrived.
   Process learner(kLearn,
                   learn_args(c.learner, c.domain, "td3bc", logs + "/run", 300, 150, 2) +
                       std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "2000"},
-                  logs, "learn");
+                  logs, "learn", {"HIPODE_REPORT_READERS=1"});
   ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   // The learner trains in a few seconds; on a loaded machine a cross-vendor endpoint match can take
   // longer than that (a lost discovery message waits for the next heartbeat), and a reader matched
@@ -451,6 +454,58 @@ INSTANTIATE_TEST_SUITE_P(Pairs, LearnVendors,
                          ::testing::Values(VendorCase{"fastdds", "cyclone", 160}, VendorCase{"cyclone", "fastdds", 161}),
                          [](const ::testing::TestParamInfo<VendorCase>& info) {
                            return info.param.learner + "_learner_" + info.param.producers + "_producers";
+                         });
+
+// A learner's last report waits for the pipeline's report readers (HIPODE_REPORT_READERS, which
+// hipode-launch sets to 1 when it started a dashboard), so a reader that joins only after the
+// training ended still gets it: the topic is transient-local. The reader here joins once the
+// learner, trained, says it waits for one; without the wait it would exit with nobody told.
+class LearnReports : public ::testing::TestWithParam<VendorCase> {};
+
+TEST_P(LearnReports, TheLastReportWaitsForThePipelinesReportReaders) {
+  const VendorCase c = GetParam();
+  const std::string logs = make_log_dir(test_name());
+  auto real = produce(c.producers, c.domain, sources().real, logs, "produce-real");
+  Process learner(kLearn, learn_args(c.learner, c.domain, "td3bc", logs + "/run", 100, 100, 1), logs, "learn",
+                  {"HIPODE_REPORT_READERS=1"});
+  const auto deadline = std::chrono::steady_clock::now() + 90s * hipode::testing::time_scale();
+  const std::string waiting = "waiting up to 10 s for 1 of 1 report readers";
+  while (learner.stderr_text().find(waiting) == std::string::npos && std::chrono::steady_clock::now() < deadline &&
+         !learner.poll())
+    std::this_thread::sleep_for(20ms);
+  ASSERT_NE(learner.stderr_text().find(waiting), std::string::npos) << learner.stderr_text();
+  EXPECT_NE(learner.stderr_text().find("step 100:"), std::string::npos) << "trained before it waits";
+  bus::BusConfig bus_config = bus::BusConfig::from_environment();
+  bus_config.vendor = *bus::parse_vendor(c.producers);
+  bus_config.domain_id = uint32_t(c.domain);
+  bus_config.participant_name = "late-report-reader";
+  bus_config.network = bus::Network::Loopback;
+  auto participant = bus::make_participant(bus_config);
+  auto reports = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
+  std::vector<msg::LearnerReport> seen;
+  std::optional<int> rc;
+  for (const auto until = std::chrono::steady_clock::now() + 60s * hipode::testing::time_scale();
+       !rc && std::chrono::steady_clock::now() < until;) {
+    rc = learner.wait(50ms);
+    reports.take(seen);
+  }
+  ASSERT_TRUE(rc.has_value()) << "hipode-learn hung";
+  EXPECT_EQ(*rc, 0) << learner.stderr_text();
+  for (const auto until = std::chrono::steady_clock::now() + 2s; seen.empty() && std::chrono::steady_clock::now() < until;) {
+    reports.wait(50ms);
+    reports.take(seen);
+  }
+  ASSERT_FALSE(seen.empty()) << "the late reader got no report";
+  EXPECT_EQ(seen.back().step, 100u);
+  EXPECT_EQ(seen.back().learner, "learn/td3bc");
+  EXPECT_EQ(real->wait(30s).value_or(-1), 0) << real->stderr_text();
+}
+
+// The reader (and the producer) of the other vendor.
+INSTANTIATE_TEST_SUITE_P(Pairs, LearnReports,
+                         ::testing::Values(VendorCase{"cyclone", "fastdds", 172}, VendorCase{"fastdds", "cyclone", 173}),
+                         [](const ::testing::TestParamInfo<VendorCase>& info) {
+                           return info.param.learner + "_learner_" + info.param.producers + "_reader";
                          });
 
 // A learner started after the producer published everything still gets the whole stream (the
