@@ -2,12 +2,14 @@
 // catches what the C++ side throws and turns it into -1/NULL and hipode_last_error().
 #include "hipode_capi.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <span>
 #include <deque>
 #include <exception>
 #include <map>
+#include <optional>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -30,6 +32,19 @@ struct hipode_participant {
   // hipode_learner_report's writer, made on the first report (a writer per report would lose the
   // samples written before it matched); declared after the participant, so destroyed before it.
   bus::Writer<msg::LearnerReport> reports;
+  std::optional<msg::LearnerReport> last_report;
+  uint32_t matched_at_last_report = 0;
+  // A Python learner's last report is often written just before it exits: as hipode-learn's, it
+  // waits for the pipeline's report readers (HIPODE_REPORT_READERS) and reaches late ones.
+  ~hipode_participant() {
+    if (!reports || !last_report) return;
+    try {
+      bus::deliver_last_word(reports, *last_report, matched_at_last_report,
+                             bus::readers_from_environment("HIPODE_REPORT_READERS"), std::chrono::seconds(10),
+                             std::chrono::seconds(2));
+    } catch (const std::exception&) {  // a destructor: the report was written once already
+    }
+  }
 };
 
 struct hipode_reader {
@@ -380,7 +395,9 @@ int hipode_learner_report(hipode_participant* participant, const char* learner, 
     r.eval_return_std = return_std;
     r.normalized_score = normalized_score;
     r.best_normalized_score = best_normalized_score;
+    participant->matched_at_last_report = participant->reports.matched_readers();
     participant->reports.write(r);
+    participant->last_report = std::move(r);
     return 0;
   });
 }
