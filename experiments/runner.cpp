@@ -19,8 +19,10 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "runtime/build_info.hpp"
+#include "stats/statistics.hpp"
 #include "runtime/child_process.hpp"
 
 namespace hipode::experiment {
@@ -590,13 +592,13 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
   s.paused = s.runner_pid && fs::exists(e.work_dir / "paused");
   // What a job of each kind (and learner algorithm) takes, from the most recent evidence: the
   // records may come from other machines and sessions (one slower machine's records once made the
-  // ETA six times too long). First the records this runner made (this machine, whole runs), then
-  // the rate of that kind's learners running now (their latest progress lines: what the last
-  // minute allowed), then the record of that kind that finished last, then a guess from the budget.
+  // ETA six times too long). First the records this runner made (this machine, whole runs; their
+  // median), then the rate of that kind's learners running now (their latest progress lines: what
+  // the last minute allowed), then the record of that kind that finished last, then a guess from
+  // the budget.
   auto key_of = [](const Job& j) { return std::string(to_string(j.kind)) + "/" + j.algo; };
   struct Measured {
-    double this_runner_sum = 0;
-    int this_runner_count = 0;
+    std::vector<double> this_runner;  // whole-run seconds of the records this runner made
     std::string last_finished;
     double last_seconds = 0, last_eval_seconds = 0;
   };
@@ -612,8 +614,7 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       const std::string finished = r.value("finished", std::string());  // ISO 8601 UTC: sorts as text
       Measured& m = measured[key_of(j)];
       if (!runner_started.empty() && finished >= runner_started) {
-        m.this_runner_sum += t;
-        ++m.this_runner_count;
+        m.this_runner.push_back(t);
       }
       if (m.last_seconds == 0 || finished >= m.last_finished) {
         m.last_finished = finished;
@@ -686,8 +687,10 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       }
       const auto live = live_rates.find(key_of(j));
       const auto m = measured.find(key_of(j));
-      if (m != measured.end() && m->second.this_runner_count > 0) {
-        work_left += fraction_left * m->second.this_runner_sum / m->second.this_runner_count;
+      if (m != measured.end() && !m->second.this_runner.empty()) {
+        // The median: a few runs slowed by other work beside the runner (a build, a test suite)
+        // do not stretch the estimate of every run left.
+        work_left += fraction_left * stats::median(m->second.this_runner);
       } else if (live != live_rates.end()) {
         const double eval = m != measured.end() ? m->second.last_eval_seconds : 0.0;
         work_left += fraction_left * (double(e.budget.learn_steps) * live->second.second / live->second.first + eval);

@@ -261,8 +261,9 @@ goal: {treatment: hipode, control: real, mean_gain: 1, ci_above_zero: 0.5, no_si
   EXPECT_EQ(md.find("(interim)"), std::string::npos) << md;
 }
 
-// The ETA follows the newest evidence: the runs this runner finished, else the learners running
-// now, else the newest record (an older record of a slower machine does not count beside it).
+// The ETA follows the newest evidence: the runs this runner finished (their median), else the
+// learners running now, else the newest record (an older record of a slower machine does not count
+// beside it).
 TEST(ExperimentStatus, TheEtaFollowsThisRunnersRecordsThenTheLearnersRunningNowThenTheNewestRecord) {
   const std::string dir = make_log_dir(test_name());
   const auto e = experiment::load_experiment(write_description(dir, R"(name: eta
@@ -317,6 +318,13 @@ budget: {learn_steps: 1000, eval_every: 500}
   // Once this runner finished a run of the kind (s3, after its start), its whole-run time counts
   // before the last minute's rate.
   experiment::write_json_atomically(s3.record, record_of("2026-04-01T00:00:00Z", 200));
+  s = experiment::experiment_status(e, jobs);
+  EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * 210 / 2);
+
+  // Of several such runs, the median: one slowed by other work beside it (s1, 1010 s) does not
+  // stretch the estimate (the mean of 110, 1010 and 210 would be 443).
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record, record_of("2026-04-02T00:00:00Z", 100));
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s1").record, record_of("2026-04-03T00:00:00Z", 1000));
   s = experiment::experiment_status(e, jobs);
   EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * 210 / 2);
 }
