@@ -353,12 +353,7 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   const Sources& src = sources();
   const std::string logs = make_log_dir(test_name());
   // What the learner announces on the bus, read with the producers' vendor.
-  bus::BusConfig bus_config = bus::BusConfig::from_environment();
-  bus_config.vendor = *bus::parse_vendor(c.producers);
-  bus_config.domain_id = uint32_t(c.domain);
-  bus_config.participant_name = "learn-test";
-  bus_config.network = bus::Network::Loopback;
-  auto participant = bus::make_participant(bus_config);
+  auto participant = test_participant(c.producers, c.domain);
   auto learner_reports = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
   auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
   std::vector<msg::LearnerReport> reports_seen;
@@ -475,12 +470,7 @@ TEST_P(LearnReports, TheLastReportWaitsForThePipelinesReportReaders) {
     std::this_thread::sleep_for(20ms);
   ASSERT_NE(learner.stderr_text().find(waiting), std::string::npos) << learner.stderr_text();
   EXPECT_NE(learner.stderr_text().find("step 100:"), std::string::npos) << "trained before it waits";
-  bus::BusConfig bus_config = bus::BusConfig::from_environment();
-  bus_config.vendor = *bus::parse_vendor(c.producers);
-  bus_config.domain_id = uint32_t(c.domain);
-  bus_config.participant_name = "late-report-reader";
-  bus_config.network = bus::Network::Loopback;
-  auto participant = bus::make_participant(bus_config);
+  auto participant = test_participant(c.producers, c.domain);
   auto reports = participant->reader<msg::LearnerReport>(bus::kLearnerReportTopic, "status");
   std::vector<msg::LearnerReport> seen;
   std::optional<int> rc;
