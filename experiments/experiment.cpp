@@ -82,6 +82,10 @@ fs::path Experiment::dataset_file(const std::string& dataset) const {
   return data_dir / (dataset + (dataset_scale == 1 ? "" : "-x" + scale.str()) + ".hdf5");
 }
 
+bool Experiment::is_more_seed(std::uint64_t seed) const {
+  return more_seeds && std::find(more_seeds->seeds.begin(), more_seeds->seeds.end(), seed) != more_seeds->seeds.end();
+}
+
 std::uint64_t Experiment::augment_seed_for(std::uint64_t, std::size_t seed_index) const {
   return augment_seeds[seed_index % augment_seeds.size()];
 }
@@ -113,8 +117,8 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     }
   }
   static const std::set<std::string> known{"name",   "datasets",      "conditions", "learners",    "seeds",
-                                           "augment_seeds", "budget", "goal", "dataset_scale", "data_dir",
-                                           "work_dir", "results_dir"};
+                                           "augment_seeds", "budget", "goal", "more_seeds", "dataset_scale",
+                                           "data_dir", "work_dir", "results_dir"};
   for (const auto& kv : root)
     if (!known.count(kv.first.as<std::string>())) fail(path, "unknown key '" + kv.first.as<std::string>() + "'");
 
@@ -221,6 +225,37 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     if (!(goal.ci_above_zero >= 0 && goal.ci_above_zero <= 1)) fail(path, "goal.ci_above_zero must lie in [0, 1]");
     e.goal = goal;
   }
+  if (const YAML::Node m = root["more_seeds"]) {
+    if (!m.IsMap()) fail(path, "'more_seeds' must be a mapping of 'seeds' and 'cells'");
+    for (const auto& kv : m) {
+      const auto key = kv.first.as<std::string>();
+      if (key != "seeds" && key != "cells") fail(path, "unknown key 'more_seeds." + key + "'");
+    }
+    MoreSeeds more;
+    more.seeds = read_seeds(path, m["seeds"], "more_seeds.seeds");
+    for (const auto s : more.seeds)
+      if (std::find(e.seeds.begin(), e.seeds.end(), s) != e.seeds.end())
+        fail(path, "more_seeds.seeds: seed " + std::to_string(s) + " is already one of 'seeds'");
+    const YAML::Node cells = m["cells"];
+    if (!cells || !cells.IsSequence() || cells.size() == 0)
+      fail(path, "'more_seeds.cells' must list at least one {learner: L, dataset: D}");
+    for (const auto& cell : cells) {
+      if (!cell.IsMap() || !cell["learner"] || !cell["dataset"] || cell.size() != 2)
+        fail(path, "more_seeds.cells: each entry is {learner: L, dataset: D}, not " + YAML::Dump(cell));
+      const auto learner = read_scalar<std::string>(path, cell["learner"], "more_seeds.cells.learner");
+      const auto dataset = read_scalar<std::string>(path, cell["dataset"], "more_seeds.cells.dataset");
+      const auto l = std::find_if(e.learners.begin(), e.learners.end(),
+                                  [&](const LearnerSpec& x) { return x.name == learner; });
+      if (l == e.learners.end()) fail(path, "more_seeds.cells: no learner '" + learner + "'");
+      if (std::find(e.datasets.begin(), e.datasets.end(), dataset) == e.datasets.end() ||
+          !e.learner_runs_on(*l, dataset))
+        fail(path, "more_seeds.cells: learner '" + learner + "' does not run on dataset '" + dataset + "'");
+      if (std::find(more.cells.begin(), more.cells.end(), std::make_pair(learner, dataset)) != more.cells.end())
+        fail(path, "more_seeds.cells: " + learner + " on " + dataset + " is listed twice");
+      more.cells.emplace_back(learner, dataset);
+    }
+    e.more_seeds = std::move(more);
+  }
   if (root["dataset_scale"]) {
     e.dataset_scale = read_scalar<double>(path, root["dataset_scale"], "dataset_scale");
     if (!(e.dataset_scale > 0)) fail(path, "'dataset_scale' must be positive");
@@ -257,6 +292,42 @@ const char* to_string(JobKind kind) {
 std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
   std::vector<Job> jobs;
   auto exe = [&](const char* name) { return (bin_dir / name).string(); };
+  // One learner run; `seed_index` counts the seeds in order, `seeds` first, then `more_seeds`.
+  auto learn_job = [&](const std::string& dataset, const LearnerSpec& l, const Condition& c, std::uint64_t seed,
+                       std::size_t seed_index) {
+    const fs::path real_file = e.dataset_file(dataset);
+    Job learn;
+    learn.kind = JobKind::kLearn;
+    learn.dataset = dataset;
+    learn.condition = c.name;
+    learn.learner = l.name;
+    learn.algo = l.algo;
+    learn.seed = seed;
+    learn.more_seed = e.is_more_seed(seed);
+    learn.id = "learn/" + dataset + "/" + l.name + "/" + c.name + "/" + seed_tag('s', seed);
+    learn.run_dir = e.work_dir / "runs" / dataset / l.name / c.name / seed_tag('s', seed);
+    learn.record = e.results_dir / dataset / l.name / c.name / (seed_tag('s', seed) + ".json");
+    learn.needs = {"dataset/" + dataset};
+    std::vector<std::string> argv{exe("hipode-learn"), "--algo", l.algo, "--name",
+                                  "experiment/" + e.name + "/" + learn.id, "--real-file", real_file.string(),
+                                  "--steps", std::to_string(e.budget.learn_steps), "--eval-every",
+                                  std::to_string(e.budget.eval_every), "--eval-episodes",
+                                  std::to_string(e.budget.eval_episodes), "--seed", std::to_string(seed),
+                                  "--run-dir", learn.run_dir.string(), "--progress-every", "60", "--json"};
+    if (c.augmented) {
+      learn.augment_seed = e.augment_seed_for(seed, seed_index);
+      const std::string aug_id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', learn.augment_seed);
+      learn.needs.push_back(aug_id);
+      const fs::path synthetic =
+          e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', learn.augment_seed) + ".hdf5");
+      argv.insert(argv.end(), {"--synthetic-file", synthetic.string(), "--synthetic-share",
+                               fmt_number(e.budget.synthetic_share), "--synthetic-amount",
+                               fmt_number(e.budget.synthetic_amount)});
+    }
+    argv.insert(argv.end(), l.args.begin(), l.args.end());
+    learn.commands.push_back({argv, learn.run_dir / "learn.out", learn.run_dir / "learn.err"});
+    return learn;
+  };
   for (const auto& dataset : e.datasets) {
     const auto [task, kind] = split_dataset(dataset);
     const fs::path real_file = e.dataset_file(dataset);
@@ -302,45 +373,20 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
       }
     }
 
-    for (std::size_t si = 0; si < e.seeds.size(); ++si) {
-      const std::uint64_t seed = e.seeds[si];
+    for (std::size_t si = 0; si < e.seeds.size(); ++si)
       for (const auto& l : e.learners) {
         if (!e.learner_runs_on(l, dataset)) continue;
-        for (const auto& c : e.conditions) {
-          Job learn;
-          learn.kind = JobKind::kLearn;
-          learn.dataset = dataset;
-          learn.condition = c.name;
-          learn.learner = l.name;
-          learn.algo = l.algo;
-          learn.seed = seed;
-          learn.id = "learn/" + dataset + "/" + l.name + "/" + c.name + "/" + seed_tag('s', seed);
-          learn.run_dir = e.work_dir / "runs" / dataset / l.name / c.name / seed_tag('s', seed);
-          learn.record = e.results_dir / dataset / l.name / c.name / (seed_tag('s', seed) + ".json");
-          learn.needs = {data.id};
-          std::vector<std::string> argv{exe("hipode-learn"), "--algo", l.algo, "--name",
-                                        "experiment/" + e.name + "/" + learn.id, "--real-file", real_file.string(),
-                                        "--steps", std::to_string(e.budget.learn_steps), "--eval-every",
-                                        std::to_string(e.budget.eval_every), "--eval-episodes",
-                                        std::to_string(e.budget.eval_episodes), "--seed", std::to_string(seed),
-                                        "--run-dir", learn.run_dir.string(), "--progress-every", "60", "--json"};
-          if (c.augmented) {
-            learn.augment_seed = e.augment_seed_for(seed, si);
-            const std::string aug_id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', learn.augment_seed);
-            learn.needs.push_back(aug_id);
-            const fs::path synthetic =
-                e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', learn.augment_seed) + ".hdf5");
-            argv.insert(argv.end(), {"--synthetic-file", synthetic.string(), "--synthetic-share",
-                                     fmt_number(e.budget.synthetic_share), "--synthetic-amount",
-                                     fmt_number(e.budget.synthetic_amount)});
-          }
-          argv.insert(argv.end(), l.args.begin(), l.args.end());
-          learn.commands.push_back({argv, learn.run_dir / "learn.out", learn.run_dir / "learn.err"});
-          jobs.push_back(learn);
-        }
+        for (const auto& c : e.conditions) jobs.push_back(learn_job(dataset, l, c, e.seeds[si], si));
       }
-    }
   }
+  if (e.more_seeds)
+    for (const auto& [learner, dataset] : e.more_seeds->cells) {
+      const auto& l = *std::find_if(e.learners.begin(), e.learners.end(),
+                                    [&](const LearnerSpec& x) { return x.name == learner; });
+      for (std::size_t k = 0; k < e.more_seeds->seeds.size(); ++k)
+        for (const auto& c : e.conditions)
+          jobs.push_back(learn_job(dataset, l, c, e.more_seeds->seeds[k], e.seeds.size() + k));
+    }
   return jobs;
 }
 

@@ -62,6 +62,14 @@ struct Goal {
   std::vector<std::string> above;
 };
 
+// Seeds added to some (learner, dataset) cells after the answer of the experiment's own seeds,
+// e.g. where its CI straddled 0 (docs/evidence.md, "Statistics"): their jobs run after every other,
+// and the report gives them apart, as a second look beside the answer, never in place of it.
+struct MoreSeeds {
+  std::vector<std::uint64_t> seeds;                         // none of the experiment's own seeds
+  std::vector<std::pair<std::string, std::string>> cells;  // (learner, dataset), every condition
+};
+
 struct Experiment {
   std::string name;
   fs::path description;                   // the YAML file
@@ -72,6 +80,7 @@ struct Experiment {
   std::vector<std::uint64_t> augment_seeds;
   Budget budget;
   std::optional<Goal> goal;               // none: the report checks no goal
+  std::optional<MoreSeeds> more_seeds;    // none: every cell has `seeds` alone
   double dataset_scale = 1;               // hipode-make-datasets --scale (1: D4RL sizes; tests use less)
   // Where things go; relative to the working directory (the repository root).
   fs::path data_dir = "data";
@@ -79,6 +88,7 @@ struct Experiment {
   fs::path results_dir;                   // results/<name>
 
   fs::path dataset_file(const std::string& dataset) const;  // as hipode-make-datasets names it
+  bool is_more_seed(std::uint64_t seed) const;              // a seed of `more_seeds`, not of `seeds`
 
   const Condition& condition(const std::string& name) const;
   bool learner_runs_on(const LearnerSpec& learner, const std::string& dataset) const;
@@ -109,10 +119,12 @@ struct Job {
   fs::path run_dir;               // work/... folder of its outputs and logs
   fs::path data_file;             // dataset: the real file; augment: the synthetic file
   std::vector<std::string> needs; // ids of jobs that must be done first
+  bool more_seed = false;         // learn: a seed of `more_seeds` (a second look)
 };
 
 // Every job, in run order (dataset by dataset; within one: the data, its synthetic files, then
-// learner runs seed-major so that every finished block of seeds compares all conditions).
+// learner runs seed-major so that every finished block of seeds compares all conditions), then the
+// learner runs of `more_seeds`, cell by cell, seed-major.
 std::vector<Job> plan(const Experiment& experiment, const fs::path& bin_dir);
 
 }  // namespace hipode::experiment

@@ -112,6 +112,40 @@ std::vector<Comparison> compare(const Experiment& e, const RunsByCell& runs, con
   return out;
 }
 
+// The scores of (dataset, learner), a row per condition: seeds, last, last-5, best.
+void write_scores_table(std::ostringstream& md, const Experiment& e, const RunsByCell& runs,
+                        const std::string& dataset, const LearnerSpec& l) {
+  md << "| condition | seeds | last | last-5 | best |\n|---|---:|---:|---:|---:|\n";
+  for (const auto& c : e.conditions) {
+    const auto it = runs.find({dataset, l.name, c.name});
+    if (it == runs.end()) {
+      md << "| " << c.name << " | 0 | | | |\n";
+      continue;
+    }
+    md << "| " << c.name << " | " << it->second.size() << " | " << pm(metric_of(it->second, "last")) << " | "
+       << pm(metric_of(it->second, "last_k_mean")) << " | " << pm(metric_of(it->second, "best")) << " |\n";
+  }
+  md << "\n";
+}
+
+// The table of paired comparisons; a row with fewer than `planned_pairs` pairs is interim.
+void write_comparisons_table(std::ostringstream& md, const std::vector<Comparison>& comparisons,
+                             std::size_t planned_pairs) {
+  md << "| learner | contrast | dataset | pairs | gain | CI | t CI | p | Holm p | |\n"
+        "|---|---|---|---:|---:|---|---|---:|---:|---|\n";
+  for (const auto& c : comparisons)
+    md << "| " << c.learner << " | " << c.treatment << " - " << c.control << " | " << c.dataset << " | " << c.pairs
+       << " | " << fmt::format("{:+.1f}", c.gain.estimate) << " | "
+       << fmt::format("[{:+.1f}, {:+.1f}]", c.gain.low, c.gain.high) << " | "
+       << (c.tested ? fmt::format("[{:+.1f}, {:+.1f}]", c.t_interval.low, c.t_interval.high) : "") << " | "
+       << (c.tested ? p_text(c.p) : "") << " | " << (c.tested ? p_text(c.p_holm) : "") << " | "
+       << (c.pairs < planned_pairs ? fmt::format("interim: {} of {} seeds", c.pairs, planned_pairs)
+           : c.tested && c.p_holm < 0.05 ? (c.gain.estimate > 0 ? "**gain**" : "**loss**")
+                                         : "")
+       << " |\n";
+  md << "\n";
+}
+
 }  // namespace
 
 fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const ReportOptions& options) {
@@ -124,16 +158,17 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   if (!metric_names.count(primary)) throw ExperimentError("report: unknown primary metric '" + primary + "'");
 
   // ---- The records -------------------------------------------------------------------------
-  RunsByCell runs;
+  RunsByCell runs;       // the seeds of `seeds`: the answer
+  RunsByCell more_runs;  // the cells of `more_seeds`, with every seed: the second look
   std::map<std::string, Json> dataset_records;                            // dataset -> record
   std::map<std::pair<std::string, std::string>, std::vector<Json>> synthetic_records;  // (dataset, condition)
-  std::size_t planned_learn = 0, missing = 0;
+  std::size_t planned_learn = 0, missing = 0, planned_more = 0, missing_more = 0;
   double learn_seconds = 0, other_seconds = 0;
   std::set<std::string> commits;
   for (const auto& j : jobs) {
-    if (j.kind == JobKind::kLearn) ++planned_learn;
+    if (j.kind == JobKind::kLearn) ++(j.more_seed ? planned_more : planned_learn);
     if (!fs::exists(j.record)) {
-      if (j.kind == JobKind::kLearn) ++missing;
+      if (j.kind == JobKind::kLearn) ++(j.more_seed ? missing_more : missing);
       continue;
     }
     const Json r = read_json(j.record);
@@ -150,7 +185,10 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
       case JobKind::kLearn:
         if (!r.contains("summary") || !r["summary"].contains(primary))
           throw ExperimentError(j.record.string() + ": no summary." + primary);
-        runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
+        if (!j.more_seed) runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
+        if (e.more_seeds && std::find(e.more_seeds->cells.begin(), e.more_seeds->cells.end(),
+                                      std::make_pair(j.learner, j.dataset)) != e.more_seeds->cells.end())
+          more_runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
         learn_seconds += r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0);
         break;
     }
@@ -163,7 +201,10 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   md << "# Experiment `" << e.name << "`: report\n\n"
      << "Made by `hipode-experiment report " << e.description.string() << "` from the records in `"
      << e.results_dir.string() << "/` alone. " << (planned_learn - missing) << " of " << planned_learn
-     << " learner runs have a record" << (missing ? fmt::format(" ({} still to run)", missing) : "") << ". Budget: "
+     << " learner runs have a record" << (missing ? fmt::format(" ({} still to run)", missing) : "")
+     << (planned_more ? fmt::format(", and {} of the {} runs of more seeds", planned_more - missing_more, planned_more)
+                      : "")
+     << ". Budget: "
      << e.budget.learn_steps << " gradient steps, evaluation every " << e.budget.eval_every << " steps over "
      << e.budget.eval_episodes << " episodes; synthetic share " << e.budget.synthetic_share << " of every batch, "
      << e.budget.synthetic_amount << " synthetic transitions per real one; augmenter models "
@@ -182,17 +223,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   for (const auto& dataset : e.datasets)
     for (const auto& l : e.learners) {
       if (!e.learner_runs_on(l, dataset)) continue;
-      md << "### " << dataset << ", " << l.name << "\n\n| condition | seeds | last | last-5 | best |\n|---|---:|---:|---:|---:|\n";
-      for (const auto& c : e.conditions) {
-        const auto it = runs.find({dataset, l.name, c.name});
-        if (it == runs.end()) {
-          md << "| " << c.name << " | 0 | | | |\n";
-          continue;
-        }
-        md << "| " << c.name << " | " << it->second.size() << " | " << pm(metric_of(it->second, "last")) << " | "
-           << pm(metric_of(it->second, "last_k_mean")) << " | " << pm(metric_of(it->second, "best")) << " |\n";
-      }
-      md << "\n";
+      md << "### " << dataset << ", " << l.name << "\n\n";
+      write_scores_table(md, e, runs, dataset, l);
       // Learning curves: every condition's mean over seeds, band = 95% t interval of the mean.
       std::vector<plot::Band> bands;
       for (const auto& c : e.conditions) {
@@ -256,21 +288,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << "% percentile bootstrap of the mean difference; t CI = the paired t-test's interval"
      << t_width_note << "; p = two-sided paired t-test; Holm = p "
         "corrected over the datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05, said only once "
-        "every planned seed is in (before that a row is interim: a t-test on two or three pairs means little).\n\n"
-        "| learner | contrast | dataset | pairs | gain | CI | t CI | p | Holm p | |\n"
-        "|---|---|---|---:|---:|---|---|---:|---:|---|\n";
-  for (const auto& c : comparisons)
-    md << "| " << c.learner << " | " << c.treatment << " - " << c.control << " | " << c.dataset << " | " << c.pairs
-       << " | " << fmt::format("{:+.1f}", c.gain.estimate) << " | "
-       << fmt::format("[{:+.1f}, {:+.1f}]", c.gain.low, c.gain.high) << " | "
-       << (c.tested ? fmt::format("[{:+.1f}, {:+.1f}]", c.t_interval.low, c.t_interval.high) : "") << " | "
-       << (c.tested ? p_text(c.p) : "")
-       << " | " << (c.tested ? p_text(c.p_holm) : "") << " | "
-       << (c.pairs < e.seeds.size() ? fmt::format("interim: {} of {} seeds", c.pairs, e.seeds.size())
-           : c.tested && c.p_holm < 0.05 ? (c.gain.estimate > 0 ? "**gain**" : "**loss**")
-                                         : "")
-       << " |\n";
-  md << "\n";
+        "every planned seed is in (before that a row is interim: a t-test on two or three pairs means little).\n\n";
+  write_comparisons_table(md, comparisons, e.seeds.size());
   for (const auto& l : e.learners) {
     std::vector<plot::IntervalRow> rows;
     std::vector<std::string> groups;
@@ -415,6 +434,36 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     }
     md << "\n";
     for (const auto& v : verdicts) md << v << "\n\n";
+  }
+
+  // ---- More seeds: the second look --------------------------------------------------------
+  if (e.more_seeds) {
+    const MoreSeeds& more = *e.more_seeds;
+    std::string seed_list;
+    for (const auto s : more.seeds) seed_list += (seed_list.empty() ? "" : ", ") + std::to_string(s);
+    const std::size_t all_seeds = e.seeds.size() + more.seeds.size();
+    md << "## More seeds: a second look\n\nSeeds " << seed_list << " (`more_seeds` in `" << e.description.string()
+       << "`), added to the cells below after their first " << e.seeds.size()
+       << " seeds had answered, and counted here with them. Everything above, the goal included, is the answer of "
+          "the first "
+       << e.seeds.size()
+       << " seeds alone; this section does not replace it. Because the seeds were added after a look at the "
+          "data, the p-values below are not those of a test of fixed size (they are optimistic): read the CIs, "
+          "and the p-values as a second look. Holm corrects over the cells of one learner and contrast listed "
+          "here.\n\n";
+    for (const auto& [learner, dataset] : more.cells) {
+      const auto& l = *std::find_if(e.learners.begin(), e.learners.end(),
+                                    [&](const LearnerSpec& x) { return x.name == learner; });
+      md << "### " << dataset << ", " << l.name << ", " << all_seeds << " seeds\n\n";
+      write_scores_table(md, e, more_runs, dataset, l);
+    }
+    std::vector<Comparison> second_look;
+    for (const auto& l : e.learners)
+      for (const auto& [treatment, control] : contrasts)
+        for (auto& c : compare(e, more_runs, l, treatment, control, primary, options))
+          second_look.push_back(std::move(c));
+    md << "Paired differences over every seed (" << metric_names.at(primary) << "):\n\n";
+    write_comparisons_table(md, second_look, all_seeds);
   }
 
   // ---- The synthetic data ------------------------------------------------------------------

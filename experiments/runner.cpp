@@ -648,10 +648,12 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     return 0.0;
   };
   for (const auto& dataset : e.datasets) s.blocks.push_back({dataset, 0, 0});
+  if (e.more_seeds) s.blocks.push_back({"more-seeds", 0, 0});
   for (const auto& j : jobs) {
     StatusLine line{j.id, "left", ""};
+    const std::string block_name = j.more_seed ? "more-seeds" : j.dataset;
     const auto block = std::find_if(s.blocks.begin(), s.blocks.end(),
-                                    [&](const BlockStatus& b) { return b.dataset == j.dataset; });
+                                    [&](const BlockStatus& b) { return b.name == block_name; });
     if (block != s.blocks.end()) ++block->total;
     if (fs::exists(j.record)) {
       line.state = "done";

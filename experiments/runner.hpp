@@ -39,9 +39,10 @@ struct StatusLine {
   std::string state;     // done | running | waiting | failed | left
   std::string detail;    // e.g. "step 120000/200000, 62.1"
 };
-// One dataset's block: its jobs (data, synthetic files, learner runs), which answer together.
+// One dataset's block: its jobs (data, synthetic files, learner runs), which answer together; the
+// runs of `more_seeds` form a last block of their own, "more-seeds".
 struct BlockStatus {
-  std::string dataset;
+  std::string name;  // the dataset, or more-seeds
   std::size_t done = 0, total = 0;
 };
 struct Status {

@@ -102,6 +102,46 @@ TEST(ExperimentPlan, EveryJobInDatasetOrderWithItsNeedsAndCommand) {
   EXPECT_EQ(experiment::plan(quick, "/b").size(), 2u + 2u + 2u + 4u);
 }
 
+// Seeds added to one cell after the answer: their runs come after every other job, cell by cell
+// and seed-major, marked as more seeds; the rest of the plan is as without them.
+TEST(ExperimentPlan, MoreSeedsRunLastAndAreMarked) {
+  const std::string dir = make_log_dir(test_name());
+  const auto plain = experiment::plan(experiment::load_experiment(write_description(dir, kSmall)), "/b");
+  const auto e = experiment::load_experiment(write_description(
+      dir, std::string(kSmall) + "more_seeds: {seeds: [9, 11], cells: [{learner: iql, dataset: walker2d-medium-replay}]}\n"));
+  ASSERT_TRUE(e.more_seeds);
+  EXPECT_TRUE(e.is_more_seed(9));
+  EXPECT_FALSE(e.is_more_seed(7));
+  const auto jobs = experiment::plan(e, "/b");
+  ASSERT_EQ(jobs.size(), plain.size() + 2u * 2u) << "two seeds x two conditions of one cell";
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_EQ(jobs[i].id, plain[i].id);
+    EXPECT_EQ(jobs[i].commands.at(0).argv, plain[i].commands.at(0).argv);
+    EXPECT_FALSE(jobs[i].more_seed) << jobs[i].id;
+  }
+  const std::vector<std::string> added{"learn/walker2d-medium-replay/iql/real/s9", "learn/walker2d-medium-replay/iql/hipode/s9",
+                                       "learn/walker2d-medium-replay/iql/real/s11",
+                                       "learn/walker2d-medium-replay/iql/hipode/s11"};
+  for (std::size_t k = 0; k < added.size(); ++k) {
+    const auto& j = jobs[plain.size() + k];
+    EXPECT_EQ(j.id, added[k]);
+    EXPECT_TRUE(j.more_seed) << j.id;
+  }
+  const auto& hipode_s9 = jobs[plain.size() + 1];
+  EXPECT_EQ(hipode_s9.needs, (std::vector<std::string>{"dataset/walker2d-medium-replay",
+                                                       "augment/walker2d-medium-replay/hipode/a0"}));
+  EXPECT_EQ(hipode_s9.record, fs::path("results/small/walker2d-medium-replay/iql/hipode/s9.json"));
+  const auto& argv = hipode_s9.commands.at(0).argv;
+  EXPECT_EQ(*(std::find(argv.begin(), argv.end(), "--seed") + 1), "9");
+  EXPECT_NE(std::find(argv.begin(), argv.end(), "--iql-beta"), argv.end()) << "the learner's own options";
+  // Status counts them as a block of their own.
+  const auto s = experiment::experiment_status(e, jobs);
+  ASSERT_EQ(s.blocks.size(), 3u);
+  EXPECT_EQ(s.blocks[2].name, "more-seeds");
+  EXPECT_EQ(s.blocks[2].total, 4u);
+  EXPECT_EQ(s.blocks[1].total, 1u + 1u + 8u) << "walker2d-medium-replay's own block is unchanged";
+}
+
 TEST(ExperimentPlan, EveryShippedDescriptionPlans) {
   size_t descriptions = 0;
   for (const auto& entry : fs::directory_iterator(HIPODE_EXPERIMENTS_DIR)) {
@@ -143,6 +183,15 @@ TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
   refused(base + "seeds: [0]\ngoal: {treatment: real, control: real}\n", "two of the conditions");
   refused(base + "seeds: [0]\ngoal: {treatment: real, contrl: real}\n", "goal.contrl");
   refused(base + "seeds: [0]\ngoal: [hipode]\n", "'goal' must be a mapping");
+  refused(base + "seeds: [0, 1]\nmore_seeds: {seeds: [1, 2], cells: [{learner: td3bc, dataset: hopper-random}]}\n",
+          "seed 1 is already one of 'seeds'");
+  refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: [{learner: td3bc, dataset: walker2d-random}]}\n",
+          "does not run on dataset 'walker2d-random'");
+  refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: [{learner: iql, dataset: hopper-random}]}\n",
+          "no learner 'iql'");
+  refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: []}\n", "more_seeds.cells");
+  refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: [{learner: td3bc}]}\n", "{learner: L, dataset: D}");
+  refused(base + "seeds: [0]\nmore_seeds: {seed: [1]}\n", "more_seeds.seed");
 }
 
 TEST(ExperimentSummary, LastMeanOfTheLastFiveAndBest) {
@@ -205,6 +254,52 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   const std::string first = md;
   experiment::write_report(e, jobs, options);
   EXPECT_EQ(text_of(report), first);
+}
+
+// More seeds of one cell: the answer above stays that of the first seeds (tables, comparisons,
+// goal), and the second look counts every seed, in a section of its own.
+TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n" +
+                           "more_seeds: {seeds: [9], cells: [{learner: td3bc, dataset: hopper-random}]}\n";
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  const auto jobs = experiment::plan(e, "/b");
+  auto learn_record = [&](const std::string& condition, int seed, double score) {
+    json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
+    json r{{"kind", "learn"}, {"dataset", "hopper-random"}, {"learner", "td3bc"}, {"condition", condition},
+           {"seed", seed}, {"train_seconds", 30.0}, {"eval_seconds", 6.0},
+           {"evaluations", evaluations}, {"summary", experiment::summarize_evaluations(evaluations)}};
+    experiment::write_json_atomically(e.results_dir / "hopper-random" / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+  };
+  // Seeds 3 and 7 as in TablesAndPlotsFromHandMadeRecords (gains 4 and 1), seed 9 adds a gain of 3.
+  learn_record("real", 3, 10);
+  learn_record("real", 7, 20);
+  learn_record("hipode", 3, 14);
+  learn_record("hipode", 7, 21);
+  learn_record("real", 9, 30);
+  learn_record("hipode", 9, 33);
+  experiment::ReportOptions options;
+  options.out_dir = dir + "/report";
+  options.resamples = 2000;
+  const std::string md = text_of(experiment::write_report(e, jobs, options));
+  const auto second_look = md.find("## More seeds: a second look");
+  ASSERT_NE(second_look, std::string::npos) << md;
+  const std::string answer = md.substr(0, second_look);
+  const std::string more = md.substr(second_look, md.find("## The synthetic data") - second_look);
+  EXPECT_NE(md.find("4 of 12 learner runs have a record (8 still to run), and 2 of the 2 runs of more seeds"),
+            std::string::npos) << md;
+  EXPECT_NE(answer.find("| real | 2 | 17.0 ± 7.1 | 15.0 ± 7.1 | 17.0 ± 7.1 |"), std::string::npos) << answer;
+  EXPECT_NE(answer.find("| td3bc | hipode - real | hopper-random | 2 | +2.5 |"), std::string::npos) << answer;
+  EXPECT_NE(answer.find("| 0.344 | 0.344 |"), std::string::npos) << answer;
+  EXPECT_NE(more.find("Seeds 9 ("), std::string::npos) << more;
+  EXPECT_NE(more.find("### hopper-random, td3bc, 3 seeds"), std::string::npos) << more;
+  // Last = score + 2: 12, 22, 32; last-5 (both evaluations) = score: 10, 20, 30.
+  EXPECT_NE(more.find("| real | 3 | 22.0 ± 10.0 | 20.0 ± 10.0 | 22.0 ± 10.0 |"), std::string::npos) << more;
+  // Gains 4, 1, 3: mean 2.667, sd 1.528, t = 2.667 / (1.528 / sqrt 3) = 3.024 on 2 degrees of
+  // freedom: p = 1 - t / sqrt(2 + t^2) = 0.094.
+  EXPECT_NE(more.find("| td3bc | hipode - real | hopper-random | 3 | +2.7 |"), std::string::npos) << more;
+  EXPECT_NE(more.find("| 0.094 | 0.094 |"), std::string::npos) << more;
+  EXPECT_EQ(more.find("walker2d-medium-replay | "), std::string::npos) << "only the cells of more_seeds";
 }
 
 // The goal of the description, checked from hand-made records: each criterion's figure follows
@@ -295,7 +390,7 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_DOUBLE_EQ(s.eta_seconds, 2 * 110.0) << "s2 and s3 at the newest record's time (the mean of both is 560)";
   EXPECT_EQ(s.eta_jobs, 1) << "no runner runs: one job at a time";
   ASSERT_EQ(s.blocks.size(), 1u);
-  EXPECT_EQ(s.blocks[0].dataset, "hopper-random");
+  EXPECT_EQ(s.blocks[0].name, "hopper-random");
   EXPECT_EQ(s.blocks[0].total, 5u) << "the dataset and four learner runs";
   EXPECT_EQ(s.blocks[0].done, 3u) << "the dataset, s0 and s1";
 
