@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -128,6 +129,46 @@ void write_scores_table(std::ostringstream& md, const Experiment& e, const RunsB
   md << "\n";
 }
 
+// The primary metric of every seed of (dataset, learner), a row per seed and a column per
+// condition, then each augmented condition minus real only (the pairs the comparisons average).
+void write_per_seed_table(std::ostringstream& md, const Experiment& e, const RunsByCell& runs,
+                          const std::string& dataset, const LearnerSpec& l, const std::string& metric,
+                          const Condition* real) {
+  std::set<std::uint64_t> seeds;
+  for (const auto& c : e.conditions)
+    if (const auto it = runs.find({dataset, l.name, c.name}); it != runs.end())
+      for (const auto& [seed, r] : it->second) seeds.insert(seed);
+  if (seeds.empty()) return;
+  auto value = [&](const std::string& condition, std::uint64_t seed) -> std::optional<double> {
+    const auto it = runs.find({dataset, l.name, condition});
+    if (it == runs.end() || !it->second.count(seed)) return std::nullopt;
+    return it->second.at(seed)["summary"][metric].get<double>();
+  };
+  md << "| seed |";
+  for (const auto& c : e.conditions) md << " " << c.name << " |";
+  if (real)
+    for (const auto& c : e.conditions)
+      if (c.augmented) md << " " << c.name << " - " << real->name << " |";
+  md << "\n|---:|";
+  for (const auto& c : e.conditions) md << "---:|" << (real && c.augmented ? "---:|" : "");
+  md << "\n";
+  for (const auto seed : seeds) {
+    md << "| " << seed << " |";
+    for (const auto& c : e.conditions) {
+      const auto v = value(c.name, seed);
+      md << " " << (v ? fmt::format("{:.1f}", *v) : "-") << " |";
+    }
+    if (real)
+      for (const auto& c : e.conditions) {
+        if (!c.augmented) continue;
+        const auto t = value(c.name, seed), r = value(real->name, seed);
+        md << " " << (t && r ? fmt::format("{:+.1f}", *t - *r) : "-") << " |";
+      }
+    md << "\n";
+  }
+  md << "\n";
+}
+
 // The table of paired comparisons; a row with fewer than `planned_pairs` pairs is interim.
 void write_comparisons_table(std::ostringstream& md, const std::vector<Comparison>& comparisons,
                              std::size_t planned_pairs) {
@@ -212,7 +253,9 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << "Scores are D4RL normalized. **last** = the final evaluation, **last-5** = the mean of the last 5 "
         "evaluations, **best** = the best evaluation (optimistic). Spreads are the standard deviation over seeds. "
         "The tests and aggregates use **"
-     << metric_names.at(primary) << "** (chosen before any result). Compute: "
+     << metric_names.at(primary)
+     << "** (chosen before any result); under each table, that figure seed by seed and its paired differences to "
+        "real only. Compute: "
      << fmt::format("{:.1f}", learn_seconds / 3600) << " core-hours of learners, "
      << fmt::format("{:.1f}", other_seconds / 3600) << " of datasets and augmenters. Commits: ";
   for (const auto& c : commits) md << "`" << c << "` ";
@@ -225,6 +268,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
       if (!e.learner_runs_on(l, dataset)) continue;
       md << "### " << dataset << ", " << l.name << "\n\n";
       write_scores_table(md, e, runs, dataset, l);
+      write_per_seed_table(md, e, runs, dataset, l, primary, real);
       // Learning curves: every condition's mean over seeds, band = 95% t interval of the mean.
       std::vector<plot::Band> bands;
       for (const auto& c : e.conditions) {
@@ -456,6 +500,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
                                     [&](const LearnerSpec& x) { return x.name == learner; });
       md << "### " << dataset << ", " << l.name << ", " << all_seeds << " seeds\n\n";
       write_scores_table(md, e, more_runs, dataset, l);
+      write_per_seed_table(md, e, more_runs, dataset, l, primary, real);
     }
     std::vector<Comparison> second_look;
     for (const auto& l : e.learners)
