@@ -205,6 +205,17 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   std::map<std::pair<std::string, std::string>, std::vector<Json>> synthetic_records;  // (dataset, condition)
   std::size_t planned_learn = 0, missing = 0, planned_more = 0, missing_more = 0;
   double learn_seconds = 0, other_seconds = 0;
+  std::size_t cpu_measured = 0, wall_counted = 0;
+  // A record's compute: its CPU time where the runner measured every start of it, else its wall
+  // time (train and evaluation seconds for a learner), which overstates it when other work held the CPU.
+  auto compute_of = [&](const Json& r, double wall) {
+    if (r.contains("cpu_seconds") && !r.value("cpu_seconds_partial", false)) {
+      ++cpu_measured;
+      return r["cpu_seconds"].get<double>();
+    }
+    ++wall_counted;
+    return wall;
+  };
   std::set<std::string> commits;
   for (const auto& j : jobs) {
     if (j.kind == JobKind::kLearn) ++(j.more_seed ? planned_more : planned_learn);
@@ -217,11 +228,11 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     switch (j.kind) {
       case JobKind::kDataset:
         dataset_records[j.dataset] = r;
-        other_seconds += r.value("wall_seconds", 0.0);
+        other_seconds += compute_of(r, r.value("wall_seconds", 0.0));
         break;
       case JobKind::kAugment:
         synthetic_records[{j.dataset, j.condition}].push_back(r);
-        other_seconds += r.value("wall_seconds", 0.0);
+        other_seconds += compute_of(r, r.value("wall_seconds", 0.0));
         break;
       case JobKind::kLearn:
         if (!r.contains("summary") || !r["summary"].contains(primary))
@@ -230,7 +241,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
         if (e.more_seeds && std::find(e.more_seeds->cells.begin(), e.more_seeds->cells.end(),
                                       std::make_pair(j.learner, j.dataset)) != e.more_seeds->cells.end())
           more_runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
-        learn_seconds += r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0);
+        learn_seconds += compute_of(r, r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0));
         break;
     }
   }
@@ -257,7 +268,14 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << "** (chosen before any result); under each table, that figure seed by seed and its paired differences to "
         "real only. Compute: "
      << fmt::format("{:.1f}", learn_seconds / 3600) << " core-hours of learners, "
-     << fmt::format("{:.1f}", other_seconds / 3600) << " of datasets and augmenters. Commits: ";
+     << fmt::format("{:.1f}", other_seconds / 3600) << " of datasets and augmenters ("
+     << (wall_counted == 0   ? std::string("CPU time")
+         : cpu_measured == 0 ? std::string("wall time: these records were made before the runner measured CPU "
+                                           "time; an overestimate where other work held the CPU")
+                             : fmt::format("CPU time of {} records; the wall time of the {} made before the runner "
+                                           "measured CPU time, an overestimate where other work held the CPU",
+                                           cpu_measured, wall_counted))
+     << "). Commits: ";
   for (const auto& c : commits) md << "`" << c << "` ";
   md << "\n\n";
 

@@ -161,10 +161,13 @@ std::set<std::string> required_jobs(const std::vector<Job>& jobs, const std::vec
 }
 
 // The record of a finished job, from its outputs.
-nlohmann::json make_record(const Experiment& e, const Job& job, const std::string& commit, double wall_seconds) {
+// `cpu`: the job's CPU seconds over all its starts (cpu_with).
+nlohmann::json make_record(const Experiment& e, const Job& job, const std::string& commit, double wall_seconds,
+                           const nlohmann::json& cpu) {
   nlohmann::json r{{"experiment", e.name}, {"kind", to_string(job.kind)}, {"id", job.id},   {"dataset", job.dataset},
                    {"commit", commit},     {"finished", now_utc()},       {"wall_seconds", wall_seconds},
-                   {"machine", machine_description()}};
+                   {"cpu_seconds", cpu.value("cpu_seconds", 0.0)}, {"machine", machine_description()}};
+  if (cpu.value("unmeasured_starts", false)) r["cpu_seconds_partial"] = true;  // at least this much
   switch (job.kind) {
     case JobKind::kDataset: {
       r["file"] = job.data_file.string();
@@ -219,7 +222,22 @@ struct Running {
   std::unique_ptr<runtime::ChildProcess> child;
   Clock::time_point started;
   std::string started_utc;
+  double cpu_seconds = 0;  // of this start's ended commands
 };
+
+// The CPU seconds of a job's earlier starts (each start that ends adds its own), kept in its run
+// folder as {"cpu_seconds": s, "unmeasured_starts": true if some start predates this accounting},
+// so the record of a resumed job counts its compute whole; its wall time cannot (pauses, waits for
+// a CPU that other work held).
+fs::path cpu_seconds_file(const Job& j) { return j.run_dir / "cpu-seconds.json"; }
+nlohmann::json earlier_cpu(const Job& j) {
+  return fs::exists(cpu_seconds_file(j)) ? read_json(cpu_seconds_file(j)) : nlohmann::json{{"cpu_seconds", 0.0}};
+}
+nlohmann::json cpu_with(const Job& j, double seconds) {
+  nlohmann::json cpu = earlier_cpu(j);
+  cpu["cpu_seconds"] = cpu.value("cpu_seconds", 0.0) + seconds;
+  return cpu;
+}
 
 class RunnerLock {
  public:
@@ -458,7 +476,7 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   auto finish = [&](Running& r) {
     const Job& j = *r.job;
     try {
-      const nlohmann::json record = make_record(e, j, commit, seconds_since(r.started));
+      const nlohmann::json record = make_record(e, j, commit, seconds_since(r.started), cpu_with(j, r.cpu_seconds));
       if (fs::exists(j.record)) {
         // Remade on demand (a new machine): it must be the file the record describes.
         const auto old = read_json(j.record);
@@ -515,6 +533,9 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
         Running r{&j, 0, nullptr, Clock::now(), now_utc()};
         try {
           claim_run_dir(j);
+          // Logs without the CPU file: a start from before the runner kept CPU time.
+          if (!fs::exists(cpu_seconds_file(j)) && fs::exists(j.commands[0].stderr_path))
+            write_json_atomically(cpu_seconds_file(j), nlohmann::json{{"cpu_seconds", 0.0}, {"unmeasured_starts", true}});
           start_command(r);
         } catch (const std::exception& ex) {
           failed.insert(j.id);
@@ -535,7 +556,14 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
         continue;
       }
       const Command& c = r.job->commands[r.command];
+      r.cpu_seconds += r.child->cpu_seconds().value_or(0.0);
       if (*code != 0) {
+        // Stopped or failed: what this start used is kept for the start that resumes it.
+        try {
+          write_json_atomically(cpu_seconds_file(*r.job), cpu_with(*r.job, r.cpu_seconds));
+        } catch (const std::exception& ex) {
+          spdlog::warn("{}: {}", r.job->id, ex.what());
+        }
         if (!stopping) {
           failed.insert(r.job->id);
           spdlog::error("job {} failed: {} exited with {}; {}\n{}", r.job->id, fs::path(c.argv[0]).filename().string(),

@@ -43,6 +43,10 @@ class ChildProcess {
   std::optional<int> wait(std::chrono::milliseconds timeout);
   // The exit code if it has ended (reaps it), without waiting.
   std::optional<int> poll() { return wait(std::chrono::milliseconds(0)); }
+  // CPU seconds (user + system) of the ended child and of the descendants it waited for; nullopt
+  // while it runs. Unlike wall time, it does not grow while the child waits for a busy CPU or is
+  // stopped (SIGSTOP).
+  std::optional<double> cpu_seconds() const { return cpu_seconds_; }
   void kill(int signal);
   bool running();
   // Waits until stdout has a line starting with `prefix`, or the JSON form of that event
@@ -65,6 +69,7 @@ class ChildProcess {
  private:
   pid_t pid_ = -1;
   std::optional<int> status_;
+  std::optional<double> cpu_seconds_;
   std::string label_, out_path_, err_path_;
 };
 

@@ -17,6 +17,7 @@
 #include "report.hpp"
 #include "runner.hpp"
 #include "runtime/build_info.hpp"
+#include "runtime/child_process.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
 
@@ -49,6 +50,9 @@ learners:
 seeds: [3, 7]
 budget: {learn_steps: 1000, eval_every: 500, augment_steps: 100}
 )";
+
+// The first start's log of a job that was stopped and resumed.
+fs::path first_start_log(const experiment::Job& j) { return j.commands.at(0).stderr_path.string() + ".1"; }
 
 std::string text_of(const fs::path& path) {
   std::ifstream in(path);
@@ -430,6 +434,23 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * 210 / 2);
 }
 
+// A job's compute in its record is CPU time: a child that waits uses next to none, whatever its
+// wall time, and the work of the processes it waited for counts (hipode-make-datasets runs
+// hipode-collect).
+TEST(ExperimentRun, AJobsComputeIsTheCpuTimeOfItsProcesses) {
+  const std::string dir = make_log_dir(test_name());
+  runtime::ChildProcess idle("/bin/sleep", {"1"}, dir + "/idle.out", dir + "/idle.err", "idle");
+  EXPECT_FALSE(idle.cpu_seconds()) << "nothing to say while it runs";
+  ASSERT_EQ(idle.wait(30s).value_or(-1), 0);
+  ASSERT_TRUE(idle.cpu_seconds());
+  EXPECT_LT(*idle.cpu_seconds(), 0.2) << "a second of sleep";
+  runtime::ChildProcess busy("/bin/sh", {"-c", "/bin/sh -c 'i=0; while [ $i -lt 300000 ]; do i=$((i+1)); done'"},
+                             dir + "/busy.out", dir + "/busy.err", "busy");
+  ASSERT_EQ(busy.wait(120s).value_or(-1), 0);
+  ASSERT_TRUE(busy.cpu_seconds());
+  EXPECT_GT(*busy.cpu_seconds(), 0.05) << "the grandchild's loop";
+}
+
 // The whole thing on tiny budgets: the hopper-random recipe at 1/200 size (5 000 rows), a HIPODE
 // augmenter of 200 steps, TD3+BC 300 steps; two seeds, real only and HIPODE.
 TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
@@ -479,6 +500,17 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
       }
   EXPECT_GE(kept, 1) << "the runner was stopped while a job ran; its first log is gone";
   for (const auto& j : jobs) EXPECT_TRUE(fs::exists(j.record)) << j.id << "\n" << again.stderr_text();
+  // Every record counts its CPU time; a job stopped mid-way adds that of its first start, which it
+  // kept in its run folder.
+  for (const auto& j : jobs) {
+    const json r = experiment::read_json(j.record);
+    EXPECT_GT(r.value("cpu_seconds", 0.0), 0.0) << j.id;
+    EXPECT_FALSE(r.contains("cpu_seconds_partial")) << j.id;
+    const fs::path earlier = j.run_dir / "cpu-seconds.json";
+    if (fs::exists(first_start_log(j))) {
+      EXPECT_GT(r.value("cpu_seconds", 0.0), experiment::read_json(earlier).value("cpu_seconds", -1.0)) << j.id;
+    }
+  }
   for (const auto& [record, time] : written) EXPECT_EQ(fs::last_write_time(record), time) << record << " was redone";
   // A finished experiment does nothing more.
   Process nothing(kExperiment, {"run", description}, dir, "run-3");
