@@ -35,7 +35,9 @@ void print_status(const experiment::Experiment& e, const experiment::Status& s, 
   }
   // Each dataset's block answers once it is whole; the first unfinished one is being worked on.
   std::cout << "  blocks:";
-  for (const auto& b : s.blocks) std::cout << fmt::format(" {} {}/{}", b.name, b.done, b.total);
+  for (const auto& b : s.blocks)
+    std::cout << fmt::format(" {} {}/{}{}", b.name, b.done, b.total,
+                             b.done < b.total ? fmt::format(" (~{:.1f} h)", b.eta_seconds / 3600) : "");
   std::cout << "\n";
   for (const auto& l : s.lines)
     if (all_lines || l.state == "running")

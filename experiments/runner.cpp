@@ -732,6 +732,9 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       }
     }
     s.lines.push_back(line);
+    // The jobs run in plan order, block after block: a block is whole once the work up to its
+    // last job is done.
+    if (block != s.blocks.end() && block->done < block->total) block->eta_seconds = work_left / slots;
   }
   s.eta_seconds = work_left / slots;
   s.eta_jobs = slots;

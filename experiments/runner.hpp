@@ -44,6 +44,7 @@ struct StatusLine {
 struct BlockStatus {
   std::string name;  // the dataset, or more-seeds
   std::size_t done = 0, total = 0;
+  double eta_seconds = 0;  // until it is whole, the blocks before it done first (0 once whole)
 };
 struct Status {
   std::size_t done = 0, running = 0, left = 0, failed = 0;

@@ -144,6 +144,11 @@ TEST(ExperimentPlan, MoreSeedsRunLastAndAreMarked) {
   EXPECT_EQ(s.blocks[2].name, "more-seeds");
   EXPECT_EQ(s.blocks[2].total, 4u);
   EXPECT_EQ(s.blocks[1].total, 1u + 1u + 8u) << "walker2d-medium-replay's own block is unchanged";
+  // Blocks are whole one after the other, the last when the whole experiment is.
+  EXPECT_GT(s.blocks[0].eta_seconds, 0.0);
+  EXPECT_GT(s.blocks[1].eta_seconds, s.blocks[0].eta_seconds);
+  EXPECT_GT(s.blocks[2].eta_seconds, s.blocks[1].eta_seconds);
+  EXPECT_DOUBLE_EQ(s.blocks[2].eta_seconds, s.eta_seconds);
 }
 
 TEST(ExperimentPlan, EveryShippedDescriptionPlans) {
@@ -403,6 +408,7 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_EQ(s.blocks[0].name, "hopper-random");
   EXPECT_EQ(s.blocks[0].total, 5u) << "the dataset and four learner runs";
   EXPECT_EQ(s.blocks[0].done, 3u) << "the dataset, s0 and s1";
+  EXPECT_DOUBLE_EQ(s.blocks[0].eta_seconds, s.eta_seconds) << "the one block is whole when the experiment is";
 
   // s2 running (a runner of 2 jobs: this process stands in for it), half done at 50 steps/s now.
   const auto& s2 = job("learn/hopper-random/td3bc/real/s2");
