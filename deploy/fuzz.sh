@@ -26,7 +26,7 @@ seed() {  # target -> the files its corpus starts from
   case "$1" in
     fuzz_checkpoint) ls tests/nn/data/*.ckpt deploy/behaviour/*/actor-s*.ckpt 2>/dev/null | head -8 ;;
     fuzz_pipeline_yaml) ls deploy/pipelines/*.yaml tests/pipeline/pipelines/*.yaml ;;
-    fuzz_experiment_yaml) ls deploy/experiments/*.yaml ;;
+    fuzz_experiment_yaml) ls deploy/experiments/*.yaml tests/fuzz/seeds/experiment/*.yaml ;;
     fuzz_qos_yaml) ls deploy/qos/*.yaml ;;
     fuzz_recipe_yaml) ls deploy/datasets/*.yaml ;;
     fuzz_dashboard) ls results/evidence-2026-12-16/hopper-medium-replay/td3bc/real/*.json 2>/dev/null | head -3 ;;

@@ -71,6 +71,12 @@ const Condition& Experiment::condition(const std::string& condition_name) const 
   throw ExperimentError("experiment " + name + " has no condition '" + condition_name + "'");
 }
 
+const LearnerSpec& Experiment::learner(const std::string& learner_name) const {
+  for (const auto& l : learners)
+    if (l.name == learner_name) return l;
+  throw ExperimentError("experiment " + name + " has no learner '" + learner_name + "'");
+}
+
 bool Experiment::learner_runs_on(const LearnerSpec& learner, const std::string& dataset) const {
   return learner.datasets.empty() ||
          std::find(learner.datasets.begin(), learner.datasets.end(), dataset) != learner.datasets.end();
@@ -380,13 +386,10 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
       }
   }
   if (e.more_seeds)
-    for (const auto& [learner, dataset] : e.more_seeds->cells) {
-      const auto& l = *std::find_if(e.learners.begin(), e.learners.end(),
-                                    [&](const LearnerSpec& x) { return x.name == learner; });
+    for (const auto& [learner, dataset] : e.more_seeds->cells)
       for (std::size_t k = 0; k < e.more_seeds->seeds.size(); ++k)
         for (const auto& c : e.conditions)
-          jobs.push_back(learn_job(dataset, l, c, e.more_seeds->seeds[k], e.seeds.size() + k));
-    }
+          jobs.push_back(learn_job(dataset, e.learner(learner), c, e.more_seeds->seeds[k], e.seeds.size() + k));
   return jobs;
 }
 

@@ -91,6 +91,7 @@ struct Experiment {
   bool is_more_seed(std::uint64_t seed) const;              // a seed of `more_seeds`, not of `seeds`
 
   const Condition& condition(const std::string& name) const;
+  const LearnerSpec& learner(const std::string& name) const;
   bool learner_runs_on(const LearnerSpec& learner, const std::string& dataset) const;
   std::uint64_t augment_seed_for(std::uint64_t learner_seed, std::size_t seed_index) const;
 };

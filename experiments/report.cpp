@@ -514,8 +514,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
           "and the p-values as a second look. Holm corrects over the cells of one learner and contrast listed "
           "here.\n\n";
     for (const auto& [learner, dataset] : more.cells) {
-      const auto& l = *std::find_if(e.learners.begin(), e.learners.end(),
-                                    [&](const LearnerSpec& x) { return x.name == learner; });
+      const LearnerSpec& l = e.learner(learner);
       md << "### " << dataset << ", " << l.name << ", " << all_seeds << " seeds\n\n";
       write_scores_table(md, e, more_runs, dataset, l);
       write_per_seed_table(md, e, more_runs, dataset, l, primary, real);
