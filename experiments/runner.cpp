@@ -61,6 +61,8 @@ std::string current_commit() {
   return changes.empty() ? head : head + "-dirty";
 }
 
+}  // namespace
+
 // What made a record, beyond the commit: the CPU, the instruction set the build was compiled for
 // (CMakeLists.txt, HIPODE_ISA), its arithmetic (runtime/build_info.hpp: the same for every build of
 // at least AVX2 + FMA), the compiler and the C library (its libm picks its exp/log by CPU).
@@ -79,6 +81,8 @@ nlohmann::json machine_description() {
           {"compiler", runtime::compiler_version()},
           {"libc", gnu_get_libc_version()}};
 }
+
+namespace {
 
 // The part of a machine description that decides the floats: all of it but the CPU (another CPU
 // computes the same with the same build; the data files' digests show whether it does) and the
@@ -428,7 +432,8 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
 
   const std::string runner_started = now_utc();
   auto write_state = [&] {
-    nlohmann::json state{{"pid", ::getpid()}, {"started", runner_started}, {"jobs", options.jobs}, {"commit", commit}};
+    nlohmann::json state{{"pid", ::getpid()},   {"started", runner_started},         {"jobs", options.jobs},
+                         {"commit", commit}, {"machine", machine_description()}};
     state["running"] = nlohmann::json::array();
     for (const auto& r : running)
       state["running"].push_back({{"id", r.job->id},
@@ -606,27 +611,28 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
   Status s;
   std::map<std::string, nlohmann::json> running;
   int slots = 1;
-  std::string runner_started;  // UTC; empty without a live runner
+  // The machine and build whose runs are timed: the live runner's, else this program's.
+  nlohmann::json timed_on = machine_description();
   const fs::path state_path = e.work_dir / "runner.json";
   if (fs::exists(state_path)) {
     const auto state = nlohmann::json::parse(std::ifstream(state_path), nullptr, false);
     if (!state.is_discarded() && process_alive(state.value("pid", 0))) {
       s.runner_pid = state.value("pid", 0);
-      runner_started = state.value("started", std::string());
+      if (state.contains("machine")) timed_on = state["machine"];
       slots = std::max(1, state.value("jobs", 1));
       for (const auto& r : state["running"]) running[r.value("id", "")] = r;
     }
   }
   s.paused = s.runner_pid && fs::exists(e.work_dir / "paused");
-  // What a job of each kind (and learner algorithm) takes, from the most recent evidence: the
-  // records may come from other machines and sessions (one slower machine's records once made the
-  // ETA six times too long). First the records this runner made (this machine, whole runs; their
-  // median), then the rate of that kind's learners running now (their latest progress lines: what
-  // the last minute allowed), then the record of that kind that finished last, then a guess from
-  // the budget.
+  // What a job of each kind (and learner algorithm) takes. Records may come from other machines
+  // (one slower machine's records once made the ETA six times too long), so first the whole runs
+  // recorded on this CPU with this build, their median (a few runs slowed by other work beside
+  // the runner do not stretch it); then the rate of that kind's learners running now (their latest
+  // progress lines: what the last minute allowed, which a build or a test suite beside it can cut
+  // tenfold); then the record of that kind that finished last; then a guess from the budget.
   auto key_of = [](const Job& j) { return std::string(to_string(j.kind)) + "/" + j.algo; };
   struct Measured {
-    std::vector<double> this_runner;  // whole-run seconds of the records this runner made
+    std::vector<double> this_machine;  // whole-run seconds of the records made on this CPU and build
     std::string last_finished;
     double last_seconds = 0, last_eval_seconds = 0;
   };
@@ -641,9 +647,10 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       if (t <= 0) continue;
       const std::string finished = r.value("finished", std::string());  // ISO 8601 UTC: sorts as text
       Measured& m = measured[key_of(j)];
-      if (!runner_started.empty() && finished >= runner_started) {
-        m.this_runner.push_back(t);
-      }
+      const auto made_on = r.value("machine", nlohmann::json::object());
+      if (made_on.value("cpu", "") == timed_on.value("cpu", "?") &&
+          made_on.value("build_isa", "") == timed_on.value("build_isa", "?"))
+        m.this_machine.push_back(t);
       if (m.last_seconds == 0 || finished >= m.last_finished) {
         m.last_finished = finished;
         m.last_seconds = t;
@@ -717,10 +724,8 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
       }
       const auto live = live_rates.find(key_of(j));
       const auto m = measured.find(key_of(j));
-      if (m != measured.end() && !m->second.this_runner.empty()) {
-        // The median: a few runs slowed by other work beside the runner (a build, a test suite)
-        // do not stretch the estimate of every run left.
-        work_left += fraction_left * stats::median(m->second.this_runner);
+      if (m != measured.end() && !m->second.this_machine.empty()) {
+        work_left += fraction_left * stats::median(m->second.this_machine);
       } else if (live != live_rates.end()) {
         const double eval = m != measured.end() ? m->second.last_eval_seconds : 0.0;
         work_left += fraction_left * (double(e.budget.learn_steps) * live->second.second / live->second.first + eval);

@@ -63,6 +63,9 @@ Status experiment_status(const Experiment& experiment, const std::vector<Job>& j
 void signal_runner(const Experiment& experiment, int signal);
 
 // Helpers shared with the report and the tests.
+// What makes a record, as records name it: the CPU, the build's instruction set and arithmetic,
+// the compiler and the C library.
+nlohmann::json machine_description();
 nlohmann::json read_json(const fs::path& path);             // ExperimentError naming the file
 void write_json_atomically(const fs::path& path, const nlohmann::json& j);
 std::uint64_t file_digest(const fs::path& path);            // XXH3-64 of the whole file

@@ -371,10 +371,10 @@ goal: {treatment: hipode, control: real, mean_gain: 1, ci_above_zero: 0.5, no_si
   EXPECT_EQ(md.find("(interim)"), std::string::npos) << md;
 }
 
-// The ETA follows the newest evidence: the runs this runner finished (their median), else the
-// learners running now, else the newest record (an older record of a slower machine does not count
-// beside it).
-TEST(ExperimentStatus, TheEtaFollowsThisRunnersRecordsThenTheLearnersRunningNowThenTheNewestRecord) {
+// The ETA follows the closest evidence: the runs recorded on this CPU with the runner's build (their
+// median), else the learners running now, else the newest record (an older record of a slower
+// machine does not count beside it).
+TEST(ExperimentStatus, TheEtaFollowsThisMachinesRecordsThenTheLearnersRunningNowThenTheNewestRecord) {
   const std::string dir = make_log_dir(test_name());
   const auto e = experiment::load_experiment(write_description(dir, R"(name: eta
 datasets: [hopper-random]
@@ -391,11 +391,12 @@ budget: {learn_steps: 1000, eval_every: 500}
   };
   const auto& dataset = job("dataset/hopper-random");
   experiment::write_json_atomically(dataset.record, json{{"kind", "dataset"}, {"wall_seconds", 5.0}});
-  const auto record_of = [](const std::string& finished, double train_seconds) {
+  const json here = experiment::machine_description();
+  const auto record_of = [](const std::string& finished, double train_seconds, const json& machine = json::object()) {
     return json{{"kind", "learn"}, {"finished", finished}, {"train_seconds", train_seconds}, {"eval_seconds", 10.0},
-                {"summary", {{"last", 1.0}, {"last_k_mean", 1.0}, {"best", 1.0}}}};
+                {"machine", machine}, {"summary", {{"last", 1.0}, {"last_k_mean", 1.0}, {"best", 1.0}}}};
   };
-  // s1 on a slow machine long ago, s0 here lately: 1010 s and 110 s, train plus evaluation.
+  // s1 on a slow machine long ago, s0 on another lately: 1010 s and 110 s, train plus evaluation.
   experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s1").record, record_of("2026-01-01T00:00:00Z", 1000));
   experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record, record_of("2026-02-01T00:00:00Z", 100));
   const auto& s3 = job("learn/hopper-random/td3bc/real/s3");
@@ -426,18 +427,29 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_DOUBLE_EQ(s.eta_seconds, (0.5 * (1000.0 / 50 + 10) + (1000.0 / 50 + 10)) / 2);
   EXPECT_EQ(s.eta_jobs, 2);
 
-  // Once this runner finished a run of the kind (s3, after its start), its whole-run time counts
+  // Once a run of the kind is recorded on this CPU with this build (s3), its whole-run time counts
   // before the last minute's rate.
-  experiment::write_json_atomically(s3.record, record_of("2026-04-01T00:00:00Z", 200));
+  experiment::write_json_atomically(s3.record, record_of("2026-04-01T00:00:00Z", 200, here));
   s = experiment::experiment_status(e, jobs);
   EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * 210 / 2);
 
   // Of several such runs, the median: one slowed by other work beside it (s1, 1010 s) does not
   // stretch the estimate (the mean of 110, 1010 and 210 would be 443).
-  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record, record_of("2026-04-02T00:00:00Z", 100));
-  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s1").record, record_of("2026-04-03T00:00:00Z", 1000));
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record, record_of("2026-04-02T00:00:00Z", 100, here));
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s1").record, record_of("2026-04-03T00:00:00Z", 1000, here));
   s = experiment::experiment_status(e, jobs);
   EXPECT_DOUBLE_EQ(s.eta_seconds, 0.5 * 210 / 2);
+
+  // The runner's build is what runs the jobs: runs of another instruction set on this CPU do not
+  // time them (the live rate does).
+  json other_build = here;
+  other_build["build_isa"] = "x86-64-v2";
+  experiment::write_json_atomically(e.work_dir / "runner.json",
+      json{{"pid", static_cast<int>(getpid())}, {"started", "2026-03-01T00:00:00Z"}, {"jobs", 2},
+           {"machine", other_build}, {"running", json::array({{{"id", s2.id}}})}});
+  fs::remove(s3.record);
+  s = experiment::experiment_status(e, jobs);
+  EXPECT_DOUBLE_EQ(s.eta_seconds, (0.5 * (1000.0 / 50 + 10) + (1000.0 / 50 + 10)) / 2);
 }
 
 // A job's compute in its record is CPU time: a child that waits uses next to none, whatever its
