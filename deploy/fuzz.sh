@@ -54,12 +54,17 @@ for t in "${targets[@]}"; do
   else
     budget=(-max_total_time="$seconds")
   fi
-  # CI: no address randomization either (libFuzzer's compare tables hash addresses), so the run repeats.
+  # CI: no address randomization either (libFuzzer's compare tables hash addresses), and scratch
+  # files of a fixed name (tests/fuzz/fuzz_input_file.hpp: a pid in the path is other coverage), so
+  # the run repeats.
   runner=()
+  scratch=/dev/shm/hipode-fuzz-$$-$t
   [[ $ci -eq 1 ]] && command -v setarch >/dev/null && runner=(setarch "$(uname -m)" -R)
-  "${runner[@]}" build-fuzz/$t "$corpus" "${budget[@]}" -artifact_prefix="$findings/" -max_len=65536 \
-    -print_final_stats=1 > "$log" 2>&1
+  [[ $ci -eq 1 ]] && scratch=/dev/shm/hipode-fuzz-ci-$t
+  HIPODE_FUZZ_SCRATCH="$scratch" "${runner[@]}" build-fuzz/$t "$corpus" "${budget[@]}" -artifact_prefix="$findings/" \
+    -max_len=65536 -print_final_stats=1 > "$log" 2>&1
   rc=$?
+  rm -rf "$scratch".* "$scratch"-*
   set -e
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   n_findings=$(ls "$findings" | wc -l)

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "data/d4rl_hdf5.hpp"
+#include "fuzz_input_file.hpp"
 
 using namespace hipode;
 
@@ -147,7 +148,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const std::string path = "/dev/shm/hipode-fuzz-" + std::to_string(::getpid()) + ".hdf5";
+  static const std::string path = fuzz_scratch_path(".hdf5");
   Bytes in(data, size);
   data::ReadOptions options;
   options.derive_missing_next_observations = in.flag();

@@ -12,6 +12,7 @@
 
 #include "dashboard/pipeline_view.hpp"
 #include "dashboard/run_folder.hpp"
+#include "fuzz_input_file.hpp"
 
 namespace {
 
@@ -130,7 +131,7 @@ void feed_the_view(const uint8_t* data, size_t size) {
 
 void load_a_folder(const uint8_t* data, size_t size) {
   namespace fs = std::filesystem;
-  static const fs::path dir = "/dev/shm/hipode-fuzz-run-" + std::to_string(::getpid());
+  static const fs::path dir = fuzz_scratch_path("-run");
   fs::create_directories(dir / "a");
   const std::string bytes(reinterpret_cast<const char*>(data), size);
   std::ofstream(dir / "a/summary.json", std::ios::binary) << bytes;
