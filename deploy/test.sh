@@ -42,6 +42,11 @@ run_suite() {
   local rc=0
   "${run[@]}" ctest --test-dir "$dir" --output-on-failure -j2 --timeout "$timeout" --output-log "$logs/ctest.log" "$@" || rc=$?
   echo "test logs of this run (failed tests only unless HIPODE_TEST_KEEP_LOGS=all): $logs"
+  # The tests that SIGKILL a stage leave its Fast DDS shared-memory segments in /dev/shm (148 files,
+  # 39 MB after some sessions); Fast DDS's own tool removes those no live process holds.
+  if command -v fastdds >/dev/null; then
+    timeout 60 fastdds shm clean 2>&1 | sed 's/^/fastdds shm clean: /' || true
+  fi
   return $rc
 }
 
