@@ -230,9 +230,10 @@ struct Running {
 };
 
 // The CPU seconds of a job's earlier starts (each start that ends adds its own), kept in its run
-// folder as {"cpu_seconds": s, "unmeasured_starts": true if some start predates this accounting},
-// so the record of a resumed job counts its compute whole; its wall time cannot (pauses, waits for
-// a CPU that other work held).
+// folder as {"cpu_seconds": s, "start_open": true while a start runs, "unmeasured_starts": true if
+// a start predates this accounting or never said how it ended (its runner killed outright)}, so
+// the record of a resumed job counts its compute whole; its wall time cannot (pauses, waits for a
+// CPU that other work held).
 fs::path cpu_seconds_file(const Job& j) { return j.run_dir / "cpu-seconds.json"; }
 nlohmann::json earlier_cpu(const Job& j) {
   return fs::exists(cpu_seconds_file(j)) ? read_json(cpu_seconds_file(j)) : nlohmann::json{{"cpu_seconds", 0.0}};
@@ -240,7 +241,18 @@ nlohmann::json earlier_cpu(const Job& j) {
 nlohmann::json cpu_with(const Job& j, double seconds) {
   nlohmann::json cpu = earlier_cpu(j);
   cpu["cpu_seconds"] = cpu.value("cpu_seconds", 0.0) + seconds;
+  cpu.erase("start_open");
   return cpu;
+}
+// At a job's start: an earlier start left logs but no CPU file (it predates the accounting), or
+// left its start open (it never ended in a runner's hands): its CPU time is unknown.
+void open_cpu_start(const Job& j) {
+  nlohmann::json cpu = earlier_cpu(j);
+  const bool unmeasured = fs::exists(cpu_seconds_file(j)) ? cpu.value("start_open", false)
+                                                           : fs::exists(j.commands[0].stderr_path);
+  if (unmeasured) cpu["unmeasured_starts"] = true;
+  cpu["start_open"] = true;
+  write_json_atomically(cpu_seconds_file(j), cpu);
 }
 
 class RunnerLock {
@@ -538,9 +550,7 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
         Running r{&j, 0, nullptr, Clock::now(), now_utc()};
         try {
           claim_run_dir(j);
-          // Logs without the CPU file: a start from before the runner kept CPU time.
-          if (!fs::exists(cpu_seconds_file(j)) && fs::exists(j.commands[0].stderr_path))
-            write_json_atomically(cpu_seconds_file(j), nlohmann::json{{"cpu_seconds", 0.0}, {"unmeasured_starts", true}});
+          open_cpu_start(j);
           start_command(r);
         } catch (const std::exception& ex) {
           failed.insert(j.id);

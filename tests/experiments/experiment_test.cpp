@@ -664,10 +664,16 @@ TEST(ExperimentRun, ARunnerKilledOutrightLeavesNoJobRunningAndTheNextRunResumes)
   const auto deadline = std::chrono::steady_clock::now() + 20s * hipode::testing::time_scale();
   while (process_running(learner_pid) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
   ASSERT_FALSE(process_running(learner_pid)) << "the learner outlived its runner";
+  // Its start is still open in the job's CPU file: it never ended in a runner's hands, so the next
+  // start knows that one's CPU time is lost, whatever starts came before it.
+  EXPECT_TRUE(experiment::read_json(jobs[1].run_dir / "cpu-seconds.json").value("start_open", false));
   Process again(kExperiment, {"run", description, "--nice", "0"}, dir, "run-2");
   ASSERT_EQ(again.wait(240s).value_or(-1), 0) << again.stderr_text();
   const json record = experiment::read_json(jobs[1].record);
   EXPECT_GT(record["resumed_from"].get<int>(), 0) << record.dump();
+  // The killed start's CPU time died with its runner: the record says it counts only the rest.
+  EXPECT_EQ(record.value("cpu_seconds_partial", false), true) << record.dump();
+  EXPECT_GT(record.value("cpu_seconds", 0.0), 0.0) << record.dump();
   EXPECT_EQ(record["steps"], 1000);
   EXPECT_EQ(record["evaluations"].size(), 10u);
 }

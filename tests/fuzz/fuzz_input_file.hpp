@@ -10,9 +10,10 @@
 #include <string>
 
 // A scratch path of this process: HIPODE_FUZZ_SCRATCH + suffix when set (deploy/fuzz.sh sets one
-// per target and removes it after; with --ci a fixed one), else one named by the pid. The path reaches the readers' error messages and
-// HDF5's own string handling, so a path of another length is other coverage (loop counts, compared
-// bytes), and the corpus a fixed seed grows differed from run to run (fuzz_d4rl_reader: 45, 22, 41).
+// per target and removes it after; with --ci a fixed one), else one named by the pid. The path
+// reaches the readers' error messages and HDF5's own string handling, so a path of another length
+// is other coverage (loop counts, compared bytes), and the corpus a fixed seed grows differed from
+// run to run (fuzz_d4rl_reader: 45, 22, 41).
 inline std::string fuzz_scratch_path(const std::string& suffix) {
   const char* fixed = std::getenv("HIPODE_FUZZ_SCRATCH");
   return (fixed && *fixed ? std::string(fixed) : "/dev/shm/hipode-fuzz-" + std::to_string(::getpid())) + suffix;
