@@ -51,6 +51,17 @@ seeds: [3, 7]
 budget: {learn_steps: 1000, eval_every: 500, augment_steps: 100}
 )";
 
+// A TD3+BC record written by hand: evaluations score - 2 and score + 2, so its last-5 mean is score.
+void write_learn_record(const experiment::Experiment& e, const std::string& dataset, const std::string& condition,
+                        int seed, double score) {
+  const json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
+  const json r{{"experiment", e.name}, {"kind", "learn"}, {"dataset", dataset}, {"learner", "td3bc"},
+               {"condition", condition}, {"seed", seed}, {"commit", "abc"}, {"train_seconds", 30.0},
+               {"eval_seconds", 6.0}, {"evaluations", evaluations},
+               {"summary", experiment::summarize_evaluations(evaluations)}};
+  experiment::write_json_atomically(e.results_dir / dataset / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+}
+
 // The first start's log of a job that was stopped and resumed.
 fs::path first_start_log(const experiment::Job& j) { return j.commands.at(0).stderr_path.string() + ".1"; }
 
@@ -229,11 +240,7 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   // hopper-random, td3bc: real scores by seed 3 -> 10, 7 -> 20; hipode 3 -> 14, 7 -> 21 (last-5 mean).
   // Paired gains 4 and 1: mean 2.5. walker2d: no records (left out, counted).
   auto learn_record = [&](const std::string& condition, int seed, double score) {
-    json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
-    json r{{"experiment", "small"}, {"kind", "learn"}, {"dataset", "hopper-random"}, {"learner", "td3bc"},
-           {"condition", condition}, {"seed", seed}, {"commit", "abc"}, {"train_seconds", 30.0}, {"eval_seconds", 6.0},
-           {"evaluations", evaluations}, {"summary", experiment::summarize_evaluations(evaluations)}};
-    experiment::write_json_atomically(e.results_dir / "hopper-random" / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+    write_learn_record(e, "hopper-random", condition, seed, score);
   };
   learn_record("real", 3, 10);
   learn_record("real", 7, 20);
@@ -278,11 +285,7 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
   const auto e = experiment::load_experiment(write_description(dir, text));
   const auto jobs = experiment::plan(e, "/b");
   auto learn_record = [&](const std::string& condition, int seed, double score) {
-    json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
-    json r{{"kind", "learn"}, {"dataset", "hopper-random"}, {"learner", "td3bc"}, {"condition", condition},
-           {"seed", seed}, {"train_seconds", 30.0}, {"eval_seconds", 6.0},
-           {"evaluations", evaluations}, {"summary", experiment::summarize_evaluations(evaluations)}};
-    experiment::write_json_atomically(e.results_dir / "hopper-random" / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+    write_learn_record(e, "hopper-random", condition, seed, score);
   };
   // Seeds 3 and 7 as in TablesAndPlotsFromHandMadeRecords (gains 4 and 1), seed 9 adds a gain of 3.
   learn_record("real", 3, 10);
@@ -329,11 +332,8 @@ seeds: [3, 7]
 goal: {treatment: hipode, control: real, mean_gain: 1, ci_above_zero: 0.5, no_significant_loss: true, above: [nov]}
 )" + std::string("results_dir: ") + dir + "/results\n"));
   const auto jobs = experiment::plan(e, "/b");
-  auto learn_record = [&](const std::string& dataset, const std::string& condition, int seed, double score) {
-    json evaluations = json::array({{{"step", 500}, {"score", score - 2}}, {{"step", 1000}, {"score", score + 2}}});
-    json r{{"kind", "learn"}, {"dataset", dataset}, {"learner", "td3bc"}, {"condition", condition}, {"seed", seed},
-           {"evaluations", evaluations}, {"summary", experiment::summarize_evaluations(evaluations)}};
-    experiment::write_json_atomically(e.results_dir / dataset / "td3bc" / condition / ("s" + std::to_string(seed) + ".json"), r);
+  const auto learn_record = [&](const std::string& dataset, const std::string& condition, int seed, double score) {
+    write_learn_record(e, dataset, condition, seed, score);
   };
   // hopper-random: hipode - real = 4, 2 (CI [2, 4], above 0); hipode - nov = -1, -1.
   // walker2d-random: hipode - real = -1, -1 (equal non-zero differences: p = 0, a significant
