@@ -42,8 +42,11 @@ run_suite() {
   local rc=0
   "${run[@]}" ctest --test-dir "$dir" --output-on-failure -j2 --timeout "$timeout" --output-log "$logs/ctest.log" "$@" || rc=$?
   echo "test logs of this run (failed tests only unless HIPODE_TEST_KEEP_LOGS=all): $logs"
-  # The tests that SIGKILL a stage leave its Fast DDS shared-memory segments in /dev/shm (148 files,
-  # 39 MB after some sessions); Fast DDS's own tool removes those no live process holds.
+  # Fast DDS shared-memory segments had piled up in /dev/shm (148 files, 39 MB after some sessions):
+  # `fastdds discovery` on its builtin transports left 5 a run. It now runs on UDP (the profile
+  # hipode_discovery_server, deploy/qos/fastdds.xml), and Hosts.NetworkProfiles fails if it leaves
+  # any. hipode's own participants are UDP only. Fast DDS's tool removes any still left by another
+  # source that no live process holds, and says how many.
   if command -v fastdds >/dev/null; then
     timeout 60 fastdds shm clean 2>&1 | sed 's/^/fastdds shm clean: /' || true
   fi

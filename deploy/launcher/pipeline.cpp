@@ -232,11 +232,13 @@ const Host* Pipeline::find_host(const std::string& host) const {
   return nullptr;
 }
 
-std::vector<std::string> Pipeline::discovery_command() const {
+std::vector<std::string> Pipeline::discovery_command(const std::string& qos_dir) const {
   const Host* h = find_host(discovery_host);
   if (!h) return {};
-  // Server id 0: the clients derive its GUID prefix from the id (bus/fastdds_backend.cpp).
-  return {"fastdds", "discovery", "-i", "0", "-l", h->address, "-p", std::to_string(discovery_port)};
+  // Server id 0: the clients derive its GUID prefix from the id (bus/fastdds_backend.cpp). The profile
+  // keeps the server on UDP, as its clients: the builtin transports leave segments in /dev/shm.
+  return {"fastdds", "discovery", "-i", "0", "-l", h->address, "-p", std::to_string(discovery_port),
+          "-x", "hipode_discovery_server@" + qos_dir + "/fastdds.xml"};
 }
 
 namespace {
@@ -482,7 +484,10 @@ Pipeline read_pipeline(const std::string& path, const std::vector<std::string>& 
   r["domain"] = p.domain;
   if (!p.network.empty()) r["network"] = p.network;
   for (const Host& h : p.hosts) r["hosts"][h.name] = h.address;
-  if (!p.discovery_host.empty()) r["discovery_server"] = p.discovery_command();
+  if (!p.discovery_host.empty()) {
+    r["discovery_server"]["host"] = p.discovery_host;
+    r["discovery_server"]["port"] = p.discovery_port;
+  }
   if (!p.hosts.empty()) r["host_timeout"] = p.host_timeout_s;
   r["run_dir"] = run_dir;
   r["status_vendor"] = p.status_vendor;

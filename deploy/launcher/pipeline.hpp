@@ -89,8 +89,9 @@ struct Pipeline {
 
   const Stage* find(const std::string& stage) const;
   const Host* find_host(const std::string& host) const;
-  // The discovery server's command (`fastdds discovery -i 0 -l ADDR -p PORT`), empty if none.
-  std::vector<std::string> discovery_command() const;
+  // The discovery server's command (`fastdds discovery -i 0 -l ADDR -p PORT -x PROFILE@FILE`, the
+  // profile hipode_discovery_server of qos_dir's fastdds.xml), empty if none.
+  std::vector<std::string> discovery_command(const std::string& qos_dir) const;
   // Why this pipeline cannot run secured ("" if it can): its participants (stages and the
   // launcher's own, on status_vendor) must all be of one vendor.
   std::string security_problem() const;

@@ -562,7 +562,8 @@ class Run {
 
     // The Fast DDS discovery server the description places on this host, before any participant.
     if (!host_.empty() && host_ == p_.discovery_host) {
-      std::vector<std::string> command = p_.discovery_command();
+      const std::vector<std::string> server = p_.discovery_command(bus::BusConfig::from_environment().qos_dir);
+      std::vector<std::string> command = server;
       const std::string program = find_program(command[0], config_.bin_dir);
       command.erase(command.begin());
       try {
@@ -575,14 +576,14 @@ class Run {
         return ended(1, std::string("cannot start the discovery server: ") + e.what());
       }
       if (const auto code = discovery_->wait(500ms)) {
-        std::cerr << "hipode-launch: the discovery server `" << shell_join(p_.discovery_command())
+        std::cerr << "hipode-launch: the discovery server `" << shell_join(server)
                   << "` exited at once (" << runtime::describe_exit(*code)
                   << "; is the address on this host, the port free?):\n"
                   << discovery_->stderr_tail(15) << discovery_->stdout_text() << std::endl;
         return ended(1, "the discovery server exited at once");
       }
       std::cerr << "hipode-launch: started the discovery server (pid " << discovery_->pid()
-                << "): " << shell_join(p_.discovery_command()) << std::endl;
+                << "): " << shell_join(server) << std::endl;
     }
     return std::nullopt;
   }
@@ -1289,7 +1290,8 @@ void PipelineRunner::print_commands(std::ostream& out) const {
     if (!host.empty() && h.name != host) continue;
     out << "# host " << h.name << " (" << h.address << "): hipode-launch " << config_.description << " --host " << h.name
         << "\n";
-    if (h.name == p.discovery_host) out << shell_join(p.discovery_command()) << "\n";
+    if (h.name == p.discovery_host)
+      out << shell_join(p.discovery_command(bus::BusConfig::from_environment().qos_dir)) << "\n";
   }
   for (const Stage& s : p.stages) {
     if (!host.empty() && s.host != host) continue;

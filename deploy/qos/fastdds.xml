@@ -109,6 +109,28 @@
       </rtps>
     </participant>
 
+    <!-- The discovery server the launcher starts (`fastdds discovery -x
+         hipode_discovery_server@fastdds.xml`, deploy/launcher/pipeline.cpp): the
+         clients' transport and lease. Without it the server takes Fast DDS's
+         builtin transports, whose shared-memory segments it leaves in /dev/shm
+         when it is stopped (5 files a run). Its address, port and id come from
+         the command line. -->
+    <participant profile_name="hipode_discovery_server">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>SERVER</discoveryProtocol>
+            <leaseDuration><sec>30</sec></leaseDuration>
+            <leaseAnnouncement><sec>2</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>hipode_udp_peers</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
     <!-- stream_data: transition batches. Reliable KEEP_ALL gives flow control;
          transient-local with a bounded window serves late joiners the recent
          batches (the rest come by replay request). -->

@@ -66,11 +66,22 @@ run peers-cyclone-fast cyclone fastdds "$peers" ok
 # A list of one host (h1): h1's writer learns of the reader from its announcements.
 run peers-other-only fastdds cyclone peers=10.215.0.1 ok
 
-timeout 200 ip netns exec "$h1" fastdds discovery -i 0 -l 10.215.0.1 -p 11811 >"$logs/discovery-server.out" 2>&1 &
+# The server as the launcher starts it (deploy/launcher/pipeline.cpp): on UDP, leaving nothing in
+# /dev/shm when stopped (Fast DDS's builtin transports left 5 segments a run).
+qos=${HIPODE_QOS_DIR:-$here/../../deploy/qos}
+shm_before=$(ls /dev/shm | grep '^\(sem\.\)\?fastrtps_' | sort)
+timeout 200 ip netns exec "$h1" fastdds discovery -i 0 -l 10.215.0.1 -p 11811 -x "hipode_discovery_server@$qos/fastdds.xml" \
+  >"$logs/discovery-server.out" 2>&1 &
 server=$!
 sleep 1
 run discovery-server-fast-fast fastdds fastdds discovery-server=10.215.0.1:11811 ok
 kill "$server" 2>/dev/null; wait "$server" 2>/dev/null
+left=$(comm -13 <(echo "$shm_before") <(ls /dev/shm | grep '^\(sem\.\)\?fastrtps_' | sort))
+if [[ -n $left ]]; then
+  echo "discovery server: left Fast DDS shared memory in /dev/shm: $(echo $left)"; status=1
+else
+  echo "discovery server: nothing left in /dev/shm"
+fi
 
 # Cyclone cannot be a discovery-server client: refused at once, saying what to use.
 out=$(ip netns exec "$h2" timeout 20 "$bin/hipode-verify-stream" --dds cyclone --network discovery-server=10.215.0.1:11811 \

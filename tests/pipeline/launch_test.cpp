@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -863,6 +864,21 @@ TEST(LaunchHosts, DescriptionsWithHostsAreCheckedAndDryRunPrintsOneHostsCommands
             std::string::npos) << out;
   EXPECT_EQ(out.find("hipode-produce"), std::string::npos) << "h2's dry run prints h1's producer:\n" << out;
   EXPECT_EQ(out.find("hipode-collect"), std::string::npos) << "the dataset is h1's (its producer names it):\n" << out;
+
+  // The discovery server's host prints the server's command, on hipode's UDP profile (Fast DDS's
+  // builtin transports leave shared memory behind: Hosts.NetworkProfiles checks that it does not).
+  Process server_host(kLaunch,
+                      hosts_args(run, 214, {"--host", "h1", "--dry-run", "--set", "network={discovery_server: h1, port: 11900}",
+                                            "--set", "stages.record/a.vendor=fastdds", "--set",
+                                            "stages.record/b.vendor=fastdds", "--set", "status_vendor=fastdds"}),
+                      logs, "dry-run-discovery-server");
+  ASSERT_EQ(server_host.wait(20s).value_or(-1), 0) << server_host.stderr_text();
+  const char* qos_dir = std::getenv("HIPODE_QOS_DIR");
+  const std::string qos = qos_dir && *qos_dir ? qos_dir : std::string(HIPODE_SOURCE_DIR) + "/deploy/qos";
+  EXPECT_NE(server_host.stdout_text().find("\nfastdds discovery -i 0 -l 127.0.0.1 -p 11900 -x hipode_discovery_server@" +
+                                           qos + "/fastdds.xml\n"),
+            std::string::npos)
+      << server_host.stdout_text();
 }
 
 TEST(LaunchHosts, ALauncherPerHostRunsItsStagesAndBothEndWithTheWholePipeline) {
