@@ -70,11 +70,19 @@ std::string number_text(double v, const char* format = "{:.4f}") {
   return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : "-";
 }
 
+// How many datasets the learner is planned on: the family of its tests per contrast.
+std::size_t planned_datasets(const Experiment& e, const LearnerSpec& l) {
+  return std::size_t(std::count_if(e.datasets.begin(), e.datasets.end(),
+                                   [&](const std::string& dataset) { return e.learner_runs_on(l, dataset); }));
+}
+
 // The paired comparisons of treatment against control for one learner, one per dataset with
-// runs of both; Holm's correction over those with at least 2 pairs.
+// runs of both; Holm's correction over the family of `family_size` planned tests, a test not made
+// yet (no runs, or fewer than 2 pairs) counting as p = 1. Until the family is whole the Holm p is
+// thus an upper bound: a loss or gain it calls significant stays so whatever the other datasets give.
 std::vector<Comparison> compare(const Experiment& e, const RunsByCell& runs, const LearnerSpec& l,
                                 const std::string& treatment, const std::string& control, const std::string& metric,
-                                const ReportOptions& options) {
+                                const ReportOptions& options, std::size_t family_size) {
   std::vector<Comparison> out;
   std::vector<std::size_t> family;
   for (const auto& dataset : e.datasets) {
@@ -108,6 +116,7 @@ std::vector<Comparison> compare(const Experiment& e, const RunsByCell& runs, con
   }
   std::vector<double> ps;
   for (const auto i : family) ps.push_back(out[i].p);
+  ps.resize(std::max(ps.size(), family_size), 1.0);
   const auto adjusted = stats::holm_adjust(ps);
   for (std::size_t k = 0; k < family.size(); ++k) out[family[k]].p_holm = adjusted[k];
   return out;
@@ -333,7 +342,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   std::vector<Comparison> comparisons;
   for (const auto& l : e.learners)
     for (const auto& [treatment, control] : contrasts)
-      for (auto& c : compare(e, runs, l, treatment, control, primary, options)) comparisons.push_back(std::move(c));
+      for (auto& c : compare(e, runs, l, treatment, control, primary, options, planned_datasets(e, l)))
+        comparisons.push_back(std::move(c));
   // How much wider the t interval is than a percentile bootstrap at the planned number of pairs n:
   // the bootstrap of a mean spreads like a normal of sd s sqrt((n - 1) / n) / sqrt(n).
   std::string t_width_note;
@@ -349,8 +359,10 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << fmt::format("{:.0f}", options.confidence * 100)
      << "% percentile bootstrap of the mean difference; t CI = the paired t-test's interval"
      << t_width_note << "; p = two-sided paired t-test; Holm = p "
-        "corrected over the datasets of one learner and contrast. **gain** / **loss**: Holm p < 0.05, said only once "
-        "every planned seed is in (before that a row is interim: a t-test on two or three pairs means little).\n\n";
+        "corrected over the planned datasets of one learner and contrast, a dataset not tested yet counting as p = 1 "
+        "(until every dataset is in, an upper bound: what it calls significant stays so). **gain** / **loss**: Holm "
+        "p < 0.05, said only once every planned seed of the row is in (before that a row is interim: a t-test on two "
+        "or three pairs means little).\n\n";
   write_comparisons_table(md, comparisons, e.seeds.size());
   for (const auto& l : e.learners) {
     std::vector<plot::IntervalRow> rows;
@@ -423,11 +435,10 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
           "| learner | criterion | wanted | measured | met |\n|---|---|---|---|---|\n";
     std::vector<std::string> verdicts;
     for (const auto& l : e.learners) {
-      std::size_t planned_datasets = 0;
-      for (const auto& dataset : e.datasets) planned_datasets += e.learner_runs_on(l, dataset) ? 1 : 0;
+      const std::size_t planned = planned_datasets(e, l);
       // Every planned pair of every contrast the goal names is in.
       auto complete = [&](const std::vector<Comparison>& cs) {
-        return cs.size() == planned_datasets &&
+        return cs.size() == planned &&
                std::all_of(cs.begin(), cs.end(), [&](const Comparison& c) { return c.pairs == e.seeds.size(); });
       };
       auto pooled = [&](const std::vector<Comparison>& cs, const std::string& label) {
@@ -436,12 +447,12 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
         return stats::aggregate_mean(per_dataset, options.confidence, options.resamples, seed_of("goal" + l.name + label));
       };
       const std::string contrast = g.treatment + " - " + g.control;
-      const auto vs_control = compare(e, runs, l, g.treatment, g.control, primary, options);
+      const auto vs_control = compare(e, runs, l, g.treatment, g.control, primary, options, planned);
       bool decided = complete(vs_control);
       std::size_t pairs_in = 0, pairs_planned = 0;  // over every contrast the goal names
       auto count_pairs = [&](const std::vector<Comparison>& cs) {
         for (const auto& c : cs) pairs_in += c.pairs;
-        pairs_planned += planned_datasets * e.seeds.size();
+        pairs_planned += planned * e.seeds.size();
       };
       count_pairs(vs_control);
       struct Row {
@@ -462,16 +473,16 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
         t_above_zero += c.tested && c.t_interval.low > 0 ? 1 : 0;
         if (c.tested && c.p_holm < 0.05 && c.gain.estimate < 0) losses += (losses.empty() ? "" : ", ") + c.dataset;
       }
-      const auto needed = std::size_t(std::ceil(g.ci_above_zero * double(planned_datasets) - 1e-9));
+      const auto needed = std::size_t(std::ceil(g.ci_above_zero * double(planned) - 1e-9));
       rows.push_back({"datasets where the CI of " + contrast + " lies above 0",
-                      fmt::format("at least {} of {}", needed, planned_datasets),
+                      fmt::format("at least {} of {}", needed, planned),
                       fmt::format("{} of {} (t interval: {})", above_zero, vs_control.size(), t_above_zero),
                       above_zero >= needed});
       if (g.no_significant_loss)
         rows.push_back({"datasets with a significant loss (Holm p < 0.05)", "none", losses.empty() ? "none" : losses,
                         losses.empty()});
       for (const auto& other : g.above) {
-        const auto vs_other = compare(e, runs, l, g.treatment, other, primary, options);
+        const auto vs_other = compare(e, runs, l, g.treatment, other, primary, options, planned);
         decided &= complete(vs_other);
         count_pairs(vs_other);
         if (vs_other.empty()) {
@@ -522,7 +533,9 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     std::vector<Comparison> second_look;
     for (const auto& l : e.learners)
       for (const auto& [treatment, control] : contrasts)
-        for (auto& c : compare(e, more_runs, l, treatment, control, primary, options))
+        for (auto& c : compare(e, more_runs, l, treatment, control, primary, options,
+                               std::size_t(std::count_if(more.cells.begin(), more.cells.end(),
+                                                         [&](const auto& cell) { return cell.first == l.name; }))))
           second_look.push_back(std::move(c));
     md << "Paired differences over every seed (" << metric_names.at(primary) << "):\n\n";
     write_comparisons_table(md, second_look, all_seeds);

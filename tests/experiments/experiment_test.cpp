@@ -258,8 +258,9 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
                     "| 7 | 20.0 | 21.0 | +1.0 |\n"),
             std::string::npos) << md;
   // Gains 4 and 1: mean +2.5; bootstrap of two values lies in [1, 4]; t = 2.5 / (2.121 / sqrt 2) = 1.667, p = 0.344.
+  // Holm over td3bc's two planned datasets, walker2d's test not made yet counting as p = 1: 2 x 0.344.
   EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 | +2.5 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| 0.344 | 0.344 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.344 | 0.688 |"), std::string::npos) << md;
   EXPECT_NE(md.find("[+1.0, +4.0]"), std::string::npos) << md;
   // The t interval: 2.5 -+ t(0.975, 1) 12.706 x 2.121 / sqrt 2 = [-16.6, +21.6].
   EXPECT_NE(md.find("| [+1.0, +4.0] | [-16.6, +21.6] | 0.344 |"), std::string::npos) << md;
@@ -306,7 +307,7 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
             std::string::npos) << md;
   EXPECT_NE(answer.find("| real | 2 | 17.0 ± 7.1 | 15.0 ± 7.1 | 17.0 ± 7.1 |"), std::string::npos) << answer;
   EXPECT_NE(answer.find("| td3bc | hipode - real | hopper-random | 2 | +2.5 |"), std::string::npos) << answer;
-  EXPECT_NE(answer.find("| 0.344 | 0.344 |"), std::string::npos) << answer;
+  EXPECT_NE(answer.find("| 0.344 | 0.688 |"), std::string::npos) << answer;
   EXPECT_NE(more.find("Seeds 9 ("), std::string::npos) << more;
   EXPECT_NE(more.find("### hopper-random, td3bc, 3 seeds"), std::string::npos) << more;
   // Last = score + 2: 12, 22, 32; last-5 (both evaluations) = score: 10, 20, 30.
@@ -318,6 +319,50 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
   EXPECT_NE(more.find("| td3bc | hipode - real | hopper-random | 3 | +2.7 |"), std::string::npos) << more;
   EXPECT_NE(more.find("| 0.094 | 0.094 |"), std::string::npos) << more;
   EXPECT_EQ(more.find("walker2d-medium-replay | "), std::string::npos) << "only the cells of more_seeds";
+}
+
+// Holm corrects over every dataset the learner is planned on: one whose seeds are all in is not
+// called a gain while the others could still make it an unremarkable member of the family.
+TEST(ExperimentReport, HolmCountsTheDatasetsNotYetRunAsPValuesOfOne) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(write_description(dir, R"(name: family
+datasets: [hopper-random, walker2d-random, halfcheetah-random]
+conditions: {real: {}, hipode: {augment: []}}
+learners: {td3bc: {algo: td3bc}}
+seeds: [3, 7, 11]
+)" + std::string("results_dir: ") + dir + "/results\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  // hopper-random: gains 2, 3, 4: mean 3, sd 1, t = 3 / (1 / sqrt 3) = 5.196 on 2 degrees of freedom,
+  // p = 1 - t / sqrt(2 + t^2) = 0.0351: below 0.05 alone, 3 x 0.0351 = 0.105 in a family of three.
+  for (const auto& [seed, real, hipode] : {std::tuple{3, 10.0, 12.0}, {7, 20.0, 23.0}, {11, 30.0, 34.0}}) {
+    write_learn_record(e, "hopper-random", "real", seed, real);
+    write_learn_record(e, "hopper-random", "hipode", seed, hipode);
+  }
+  experiment::ReportOptions options;
+  options.out_dir = dir + "/report";
+  options.resamples = 2000;
+  std::string md = text_of(experiment::write_report(e, jobs, options));
+  EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 3 | +3.0 | [+2.0, +4.0] |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.035 | 0.105 |  |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| **gain** |"), std::string::npos) << md;
+  // walker2d-random: gains 1, 1.5, 2; halfcheetah-random: gains 4, 6, 8; both t = 5.196 again, p 0.0351.
+  // Holm over three equal p-values: 3 p for the smallest, 2 p and p for the next, each raised to the
+  // maximum so far: 0.105 for all three, as the bound said.
+  for (const auto& [seed, real, hipode, cheetah_real, cheetah_hipode] :
+       {std::tuple{3, 1.0, 2.0, 0.0, 4.0}, {7, 2.0, 3.5, 0.0, 6.0}, {11, 3.0, 5.0, 0.0, 8.0}}) {
+    write_learn_record(e, "walker2d-random", "real", seed, real);
+    write_learn_record(e, "walker2d-random", "hipode", seed, hipode);
+    write_learn_record(e, "halfcheetah-random", "real", seed, cheetah_real);
+    write_learn_record(e, "halfcheetah-random", "hipode", seed, cheetah_hipode);
+  }
+  md = text_of(experiment::write_report(e, jobs, options));
+  EXPECT_NE(md.find("| td3bc | hipode - real | walker2d-random | 3 | +1.5 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| td3bc | hipode - real | halfcheetah-random | 3 | +6.0 |"), std::string::npos) << md;
+  std::size_t rows = 0;
+  for (auto at = md.find("| 0.035 | 0.105 |  |"); at != std::string::npos; at = md.find("| 0.035 | 0.105 |  |", at + 1))
+    ++rows;
+  EXPECT_EQ(rows, 3u) << md;
+  EXPECT_EQ(md.find("| **gain** |"), std::string::npos) << md;
 }
 
 // The goal of the description, checked from hand-made records: each criterion's figure follows
