@@ -36,8 +36,11 @@ class RowAccumulator {
  public:
   explicit RowAccumulator(std::size_t obs_dim) : dim_errors_(obs_dim) {}
 
-  // dim_error (obs): |s'_file - s'_true| / std of each dimension.
-  void add(std::span<const double> dim_error, double file_reward, double true_reward, bool file_terminal,
+  // dim_error (obs): |s'_file - s'_true| / std of each dimension; file_step, true_step: the row's
+  // |s' - s| / std, its dimensions' mean; action_abs: the sum of |a| over the row's entries and
+  // saturated, how many are within 5% of their bound.
+  void add(std::span<const double> dim_error, double file_step, double true_step, double action_abs,
+           std::size_t saturated, std::size_t action_dim, double file_reward, double true_reward, bool file_terminal,
            bool true_next_terminal, bool file_next_terminal) {
     double sum = 0;
     for (std::size_t k = 0; k < dim_error.size(); ++k) {
@@ -45,6 +48,11 @@ class RowAccumulator {
       sum += dim_error[k];
     }
     row_errors_.push_back(sum / static_cast<double>(dim_error.size()));
+    file_steps_.push_back(file_step);
+    true_steps_.push_back(true_step);
+    action_abs_sum_ += action_abs;
+    saturated_ += saturated;
+    action_entries_ += action_dim;
     reward_errors_.push_back(file_reward - true_reward);
     true_rewards_.push_back(true_reward);
     file_rewards_.push_back(file_reward);
@@ -62,7 +70,8 @@ class RowAccumulator {
     if (f.rows == 0) {
       for (double* x : {&f.state_error_median, &f.state_error_mean, &f.state_error_p90,
                         &f.state_error_fraction_over_0_1, &f.reward_mean_abs_error, &f.reward_mean_signed_error,
-                        &f.reward_true_mean, &f.reward_file_mean})
+                        &f.reward_true_mean, &f.reward_file_mean, &f.step_file_mean, &f.step_true_mean,
+                        &f.action_mean_abs, &f.action_saturated_fraction})
         *x = kNaN;
       f.state_error_median_per_dim.assign(dim_errors_.size(), kNaN);
       return f;
@@ -81,6 +90,10 @@ class RowAccumulator {
     f.reward_mean_signed_error = stats::mean(reward_errors_);
     f.reward_true_mean = stats::mean(true_rewards_);
     f.reward_file_mean = stats::mean(file_rewards_);
+    f.step_file_mean = stats::mean(file_steps_);
+    f.step_true_mean = stats::mean(true_steps_);
+    f.action_mean_abs = action_abs_sum_ / static_cast<double>(action_entries_);
+    f.action_saturated_fraction = static_cast<double>(saturated_) / static_cast<double>(action_entries_);
     return f;
   }
 
@@ -92,7 +105,9 @@ class RowAccumulator {
   }
 
   std::vector<std::vector<double>> dim_errors_;  // (obs) x rows
-  std::vector<double> row_errors_, reward_errors_, true_rewards_, file_rewards_;
+  std::vector<double> row_errors_, reward_errors_, true_rewards_, file_rewards_, file_steps_, true_steps_;
+  double action_abs_sum_ = 0;
+  std::size_t saturated_ = 0, action_entries_ = 0;
   std::size_t file_terminals_ = 0;
   TerminalCounts rule_on_true_next_, rule_on_file_next_;
 };
@@ -122,6 +137,8 @@ nlohmann::json RowFigures::to_json() const {
             {"mean_signed_error", reward_mean_signed_error},
             {"true_mean", reward_true_mean},
             {"file_mean", reward_file_mean}}},
+          {"step", {{"file_mean", step_file_mean}, {"true_mean", step_true_mean}}},
+          {"action", {{"mean_abs", action_mean_abs}, {"saturated_fraction", action_saturated_fraction}}},
           {"terminal",
            {{"file_terminals", file_terminals},
             {"true_terminals", rule_on_true_next.rule_terminals},
@@ -230,8 +247,20 @@ FidelityReport measure_fidelity(const std::shared_ptr<const tasks::Task>& task, 
     }
     // Against the true values rounded as the file stores them (f32): a perfect file measures 0.
     const auto true_next = episode.observation();
-    for (std::size_t k = 0; k < obs_dim; ++k)
-      dim_error[k] = std::abs(double(s_next[k]) - double(static_cast<float>(true_next[k]))) / report.obs_std[k];
+    double file_step = 0, true_step = 0;
+    for (std::size_t k = 0; k < obs_dim; ++k) {
+      const double true_k = double(static_cast<float>(true_next[k]));
+      dim_error[k] = std::abs(double(s_next[k]) - true_k) / report.obs_std[k];
+      file_step += std::abs(double(s_next[k]) - double(s[k])) / report.obs_std[k];
+      true_step += std::abs(true_k - double(s[k])) / report.obs_std[k];
+    }
+    double action_abs = 0;
+    std::size_t saturated = 0;
+    for (std::size_t i = 0; i < act_dim; ++i) {
+      action_abs += std::abs(double(a[i]));
+      const double low = task->ctrl_low(int(i)), high = task->ctrl_high(int(i)), margin = 0.05 * (high - low) / 2;
+      saturated += (a[i] <= low + margin || a[i] >= high - margin) ? 1 : 0;
+    }
     state_from_observation(s_next, file_next_qpos, file_next_qvel);
     const bool file_next_terminal =
         facts.terminate_when_unhealthy && !tasks::is_healthy(facts, file_next_qpos, file_next_qvel);
@@ -239,7 +268,8 @@ FidelityReport measure_fidelity(const std::shared_ptr<const tasks::Task>& task, 
       return std::abs(v) >= facts.observation_velocity_clip;
     });
     (at_clip ? clipped : restorable)
-        .add(dim_error, file_reward, static_cast<float>(step.reward), transitions.terminals[row] != 0, step.terminated,
+        .add(dim_error, file_step / double(obs_dim), true_step / double(obs_dim), action_abs, saturated, act_dim,
+             file_reward, static_cast<float>(step.reward), transitions.terminals[row] != 0, step.terminated,
              file_next_terminal);
   }
   report.restorable = restorable.figures();

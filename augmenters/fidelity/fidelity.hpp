@@ -45,6 +45,13 @@ struct RowFigures {
   double reward_true_mean = 0;                     // of the file's (s, a) in the simulator
   double reward_file_mean = 0;
   std::size_t file_terminals = 0;
+  // What the transitions look like, beside how right they are: how far a row moves, |s' - s| / std
+  // (row mean over dimensions, averaged), by the file and by the simulator from the same (s, a);
+  // and how hard it pushes, |a| and the share of action entries within 5% of their bound.
+  double step_file_mean = 0;
+  double step_true_mean = 0;
+  double action_mean_abs = 0;
+  double action_saturated_fraction = 0;
   TerminalCounts rule_on_true_next;  // the simulator's s'_true: is the flag right?
   TerminalCounts rule_on_file_next;  // the file's own s': is the flag consistent with its state?
   nlohmann::json to_json() const;

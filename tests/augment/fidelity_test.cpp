@@ -76,6 +76,37 @@ TEST(FidelityPlanted, HalfAStdOnOneDimensionIsMeasured) {
   EXPECT_EQ(f.rule_on_file_next.false_terminals + f.rule_on_file_next.missed_terminals, 0u);
 }
 
+// How far rows move and how hard they push: uniform random actions in [-1, 1] have a mean |a| of
+// 1/2 and 5% of their entries within 5% of a bound; a file whose rows move half as far as the
+// simulator (s' - s halved) measures half its true step; actions at the bound are all saturated.
+TEST(FidelityPlanted, StepsAndActionsDescribeTheRows) {
+  const auto task = tasks::Task::make("halfcheetah");  // no clip, no terminal: every row restorable
+  data::Dataset d = actors::record_random_rows(task, kRows, 14, false);
+  const FidelityReport real = measure_fidelity(task, d, {}, 0);
+  const RowFigures& f = real.restorable;
+  ASSERT_EQ(f.rows, kRows);
+  EXPECT_GT(f.step_true_mean, 0.05);
+  EXPECT_NEAR(f.step_file_mean, f.step_true_mean, 1e-5);
+  EXPECT_NEAR(f.action_mean_abs, 0.5, 0.02);           // 18 000 entries: sd of the mean 0.002
+  EXPECT_NEAR(f.action_saturated_fraction, 0.05, 0.01);  // sd 0.0016
+
+  const std::size_t dims = d.shape.observation_dim;
+  for (std::size_t i = 0; i < d.size() * dims; ++i)
+    d.next_observations[i] = d.observations[i] + 0.5f * (d.next_observations[i] - d.observations[i]);
+  const std::vector<float> std = observation_std(d);  // s unchanged: the same std as above
+  const FidelityReport half = measure_fidelity(task, d, std, 0);
+  EXPECT_NEAR(half.restorable.step_file_mean, 0.5 * f.step_true_mean, 1e-4);
+  EXPECT_NEAR(half.restorable.step_true_mean, f.step_true_mean, 1e-9);
+
+  for (float& a : d.actions) a = a < 0 ? -1.0f : 1.0f;
+  const FidelityReport pushed = measure_fidelity(task, d, std, 0);
+  EXPECT_DOUBLE_EQ(pushed.restorable.action_mean_abs, 1.0);
+  EXPECT_DOUBLE_EQ(pushed.restorable.action_saturated_fraction, 1.0);
+  const auto j = pushed.to_json();
+  EXPECT_EQ(j["restorable"]["action"]["saturated_fraction"], 1.0);
+  EXPECT_TRUE(j["restorable"]["step"].contains("true_mean"));
+}
+
 TEST(FidelityPlanted, WrongRewardAndFlippedTerminalsAreCounted) {
   const auto task = tasks::Task::make("hopper");
   data::Dataset d = actors::record_random_rows(task, kRows, 14, false);
