@@ -40,6 +40,20 @@ budget:
   synthetic_amount: 0.5         # synthetic transitions per real one, the same for every condition
   augment_steps: 20000          # gradient steps of every augmenter model
 
+# More seeds (docs/evidence.md, "Statistics"): seeds 5-9 for every condition of each (learner,
+# dataset) whose 5-seed HIPODE - real CI (the bootstrap's or the t interval) contains 0, written
+# in as each block answers. They run after the required grid; the report gives them apart, as a
+# second look, and leaves the 5-seed answer as it is.
+#   hopper-medium-replay IQL: [-4.3, +6.4], t [-7.8, +9.8]
+#   walker2d-medium-replay TD3+BC: [-7.2, +0.0], t [-9.1, +2.0]
+#   walker2d-medium-replay IQL: [-26.4, +11.1], t [-34.5, +21.6]
+more_seeds:
+  seeds: [5, 6, 7, 8, 9]
+  cells:
+    - {learner: iql, dataset: hopper-medium-replay}
+    - {learner: td3bc, dataset: walker2d-medium-replay}
+    - {learner: iql, dataset: walker2d-medium-replay}
+
 # The issue's goal, fixed before any result; `report` checks it for every learner ("The goal,
 # checked"): the pooled paired gain of HIPODE over real only (mean of the last 5 evaluations) at
 # least 3 normalized points, its 95% CI above 0 on at least half of the datasets, no significant
