@@ -32,3 +32,14 @@ add_executable(hipode-fidelity fidelity_main.cpp)
 target_link_libraries(hipode-fidelity PRIVATE hipode_fidelity hipode_dataset_stream hipode_runtime CLI11::CLI11
   spdlog::spdlog)
 target_compile_options(hipode-fidelity PRIVATE ${HIPODE_WARNINGS})
+
+# hipode_value_check: a trained HIPODE augmenter's V against the true return of its candidates
+# (fidelity/value_check.*); hipode-value-check is its executable.
+add_library(hipode_value_check STATIC fidelity/value_check.cpp)
+target_link_libraries(hipode_value_check PUBLIC hipode_augment hipode_fidelity hipode::actors hipode_stats
+  nlohmann_json::nlohmann_json)
+target_compile_options(hipode_value_check PRIVATE ${HIPODE_WARNINGS})
+
+add_executable(hipode-value-check value_check_main.cpp)
+target_link_libraries(hipode-value-check PRIVATE hipode_value_check hipode_dataset_stream hipode_runtime CLI11::CLI11)
+target_compile_options(hipode-value-check PRIVATE ${HIPODE_WARNINGS})

@@ -14,21 +14,8 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// qpos = [x = 0, obs[0 : nq-1]], qvel = obs[nq-1 :] (velocities as observed, clipped or not).
-void state_from_observation(std::span<const float> obs, std::span<double> qpos, std::span<double> qvel) {
-  qpos[0] = 0;
-  for (std::size_t i = 1; i < qpos.size(); ++i) qpos[i] = obs[i - 1];
-  for (std::size_t i = 0; i < qvel.size(); ++i) qvel[i] = obs[qpos.size() - 1 + i];
-}
-
 bool all_finite(std::span<const float> values) {
   return std::all_of(values.begin(), values.end(), [](float v) { return std::isfinite(v); });
-}
-
-// MuJoCo's checks of position, velocity and acceleration: when one fires, mj_step has reset the
-// state to the model's rest pose (and printed a warning) instead of integrating.
-int instability_warnings(const mjData& d) {
-  return d.warning[mjWARN_BADQPOS].number + d.warning[mjWARN_BADQVEL].number + d.warning[mjWARN_BADQACC].number;
 }
 
 // Collects one set of rows; figures() summarizes them.
@@ -162,6 +149,16 @@ nlohmann::json FidelityReport::to_json() const {
           {"restorable", restorable.to_json()},
           {"clipped", clipped.to_json()},
           {"seconds", seconds}};
+}
+
+int instability_warnings(const mjData& d) {
+  return d.warning[mjWARN_BADQPOS].number + d.warning[mjWARN_BADQVEL].number + d.warning[mjWARN_BADQACC].number;
+}
+
+void state_from_observation(std::span<const float> obs, std::span<double> qpos, std::span<double> qvel) {
+  qpos[0] = 0;
+  for (std::size_t i = 1; i < qpos.size(); ++i) qpos[i] = obs[i - 1];
+  for (std::size_t i = 0; i < qvel.size(); ++i) qvel[i] = obs[qpos.size() - 1 + i];
 }
 
 std::vector<float> observation_std(const data::Dataset& dataset) {

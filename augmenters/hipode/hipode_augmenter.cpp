@@ -31,6 +31,12 @@ const char* to_string(Method m) {
   }
   return "?";
 }
+Method parse_method(const std::string& s) {
+  if (s == "hipode") return Method::kHipode;
+  if (s == "repeat") return Method::kRepeat;
+  if (s == "state-noise") return Method::kStateNoise;
+  throw std::invalid_argument("unknown HIPODE-family method '" + s + "' (hipode, repeat, state-noise)");
+}
 const char* to_string(Selection s) { return s == Selection::kArgmaxValue ? "argmax-value" : "random"; }
 const char* to_string(NegativeSampling n) {
   switch (n) {
@@ -57,6 +63,109 @@ NegativeSampling parse_negative_sampling(const std::string& s) {
   if (s == "uniform") return NegativeSampling::kUniform;
   if (s == "none") return NegativeSampling::kNone;
   throw std::invalid_argument("unknown negative sampling '" + s + "' (gaussian, uniform, none)");
+}
+
+nlohmann::json config_json(const HipodeConfig& c) {
+  return {{"method", to_string(c.method)},
+          {"cvae_hidden", c.cvae_hidden},
+          {"latent_dim", c.latent_dim},
+          {"cvae_kl_weight", c.cvae_kl_weight},
+          {"cvae_lr", c.cvae_lr},
+          {"prior_clip", c.prior_clip},
+          {"candidates", c.candidates},
+          {"value_hidden", c.value_hidden},
+          {"value_lr", c.value_lr},
+          {"discount", c.discount},
+          {"expectile", c.expectile},
+          {"value_target_tau", c.value_target_tau},
+          {"value_target", to_string(c.value_target)},
+          {"negatives", to_string(c.negatives)},
+          {"negative_scale", c.negative_scale},
+          {"negative_weight", c.negative_weight},
+          {"inverse_hidden", c.inverse_hidden},
+          {"inverse_lr", c.inverse_lr},
+          {"forward_members", c.forward_members},
+          {"forward_hidden", c.forward_hidden},
+          {"forward_lr", c.forward_lr},
+          {"forward_quantile", c.forward_quantile},
+          {"holdout_fraction", c.holdout_fraction},
+          {"forward_check", c.forward_check},
+          {"reward_hidden", c.reward_hidden},
+          {"reward_lr", c.reward_lr},
+          {"reward", to_string(c.reward)},
+          {"termination", to_string(c.termination)},
+          {"batch_size", c.batch_size},
+          {"train_steps", c.train_steps},
+          {"seed", c.seed},
+          {"selection", to_string(c.selection)},
+          {"per_state", c.per_state},
+          {"horizon", c.horizon},
+          {"state_noise_scale", c.state_noise_scale},
+          {"max_action", c.max_action}};
+}
+
+namespace {
+// config_from_json's reader of one key: missing or of another type is an error naming the key.
+template <class T> void read_key(const nlohmann::json& j, const char* key, T& field) {
+  const auto it = j.find(key);
+  if (it == j.end()) throw std::invalid_argument(std::string("HIPODE config: no key '") + key + "'");
+  try {
+    field = it->get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw std::invalid_argument(std::string("HIPODE config: '") + key + "' is " + it->dump() + ", of the wrong type");
+  }
+}
+}  // namespace
+
+HipodeConfig config_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw std::invalid_argument("HIPODE config: not a JSON object");
+  HipodeConfig c;
+  std::string method, value_target, negatives, reward, termination, selection;
+  read_key(j, "method", method);
+  c.method = parse_method(method);
+  read_key(j, "cvae_hidden", c.cvae_hidden);
+  read_key(j, "latent_dim", c.latent_dim);
+  read_key(j, "cvae_kl_weight", c.cvae_kl_weight);
+  read_key(j, "cvae_lr", c.cvae_lr);
+  read_key(j, "prior_clip", c.prior_clip);
+  read_key(j, "candidates", c.candidates);
+  read_key(j, "value_hidden", c.value_hidden);
+  read_key(j, "value_lr", c.value_lr);
+  read_key(j, "discount", c.discount);
+  read_key(j, "expectile", c.expectile);
+  read_key(j, "value_target_tau", c.value_target_tau);
+  read_key(j, "value_target", value_target);
+  c.value_target = parse_value_target(value_target);
+  read_key(j, "negatives", negatives);
+  c.negatives = parse_negative_sampling(negatives);
+  read_key(j, "negative_scale", c.negative_scale);
+  read_key(j, "negative_weight", c.negative_weight);
+  read_key(j, "inverse_hidden", c.inverse_hidden);
+  read_key(j, "inverse_lr", c.inverse_lr);
+  read_key(j, "forward_members", c.forward_members);
+  read_key(j, "forward_hidden", c.forward_hidden);
+  read_key(j, "forward_lr", c.forward_lr);
+  read_key(j, "forward_quantile", c.forward_quantile);
+  read_key(j, "holdout_fraction", c.holdout_fraction);
+  read_key(j, "forward_check", c.forward_check);
+  read_key(j, "reward_hidden", c.reward_hidden);
+  read_key(j, "reward_lr", c.reward_lr);
+  read_key(j, "reward", reward);
+  c.reward = parse_source(reward);
+  read_key(j, "termination", termination);
+  c.termination = parse_source(termination);
+  read_key(j, "batch_size", c.batch_size);
+  read_key(j, "train_steps", c.train_steps);
+  read_key(j, "seed", c.seed);
+  read_key(j, "selection", selection);
+  c.selection = parse_selection(selection);
+  read_key(j, "per_state", c.per_state);
+  read_key(j, "horizon", c.horizon);
+  read_key(j, "state_noise_scale", c.state_noise_scale);
+  read_key(j, "max_action", c.max_action);
+  for (const auto& [key, value] : j.items())
+    if (!config_json(c).contains(key)) throw std::invalid_argument("HIPODE config: unknown key '" + key + "'");
+  return c;
 }
 
 double Diagnostics::value_lift() const {
@@ -461,6 +570,25 @@ HoldoutErrors Augmenter::holdout_errors() {
 
 // ---- generation ----------------------------------------------------------------------------------
 
+void Augmenter::propose_standardized(ConstMatrixRef raw_s, ConstMatrixRef s_std, int K, Matrix& cand_next) {
+  // The CVAE models the standardized delta; its K samples per state become raw next states.
+  nn::repeat_columns(propose_s_rep_, s_std, K);
+  propose_noise_.resize(cvae_.spec().latent_dim, s_std.cols() * K);
+  rng_.fill_normal(propose_noise_);
+  const Matrix& delta = cvae_.decode(cvae_net_.params, propose_ws_, propose_s_rep_, propose_noise_);
+  nn::repeat_columns(propose_raw_rep_, raw_s, K);
+  cand_next = propose_raw_rep_ +
+              ((delta.array().colwise() * stats_.d_std.array()).matrix().colwise() + stats_.d_mean);
+}
+
+Matrix Augmenter::propose(ConstMatrixRef raw_states, int K) {
+  if (K < 1) throw std::invalid_argument("Augmenter::propose: K must be >= 1");
+  Matrix s_std = raw_states, cand_next;
+  standardize(s_std);
+  propose_standardized(raw_states, s_std, K, cand_next);
+  return cand_next;
+}
+
 void Augmenter::generate(std::size_t first, std::size_t count, SyntheticBatch& out) {
   if (first + count > data_.size()) throw std::out_of_range("Augmenter::generate: rows beyond the data");
   out.data.obs_dim = obs_dim_;
@@ -498,10 +626,9 @@ void Augmenter::generate(std::size_t first, std::size_t count, SyntheticBatch& o
 
   const int K = config_.candidates;
   const std::size_t chunk = 256;
-  Matrix s_std, s_rep, noise, cand, cand_next, sel_next, sel_delta, act, real_next, raw_s, raw_next;
+  Matrix s_std, cand_next, sel_next, act, real_next, raw_s;
   RowVector v_cand, err, r_pred, v_real;
   std::vector<std::size_t> src;
-  nn::CvaeWorkspace cws;
   for (int rep = 0; rep < config_.per_state; ++rep)
     for (std::size_t c0 = first; c0 < first + count; c0 += chunk) {
       const std::size_t m0 = std::min(chunk, first + count - c0);
@@ -523,17 +650,9 @@ void Augmenter::generate(std::size_t first, std::size_t count, SyntheticBatch& o
         const Eigen::Index m = static_cast<Eigen::Index>(src.size());
         s_std = raw_s;
         standardize(s_std);
-        // K candidates per state from the CVAE, as standardized deltas -> raw next states.
-        nn::repeat_columns(s_rep, s_std, K);
-        noise.resize(cvae_.spec().latent_dim, m * K);
-        rng.fill_normal(noise);
-        const Matrix& delta = cvae_.decode(cvae_net_.params, cws, s_rep, noise);
-        cand = delta;  // keep the deltas (the decode buffer is reused below)
-        nn::repeat_columns(raw_next, raw_s, K);
-        cand_next = raw_next + ((cand.array().colwise() * stats_.d_std.array()).matrix().colwise() + stats_.d_mean);
+        propose_standardized(raw_s, s_std, K, cand_next);
         v_cand = value(cand_next);
         sel_next.resize(obs_dim_, m);
-        sel_delta.resize(obs_dim_, m);
         std::vector<float> v_sel(m);
         for (Eigen::Index i = 0; i < m; ++i) {
           Eigen::Index best = 0;
@@ -544,7 +663,6 @@ void Augmenter::generate(std::size_t first, std::size_t count, SyntheticBatch& o
             best = static_cast<Eigen::Index>(rng.below(K));
           }
           sel_next.col(i) = cand_next.col(i * K + best);
-          sel_delta.col(i) = cand.col(i * K + best);
           v_sel[i] = v_cand(i * K + best);
           for (int k = 0; k < K; ++k)
             if (k != best) keep_sample(dg.value_not_selected, dg.offered[2], v_cand(i * K + k), rng);

@@ -23,6 +23,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "nn/adam.hpp"
 #include "nn/learners/learner.hpp"
 #include "nn/learners/replay.hpp"
@@ -102,11 +104,16 @@ const char* to_string(Method m);
 const char* to_string(Selection s);
 const char* to_string(NegativeSampling n);
 const char* to_string(ValueTarget t);
+Method parse_method(const std::string& s);
 ValueTarget parse_value_target(const std::string& s);
 Selection parse_selection(const std::string& s);
 NegativeSampling parse_negative_sampling(const std::string& s);
 // Stable 64-bit hash of every field (checkpoints refuse a different config).
 std::uint64_t config_hash(const HipodeConfig& c, int obs_dim, int act_dim);
+// Every field, as config.json and the synthetic file's metadata hold it; config_from_json is the
+// inverse and refuses a missing, mistyped or unknown key with std::invalid_argument naming it.
+nlohmann::json config_json(const HipodeConfig& c);
+HipodeConfig config_from_json(const nlohmann::json& j);
 
 // What a user looks at (augmenters/README.md, "Diagnostics").
 struct Diagnostics {
@@ -180,6 +187,9 @@ class Augmenter {
 
   // Values and checks, for tests and diagnostics (raw-unit inputs, columns are samples).
   nn::RowVector value(nn::ConstMatrixRef raw_states);
+  // K next-state candidates from the CVAE for each column of raw_states (column i * K + k is
+  // state i's k-th), raw units, drawn as generate() draws them (from the augmenter's RNG).
+  nn::Matrix propose(nn::ConstMatrixRef raw_states, int K);
   // Forward-check error (standardized delta RMS) of (s, a, s') columns.
   nn::RowVector forward_error(nn::ConstMatrixRef raw_s, nn::ConstMatrixRef a, nn::ConstMatrixRef raw_next);
   bool forward_accepts(float error) const { return error <= diagnostics_.forward_threshold; }
@@ -199,6 +209,8 @@ class Augmenter {
   void fill(const std::vector<std::size_t>& rows);  // b_* matrices from rows
   void standardize(nn::MatrixRef s) const;
   void unstandardize(nn::MatrixRef s) const;
+  // propose() for states already standardized (s_std is raw_s standardized).
+  void propose_standardized(nn::ConstMatrixRef raw_s, nn::ConstMatrixRef s_std, int K, nn::Matrix& cand_next);
 
   HipodeConfig config_;
   nn::TransitionDataset data_;
@@ -226,6 +238,9 @@ class Augmenter {
   nn::CvaeWorkspace cvae_ws_;
   nn::MlpWorkspace value_ws_, value_next_ws_, value_neg_ws_, inverse_ws_, reward_ws_, term_ws_;
   nn::EnsembleWorkspace forward_ws_;
+  // generation scratch (propose)
+  nn::Matrix propose_s_rep_, propose_noise_, propose_raw_rep_;
+  nn::CvaeWorkspace propose_ws_;
 
   std::int64_t step_ = 0;
   std::vector<TrainLog> history_;

@@ -49,45 +49,6 @@ SettingTable settings_of(HipodeConfig& c) {
   return t;
 }
 
-nlohmann::json config_json(const HipodeConfig& c) {
-  return {{"method", to_string(c.method)},
-          {"cvae_hidden", c.cvae_hidden},
-          {"latent_dim", c.latent_dim},
-          {"cvae_kl_weight", c.cvae_kl_weight},
-          {"cvae_lr", c.cvae_lr},
-          {"prior_clip", c.prior_clip},
-          {"candidates", c.candidates},
-          {"value_hidden", c.value_hidden},
-          {"value_lr", c.value_lr},
-          {"discount", c.discount},
-          {"expectile", c.expectile},
-          {"value_target_tau", c.value_target_tau},
-          {"value_target", to_string(c.value_target)},
-          {"negatives", to_string(c.negatives)},
-          {"negative_scale", c.negative_scale},
-          {"negative_weight", c.negative_weight},
-          {"inverse_hidden", c.inverse_hidden},
-          {"inverse_lr", c.inverse_lr},
-          {"forward_members", c.forward_members},
-          {"forward_hidden", c.forward_hidden},
-          {"forward_lr", c.forward_lr},
-          {"forward_quantile", c.forward_quantile},
-          {"holdout_fraction", c.holdout_fraction},
-          {"forward_check", c.forward_check},
-          {"reward_hidden", c.reward_hidden},
-          {"reward_lr", c.reward_lr},
-          {"reward", to_string(c.reward)},
-          {"termination", to_string(c.termination)},
-          {"batch_size", c.batch_size},
-          {"train_steps", c.train_steps},
-          {"seed", c.seed},
-          {"selection", to_string(c.selection)},
-          {"per_state", c.per_state},
-          {"horizon", c.horizon},
-          {"state_noise_scale", c.state_noise_scale},
-          {"max_action", c.max_action}};
-}
-
 MethodLog method_log(const TrainLog& l) {
   return {l.step,
           {{"cvae_recon", l.cvae_recon},

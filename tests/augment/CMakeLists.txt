@@ -35,3 +35,13 @@ target_compile_options(hipode_fidelity_tests PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode_fidelity_tests hipode-fidelity)
 gtest_discover_tests(hipode_fidelity_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
   PROPERTIES LABELS "augment" TIMEOUT ${HIPODE_TIMEOUT_120})
+
+# The value check (value_check_test.cpp): a trained augmenter's V against true returns in MuJoCo,
+# recomputed by hand; hipode-value-check as a process on a run folder the test writes.
+add_executable(hipode_value_check_tests value_check_test.cpp)
+target_link_libraries(hipode_value_check_tests PRIVATE hipode_value_check hipode_dataset_stream hipode_test_support
+  GTest::gtest_main)
+target_compile_options(hipode_value_check_tests PRIVATE ${HIPODE_WARNINGS})
+add_dependencies(hipode_value_check_tests hipode-value-check)
+gtest_discover_tests(hipode_value_check_tests TEST_PREFIX "augment." DISCOVERY_TIMEOUT 30
+  PROPERTIES LABELS "augment" TIMEOUT ${HIPODE_TIMEOUT_120})

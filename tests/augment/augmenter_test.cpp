@@ -229,6 +229,78 @@ TEST(Augmenter, CheckpointResumeIsBitExact) {
   }
 }
 
+TEST(Augmenter, ConfigJsonRoundTripsAndRefusesWhatItCannotRead) {
+  HipodeConfig c = small_config();
+  c.method = Method::kStateNoise;
+  c.selection = Selection::kRandom;
+  c.negatives = NegativeSampling::kUniform;
+  c.value_target = ValueTarget::kTd;
+  c.termination = Source::kTask;
+  c.forward_check = false;
+  c.prior_clip = 0.75f;
+  c.train_steps = 123456789012;
+  c.seed = 18446744073709551557ull;
+  const nlohmann::json j = config_json(c);
+  const HipodeConfig back = config_from_json(j);
+  EXPECT_EQ(config_json(back), j);
+  EXPECT_EQ(config_hash(back, 11, 3), config_hash(c, 11, 3));
+  EXPECT_EQ(back.seed, c.seed);
+  auto refused = [&](nlohmann::json bad, const std::string& what) {
+    try {
+      config_from_json(bad);
+      ADD_FAILURE() << "accepted: " << bad.dump();
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  nlohmann::json missing = j;
+  missing.erase("expectile");
+  refused(missing, "no key 'expectile'");
+  nlohmann::json unknown = j;
+  unknown["expectille"] = 0.7;
+  refused(unknown, "unknown key 'expectille'");
+  nlohmann::json mistyped = j;
+  mistyped["candidates"] = "ten";
+  refused(mistyped, "'candidates' is \"ten\", of the wrong type");
+  nlohmann::json bad_word = j;
+  bad_word["selection"] = "best";
+  refused(bad_word, "unknown selection 'best'");
+  refused(nlohmann::json::array(), "not a JSON object");
+}
+
+// propose() draws the candidates generation chooses from: a twin (same config, data and steps,
+// so the same RNG state) proposes for the same states, and argmax V of its candidates is
+// exactly the next state generation kept.
+TEST(Augmenter, ProposeDrawsTheCandidatesGenerationSelectsFrom) {
+  Lqr p;
+  HipodeConfig c = small_config();
+  c.train_steps = 200;
+  c.forward_check = false;
+  Augmenter generating(c, p.data), proposing(c, p.data);
+  while (!generating.trained()) generating.train_step();
+  while (!proposing.trained()) proposing.train_step();
+  generating.calibrate();
+  proposing.calibrate();
+  const std::size_t m = 40;
+  SyntheticBatch out;
+  generating.generate(0, m, out);
+  ASSERT_EQ(out.data.size(), m);
+  const nn::Matrix s = Eigen::Map<const nn::Matrix>(p.data.obs.data(), 2, static_cast<Eigen::Index>(m));
+  const nn::Matrix cand = proposing.propose(s, c.candidates);
+  ASSERT_EQ(cand.cols(), static_cast<Eigen::Index>(m) * c.candidates);
+  const nn::RowVector v = proposing.value(cand);
+  for (std::size_t i = 0; i < m; ++i) {
+    Eigen::Index best = 0;
+    for (int k = 1; k < c.candidates; ++k)
+      if (v(static_cast<Eigen::Index>(i) * c.candidates + k) > v(static_cast<Eigen::Index>(i) * c.candidates + best))
+        best = k;
+    const auto col = static_cast<Eigen::Index>(i) * c.candidates + best;
+    EXPECT_EQ(out.data.next_obs[2 * i], cand(0, col)) << i;
+    EXPECT_EQ(out.data.next_obs[2 * i + 1], cand(1, col)) << i;
+  }
+  EXPECT_THROW(proposing.propose(s, 0), std::invalid_argument);
+}
+
 TEST(Augmenter, BadInputIsNamed) {
   Lqr p;
   nn::TransitionDataset bad = p.data;

@@ -1,0 +1,33 @@
+#!/bin/bash
+# The value check of the evidence experiment (docs/evidence.md, "Why HIPODE is not above NoV"):
+# for each dataset whose HIPODE synthetic data and TD3+BC policies exist in work/evidence/, does
+# the augmenter's V rank its candidate next states by their true return? hipode-value-check
+# (augmenters/README.md, "Value check") with two yardstick policies, TD3+BC real only seed 0 and
+# TD3+BC HIPODE seed 1; records land in results/evidence/value-check/ (commit them).
+# Usage: deploy/experiments/value-check.sh [DATASET...]   (default: every dataset that has both)
+# Env: HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100). Skips a record that exists.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+bin=${HIPODE_BIN:-build/bin}
+out_dir=results/evidence/value-check
+mkdir -p "$out_dir"
+datasets=("$@")
+if [ ${#datasets[@]} -eq 0 ]; then
+  for run in work/evidence/augment/*/hipode-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
+fi
+for ds in "${datasets[@]}"; do
+  run=work/evidence/augment/$ds/hipode-a0
+  for policy in real/s0 hipode/s1; do
+    ckpt=work/evidence/runs/$ds/td3bc/$policy/policy.ckpt
+    out=$out_dir/$ds-td3bc-${policy/\//-}.json
+    if [ -s "$out" ]; then echo "$out: exists"; continue; fi
+    if [ ! -f "$run/augmenter.ckpt" ] || [ ! -f "$ckpt" ]; then
+      echo "$ds $policy: no $run/augmenter.ckpt or $ckpt yet (run the experiment first); skipped" >&2
+      continue
+    fi
+    echo "$ds, yardstick TD3+BC $policy ..."
+    "$bin/hipode-value-check" --run "$run" --policy "$ckpt" --states "${STATES:-1000}" --horizon "${HORIZON:-100}" \
+      --json > "$out.tmp"
+    mv "$out.tmp" "$out"
+  done
+done
