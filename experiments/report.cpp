@@ -196,6 +196,58 @@ void write_comparisons_table(std::ostringstream& md, const std::vector<Compariso
   md << "\n";
 }
 
+// The records of hipode-value-check (deploy/experiments/value-check.sh writes them to
+// <results>/value-check/): does V rank a state's candidates by their true return? One row per
+// record, by dataset (the augment run's folder) and yardstick policy; nothing when there are none.
+void write_value_check_table(std::ostringstream& md, const Experiment& e) {
+  const fs::path dir = e.results_dir / "value-check";
+  if (!fs::is_directory(dir)) return;
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.path().extension() == ".json") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  std::ostringstream rows;
+  std::size_t count = 0;
+  for (const auto& dataset : e.datasets)
+    for (const auto& file : files) {
+      const Json r = read_json(file);
+      const fs::path run = r.value("run", std::string());
+      if (run.parent_path().filename() != dataset) continue;
+      const fs::path policy = fs::path(r.value("policy", std::string())).parent_path();
+      const std::string yardstick = (policy.parent_path().parent_path().filename() / policy.parent_path().filename() /
+                                     policy.filename()).string();
+      auto interval = [&](std::initializer_list<const char*> keys, const char* format) {
+        Json j = r;
+        for (const char* k : keys) j = j.value(k, Json::object());
+        const Json ci = j.value("ci95", Json::array());
+        if (!j.contains("mean") || ci.size() != 2) return std::string("-");
+        return fmt::format(fmt::runtime(std::string(format) + " [" + format + ", " + format + "]"),
+                           j["mean"].get<double>(), ci[0].get<double>(), ci[1].get<double>());
+      };
+      rows << "| " << dataset << " | " << yardstick << " | " << number_text(number_at(r, {"states"}), "{:.0f}")
+           << " | " << interval({"within_state", "rank_correlation"}, "{:.3f}") << " | "
+           << number_text(number_at(r, {"within_state", "argmax_is_best"}), "{:.3f}") << " ("
+           << number_text(number_at(r, {"within_state", "argmax_is_best_by_chance"}), "{:.2f}") << ") | "
+           << interval({"within_state", "true_gain"}, "{:+.2f}") << " | "
+           << number_text(number_at(r, {"within_state", "best_gain", "mean"}), "{:.2f}") << " | "
+           << number_text(number_at(r, {"within_state", "learned_gain", "mean"}), "{:.2f}") << " | "
+           << number_text(number_at(r, {"real_next", "rank_correlation"}), "{:.2f}") << " |\n";
+      ++count;
+    }
+  if (!count) return;
+  md << "## Does argmax V pick better next states? (the value check)\n\n"
+        "From `" << dir.string() << "` (hipode-value-check): for evenly spaced states of each dataset, the augmenter's "
+        "CVAE candidates and the data's own s' are set as MuJoCo's state and rolled out under a fixed TD3+BC policy of "
+        "the same dataset (the yardstick); G is the discounted true return, set beside the learned V. Means over "
+        "states, 95% bootstrap CIs over states. True gain: G(argmax V) - mean G over the candidates (what selection "
+        "earns over a random candidate, NoV's pick); a perfect ranking's gain: max G - mean G; V's promise: "
+        "V(argmax V) - mean V.\n\n"
+        "| dataset | yardstick | states | rank corr. of V and G within a state | argmax V is the best (chance) | "
+        "true gain | a perfect ranking's gain | V's promise | rank corr. across states (data's s') |\n"
+        "|---|---|---:|---|---|---|---:|---:|---:|\n"
+     << rows.str() << "\n";
+}
+
 }  // namespace
 
 fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const ReportOptions& options) {
@@ -572,6 +624,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     }
   }
   md << "\n";
+  write_value_check_table(md, e);
 
   const fs::path report = out_dir / "report.md";
   std::ofstream out(report);

@@ -277,6 +277,45 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   EXPECT_EQ(text_of(report), first);
 }
 
+// hipode-value-check's records (deploy/experiments/value-check.sh) become a table of their own, by
+// dataset and yardstick policy; a record of a dataset the experiment does not have is left out.
+TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n";
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  const auto jobs = experiment::plan(e, "/b");
+  experiment::ReportOptions options;
+  options.out_dir = dir + "/report";
+  options.resamples = 200;
+  EXPECT_EQ(text_of(experiment::write_report(e, jobs, options)).find("value check"), std::string::npos)
+      << "no records, no section";
+  const fs::path records = e.results_dir / "value-check";
+  fs::create_directories(records);
+  auto record = [&](const std::string& name, const std::string& dataset) {
+    const json r{{"run", "work/x/augment/" + dataset + "/hipode-a0"},
+                 {"policy", "work/x/runs/" + dataset + "/td3bc/real/s0/policy.ckpt"},
+                 {"states", 1000},
+                 {"within_state",
+                  {{"rank_correlation", {{"mean", 0.0821}, {"ci95", {0.049, 0.1151}}}},
+                   {"argmax_is_best", 0.139},
+                   {"argmax_is_best_by_chance", 0.1},
+                   {"true_gain", {{"mean", 0.364}, {"ci95", {0.171, 0.558}}}},
+                   {"best_gain", {{"mean", 1.734}, {"ci95", {1.6, 1.9}}}},
+                   {"learned_gain", {{"mean", 4.4912}, {"ci95", {4.3, 4.7}}}}}},
+                 {"real_next", {{"rank_correlation", 0.634}, {"true_mean", 168.9}}}};
+    std::ofstream(records / name) << r.dump();
+  };
+  record("hopper-random-td3bc-real-s0.json", "hopper-random");
+  record("halfcheetah-expert-td3bc-real-s0.json", "halfcheetah-expert");
+  const std::string md = text_of(experiment::write_report(e, jobs, options));
+  EXPECT_NE(md.find("## Does argmax V pick better next states? (the value check)"), std::string::npos) << md;
+  EXPECT_NE(md.find("| hopper-random | td3bc/real/s0 | 1000 | 0.082 [0.049, 0.115] | 0.139 (0.10) | +0.36 [+0.17, "
+                    "+0.56] | 1.73 | 4.49 | 0.63 |\n"),
+            std::string::npos)
+      << md;
+  EXPECT_EQ(md.find("halfcheetah-expert"), std::string::npos) << md;
+}
+
 // More seeds of one cell: the answer above stays that of the first seeds (tables, comparisons,
 // goal), and the second look counts every seed, in a section of its own.
 TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
