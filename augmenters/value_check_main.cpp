@@ -40,6 +40,10 @@ void print_table(const std::string& run, const std::string& policy, const fideli
   interval("  true gain of argmax V: G(argmax V) - mean G", r.true_gain);
   interval("  a perfect ranking's gain: max G - mean G", r.best_gain);
   interval("  learned gain: V(argmax V) - mean V", r.learned_gain);
+  line("  spread of G (std over the candidates)", r.candidate_spread);
+  fmt::print("noise floor: the data's s' nudged by {:.3g} std, {} copies\n", r.noise_floor, r.candidates);
+  line("  spread of G (std over the copies)", r.floor_spread);
+  interval("  a perfect ranking's gain among the copies", r.floor_best_gain);
   fmt::print("across states\n");
   line("  rank correlation of V and G on the data's own s'", r.rank_correlation_real_next);
   line("  mean G: the data's s'", r.true_mean_real_next);
@@ -78,7 +82,11 @@ int main(int argc, char** argv) {
   app.add_option("--candidates", candidates, "K per state (default: the run's)");
   app.add_option("--horizon", config.horizon, "steps of each true rollout")->capture_default_str();
   app.add_option("--discount", discount, "discount of the true return (default: the run's V discount)");
-  app.add_option("--seed", config.seed, "seed of the bootstrap")->capture_default_str();
+  app.add_option("--noise-floor", config.noise_floor,
+                 "also roll out K copies of the data's s' nudged by N(0, (this x std)^2): how much G differs between "
+                 "states this close (chaos); 0: skip")
+      ->capture_default_str();
+  app.add_option("--seed", config.seed, "seed of the bootstrap and the noise floor")->capture_default_str();
   app.add_flag("--json", json, "print the report as one JSON object, the only thing on stdout");
   CLI11_PARSE(app, argc, argv);
   mju_user_warning = [](const char* message) { std::cerr << "hipode-value-check: MuJoCo: " << message << std::endl; };

@@ -230,6 +230,7 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
            << number_text(number_at(r, {"within_state", "argmax_is_best_by_chance"}), "{:.2f}") << ") | "
            << interval({"within_state", "true_gain"}, "{:+.2f}") << " | "
            << number_text(number_at(r, {"within_state", "best_gain", "mean"}), "{:.2f}") << " | "
+           << number_text(number_at(r, {"noise_floor", "best_gain", "mean"}), "{:.2f}") << " | "
            << number_text(number_at(r, {"within_state", "learned_gain", "mean"}), "{:.2f}") << " | "
            << number_text(number_at(r, {"real_next", "rank_correlation"}), "{:.2f}") << " |\n";
       ++count;
@@ -241,10 +242,11 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
         "the same dataset (the yardstick); G is the discounted true return, set beside the learned V. Means over "
         "states, 95% bootstrap CIs over states. True gain: G(argmax V) - mean G over the candidates (what selection "
         "earns over a random candidate, NoV's pick); a perfect ranking's gain: max G - mean G; V's promise: "
-        "V(argmax V) - mean V.\n\n"
+        "V(argmax V) - mean V. The noise floor: a perfect ranking's gain among copies of the data's s' nudged by a hair "
+        "(`noise_floor.scale` std): what G's differences owe to chaos alone.\n\n"
         "| dataset | yardstick | states | rank corr. of V and G within a state | argmax V is the best (chance) | "
-        "true gain | a perfect ranking's gain | V's promise | rank corr. across states (data's s') |\n"
-        "|---|---|---:|---|---|---|---:|---:|---:|\n"
+        "true gain | a perfect ranking's gain | its noise floor | V's promise | rank corr. across states (data's s') |\n"
+        "|---|---|---:|---|---|---|---:|---:|---:|---:|\n"
      << rows.str() << "\n";
 }
 

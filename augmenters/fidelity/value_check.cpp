@@ -8,6 +8,8 @@
 #include <stdexcept>
 
 #include "fidelity/fidelity.hpp"
+#include "method_support.hpp"
+#include "nn/rng.hpp"
 
 namespace hipode::fidelity {
 
@@ -34,6 +36,13 @@ std::vector<double> ranks(const std::vector<double>& x) {
 stats::Interval mean_ci(const std::vector<double>& x, const ValueCheckConfig& c) {
   if (x.empty()) return {kNaN, kNaN, kNaN};
   return stats::bootstrap_mean_ci(x, 0.95, c.resamples, c.seed);
+}
+
+double population_std(const std::vector<double>& x) {
+  const double mean = std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
+  double sum = 0;
+  for (const double v : x) sum += (v - mean) * (v - mean);
+  return std::sqrt(sum / static_cast<double>(x.size()));
 }
 
 nlohmann::json interval_json(const stats::Interval& i) {
@@ -96,7 +105,9 @@ nlohmann::json ValueCheckReport::to_json() const {
             {"argmax_is_best_by_chance", candidates > 0 ? 1.0 / candidates : kNaN},
             {"true_gain", interval_json(true_gain)},
             {"best_gain", interval_json(best_gain)},
-            {"learned_gain", interval_json(learned_gain)}}},
+            {"learned_gain", interval_json(learned_gain)},
+            {"candidate_spread", candidate_spread}}},
+          {"noise_floor", {{"scale", noise_floor}, {"spread", floor_spread}, {"best_gain", interval_json(floor_best_gain)}}},
           {"real_next",
            {{"rank_correlation", rank_correlation_real_next}, {"true_mean", true_mean_real_next}}},
           {"true_mean_candidates", true_mean_candidates},
@@ -122,11 +133,17 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
   report.candidates = K;
   report.horizon = config.horizon;
   report.discount = config.discount;
+  report.noise_floor = config.noise_floor;
+  nn::Vector data_mean, data_std;
+  augment::row_stats(data.obs.data(), data.obs_dim, data.size(), data_mean, data_std);
+  nn::Rng floor_rng(config.seed ^ 0x6E6F697365ULL);
+  std::vector<float> copy(obs_dim);
   tasks::Episode episode(task);
   const tasks::TaskFacts& facts = task->facts();
   std::vector<double> qpos(static_cast<std::size_t>(task->nq())), qvel(static_cast<std::size_t>(task->nv()));
   std::vector<double> rank_corr, argmax_best, true_gain, best_gain, learned_gain;
-  std::vector<double> v_real_next, g_real_next, g_candidates_mean, g_selected;
+  std::vector<double> v_real_next, g_real_next, g_candidates_mean, g_selected, candidate_spread, floor_spread,
+      floor_best_gain;
   std::size_t unhealthy = 0, candidates_seen = 0;
   const std::size_t chunk = 64;
   for (std::size_t first = 0; first < rows.size(); first += chunk) {
@@ -153,10 +170,31 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
         g[k] = gk.value_or(kNaN);
         v[k] = v_cand(c);
       }
+      // The noise floor: the data's s' nudged by a hair, K times (drawn whether or not the state
+      // turns out stable, so one state's draws do not depend on another's stability).
+      std::vector<double> g_floor;
+      if (config.noise_floor > 0) {
+        g_floor.resize(K);
+        for (int k = 0; k < K; ++k) {
+          for (std::size_t d = 0; d < obs_dim; ++d)
+            copy[d] = s_next(static_cast<Eigen::Index>(d), col) +
+                      static_cast<float>(config.noise_floor) * data_std(static_cast<Eigen::Index>(d)) * floor_rng.normal();
+          if (!stable) continue;
+          const std::optional<double> gk = true_return(episode, policy, copy, config.horizon, config.discount);
+          stable = gk.has_value();
+          g_floor[k] = gk.value_or(kNaN);
+        }
+      }
       if (!stable) {
         ++report.unstable_states;
         continue;
       }
+      if (!g_floor.empty()) {
+        floor_spread.push_back(population_std(g_floor));
+        floor_best_gain.push_back(*std::max_element(g_floor.begin(), g_floor.end()) -
+                                  std::accumulate(g_floor.begin(), g_floor.end(), 0.0) / K);
+      }
+      candidate_spread.push_back(population_std(g));
       for (int k = 0; k < K; ++k) {
         state_from_observation({cand.col(static_cast<Eigen::Index>(i * K + k)).data(), obs_dim}, qpos, qvel);
         unhealthy += facts.terminate_when_unhealthy && !tasks::is_healthy(facts, qpos, qvel);
@@ -184,10 +222,13 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
   report.true_gain = mean_ci(true_gain, config);
   report.best_gain = mean_ci(best_gain, config);
   report.learned_gain = mean_ci(learned_gain, config);
+  report.floor_best_gain = mean_ci(floor_best_gain, config);
   auto mean_of = [](const std::vector<double>& x) {
     return x.empty() ? kNaN : std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
   };
   report.argmax_is_best = mean_of(argmax_best);
+  report.candidate_spread = mean_of(candidate_spread);
+  report.floor_spread = mean_of(floor_spread);
   report.rank_correlation_real_next = report.states >= 2 ? spearman(v_real_next, g_real_next) : kNaN;
   report.true_mean_real_next = mean_of(g_real_next);
   report.true_mean_candidates = mean_of(g_candidates_mean);

@@ -32,14 +32,19 @@ struct ValueCheckConfig {
   int horizon = 100;         // true-return steps from each state (0.99^100 = 0.37: most of V's weight)
   double discount = 0.99;    // HIPODE's V discount
   int resamples = 10000;     // bootstrap over states
-  std::uint64_t seed = 0;    // of the bootstrap
+  std::uint64_t seed = 0;    // of the bootstrap and of the noise floor's perturbations
+  // The noise floor: K copies of the data's s' perturbed by N(0, (noise_floor x std)^2) per
+  // dimension (std of the augmenter's data) are rolled out too. Locomotion with contacts can be
+  // chaotic; if states this close differ in G as much as the candidates do, no value could rank
+  // the candidates, and the within-state figures measure the dynamics, not V. 0: not measured.
+  double noise_floor = 0.001;
 };
 
 struct ValueCheckReport {
   std::size_t states = 0;          // states measured (those whose every rollout was stable)
   std::size_t unstable_states = 0; // skipped: MuJoCo found one of their states unstable
   int candidates = 0, horizon = 0;
-  double discount = 0;
+  double discount = 0, noise_floor = 0;
   // Within a state's candidates (means over states, with bootstrap CIs over states):
   stats::Interval rank_correlation;  // Spearman of V_k against G_k; states whose G or V are all equal are left out
   std::size_t rank_states = 0;       // states in rank_correlation
@@ -47,6 +52,11 @@ struct ValueCheckReport {
   stats::Interval true_gain;         // G(argmax V) - mean_k G_k: what selection earns in true return
   stats::Interval best_gain;         // max_k G_k - mean_k G_k: what a perfect ranking would earn
   stats::Interval learned_gain;      // V(argmax V) - mean_k V_k: what V promises for it
+  // The spread of G within a state: the candidates', and that of the noise floor's copies (NaN
+  // when not measured). spread = the std of the K returns, averaged over states.
+  double candidate_spread = 0;
+  double floor_spread = 0;
+  stats::Interval floor_best_gain;   // max G - mean G over the copies: a perfect ranking's gain from chaos alone
   // Across states, on the data's own next states: does V know a good state from a bad one at all?
   double rank_correlation_real_next = 0;  // Spearman over states of V(s'_data) against G(s'_data)
   double true_mean_real_next = 0;         // mean G(s'_data)

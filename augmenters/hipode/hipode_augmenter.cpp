@@ -163,8 +163,9 @@ HipodeConfig config_from_json(const nlohmann::json& j) {
   read_key(j, "horizon", c.horizon);
   read_key(j, "state_noise_scale", c.state_noise_scale);
   read_key(j, "max_action", c.max_action);
-  for (const auto& [key, value] : j.items())
-    if (!config_json(c).contains(key)) throw std::invalid_argument("HIPODE config: unknown key '" + key + "'");
+  const nlohmann::json known = config_json(c);
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!known.contains(it.key())) throw std::invalid_argument("HIPODE config: unknown key '" + it.key() + "'");
   return c;
 }
 

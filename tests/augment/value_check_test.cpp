@@ -144,6 +144,30 @@ TEST(ValueCheck, OneStatesFiguresRecomputedFromATwinAugmenter) {
   EXPECT_LE(many.true_gain.low, many.true_gain.estimate);
   EXPECT_GE(many.true_gain.high, many.true_gain.estimate);
   EXPECT_THROW(check_values(checked, tasks::Task::make("walker2d"), policy, config), std::invalid_argument);
+
+  // The noise floor: copies of the data's s' a millionth of a std apart end nearly alike; half a
+  // std apart they do not. Off, it is not measured.
+  config.noise_floor = 1e-6;
+  const ValueCheckReport hair = check_values(checked, task, policy, config);
+  config.noise_floor = 0.5;
+  const ValueCheckReport wide = check_values(checked, task, policy, config);
+  std::printf("[ value check ] G spread over copies: %.3g at 1e-6 std, %.3g at 0.5 std; over candidates %.3g\n",
+              hair.floor_spread, wide.floor_spread, hair.candidate_spread);
+  EXPECT_GE(hair.floor_spread, 0.0);
+  EXPECT_LT(hair.floor_spread * 100, wide.floor_spread);
+  EXPECT_GE(wide.floor_best_gain.estimate, 0.0);
+  // Off, on a twin at the RNG state `many` had (one 1-state call before): the same candidates and
+  // figures, so the floor draws from a generator of its own.
+  augment::Augmenter twin_again = trained(data);
+  config.states = 1;
+  check_values(twin_again, task, policy, config);
+  config.states = 40;
+  config.noise_floor = 0;
+  const ValueCheckReport off = check_values(twin_again, task, policy, config);
+  EXPECT_TRUE(std::isnan(off.floor_spread));
+  EXPECT_TRUE(std::isnan(off.floor_best_gain.estimate));
+  EXPECT_EQ(off.true_gain.estimate, many.true_gain.estimate);
+  EXPECT_EQ(off.rank_correlation.estimate, many.rank_correlation.estimate);
 }
 
 TEST(ValueCheckProcess, JsonReportOfARunFolderAndErrorsByName) {
@@ -184,6 +208,8 @@ TEST(ValueCheckProcess, JsonReportOfARunFolderAndErrorsByName) {
     EXPECT_EQ(j["states"].get<int>() + j["unstable_states"].get<int>(), 12);
     EXPECT_GE(j["within_state"]["best_gain"]["mean"].get<double>(), j["within_state"]["true_gain"]["mean"].get<double>());
     EXPECT_EQ(j["within_state"]["true_gain"]["ci95"].size(), 2u);
+    EXPECT_DOUBLE_EQ(j["noise_floor"]["scale"].get<double>(), 0.001);
+    EXPECT_GE(j["noise_floor"]["spread"].get<double>(), 0.0);
   }
   {
     testing::Process p(bin("hipode-value-check"), base + std::vector<std::string>{"--states", "3"}, logs, "table");

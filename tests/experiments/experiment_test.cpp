@@ -302,6 +302,7 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
                    {"true_gain", {{"mean", 0.364}, {"ci95", {0.171, 0.558}}}},
                    {"best_gain", {{"mean", 1.734}, {"ci95", {1.6, 1.9}}}},
                    {"learned_gain", {{"mean", 4.4912}, {"ci95", {4.3, 4.7}}}}}},
+                 {"noise_floor", {{"scale", 0.001}, {"spread", 0.2}, {"best_gain", {{"mean", 0.318}, {"ci95", {0.2, 0.4}}}}}},
                  {"real_next", {{"rank_correlation", 0.634}, {"true_mean", 168.9}}}};
     std::ofstream(records / name) << r.dump();
   };
@@ -310,7 +311,7 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
   const std::string md = text_of(experiment::write_report(e, jobs, options));
   EXPECT_NE(md.find("## Does argmax V pick better next states? (the value check)"), std::string::npos) << md;
   EXPECT_NE(md.find("| hopper-random | td3bc/real/s0 | 1000 | 0.082 [0.049, 0.115] | 0.139 (0.10) | +0.36 [+0.17, "
-                    "+0.56] | 1.73 | 4.49 | 0.63 |\n"),
+                    "+0.56] | 1.73 | 0.32 | 4.49 | 0.63 |\n"),
             std::string::npos)
       << md;
   EXPECT_EQ(md.find("halfcheetah-expert"), std::string::npos) << md;
