@@ -92,7 +92,9 @@ bool Experiment::is_more_seed(std::uint64_t seed) const {
   return more_seeds && std::find(more_seeds->seeds.begin(), more_seeds->seeds.end(), seed) != more_seeds->seeds.end();
 }
 
-std::uint64_t Experiment::augment_seed_for(std::uint64_t, std::size_t seed_index) const {
+std::uint64_t Experiment::augment_seed_for(std::uint64_t learner_seed, std::size_t seed_index) const {
+  if (is_more_seed(learner_seed) && !more_seeds->augment_seeds.empty())
+    return more_seeds->augment_seeds[(seed_index - seeds.size()) % more_seeds->augment_seeds.size()];
   return augment_seeds[seed_index % augment_seeds.size()];
 }
 
@@ -235,10 +237,12 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     if (!m.IsMap()) fail(path, "'more_seeds' must be a mapping of 'seeds' and 'cells'");
     for (const auto& kv : m) {
       const auto key = kv.first.as<std::string>();
-      if (key != "seeds" && key != "cells") fail(path, "unknown key 'more_seeds." + key + "'");
+      if (key != "seeds" && key != "cells" && key != "augment_seeds")
+        fail(path, "unknown key 'more_seeds." + key + "'");
     }
     MoreSeeds more;
     more.seeds = read_seeds(path, m["seeds"], "more_seeds.seeds");
+    if (m["augment_seeds"]) more.augment_seeds = read_seeds(path, m["augment_seeds"], "more_seeds.augment_seeds");
     for (const auto s : more.seeds)
       if (std::find(e.seeds.begin(), e.seeds.end(), s) != e.seeds.end())
         fail(path, "more_seeds.seeds: seed " + std::to_string(s) + " is already one of 'seeds'");
@@ -334,6 +338,29 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
     learn.commands.push_back({argv, learn.run_dir / "learn.out", learn.run_dir / "learn.err"});
     return learn;
   };
+  // One synthetic file: the condition's augmenter with seed a on the dataset.
+  auto augment_job = [&](const std::string& dataset, const Condition& c, std::uint64_t a) {
+    const fs::path real_file = e.dataset_file(dataset);
+    Job aug;
+    aug.kind = JobKind::kAugment;
+    aug.dataset = dataset;
+    aug.condition = c.name;
+    aug.seed = a;
+    aug.id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', a);
+    aug.run_dir = e.work_dir / "augment" / dataset / (c.name + "-" + seed_tag('a', a));
+    aug.data_file = e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', a) + ".hdf5");
+    aug.record = e.results_dir / dataset / "synthetic" / (c.name + "-" + seed_tag('a', a) + ".json");
+    aug.needs = {"dataset/" + dataset};
+    std::vector<std::string> argv{exe("hipode-augment"), "--in", real_file.string(), "--out-file",
+                                  aug.data_file.string(), "--run-dir", aug.run_dir.string(), "--train-steps",
+                                  std::to_string(e.budget.augment_steps), "--seed", std::to_string(a), "--json"};
+    argv.insert(argv.end(), c.augment_args.begin(), c.augment_args.end());
+    aug.commands.push_back({argv, aug.run_dir / "augment.out", aug.run_dir / "augment.err"});
+    aug.commands.push_back({{exe("hipode-fidelity"), "--in", aug.data_file.string(), "--reference",
+                             real_file.string(), "--json"},
+                            aug.run_dir / "fidelity.json", aug.run_dir / "fidelity.err"});
+    return aug;
+  };
   for (const auto& dataset : e.datasets) {
     const auto [task, kind] = split_dataset(dataset);
     const fs::path real_file = e.dataset_file(dataset);
@@ -356,33 +383,27 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
 
     for (const auto& c : e.conditions) {
       if (!c.augmented) continue;
-      for (const auto a : e.augment_seeds) {
-        Job aug;
-        aug.kind = JobKind::kAugment;
-        aug.dataset = dataset;
-        aug.condition = c.name;
-        aug.seed = a;
-        aug.id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', a);
-        aug.run_dir = e.work_dir / "augment" / dataset / (c.name + "-" + seed_tag('a', a));
-        aug.data_file = e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', a) + ".hdf5");
-        aug.record = e.results_dir / dataset / "synthetic" / (c.name + "-" + seed_tag('a', a) + ".json");
-        aug.needs = {data.id};
-        std::vector<std::string> argv{exe("hipode-augment"), "--in", real_file.string(), "--out-file",
-                                      aug.data_file.string(), "--run-dir", aug.run_dir.string(), "--train-steps",
-                                      std::to_string(e.budget.augment_steps), "--seed", std::to_string(a), "--json"};
-        argv.insert(argv.end(), c.augment_args.begin(), c.augment_args.end());
-        aug.commands.push_back({argv, aug.run_dir / "augment.out", aug.run_dir / "augment.err"});
-        aug.commands.push_back({{exe("hipode-fidelity"), "--in", aug.data_file.string(), "--reference",
-                                 real_file.string(), "--json"},
-                                aug.run_dir / "fidelity.json", aug.run_dir / "fidelity.err"});
-        jobs.push_back(aug);
-      }
+      for (const auto a : e.augment_seeds) jobs.push_back(augment_job(dataset, c, a));
     }
 
     for (std::size_t si = 0; si < e.seeds.size(); ++si)
       for (const auto& l : e.learners) {
         if (!e.learner_runs_on(l, dataset)) continue;
         for (const auto& c : e.conditions) jobs.push_back(learn_job(dataset, l, c, e.seeds[si], si));
+      }
+  }
+  if (e.more_seeds) {
+    // The more seeds' own synthetic files first, once per dataset and condition.
+    std::set<std::string> planned;
+    for (const auto& j : jobs) planned.insert(j.id);
+    for (const auto& cell : e.more_seeds->cells)
+      for (const auto& c : e.conditions) {
+        if (!c.augmented) continue;
+        for (const auto a : e.more_seeds->augment_seeds) {
+          Job aug = augment_job(cell.second, c, a);
+          aug.more_seed = true;
+          if (planned.insert(aug.id).second) jobs.push_back(aug);
+        }
       }
   }
   if (e.more_seeds)

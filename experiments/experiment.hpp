@@ -68,6 +68,10 @@ struct Goal {
 struct MoreSeeds {
   std::vector<std::uint64_t> seeds;                         // none of the experiment's own seeds
   std::vector<std::pair<std::string, std::string>> cells;  // (learner, dataset), every condition
+  // The augmenter seeds of their synthetic files, the k-th more seed taking augment_seeds[k % count]
+  // (files of seeds not among the experiment's own are made for them); none: the experiment's rule.
+  // Fresh files make the second look test the method, not one file per condition.
+  std::vector<std::uint64_t> augment_seeds;
 };
 
 struct Experiment {
@@ -120,7 +124,7 @@ struct Job {
   fs::path run_dir;               // work/... folder of its outputs and logs
   fs::path data_file;             // dataset: the real file; augment: the synthetic file
   std::vector<std::string> needs; // ids of jobs that must be done first
-  bool more_seed = false;         // learn: a seed of `more_seeds` (a second look)
+  bool more_seed = false;         // learn: a seed of `more_seeds` (a second look); augment: a file only they use
 };
 
 // Every job, in run order (dataset by dataset; within one: the data, its synthetic files, then

@@ -577,7 +577,14 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
        << " seeds alone; this section does not replace it. Because the seeds were added after a look at the "
           "data, the p-values below are not those of a test of fixed size (they are optimistic): read the CIs, "
           "and the p-values as a second look. Holm corrects over the cells of one learner and contrast listed "
-          "here.\n\n";
+          "here.";
+    if (!more.augment_seeds.empty()) {
+      std::string list;
+      for (const auto a : more.augment_seeds) list += (list.empty() ? "" : ", ") + std::to_string(a);
+      md << " The added seeds learn from synthetic files of their own (augmenter seed " << list
+         << ", `more_seeds.augment_seeds`); the first seeds' files are those of `augment_seeds`.";
+    }
+    md << "\n\n";
     for (const auto& [learner, dataset] : more.cells) {
       const LearnerSpec& l = e.learner(learner);
       md << "### " << dataset << ", " << l.name << ", " << all_seeds << " seeds\n\n";

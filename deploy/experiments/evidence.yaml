@@ -43,12 +43,15 @@ budget:
 # More seeds (docs/evidence.md, "Statistics"): seeds 5-9 for every condition of each (learner,
 # dataset) whose 5-seed HIPODE - real CI (the bootstrap's or the t interval) contains 0, written
 # in as each block answers. They run after the required grid; the report gives them apart, as a
-# second look, and leaves the 5-seed answer as it is.
+# second look, and leaves the 5-seed answer as it is. Their synthetic files are new ones (augmenter
+# seed 1; added 2026-12-24 before any of them ran): the first seeds compare one file per condition,
+# so a second look on other files tests the method rather than those files.
 #   hopper-medium-replay IQL: [-4.3, +6.4], t [-7.8, +9.8]
 #   walker2d-medium-replay TD3+BC: [-7.2, +0.0], t [-9.1, +2.0]
 #   walker2d-medium-replay IQL: [-26.4, +11.1], t [-34.5, +21.6]
 more_seeds:
   seeds: [5, 6, 7, 8, 9]
+  augment_seeds: [1]
   cells:
     - {learner: iql, dataset: hopper-medium-replay}
     - {learner: td3bc, dataset: walker2d-medium-replay}

@@ -162,6 +162,43 @@ TEST(ExperimentPlan, MoreSeedsRunLastAndAreMarked) {
   EXPECT_DOUBLE_EQ(s.blocks[2].eta_seconds, s.eta_seconds);
 }
 
+// More seeds on synthetic files of their own (more_seeds.augment_seeds): those files are made once
+// per dataset and condition after the required grid, and only the more seeds use them.
+TEST(ExperimentPlan, MoreSeedsCanHaveSyntheticFilesOfTheirOwn) {
+  const std::string dir = make_log_dir(test_name());
+  const auto plain = experiment::plan(experiment::load_experiment(write_description(dir, kSmall)), "/b");
+  const auto e = experiment::load_experiment(write_description(
+      dir, std::string(kSmall) + "more_seeds: {seeds: [9, 11, 13], augment_seeds: [1, 0], cells: [{learner: iql, "
+                                 "dataset: walker2d-medium-replay}, {learner: td3bc, dataset: walker2d-medium-replay}]}\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  // One new file (hipode a1 of walker2d; a0 exists), then 2 cells x 3 seeds x 2 conditions.
+  ASSERT_EQ(jobs.size(), plain.size() + 1u + 12u);
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_EQ(jobs[i].id, plain[i].id);
+    EXPECT_EQ(jobs[i].commands.at(0).argv, plain[i].commands.at(0).argv) << "the required grid is unchanged";
+  }
+  const auto& file = jobs[plain.size()];
+  EXPECT_EQ(file.id, "augment/walker2d-medium-replay/hipode/a1");
+  EXPECT_TRUE(file.more_seed);
+  EXPECT_EQ(file.needs, (std::vector<std::string>{"dataset/walker2d-medium-replay"}));
+  const auto& argv = file.commands.at(0).argv;
+  EXPECT_EQ(*(std::find(argv.begin(), argv.end(), "--seed") + 1), "1");
+  EXPECT_NE(std::find(argv.begin(), argv.end(), "--candidates"), argv.end()) << "the condition's own options";
+  // Seeds 9, 11, 13 take augment seeds 1, 0, 1 in turn.
+  auto needs_of = [&](const std::string& id) {
+    const auto it = std::find_if(jobs.begin(), jobs.end(), [&](const experiment::Job& j) { return j.id == id; });
+    EXPECT_NE(it, jobs.end()) << id;
+    return it == jobs.end() ? std::vector<std::string>{} : it->needs;
+  };
+  EXPECT_EQ(needs_of("learn/walker2d-medium-replay/td3bc/hipode/s9").back(), "augment/walker2d-medium-replay/hipode/a1");
+  EXPECT_EQ(needs_of("learn/walker2d-medium-replay/td3bc/hipode/s11").back(), "augment/walker2d-medium-replay/hipode/a0");
+  EXPECT_EQ(needs_of("learn/walker2d-medium-replay/iql/hipode/s13").back(), "augment/walker2d-medium-replay/hipode/a1");
+  EXPECT_EQ(needs_of("learn/walker2d-medium-replay/td3bc/real/s9").size(), 1u) << "real only needs no file";
+  const auto s = experiment::experiment_status(e, jobs);
+  ASSERT_EQ(s.blocks.size(), 3u);
+  EXPECT_EQ(s.blocks[2].total, 13u) << "the file counts with the more seeds";
+}
+
 TEST(ExperimentPlan, EveryShippedDescriptionPlans) {
   size_t descriptions = 0;
   for (const auto& entry : fs::directory_iterator(HIPODE_EXPERIMENTS_DIR)) {
@@ -359,6 +396,15 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
   EXPECT_NE(more.find("| td3bc | hipode - real | hopper-random | 3 | +2.7 |"), std::string::npos) << more;
   EXPECT_NE(more.find("| 0.094 | 0.094 |"), std::string::npos) << more;
   EXPECT_EQ(more.find("walker2d-medium-replay | "), std::string::npos) << "only the cells of more_seeds";
+  EXPECT_EQ(more.find("synthetic files of their own"), std::string::npos) << more;
+  // With files of their own, the section says which.
+  const std::string with_files = std::string(kSmall) + "results_dir: " + dir + "/results\n" +
+                                 "more_seeds: {seeds: [9], augment_seeds: [2], cells: [{learner: td3bc, dataset: "
+                                 "hopper-random}]}\n";
+  const auto e2 = experiment::load_experiment(write_description(dir, with_files));
+  const std::string md2 = text_of(experiment::write_report(e2, experiment::plan(e2, "/b"), options));
+  EXPECT_NE(md2.find("The added seeds learn from synthetic files of their own (augmenter seed 2, "), std::string::npos)
+      << md2;
 }
 
 // Holm corrects over every dataset the learner is planned on: one whose seeds are all in is not
