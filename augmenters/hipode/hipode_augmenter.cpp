@@ -6,6 +6,7 @@
 #include <cstring>
 #include <numeric>
 #include <stdexcept>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -65,104 +66,81 @@ NegativeSampling parse_negative_sampling(const std::string& s) {
   throw std::invalid_argument("unknown negative sampling '" + s + "' (gaussian, uniform, none)");
 }
 
-nlohmann::json config_json(const HipodeConfig& c) {
-  return {{"method", to_string(c.method)},
-          {"cvae_hidden", c.cvae_hidden},
-          {"latent_dim", c.latent_dim},
-          {"cvae_kl_weight", c.cvae_kl_weight},
-          {"cvae_lr", c.cvae_lr},
-          {"prior_clip", c.prior_clip},
-          {"candidates", c.candidates},
-          {"value_hidden", c.value_hidden},
-          {"value_lr", c.value_lr},
-          {"discount", c.discount},
-          {"expectile", c.expectile},
-          {"value_target_tau", c.value_target_tau},
-          {"value_target", to_string(c.value_target)},
-          {"negatives", to_string(c.negatives)},
-          {"negative_scale", c.negative_scale},
-          {"negative_weight", c.negative_weight},
-          {"inverse_hidden", c.inverse_hidden},
-          {"inverse_lr", c.inverse_lr},
-          {"forward_members", c.forward_members},
-          {"forward_hidden", c.forward_hidden},
-          {"forward_lr", c.forward_lr},
-          {"forward_quantile", c.forward_quantile},
-          {"holdout_fraction", c.holdout_fraction},
-          {"forward_check", c.forward_check},
-          {"reward_hidden", c.reward_hidden},
-          {"reward_lr", c.reward_lr},
-          {"reward", to_string(c.reward)},
-          {"termination", to_string(c.termination)},
-          {"batch_size", c.batch_size},
-          {"train_steps", c.train_steps},
-          {"seed", c.seed},
-          {"selection", to_string(c.selection)},
-          {"per_state", c.per_state},
-          {"horizon", c.horizon},
-          {"state_noise_scale", c.state_noise_scale},
-          {"max_action", c.max_action}};
+namespace {
+
+// Every field of HipodeConfig by its config.json name, once, for config_json and config_from_json.
+template <class Config, class Visit> void visit_fields(Config& c, Visit&& v) {
+  v("method", c.method);
+  v("cvae_hidden", c.cvae_hidden);
+  v("latent_dim", c.latent_dim);
+  v("cvae_kl_weight", c.cvae_kl_weight);
+  v("cvae_lr", c.cvae_lr);
+  v("prior_clip", c.prior_clip);
+  v("candidates", c.candidates);
+  v("value_hidden", c.value_hidden);
+  v("value_lr", c.value_lr);
+  v("discount", c.discount);
+  v("expectile", c.expectile);
+  v("value_target_tau", c.value_target_tau);
+  v("value_target", c.value_target);
+  v("negatives", c.negatives);
+  v("negative_scale", c.negative_scale);
+  v("negative_weight", c.negative_weight);
+  v("inverse_hidden", c.inverse_hidden);
+  v("inverse_lr", c.inverse_lr);
+  v("forward_members", c.forward_members);
+  v("forward_hidden", c.forward_hidden);
+  v("forward_lr", c.forward_lr);
+  v("forward_quantile", c.forward_quantile);
+  v("holdout_fraction", c.holdout_fraction);
+  v("forward_check", c.forward_check);
+  v("reward_hidden", c.reward_hidden);
+  v("reward_lr", c.reward_lr);
+  v("reward", c.reward);
+  v("termination", c.termination);
+  v("batch_size", c.batch_size);
+  v("train_steps", c.train_steps);
+  v("seed", c.seed);
+  v("selection", c.selection);
+  v("per_state", c.per_state);
+  v("horizon", c.horizon);
+  v("state_noise_scale", c.state_noise_scale);
+  v("max_action", c.max_action);
 }
 
-namespace {
-// config_from_json's reader of one key: missing or of another type is an error naming the key.
-template <class T> void read_key(const nlohmann::json& j, const char* key, T& field) {
-  const auto it = j.find(key);
-  if (it == j.end()) throw std::invalid_argument(std::string("HIPODE config: no key '") + key + "'");
-  try {
-    field = it->get<T>();
-  } catch (const nlohmann::json::exception&) {
-    throw std::invalid_argument(std::string("HIPODE config: '") + key + "' is " + it->dump() + ", of the wrong type");
-  }
+// The enums are words in config.json; everything else is itself.
+template <class T> nlohmann::json field_json(const T& x) {
+  if constexpr (std::is_enum_v<T>) return to_string(x);
+  else return x;
 }
+void parse_word(const std::string& s, Method& x) { x = parse_method(s); }
+void parse_word(const std::string& s, Selection& x) { x = parse_selection(s); }
+void parse_word(const std::string& s, NegativeSampling& x) { x = parse_negative_sampling(s); }
+void parse_word(const std::string& s, ValueTarget& x) { x = parse_value_target(s); }
+void parse_word(const std::string& s, Source& x) { x = parse_source(s); }
+
 }  // namespace
+
+nlohmann::json config_json(const HipodeConfig& c) {
+  nlohmann::json j = nlohmann::json::object();
+  visit_fields(c, [&](const char* key, const auto& field) { j[key] = field_json(field); });
+  return j;
+}
 
 HipodeConfig config_from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("HIPODE config: not a JSON object");
   HipodeConfig c;
-  std::string method, value_target, negatives, reward, termination, selection;
-  read_key(j, "method", method);
-  c.method = parse_method(method);
-  read_key(j, "cvae_hidden", c.cvae_hidden);
-  read_key(j, "latent_dim", c.latent_dim);
-  read_key(j, "cvae_kl_weight", c.cvae_kl_weight);
-  read_key(j, "cvae_lr", c.cvae_lr);
-  read_key(j, "prior_clip", c.prior_clip);
-  read_key(j, "candidates", c.candidates);
-  read_key(j, "value_hidden", c.value_hidden);
-  read_key(j, "value_lr", c.value_lr);
-  read_key(j, "discount", c.discount);
-  read_key(j, "expectile", c.expectile);
-  read_key(j, "value_target_tau", c.value_target_tau);
-  read_key(j, "value_target", value_target);
-  c.value_target = parse_value_target(value_target);
-  read_key(j, "negatives", negatives);
-  c.negatives = parse_negative_sampling(negatives);
-  read_key(j, "negative_scale", c.negative_scale);
-  read_key(j, "negative_weight", c.negative_weight);
-  read_key(j, "inverse_hidden", c.inverse_hidden);
-  read_key(j, "inverse_lr", c.inverse_lr);
-  read_key(j, "forward_members", c.forward_members);
-  read_key(j, "forward_hidden", c.forward_hidden);
-  read_key(j, "forward_lr", c.forward_lr);
-  read_key(j, "forward_quantile", c.forward_quantile);
-  read_key(j, "holdout_fraction", c.holdout_fraction);
-  read_key(j, "forward_check", c.forward_check);
-  read_key(j, "reward_hidden", c.reward_hidden);
-  read_key(j, "reward_lr", c.reward_lr);
-  read_key(j, "reward", reward);
-  c.reward = parse_source(reward);
-  read_key(j, "termination", termination);
-  c.termination = parse_source(termination);
-  read_key(j, "batch_size", c.batch_size);
-  read_key(j, "train_steps", c.train_steps);
-  read_key(j, "seed", c.seed);
-  read_key(j, "selection", selection);
-  c.selection = parse_selection(selection);
-  read_key(j, "per_state", c.per_state);
-  read_key(j, "horizon", c.horizon);
-  read_key(j, "state_noise_scale", c.state_noise_scale);
-  read_key(j, "max_action", c.max_action);
+  visit_fields(c, [&](const char* key, auto& field) {
+    const auto it = j.find(key);
+    if (it == j.end()) throw std::invalid_argument(std::string("HIPODE config: no key '") + key + "'");
+    using T = std::decay_t<decltype(field)>;
+    try {
+      if constexpr (std::is_enum_v<T>) parse_word(it->template get<std::string>(), field);
+      else field = it->template get<T>();
+    } catch (const nlohmann::json::exception&) {
+      throw std::invalid_argument(std::string("HIPODE config: '") + key + "' is " + it->dump() + ", of the wrong type");
+    }
+  });
   const nlohmann::json known = config_json(c);
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.contains(it.key())) throw std::invalid_argument("HIPODE config: unknown key '" + it.key() + "'");
