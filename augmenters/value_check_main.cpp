@@ -29,8 +29,8 @@ void print_table(const std::string& run, const std::string& policy, const fideli
     fmt::print("{:<58}{:>10.4g}  [{:.4g}, {:.4g}]\n", name, i.estimate, i.low, i.high);
   };
   auto line = [](const char* name, double x) { fmt::print("{:<58}{:>10.4g}\n", name, x); };
-  fmt::print("{}: V against the true return of policy {} ({} steps, discount {:.4g})\n", run, policy, r.horizon,
-             r.discount);
+  fmt::print("{}: V against the true return of policy {} ({} steps, discount {:.4g}, G the mean of {} rollouts)\n",
+             run, policy, r.horizon, r.discount, r.smoothing);
   fmt::print("{} states measured ({} skipped: unstable in MuJoCo), {} candidates each\n", r.states, r.unstable_states,
              r.candidates);
   fmt::print("within one state's candidates{:>39}  95% CI over states\n", "mean");
@@ -85,6 +85,10 @@ int main(int argc, char** argv) {
   app.add_option("--noise-floor", config.noise_floor,
                  "also roll out K copies of the data's s' nudged by N(0, (this x std)^2): how much G differs between "
                  "states this close (chaos); 0: skip")
+      ->capture_default_str();
+  app.add_option("--smoothing", config.smoothing,
+                 "G of a state as the mean over this many rollouts, the state and copies nudged by --noise-floor "
+                 "(where the noise floor is as wide as the candidates' spread)")
       ->capture_default_str();
   app.add_option("--seed", config.seed, "seed of the bootstrap and the noise floor")->capture_default_str();
   app.add_flag("--json", json, "print the report as one JSON object, the only thing on stdout");

@@ -214,8 +214,9 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
       const fs::path run = r.value("run", std::string());
       if (run.parent_path().filename() != dataset) continue;
       const fs::path policy = fs::path(r.value("policy", std::string())).parent_path();
-      const std::string yardstick = (policy.parent_path().parent_path().filename() / policy.parent_path().filename() /
-                                     policy.filename()).string();
+      std::string yardstick = (policy.parent_path().parent_path().filename() / policy.parent_path().filename() /
+                               policy.filename()).string();
+      if (r.value("smoothing", 1) > 1) yardstick += fmt::format(", G over {} rollouts", r.value("smoothing", 1));
       auto interval = [&](std::initializer_list<const char*> keys, const char* format) {
         Json j = r;
         for (const char* k : keys) j = j.value(k, Json::object());
@@ -243,7 +244,8 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
         "states, 95% bootstrap CIs over states. True gain: G(argmax V) - mean G over the candidates (what selection "
         "earns over a random candidate, NoV's pick); a perfect ranking's gain: max G - mean G; V's promise: "
         "V(argmax V) - mean V. The noise floor: a perfect ranking's gain among copies of the data's s' nudged by a hair "
-        "(`noise_floor.scale` std): what G's differences owe to chaos alone.\n\n"
+        "(`noise_floor.scale` std): what G's differences owe to chaos alone. \"G over N rollouts\": each G the mean "
+        "over the state and N - 1 copies nudged as the floor's (the floor's copies too).\n\n"
         "| dataset | yardstick | states | rank corr. of V and G within a state | argmax V is the best (chance) | "
         "true gain | a perfect ranking's gain | its noise floor | V's promise | rank corr. across states (data's s') |\n"
         "|---|---|---:|---|---|---|---:|---:|---:|---:|\n"

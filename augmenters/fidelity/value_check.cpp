@@ -107,6 +107,7 @@ nlohmann::json ValueCheckReport::to_json() const {
             {"best_gain", interval_json(best_gain)},
             {"learned_gain", interval_json(learned_gain)},
             {"candidate_spread", candidate_spread}}},
+          {"smoothing", smoothing},
           {"noise_floor", {{"scale", noise_floor}, {"spread", floor_spread}, {"best_gain", interval_json(floor_best_gain)}}},
           {"real_next",
            {{"rank_correlation", rank_correlation_real_next}, {"true_mean", true_mean_real_next}}},
@@ -124,8 +125,10 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
   if (obs_dim != static_cast<std::size_t>(task->observation_dim()))
     throw std::invalid_argument("the augmenter's data has observations of " + std::to_string(obs_dim) +
                                 " dims; task '" + task->name() + "' has " + std::to_string(task->observation_dim()));
-  if (config.candidates < 2 || config.horizon < 1 || config.states < 1)
-    throw std::invalid_argument("value check: candidates must be >= 2, horizon and states >= 1");
+  if (config.candidates < 2 || config.horizon < 1 || config.states < 1 || config.smoothing < 1)
+    throw std::invalid_argument("value check: candidates must be >= 2, horizon, states and smoothing >= 1");
+  if (config.smoothing > 1 && !(config.noise_floor > 0))
+    throw std::invalid_argument("value check: smoothing nudges copies by the noise floor's scale; give noise_floor > 0");
   const int K = config.candidates;
   const std::vector<std::size_t> rows = evenly_spaced_rows(data.size(), config.states);
 
@@ -134,11 +137,27 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
   report.horizon = config.horizon;
   report.discount = config.discount;
   report.noise_floor = config.noise_floor;
+  report.smoothing = config.smoothing;
   nn::Vector data_mean, data_std;
   augment::row_stats(data.obs.data(), data.obs_dim, data.size(), data_mean, data_std);
-  nn::Rng floor_rng(config.seed ^ 0x6E6F697365ULL);
-  std::vector<float> copy(obs_dim);
+  nn::Rng floor_rng(config.seed ^ 0x6E6F697365ULL), smoothing_rng(config.seed ^ 0x736D6F6F7468ULL);
+  std::vector<float> copy(obs_dim), nudged(obs_dim);
+  // x nudged by N(0, (noise_floor x std)^2) per dimension, into out.
+  auto nudge = [&](std::span<const float> x, nn::Rng& rng, std::vector<float>& out) {
+    for (std::size_t d = 0; d < obs_dim; ++d)
+      out[d] = x[d] + static_cast<float>(config.noise_floor) * data_std(static_cast<Eigen::Index>(d)) * rng.normal();
+  };
+  // G of x: one rollout, or the mean over x and smoothing - 1 nudged copies; nullopt if any is unstable.
   tasks::Episode episode(task);
+  auto g_of = [&](std::span<const float> x) -> std::optional<double> {
+    std::optional<double> sum = true_return(episode, policy, x, config.horizon, config.discount);
+    for (int m = 1; m < config.smoothing; ++m) {
+      nudge(x, smoothing_rng, nudged);
+      const std::optional<double> g = true_return(episode, policy, nudged, config.horizon, config.discount);
+      sum = sum && g ? std::optional<double>(*sum + *g) : std::nullopt;
+    }
+    return sum ? std::optional<double>(*sum / config.smoothing) : std::nullopt;
+  };
   const tasks::TaskFacts& facts = task->facts();
   std::vector<double> qpos(static_cast<std::size_t>(task->nq())), qvel(static_cast<std::size_t>(task->nv()));
   std::vector<double> rank_corr, argmax_best, true_gain, best_gain, learned_gain;
@@ -158,14 +177,12 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
     const nn::RowVector v_cand = augmenter.value(cand), v_next = augmenter.value(s_next);
     for (std::size_t i = 0; i < m; ++i) {
       const auto col = static_cast<Eigen::Index>(i);
-      const std::optional<double> g_next =
-          true_return(episode, policy, {s_next.col(col).data(), obs_dim}, config.horizon, config.discount);
+      const std::optional<double> g_next = g_of({s_next.col(col).data(), obs_dim});
       std::vector<double> g(K), v(K);
       bool stable = g_next.has_value();
       for (int k = 0; k < K && stable; ++k) {
         const auto c = static_cast<Eigen::Index>(i * K + k);
-        const std::optional<double> gk =
-            true_return(episode, policy, {cand.col(c).data(), obs_dim}, config.horizon, config.discount);
+        const std::optional<double> gk = g_of({cand.col(c).data(), obs_dim});
         stable = gk.has_value();
         g[k] = gk.value_or(kNaN);
         v[k] = v_cand(c);
@@ -176,11 +193,9 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
       if (config.noise_floor > 0) {
         g_floor.resize(K);
         for (int k = 0; k < K; ++k) {
-          for (std::size_t d = 0; d < obs_dim; ++d)
-            copy[d] = s_next(static_cast<Eigen::Index>(d), col) +
-                      static_cast<float>(config.noise_floor) * data_std(static_cast<Eigen::Index>(d)) * floor_rng.normal();
+          nudge({s_next.col(col).data(), obs_dim}, floor_rng, copy);
           if (!stable) continue;
-          const std::optional<double> gk = true_return(episode, policy, copy, config.horizon, config.discount);
+          const std::optional<double> gk = g_of(copy);
           stable = gk.has_value();
           g_floor[k] = gk.value_or(kNaN);
         }

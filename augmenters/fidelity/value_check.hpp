@@ -38,6 +38,10 @@ struct ValueCheckConfig {
   // chaotic; if states this close differ in G as much as the candidates do, no value could rank
   // the candidates, and the within-state figures measure the dynamics, not V. 0: not measured.
   double noise_floor = 0.001;
+  // G of a state as the mean over this many rollouts: the state itself and copies nudged like the
+  // noise floor's (needs noise_floor > 0). Where the floor is as wide as the candidates' spread
+  // (chaos), averaging over a hair's neighbourhood gives G a value to rank by; 1: one rollout.
+  int smoothing = 1;
 };
 
 struct ValueCheckReport {
@@ -45,6 +49,7 @@ struct ValueCheckReport {
   std::size_t unstable_states = 0; // skipped: MuJoCo found one of their states unstable
   int candidates = 0, horizon = 0;
   double discount = 0, noise_floor = 0;
+  int smoothing = 1;
   // Within a state's candidates (means over states, with bootstrap CIs over states):
   stats::Interval rank_correlation;  // Spearman of V_k against G_k; states whose G or V are all equal are left out
   std::size_t rank_states = 0;       // states in rank_correlation

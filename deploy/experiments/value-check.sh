@@ -5,7 +5,9 @@
 # (augmenters/README.md, "Value check") with two yardstick policies, TD3+BC real only seed 0 and
 # TD3+BC HIPODE seed 1; records land in results/evidence/value-check/ (commit them).
 # Usage: deploy/experiments/value-check.sh [DATASET...]   (default: every dataset that has both)
-# Env: HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100). Skips a record that exists.
+# Env: HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100), SMOOTHING (1: G from one rollout;
+# N: the mean of N, records named ...-smoothedN.json), POLICIES ("real/s0 hipode/s1"). Skips a record
+# that exists.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=${HIPODE_BIN:-build/bin}
@@ -17,9 +19,12 @@ if [ ${#datasets[@]} -eq 0 ]; then
 fi
 for ds in "${datasets[@]}"; do
   run=work/evidence/augment/$ds/hipode-a0
-  for policy in real/s0 hipode/s1; do
+  for policy in ${POLICIES:-real/s0 hipode/s1}; do
     ckpt=work/evidence/runs/$ds/td3bc/$policy/policy.ckpt
-    out=$out_dir/$ds-td3bc-${policy/\//-}.json
+    smoothing=${SMOOTHING:-1}
+    suffix=""
+    [ "$smoothing" -gt 1 ] && suffix="-smoothed$smoothing"
+    out=$out_dir/$ds-td3bc-${policy/\//-}$suffix.json
     if [ -s "$out" ]; then echo "$out: exists"; continue; fi
     if [ ! -f "$run/augmenter.ckpt" ] || [ ! -f "$ckpt" ]; then
       echo "$ds $policy: no $run/augmenter.ckpt or $ckpt yet (run the experiment first); skipped" >&2
@@ -27,7 +32,7 @@ for ds in "${datasets[@]}"; do
     fi
     echo "$ds, yardstick TD3+BC $policy ..."
     "$bin/hipode-value-check" --run "$run" --policy "$ckpt" --states "${STATES:-1000}" --horizon "${HORIZON:-100}" \
-      --json > "$out.tmp"
+      --smoothing "$smoothing" --json > "$out.tmp"
     mv "$out.tmp" "$out"
   done
 done

@@ -156,6 +156,17 @@ TEST(ValueCheck, OneStatesFiguresRecomputedFromATwinAugmenter) {
   EXPECT_GE(hair.floor_spread, 0.0);
   EXPECT_LT(hair.floor_spread * 100, wide.floor_spread);
   EXPECT_GE(wide.floor_best_gain.estimate, 0.0);
+  // Smoothing: G as the mean over the state and copies a hair away is nearly the one rollout's G
+  // (the data's s' does not depend on the augmenter's draws), but not the same number.
+  config.noise_floor = 1e-6;
+  config.smoothing = 4;
+  const ValueCheckReport smoothed = check_values(checked, task, policy, config);
+  EXPECT_EQ(smoothed.smoothing, 4);
+  EXPECT_NEAR(smoothed.true_mean_real_next, hair.true_mean_real_next, 1e-4 * std::abs(hair.true_mean_real_next));
+  EXPECT_NE(smoothed.true_mean_real_next, hair.true_mean_real_next);
+  config.noise_floor = 0;
+  EXPECT_THROW(check_values(checked, task, policy, config), std::invalid_argument) << "smoothing nudges by the floor";
+  config.smoothing = 1;
   // Off, on a twin at the RNG state `many` had (one 1-state call before): the same candidates and
   // figures, so the floor draws from a generator of its own.
   augment::Augmenter twin_again = trained(data);

@@ -345,12 +345,18 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
   };
   record("hopper-random-td3bc-real-s0.json", "hopper-random");
   record("halfcheetah-expert-td3bc-real-s0.json", "halfcheetah-expert");
+  {
+    json smoothed = json::parse(text_of(records / "hopper-random-td3bc-real-s0.json"));
+    smoothed["smoothing"] = 8;
+    std::ofstream(records / "hopper-random-td3bc-real-s0-smoothed8.json") << smoothed.dump();
+  }
   const std::string md = text_of(experiment::write_report(e, jobs, options));
   EXPECT_NE(md.find("## Does argmax V pick better next states? (the value check)"), std::string::npos) << md;
   EXPECT_NE(md.find("| hopper-random | td3bc/real/s0 | 1000 | 0.082 [0.049, 0.115] | 0.139 (0.10) | +0.36 [+0.17, "
                     "+0.56] | 1.73 | 0.32 | 4.49 | 0.63 |\n"),
             std::string::npos)
       << md;
+  EXPECT_NE(md.find("| hopper-random | td3bc/real/s0, G over 8 rollouts | 1000 |"), std::string::npos) << md;
   EXPECT_EQ(md.find("halfcheetah-expert"), std::string::npos) << md;
 }
 
