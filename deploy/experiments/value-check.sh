@@ -1,29 +1,32 @@
 #!/bin/bash
-# The value check of the evidence experiment (docs/evidence.md, "Why HIPODE is not above NoV"):
-# for each dataset whose HIPODE synthetic data and TD3+BC policies exist in work/evidence/, does
-# the augmenter's V rank its candidate next states by their true return? hipode-value-check
-# (augmenters/README.md, "Value check") with two yardstick policies, TD3+BC real only seed 0 and
-# TD3+BC HIPODE seed 1; records land in results/evidence/value-check/ (commit them).
+# The value check of an experiment (docs/evidence.md, "Does argmax V pick better next states?"):
+# for each dataset whose HIPODE augmenter and TD3+BC policies exist in work/<experiment>/, does the
+# augmenter's V rank its candidate next states by their true return? hipode-value-check
+# (augmenters/README.md, "Value check") with yardstick policies TD3+BC real only seed 0 and TD3+BC
+# HIPODE seed 1; records land in results/<experiment>/value-check/ (commit them).
 # Usage: deploy/experiments/value-check.sh [DATASET...]   (default: every dataset that has both)
-# Env: HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100), SMOOTHING (1: G from one rollout;
-# N: the mean of N, records named ...-smoothedN.json), POLICIES ("real/s0 hipode/s1"). Skips a record
-# that exists.
+# Env: EXPERIMENT (evidence), HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100), SMOOTHING (1: G from one rollout;
+# N: the mean of N, records named ...-smoothedN.json), POLICIES ("real/s0 hipode/s1"), CANDIDATES (the
+# run's K; else records named ...-kK.json). Skips a record that exists.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=${HIPODE_BIN:-build/bin}
-out_dir=results/evidence/value-check
+experiment=${EXPERIMENT:-evidence}
+out_dir=results/$experiment/value-check
 mkdir -p "$out_dir"
 datasets=("$@")
 if [ ${#datasets[@]} -eq 0 ]; then
-  for run in work/evidence/augment/*/hipode-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
+  for run in work/$experiment/augment/*/hipode-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
 fi
 for ds in "${datasets[@]}"; do
-  run=work/evidence/augment/$ds/hipode-a0
+  run=work/$experiment/augment/$ds/hipode-a0
   for policy in ${POLICIES:-real/s0 hipode/s1}; do
-    ckpt=work/evidence/runs/$ds/td3bc/$policy/policy.ckpt
+    ckpt=work/$experiment/runs/$ds/td3bc/$policy/policy.ckpt
     smoothing=${SMOOTHING:-1}
     suffix=""
     [ "$smoothing" -gt 1 ] && suffix="-smoothed$smoothing"
+    candidates=()
+    [ -n "${CANDIDATES:-}" ] && { candidates=(--candidates "$CANDIDATES"); suffix="$suffix-k$CANDIDATES"; }
     out=$out_dir/$ds-td3bc-${policy/\//-}$suffix.json
     if [ -s "$out" ]; then echo "$out: exists"; continue; fi
     if [ ! -f "$run/augmenter.ckpt" ] || [ ! -f "$ckpt" ]; then
@@ -32,7 +35,7 @@ for ds in "${datasets[@]}"; do
     fi
     echo "$ds, yardstick TD3+BC $policy ..."
     "$bin/hipode-value-check" --run "$run" --policy "$ckpt" --states "${STATES:-1000}" --horizon "${HORIZON:-100}" \
-      --smoothing "$smoothing" --json > "$out.tmp"
+      --smoothing "$smoothing" "${candidates[@]}" --json > "$out.tmp"
     mv "$out.tmp" "$out"
   done
 done
