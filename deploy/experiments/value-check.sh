@@ -7,7 +7,8 @@
 # Usage: deploy/experiments/value-check.sh [DATASET...]   (default: every dataset that has both)
 # Env: EXPERIMENT (evidence), HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100), SMOOTHING (1: G from one rollout;
 # N: the mean of N, records named ...-smoothedN.json), POLICIES ("real/s0 hipode/s1"), CANDIDATES (the
-# run's K; else records named ...-kK.json). Skips a record that exists.
+# run's K; else records named ...-kK.json), CONDITION (hipode: the augmenter of another HIPODE-method
+# condition, e.g. clip1, records named ...-<condition>.json). Skips a record that exists.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=${HIPODE_BIN:-build/bin}
@@ -16,14 +17,16 @@ out_dir=results/$experiment/value-check
 mkdir -p "$out_dir"
 datasets=("$@")
 if [ ${#datasets[@]} -eq 0 ]; then
-  for run in work/$experiment/augment/*/hipode-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
+  for run in work/$experiment/augment/*/"${CONDITION:-hipode}"-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
 fi
 for ds in "${datasets[@]}"; do
-  run=work/$experiment/augment/$ds/hipode-a0
+  condition=${CONDITION:-hipode}
+  run=work/$experiment/augment/$ds/$condition-a0
   for policy in ${POLICIES:-real/s0 hipode/s1}; do
     ckpt=work/$experiment/runs/$ds/td3bc/$policy/policy.ckpt
     smoothing=${SMOOTHING:-1}
     suffix=""
+    [ "$condition" != hipode ] && suffix="-$condition"
     [ "$smoothing" -gt 1 ] && suffix="-smoothed$smoothing"
     candidates=()
     [ -n "${CANDIDATES:-}" ] && { candidates=(--candidates "$CANDIDATES"); suffix="$suffix-k$CANDIDATES"; }
