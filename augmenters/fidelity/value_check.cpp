@@ -188,7 +188,8 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
         v[k] = v_cand(c);
       }
       // The noise floor: the data's s' nudged by a hair, K times (drawn whether or not the state
-      // turns out stable, so one state's draws do not depend on another's stability).
+      // turns out stable, so the floor's draws of one state do not depend on another's stability;
+      // smoothing's draws follow the rollouts made, an unstable state's fewer).
       std::vector<double> g_floor;
       if (config.noise_floor > 0) {
         g_floor.resize(K);
