@@ -225,8 +225,10 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
         return fmt::format(fmt::runtime(std::string(format) + " [" + format + ", " + format + "]"),
                            j["mean"].get<double>(), ci[0].get<double>(), ci[1].get<double>());
       };
-      rows << "| " << dataset << " | " << yardstick << " | " << number_text(number_at(r, {"states"}), "{:.0f}")
-           << " | " << interval({"within_state", "rank_correlation"}, "{:.3f}") << " | "
+      rows << "| " << dataset << " | " << run.filename().string() << " | " << yardstick << " | "
+           << number_text(number_at(r, {"states"}), "{:.0f}") << " | "
+           << number_text(number_at(r, {"candidates"}), "{:.0f}") << " | "
+           << interval({"within_state", "rank_correlation"}, "{:.3f}") << " | "
            << number_text(number_at(r, {"within_state", "argmax_is_best"}), "{:.3f}") << " ("
            << number_text(number_at(r, {"within_state", "argmax_is_best_by_chance"}), "{:.2f}") << ") | "
            << interval({"within_state", "true_gain"}, "{:+.2f}") << " | "
@@ -246,9 +248,10 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
         "V(argmax V) - mean V. The noise floor: a perfect ranking's gain among copies of the data's s' nudged by a hair "
         "(`noise_floor.scale` std): what G's differences owe to chaos alone. \"G over N rollouts\": each G the mean "
         "over the state and N - 1 copies nudged as the floor's (the floor's copies too).\n\n"
-        "| dataset | yardstick | states | rank corr. of V and G within a state | argmax V is the best (chance) | "
-        "true gain | a perfect ranking's gain | its noise floor | V's promise | rank corr. across states (data's s') |\n"
-        "|---|---|---:|---|---|---|---:|---:|---:|---:|\n"
+        "| dataset | augmenter | yardstick | states | K | rank corr. of V and G within a state | argmax V is the best "
+        "(chance) | true gain | a perfect ranking's gain | its noise floor | V's promise | rank corr. across states "
+        "(data's s') |\n"
+        "|---|---|---|---:|---:|---|---|---|---:|---:|---:|---:|\n"
      << rows.str() << "\n";
 }
 

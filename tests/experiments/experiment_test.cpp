@@ -332,6 +332,7 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
     const json r{{"run", "work/x/augment/" + dataset + "/hipode-a0"},
                  {"policy", "work/x/runs/" + dataset + "/td3bc/real/s0/policy.ckpt"},
                  {"states", 1000},
+                 {"candidates", 10},
                  {"within_state",
                   {{"rank_correlation", {{"mean", 0.0821}, {"ci95", {0.049, 0.1151}}}},
                    {"argmax_is_best", 0.139},
@@ -352,11 +353,12 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
   }
   const std::string md = text_of(experiment::write_report(e, jobs, options));
   EXPECT_NE(md.find("## Does argmax V pick better next states? (the value check)"), std::string::npos) << md;
-  EXPECT_NE(md.find("| hopper-random | td3bc/real/s0 | 1000 | 0.082 [0.049, 0.115] | 0.139 (0.10) | +0.36 [+0.17, "
-                    "+0.56] | 1.73 | 0.32 | 4.49 | 0.63 |\n"),
+  EXPECT_NE(md.find("| hopper-random | hipode-a0 | td3bc/real/s0 | 1000 | 10 | 0.082 [0.049, 0.115] | 0.139 (0.10) | "
+                    "+0.36 [+0.17, +0.56] | 1.73 | 0.32 | 4.49 | 0.63 |\n"),
             std::string::npos)
       << md;
-  EXPECT_NE(md.find("| hopper-random | td3bc/real/s0, G over 8 rollouts | 1000 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| hopper-random | hipode-a0 | td3bc/real/s0, G over 8 rollouts | 1000 | 10 |"), std::string::npos)
+      << md;
   EXPECT_EQ(md.find("halfcheetah-expert"), std::string::npos) << md;
 }
 
