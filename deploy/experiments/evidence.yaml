@@ -49,6 +49,8 @@ budget:
 #   hopper-medium-replay IQL: [-4.3, +6.4], t [-7.8, +9.8]
 #   walker2d-medium-replay TD3+BC: [-7.2, +0.0], t [-9.1, +2.0]
 #   walker2d-medium-replay IQL: [-26.4, +11.1], t [-34.5, +21.6]
+#   halfcheetah-medium-replay TD3+BC: [-0.6, +0.3], t [-0.9, +0.6]
+#   halfcheetah-medium-replay IQL: [-0.6, +0.4], t [-0.9, +0.6]
 more_seeds:
   seeds: [5, 6, 7, 8, 9]
   augment_seeds: [1]
@@ -56,6 +58,8 @@ more_seeds:
     - {learner: iql, dataset: hopper-medium-replay}
     - {learner: td3bc, dataset: walker2d-medium-replay}
     - {learner: iql, dataset: walker2d-medium-replay}
+    - {learner: td3bc, dataset: halfcheetah-medium-replay}
+    - {learner: iql, dataset: halfcheetah-medium-replay}
 
 # The issue's goal, fixed before any result; `report` checks it for every learner ("The goal,
 # checked"): the pooled paired gain of HIPODE over real only (mean of the last 5 evaluations) at
