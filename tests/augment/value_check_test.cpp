@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <numeric>
 
 #include "data/d4rl_hdf5.hpp"
@@ -241,28 +242,21 @@ TEST(ValueCheckProcess, JsonReportOfARunFolderAndErrorsByName) {
     EXPECT_EQ(p.wait(60s), 2);
     EXPECT_NE(p.stderr_text().find("is --data the run's input"), std::string::npos) << p.stderr_text();
   }
-  {
-    nlohmann::json repeat = cfg;
-    repeat["config"]["method"] = "repeat";
-    const std::string repeat_run = logs + "/repeat-run";
-    std::filesystem::create_directories(repeat_run);
-    std::ofstream(repeat_run + "/config.json") << repeat.dump();
-    testing::Process p(bin("hipode-value-check"), {"--run", repeat_run, "--policy", logs + "/policy.ckpt"}, logs,
-                       "repeat");
+  // A run folder whose config.json is changed by `edit` is refused, the message saying `expected`.
+  auto refused_run = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit,
+                         const std::string& expected) {
+    nlohmann::json changed = cfg;
+    edit(changed);
+    const std::string folder = logs + "/" + name;
+    std::filesystem::create_directories(folder);
+    std::ofstream(folder + "/config.json") << changed.dump();
+    testing::Process p(bin("hipode-value-check"), {"--run", folder, "--policy", logs + "/policy.ckpt"}, logs, name);
     EXPECT_EQ(p.wait(60s), 2);
-    EXPECT_NE(p.stderr_text().find("method repeat; only method hipode"), std::string::npos) << p.stderr_text();
-  }
-  {
-    nlohmann::json broken = cfg;
-    broken["config"].erase("prior_clip");
-    const std::string broken_run = logs + "/broken-run";
-    std::filesystem::create_directories(broken_run);
-    std::ofstream(broken_run + "/config.json") << broken.dump();
-    testing::Process p(bin("hipode-value-check"), {"--run", broken_run, "--policy", logs + "/policy.ckpt"}, logs,
-                       "broken");
-    EXPECT_EQ(p.wait(60s), 2);
-    EXPECT_NE(p.stderr_text().find("no key 'prior_clip'"), std::string::npos) << p.stderr_text();
-  }
+    EXPECT_NE(p.stderr_text().find(expected), std::string::npos) << p.stderr_text();
+  };
+  refused_run("repeat-run", [](nlohmann::json& j) { j["config"]["method"] = "repeat"; },
+              "method repeat; only method hipode");
+  refused_run("broken-run", [](nlohmann::json& j) { j["config"].erase("prior_clip"); }, "no key 'prior_clip'");
 }
 
 }  // namespace
