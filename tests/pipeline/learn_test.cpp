@@ -358,13 +358,16 @@ TEST_P(LearnVendors, Td3BcTrainsOnRealAndSyntheticStreams) {
   auto statuses = participant->reader<msg::ComponentStatus>(bus::kStatusTopic, "status");
   std::vector<msg::LearnerReport> reports_seen;
   std::vector<msg::ComponentStatus> statuses_seen;
-  // This test is the pipeline's one report reader (hipode-launch would say so): its last report
-  // waits for this reader to match. Seeing the writer from here does not mean the writer sees this
-  // reader yet: a Cyclone learner once ended its 300 steps before it had, and no report arrived.
+  // This test is the pipeline's one report reader and its one status reader (hipode-launch would
+  // say so): the learner's last report and last status wait for this reader to match. Seeing the
+  // writer from here does not mean the writer sees this reader yet: a Cyclone learner once ended
+  // its 300 steps before its report writer had, and no report arrived; later, before its status
+  // writer had, and no status arrived (the history of a Cyclone writer does not reach a Fast DDS
+  // reader it matched late, common/bus/status.hpp).
   Process learner(kLearn,
                   learn_args(c.learner, c.domain, "td3bc", logs + "/run", 300, 150, 2) +
                       std::vector<std::string>{"--synthetic-stream", "synthetic", "--min-synthetic", "2000"},
-                  logs, "learn", {"HIPODE_REPORT_READERS=1"});
+                  logs, "learn", {"HIPODE_REPORT_READERS=1", "HIPODE_STATUS_READERS=1"});
   ASSERT_TRUE(learner.wait_for_line("ready", 60s)) << learner.stderr_text();
   // The learner trains in a few seconds; on a loaded machine a cross-vendor endpoint match can take
   // longer than that (a lost discovery message waits for the next heartbeat), and a reader matched
