@@ -73,6 +73,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--jobs,-j", run_options.jobs, "jobs at a time")->check(CLI::Range(1, 64))->capture_default_str();
   run_cmd->add_option("--nice", run_options.nice, "niceness of the runner and its jobs")->check(CLI::Range(0, 19))->capture_default_str();
   run_cmd->add_option("--only", run_options.only, "job id prefixes to run, e.g. learn/hopper-random (and what they need)");
+  run_cmd->add_flag("--skip-more-seeds", run_options.skip_more_seeds,
+                    "leave more_seeds' jobs (the second look) for a later run, e.g. to run another experiment first");
   run_cmd->add_option("--progress-every", run_options.progress_seconds, "seconds between progress lines")->capture_default_str();
   auto* status_cmd = app.add_subcommand("status", "done / running / left, ETA from the measured rates");
   add_common(status_cmd);

@@ -43,7 +43,8 @@ std::string now_utc() {
   return buffer;
 }
 
-// The commit the code was built from, "-dirty" if the work tree differs ("unknown" outside git).
+// The commit checked out where the runner runs (whose description it reads), "-dirty" if the work
+// tree differs ("unknown" outside git). Not necessarily the one its binaries were built from.
 std::string current_commit() {
   auto run = [](const char* command) {
     std::string out;
@@ -135,33 +136,12 @@ bool satisfied(const Job& job) {
   return fs::exists(job.record) && (job.kind == JobKind::kLearn || fs::exists(job.data_file));
 }
 
-bool selected(const Job& job, const std::vector<std::string>& only) {
-  if (only.empty()) return true;
-  for (const auto& prefix : only)
+bool selected(const Job& job, const RunOptions& options) {
+  if (options.skip_more_seeds && job.more_seed) return false;
+  if (options.only.empty()) return true;
+  for (const auto& prefix : options.only)
     if (job.id.rfind(prefix, 0) == 0) return true;
   return false;
-}
-
-// The jobs this run must do: selected ones without a record, and whatever they need that is not
-// at hand (a synthetic file of a finished augment job is remade if a learner still needs it).
-std::set<std::string> required_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& only) {
-  std::map<std::string, const Job*> by_id;
-  for (const auto& j : jobs) by_id[j.id] = &j;
-  std::set<std::string> required;
-  std::vector<const Job*> stack;
-  for (const auto& j : jobs)
-    if (selected(j, only) && !fs::exists(j.record)) stack.push_back(&j);
-  while (!stack.empty()) {
-    const Job* j = stack.back();
-    stack.pop_back();
-    if (!required.insert(j->id).second) continue;
-    for (const auto& n : j->needs) {
-      const auto it = by_id.find(n);
-      if (it == by_id.end()) throw ExperimentError("job " + j->id + " needs " + n + ", which the plan lacks");
-      if (!satisfied(*it->second)) stack.push_back(it->second);
-    }
-  }
-  return required;
 }
 
 // The record of a finished job, from its outputs.
@@ -383,6 +363,26 @@ std::vector<Job> run_from_a_copy(const std::vector<Job>& planned, const fs::path
 
 }  // namespace
 
+std::set<std::string> jobs_to_do(const std::vector<Job>& jobs, const RunOptions& options) {
+  std::map<std::string, const Job*> by_id;
+  for (const auto& j : jobs) by_id[j.id] = &j;
+  std::set<std::string> required;
+  std::vector<const Job*> stack;
+  for (const auto& j : jobs)
+    if (selected(j, options) && !fs::exists(j.record)) stack.push_back(&j);
+  while (!stack.empty()) {
+    const Job* j = stack.back();
+    stack.pop_back();
+    if (!required.insert(j->id).second) continue;
+    for (const auto& n : j->needs) {
+      const auto it = by_id.find(n);
+      if (it == by_id.end()) throw ExperimentError("job " + j->id + " needs " + n + ", which the plan lacks");
+      if (!satisfied(*it->second)) stack.push_back(it->second);
+    }
+  }
+  return required;
+}
+
 int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOptions& options) {
   fs::create_directories(e.work_dir);
   const RunnerLock lock(e.work_dir / "runner.lock");
@@ -432,7 +432,7 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
           "results folder, or run with that build",
           j.record.string(), made_by.empty() ? std::string("unrecorded") : made_by.dump(), here.dump()));
   }
-  const std::set<std::string> required = required_jobs(jobs, options.only);
+  const std::set<std::string> required = jobs_to_do(jobs, options);
   std::map<std::string, const Job*> by_id;
   for (const auto& j : jobs) by_id[j.id] = &j;
 

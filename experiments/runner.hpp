@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@ struct RunOptions {
   int jobs = 1;                    // jobs at a time
   int nice = 19;                   // the runner's (and so its children's) niceness
   std::vector<std::string> only;   // job id prefixes to run (and what they need); empty: all
+  bool skip_more_seeds = false;    // leave the jobs of `more_seeds` (the second look) for a later run
   const std::atomic<bool>* stop = nullptr;
   double progress_seconds = 60;    // a status line every N seconds
   // The folder of the hipode executables the jobs run. Once the runner holds its lock it copies
@@ -27,6 +29,11 @@ struct RunOptions {
   // change (or, half written, break) a running experiment. Empty: the jobs' commands as planned.
   fs::path binaries_from;
 };
+
+// The ids of the jobs `run` does: the ones `options` selects (`only`, `skip_more_seeds`) that have
+// no record, and whatever they need that is not at hand (a synthetic file of a finished augment
+// job is remade if a learner still needs it).
+std::set<std::string> jobs_to_do(const std::vector<Job>& jobs, const RunOptions& options);
 
 // Runs what is left; returns the number of jobs that failed (their logs are named on stderr).
 int run_plan(const Experiment& experiment, const std::vector<Job>& jobs, const RunOptions& options);

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -197,6 +198,33 @@ TEST(ExperimentPlan, MoreSeedsCanHaveSyntheticFilesOfTheirOwn) {
   const auto s = experiment::experiment_status(e, jobs);
   ASSERT_EQ(s.blocks.size(), 3u);
   EXPECT_EQ(s.blocks[2].total, 13u) << "the file counts with the more seeds";
+}
+
+// `run --skip-more-seeds` does the required grid alone (another experiment can run before the
+// second look); `--only` narrows either.
+TEST(ExperimentRun, SkipMoreSeedsLeavesTheSecondLookForLater) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(write_description(
+      dir, std::string(kSmall) + "more_seeds: {seeds: [9], augment_seeds: [1], cells: [{learner: td3bc, dataset: "
+                                 "walker2d-medium-replay}]}\nresults_dir: " + dir + "/results\nwork_dir: " + dir +
+                                 "/work\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  std::set<std::string> required, all;
+  for (const auto& j : jobs) {
+    all.insert(j.id);
+    if (!j.more_seed) required.insert(j.id);
+  }
+  ASSERT_LT(required.size(), all.size());
+  experiment::RunOptions options;
+  EXPECT_EQ(experiment::jobs_to_do(jobs, options), all);
+  options.skip_more_seeds = true;
+  EXPECT_EQ(experiment::jobs_to_do(jobs, options), required);
+  options.only = {"learn/walker2d-medium-replay/td3bc/hipode"};
+  const auto some = experiment::jobs_to_do(jobs, options);
+  EXPECT_TRUE(some.count("learn/walker2d-medium-replay/td3bc/hipode/s3")) << "a required seed";
+  EXPECT_TRUE(some.count("augment/walker2d-medium-replay/hipode/a0")) << "what it needs";
+  EXPECT_FALSE(some.count("learn/walker2d-medium-replay/td3bc/hipode/s9")) << "a more seed";
+  EXPECT_FALSE(some.count("augment/walker2d-medium-replay/hipode/a1")) << "the more seeds' own file";
 }
 
 TEST(ExperimentPlan, EveryShippedDescriptionPlans) {
