@@ -71,6 +71,15 @@ std::string text_of(const fs::path& path) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
+// The report of `e` written under dir/report; returns report.md's path.
+fs::path write_test_report(const experiment::Experiment& e, const std::vector<experiment::Job>& jobs,
+                           const std::string& dir, int resamples = 2000) {
+  experiment::ReportOptions options;
+  options.out_dir = dir + "/report";
+  options.resamples = resamples;
+  return experiment::write_report(e, jobs, options);
+}
+
 }  // namespace
 
 TEST(ExperimentPlan, EveryJobInDatasetOrderWithItsNeedsAndCommand) {
@@ -311,10 +320,7 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   learn_record("real", 7, 20);
   learn_record("hipode", 3, 14);
   learn_record("hipode", 7, 21);
-  experiment::ReportOptions options;
-  options.out_dir = dir + "/report";
-  options.resamples = 2000;
-  const fs::path report = experiment::write_report(e, jobs, options);
+  const fs::path report = write_test_report(e, jobs, dir);
   const std::string md = text_of(report);
   EXPECT_NE(md.find("4 of 12 learner runs have a record (8 still to run)"), std::string::npos) << md;
   EXPECT_NE(md.find("| real | 2 | 17.0 ± 7.1 | 15.0 ± 7.1 | 17.0 ± 7.1 |"), std::string::npos) << md;
@@ -332,13 +338,13 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   // t(0.975, 1) 12.706 / (z 1.960 x sqrt(1 / 2)) = 9.2.
   EXPECT_NE(md.find("at 2 pairs about 9.2 times as wide"), std::string::npos) << md;
   for (const char* png : {"curves-hopper-random-td3bc.png", "forest-td3bc.png"}) {
-    const cv::Mat image = cv::imread((fs::path(options.out_dir) / "plots" / png).string());
+    const cv::Mat image = cv::imread((report.parent_path() / "plots" / png).string());
     EXPECT_FALSE(image.empty()) << png;
     EXPECT_NE(md.find(std::string("plots/") + png), std::string::npos) << png;
   }
   // The same records, the same report, byte for byte (seeded bootstraps).
   const std::string first = md;
-  experiment::write_report(e, jobs, options);
+  write_test_report(e, jobs, dir);
   EXPECT_EQ(text_of(report), first);
 }
 
@@ -349,10 +355,7 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
   const std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n";
   const auto e = experiment::load_experiment(write_description(dir, text));
   const auto jobs = experiment::plan(e, "/b");
-  experiment::ReportOptions options;
-  options.out_dir = dir + "/report";
-  options.resamples = 200;
-  EXPECT_EQ(text_of(experiment::write_report(e, jobs, options)).find("value check"), std::string::npos)
+  EXPECT_EQ(text_of(write_test_report(e, jobs, dir, 200)).find("value check"), std::string::npos)
       << "no records, no section";
   const fs::path records = e.results_dir / "value-check";
   fs::create_directories(records);
@@ -379,7 +382,7 @@ TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
     smoothed["smoothing"] = 8;
     std::ofstream(records / "hopper-random-td3bc-real-s0-smoothed8.json") << smoothed.dump();
   }
-  const std::string md = text_of(experiment::write_report(e, jobs, options));
+  const std::string md = text_of(write_test_report(e, jobs, dir, 200));
   EXPECT_NE(md.find("## Does argmax V pick better next states? (the value check)"), std::string::npos) << md;
   EXPECT_NE(md.find("| hopper-random | hipode-a0 | td3bc/real/s0 | 1000 | 10 | 0.082 [0.049, 0.115] | 0.139 (0.10) | "
                     "+0.36 [+0.17, +0.56] | 1.73 | 0.32 | 4.49 | 0.63 |\n"),
@@ -408,10 +411,7 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
   learn_record("hipode", 7, 21);
   learn_record("real", 9, 30);
   learn_record("hipode", 9, 33);
-  experiment::ReportOptions options;
-  options.out_dir = dir + "/report";
-  options.resamples = 2000;
-  const std::string md = text_of(experiment::write_report(e, jobs, options));
+  const std::string md = text_of(write_test_report(e, jobs, dir));
   const auto second_look = md.find("## More seeds: a second look");
   ASSERT_NE(second_look, std::string::npos) << md;
   const std::string answer = md.substr(0, second_look);
@@ -438,7 +438,7 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
                                  "more_seeds: {seeds: [9], augment_seeds: [2], cells: [{learner: td3bc, dataset: "
                                  "hopper-random}]}\n";
   const auto e2 = experiment::load_experiment(write_description(dir, with_files));
-  const std::string md2 = text_of(experiment::write_report(e2, experiment::plan(e2, "/b"), options));
+  const std::string md2 = text_of(write_test_report(e2, experiment::plan(e2, "/b"), dir));
   EXPECT_NE(md2.find("The added seeds learn from synthetic files of their own (augmenter seed 2, "), std::string::npos)
       << md2;
 }
@@ -460,10 +460,7 @@ seeds: [3, 7, 11]
     write_learn_record(e, "hopper-random", "real", seed, real);
     write_learn_record(e, "hopper-random", "hipode", seed, hipode);
   }
-  experiment::ReportOptions options;
-  options.out_dir = dir + "/report";
-  options.resamples = 2000;
-  std::string md = text_of(experiment::write_report(e, jobs, options));
+  std::string md = text_of(write_test_report(e, jobs, dir));
   EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 3 | +3.0 | [+2.0, +4.0] |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 0.035 | 0.105 |  |"), std::string::npos) << md;
   EXPECT_EQ(md.find("| **gain** |"), std::string::npos) << md;
@@ -477,7 +474,7 @@ seeds: [3, 7, 11]
     write_learn_record(e, "halfcheetah-random", "real", seed, cheetah_real);
     write_learn_record(e, "halfcheetah-random", "hipode", seed, cheetah_hipode);
   }
-  md = text_of(experiment::write_report(e, jobs, options));
+  md = text_of(write_test_report(e, jobs, dir));
   EXPECT_NE(md.find("| td3bc | hipode - real | walker2d-random | 3 | +1.5 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| td3bc | hipode - real | halfcheetah-random | 3 | +6.0 |"), std::string::npos) << md;
   std::size_t rows = 0;
@@ -517,17 +514,14 @@ goal: {treatment: hipode, control: real, mean_gain: 1, ci_above_zero: 0.5, no_si
   learn_record("walker2d-random", "hipode", 3, 29);
   learn_record("walker2d-random", "hipode", 7, 39);
   learn_record("walker2d-random", "nov", 3, 28);
-  experiment::ReportOptions options;
-  options.out_dir = dir + "/report";
-  options.resamples = 2000;
-  std::string md = text_of(experiment::write_report(e, jobs, options));
+  std::string md = text_of(write_test_report(e, jobs, dir));
   EXPECT_NE(md.find("**td3bc: not decided yet** (7 of the 8 planned pairs in)."), std::string::npos) << md;
   EXPECT_NE(md.find("| td3bc | hipode - real, pooled over datasets | at least +1.0 | +1.0 ["), std::string::npos) << md;
   EXPECT_NE(md.find("| (interim) |"), std::string::npos) << md;
   EXPECT_EQ(md.find("| **no** |"), std::string::npos) << md;
 
   learn_record("walker2d-random", "nov", 7, 38);
-  md = text_of(experiment::write_report(e, jobs, options));
+  md = text_of(write_test_report(e, jobs, dir));
   EXPECT_NE(md.find("| td3bc | hipode - real, pooled over datasets | at least +1.0 | +1.0 ["), std::string::npos) << md;
   EXPECT_NE(md.find("| td3bc | datasets where the CI of hipode - real lies above 0 | at least 1 of 2 | 1 of 2 (t interval: 0) | yes |"),
             std::string::npos) << md;
