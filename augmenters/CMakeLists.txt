@@ -25,11 +25,11 @@ target_link_libraries(hipode_augment_stage PUBLIC hipode_augment hipode_bus nloh
 target_compile_options(hipode_augment_stage PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-augment augment_main.cpp)
-target_link_libraries(hipode-augment PRIVATE hipode_augment_stage hipode_runtime)
+target_link_libraries(hipode-augment PRIVATE hipode_build_stamp hipode_augment_stage hipode_runtime)
 target_compile_options(hipode-augment PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-fidelity fidelity_main.cpp)
-target_link_libraries(hipode-fidelity PRIVATE hipode_fidelity hipode_dataset_stream hipode_runtime CLI11::CLI11
+target_link_libraries(hipode-fidelity PRIVATE hipode_build_stamp hipode_fidelity hipode_dataset_stream hipode_runtime CLI11::CLI11
   spdlog::spdlog)
 target_compile_options(hipode-fidelity PRIVATE ${HIPODE_WARNINGS})
 
@@ -41,5 +41,5 @@ target_link_libraries(hipode_value_check PUBLIC hipode_augment hipode_fidelity h
 target_compile_options(hipode_value_check PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-value-check value_check_main.cpp)
-target_link_libraries(hipode-value-check PRIVATE hipode_value_check hipode_dataset_stream hipode_runtime CLI11::CLI11)
+target_link_libraries(hipode-value-check PRIVATE hipode_build_stamp hipode_value_check hipode_dataset_stream hipode_runtime CLI11::CLI11)
 target_compile_options(hipode-value-check PRIVATE ${HIPODE_WARNINGS})

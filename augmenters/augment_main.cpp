@@ -15,6 +15,7 @@
 #include "bus/cli.hpp"
 #include "hipode/hipode_augmenter.hpp"
 #include "runtime/announce.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/process_setup.hpp"
 #include "stage/augmenter_stage.hpp"
 
@@ -27,6 +28,7 @@ int main(int argc, char** argv) {
       "inverse, forward, reward and termination models on one shard of a dataset, and makes synthetic transitions\n"
       "(argmax-V candidates that pass the forward check); --method picks another method (CABI: bidirectional\n"
       "rollouts kept where both directions agree). Online (--stream) or offline (--in FILE). See augmenters/README.md."};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-augment"));
   bus::BusOptions bus_options;
   bus_options.add_to(app);
   augment::AugmenterStageConfig sc;

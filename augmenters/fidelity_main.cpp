@@ -10,6 +10,7 @@
 
 #include "data/d4rl_hdf5.hpp"
 #include "fidelity/fidelity.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
 #include "tasks/task.hpp"
@@ -65,6 +66,7 @@ int main(int argc, char** argv) {
       "compared with the true s' (per dimension, in std units of --reference's observations, or the file's own),\n"
       "its reward with the task's reward rule, its terminal with the health rule. Rows whose s has a velocity at\n"
       "the observation clip are measured apart. Real data measures about 0. See augmenters/README.md."};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-fidelity"));
   std::string in_file, reference_file, task_name;
   std::size_t max_rows = 100000;
   bool json = false;

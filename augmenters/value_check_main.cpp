@@ -15,6 +15,7 @@
 #include "data/d4rl_hdf5.hpp"
 #include "fidelity/value_check.hpp"
 #include "hipode/task_model.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/process_setup.hpp"
 #include "streaming/dataset_stream.hpp"
 #include "streaming/transition_rows.hpp"
@@ -64,6 +65,7 @@ int main(int argc, char** argv) {
       "return G with the learned V: the within-state rank correlation, how often argmax V is argmax G, and\n"
       "the true return argmax V earns over a random candidate (NoV) beside what V promises. See\n"
       "augmenters/README.md, \"Value check\"."};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-value-check"));
   std::string run_dir, data_file, policy_file;
   std::vector<int> actor_hidden = {256, 256};
   fidelity::ValueCheckConfig config;

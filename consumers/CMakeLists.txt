@@ -30,7 +30,7 @@ target_compile_options(hipode_learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNI
 
 # hipode-learn: TD3+BC / IQL / CQL on the real + synthetic streams, evaluated in the task.
 add_executable(hipode-learn learn_main.cpp)
-target_link_libraries(hipode-learn PRIVATE hipode_learn hipode::tasks hipode_runtime)
+target_link_libraries(hipode-learn PRIVATE hipode_build_stamp hipode_learn hipode::tasks hipode_runtime)
 target_compile_options(hipode-learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
 
 # hipode_dashboard: hipode-dashboard's parts (the view of a pipeline, its bus readers, a finished

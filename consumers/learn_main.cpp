@@ -17,6 +17,7 @@
 #include "learn/learner_setup.hpp"
 #include "learn/learner_stage.hpp"
 #include "runtime/announce.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
       "same data resumes a stopped run and ends bit-identical to an uninterrupted one.\n"
       "Exits 0 when trained with every stream complete, 1 when a stream was incomplete or had rejected\n"
       "batches (or on SIGINT/SIGTERM, after writing the run folder and a checkpoint), 2 on errors."};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-learn"));
   bus::BusOptions bus_options;
   bus_options.add_to(app);
   learn::LearnerStageConfig c;

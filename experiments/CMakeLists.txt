@@ -6,5 +6,5 @@ target_link_libraries(hipode_experiment PUBLIC nlohmann_json::nlohmann_json
 target_compile_options(hipode_experiment PRIVATE ${HIPODE_WARNINGS})
 
 add_executable(hipode-experiment experiment_main.cpp)
-target_link_libraries(hipode-experiment PRIVATE hipode_experiment hipode_runtime spdlog::spdlog fmt::fmt)
+target_link_libraries(hipode-experiment PRIVATE hipode_build_stamp hipode_experiment hipode_runtime spdlog::spdlog fmt::fmt)
 target_compile_options(hipode-experiment PRIVATE ${HIPODE_WARNINGS})

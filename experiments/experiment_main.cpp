@@ -12,6 +12,7 @@
 #include "experiment.hpp"
 #include "report.hpp"
 #include "runner.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -54,6 +55,7 @@ int main(int argc, char** argv) {
       "made once per dataset, condition and augmenter seed and reused by every learner and seed. Finished runs\n"
       "leave small JSON records under results/<name>/ (commit them); bulky files go to work/<name>/.\n"
       "Exit code: 0 done, 1 some job failed (its log is named), 2 a bad description or option."};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-experiment"));
   app.require_subcommand(1);
   std::string description;
   std::vector<std::string> overrides;

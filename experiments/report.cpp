@@ -34,6 +34,13 @@ std::string pm(const std::vector<double>& x) {
                       : fmt::format("{:.1f}", x[0]);
 }
 
+// `a`, `b`: a set of commits as the report names them.
+std::string code_list(const std::set<std::string>& items) {
+  std::string out;
+  for (const auto& i : items) out += (out.empty() ? "`" : ", `") + i + "`";
+  return out;
+}
+
 std::string p_text(double p) { return p < 0.001 ? "<0.001" : fmt::format("{:.3f}", p); }
 
 // Runs of one (dataset, learner, condition), by seed.
@@ -284,7 +291,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     ++wall_counted;
     return wall;
   };
-  std::set<std::string> commits;
+  std::set<std::string> commits, built_from;  // the runners' checkouts; what the programs were built from
+  std::size_t built_from_unrecorded = 0;
   for (const auto& j : jobs) {
     if (j.kind == JobKind::kLearn) ++(j.more_seed ? planned_more : planned_learn);
     if (!fs::exists(j.record)) {
@@ -293,6 +301,12 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     }
     const Json r = read_json(j.record);
     commits.insert(r.value("commit", "unknown"));
+    if (r.contains("built_from")) {
+      for (const auto& from : r["built_from"])
+        if (from.is_string()) built_from.insert(from.get<std::string>());
+    } else {
+      ++built_from_unrecorded;
+    }
     switch (j.kind) {
       case JobKind::kDataset:
         dataset_records[j.dataset] = r;
@@ -343,9 +357,11 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
                              : fmt::format("CPU time of {} records; the wall time of the {} made before the runner "
                                            "measured CPU time, an overestimate where other work held the CPU",
                                            cpu_measured, wall_counted))
-     << "). Commits: ";
-  for (const auto& c : commits) md << "`" << c << "` ";
-  md << "\n\n";
+     << "). The runners' checkouts: " << code_list(commits) << "; the programs were built from: ";
+  if (!built_from.empty()) md << code_list(built_from) << (built_from_unrecorded > 0 ? " and " : "");
+  if (built_from_unrecorded > 0)
+    md << fmt::format("not recorded for {} records (made before the runner asked the programs)", built_from_unrecorded);
+  md << ".\n\n";
 
   // ---- Scores per dataset and learner ------------------------------------------------------
   md << "## Scores\n\n";

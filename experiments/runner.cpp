@@ -24,6 +24,7 @@
 #include "runtime/build_info.hpp"
 #include "stats/statistics.hpp"
 #include "runtime/child_process.hpp"
+#include "runtime/process_setup.hpp"
 
 namespace hipode::experiment {
 
@@ -145,12 +146,19 @@ bool selected(const Job& job, const RunOptions& options) {
 }
 
 // The record of a finished job, from its outputs.
+// `commit`: the runner's checkout; `built_from`: programs_built_from(the jobs);
 // `cpu`: the job's CPU seconds over all its starts (cpu_with).
-nlohmann::json make_record(const Experiment& e, const Job& job, const std::string& commit, double wall_seconds,
-                           const nlohmann::json& cpu) {
+nlohmann::json make_record(const Experiment& e, const Job& job, const std::string& commit,
+                           const nlohmann::json& built_from, double wall_seconds, const nlohmann::json& cpu) {
   nlohmann::json r{{"experiment", e.name}, {"kind", to_string(job.kind)}, {"id", job.id},   {"dataset", job.dataset},
                    {"commit", commit},     {"finished", now_utc()},       {"wall_seconds", wall_seconds},
                    {"cpu_seconds", cpu.value("cpu_seconds", 0.0)}, {"machine", machine_description()}};
+  r["built_from"] = nlohmann::json::object();
+  for (const auto& c : job.commands)
+    if (!c.argv.empty()) {
+      const std::string name = fs::path(c.argv[0]).filename().string();
+      r["built_from"][name] = built_from.value(name, "unknown");
+    }
   if (cpu.value("unmeasured_starts", false)) r["cpu_seconds_partial"] = true;  // at least this much
   switch (job.kind) {
     case JobKind::kDataset: {
@@ -363,6 +371,31 @@ std::vector<Job> run_from_a_copy(const std::vector<Job>& planned, const fs::path
 
 }  // namespace
 
+nlohmann::json programs_built_from(const std::vector<Job>& jobs) {
+  nlohmann::json built_from = nlohmann::json::object();
+  for (const auto& j : jobs)
+    for (const auto& c : j.commands) {
+      if (c.argv.empty()) continue;
+      const std::string name = fs::path(c.argv[0]).filename().string();
+      if (built_from.contains(name)) continue;
+      std::string out;
+      // Without the runner's own parent's pid (runtime/process_setup.hpp): the shell between would
+      // make the program take its parent for dead and stop before it answered.
+      const std::string query =
+          std::string("env -u ") + runtime::kStopWithParentVariable + " '" + c.argv[0] + "' --version 2>/dev/null";
+      if (FILE* p = popen(query.c_str(), "r")) {
+        char buffer[512];
+        while (fgets(buffer, sizeof buffer, p)) out += buffer;
+        if (pclose(p) != 0) out.clear();
+      }
+      const std::string marker = name + " commit ";
+      std::string commit = "unknown";
+      if (out.rfind(marker, 0) == 0) commit = out.substr(marker.size(), out.find_first_of(", \n", marker.size()) - marker.size());
+      built_from[name] = commit;
+    }
+  return built_from;
+}
+
 std::set<std::string> jobs_to_do(const std::vector<Job>& jobs, const RunOptions& options) {
   std::map<std::string, const Job*> by_id;
   for (const auto& j : jobs) by_id[j.id] = &j;
@@ -439,13 +472,14 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   std::set<std::string> finished, failed;
   std::vector<Running> running;
   const std::size_t total = required.size();
-  spdlog::info("experiment {}: {} jobs to do of {} planned, {} at a time, commit {}", e.name, total, jobs.size(),
-               options.jobs, commit);
+  const nlohmann::json built_from = programs_built_from(jobs);
+  spdlog::info("experiment {}: {} jobs to do of {} planned, {} at a time, commit {}, programs built from {}", e.name,
+               total, jobs.size(), options.jobs, commit, built_from.dump());
 
   const std::string runner_started = now_utc();
   auto write_state = [&] {
     nlohmann::json state{{"pid", ::getpid()},   {"started", runner_started},         {"jobs", options.jobs},
-                         {"commit", commit}, {"machine", machine_description()}};
+                         {"commit", commit}, {"built_from", built_from}, {"machine", machine_description()}};
     state["running"] = nlohmann::json::array();
     for (const auto& r : running)
       state["running"].push_back({{"id", r.job->id},
@@ -493,7 +527,7 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   auto finish = [&](Running& r) {
     const Job& j = *r.job;
     try {
-      const nlohmann::json record = make_record(e, j, commit, seconds_since(r.started), cpu_with(j, r.cpu_seconds));
+      const nlohmann::json record = make_record(e, j, commit, built_from, seconds_since(r.started), cpu_with(j, r.cpu_seconds));
       if (fs::exists(j.record)) {
         // Remade on demand (a new machine): it must be the file the record describes.
         const auto old = read_json(j.record);

@@ -35,6 +35,11 @@ struct RunOptions {
 // job is remade if a learner still needs it).
 std::set<std::string> jobs_to_do(const std::vector<Job>& jobs, const RunOptions& options);
 
+// The commit each program of the jobs was built from, by its file name, as its --version says
+// ("hipode-learn commit <sha>, ..."; runtime/build_stamp.hpp); "unknown" for a program that says
+// nothing of the kind (built before it had --version). Records carry it as "built_from".
+nlohmann::json programs_built_from(const std::vector<Job>& jobs);
+
 // Runs what is left; returns the number of jobs that failed (their logs are named on stderr).
 int run_plan(const Experiment& experiment, const std::vector<Job>& jobs, const RunOptions& options);
 

@@ -17,7 +17,7 @@ target_compile_options(hipode_collect PRIVATE ${HIPODE_WARNINGS})
 
 # hipode-collect: policy rollouts in a task, to a D4RL-format file and/or the bus.
 add_executable(hipode-collect collect_main.cpp)
-target_link_libraries(hipode-collect PRIVATE hipode_collect hipode::actors hipode_runtime)
+target_link_libraries(hipode-collect PRIVATE hipode_build_stamp hipode_collect hipode::actors hipode_runtime)
 target_compile_options(hipode-collect PRIVATE ${HIPODE_WARNINGS})
 
 # hipode_behaviour: one behaviour-policy run (online SAC, checkpointed, resumable) as a class

@@ -31,6 +31,7 @@
 #include "bus/cli.hpp"
 #include "collect/collector_stage.hpp"
 #include "runtime/announce.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/process_setup.hpp"
 
 using namespace hipode;
@@ -40,6 +41,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Roll a policy in a task; write the transitions as a D4RL-format HDF5 file and/or publish them on the bus.\n"
       "Policies: 'random' (uniform actions) or 'actor:<file>' (the actor of a TD3+BC checkpoint from common/nn)."};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-collect"));
   bus::BusOptions bus_options;
   bus_options.add_to(app);
   collect::CollectorStageConfig c;

@@ -23,7 +23,7 @@ target_link_libraries(hipode_dataset_maker PUBLIC hipode_recipe nlohmann_json::n
   PRIVATE hipode::data hipode::tasks hipode_runtime)
 target_compile_options(hipode_dataset_maker PRIVATE ${HIPODE_WARNINGS})
 add_executable(hipode-make-datasets make_datasets_main.cpp)
-target_link_libraries(hipode-make-datasets PRIVATE hipode_dataset_maker CLI11::CLI11)
+target_link_libraries(hipode-make-datasets PRIVATE hipode_build_stamp hipode_dataset_maker CLI11::CLI11)
 target_compile_options(hipode-make-datasets PRIVATE ${HIPODE_WARNINGS})
 add_dependencies(hipode-make-datasets hipode-collect)
 target_compile_definitions(hipode-make-datasets PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

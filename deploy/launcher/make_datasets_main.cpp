@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "dataset_maker.hpp"
+#include "runtime/build_stamp.hpp"
 
 using namespace hipode;
 
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Make the D4RL-style datasets of the recipe files (deploy/datasets/<task>.yaml) with hipode-collect.\n"
                "  hipode-make-datasets                      every kind of every task at D4RL size\n"
                "  hipode-make-datasets --task hopper --kind medium-replay --scale 0.2"};
+  app.set_version_flag("--version", hipode::runtime::version_text("hipode-make-datasets"));
   launch::DatasetRequest request;
   request.recipes_dir = std::string(HIPODE_SOURCE_DIR) + "/deploy/datasets";
   request.bin_dir = self_dir();

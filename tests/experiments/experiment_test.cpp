@@ -18,6 +18,7 @@
 #include "report.hpp"
 #include "runner.hpp"
 #include "runtime/build_info.hpp"
+#include "runtime/build_stamp.hpp"
 #include "runtime/child_process.hpp"
 #include "support/process.hpp"
 #include "support/stages.hpp"
@@ -236,6 +237,16 @@ TEST(ExperimentRun, SkipMoreSeedsLeavesTheSecondLookForLater) {
   EXPECT_FALSE(some.count("augment/walker2d-medium-replay/hipode/a1")) << "the more seeds' own file";
 }
 
+// Each program says what it was built from; one that cannot (an older build) is "unknown".
+TEST(ExperimentRun, ProgramsSayWhatTheyWereBuiltFrom) {
+  experiment::Job learn, other;
+  learn.commands.push_back({{HIPODE_BIN_DIR "/hipode-learn", "--algo", "td3bc"}, {}, {}});
+  other.commands.push_back({{"/bin/true"}, {}, {}});
+  const json built_from = experiment::programs_built_from({learn, other, learn});
+  EXPECT_EQ(built_from, json({{"hipode-learn", runtime::build_commit()}, {"true", "unknown"}}));
+  EXPECT_GE(std::string(runtime::build_commit()).size(), 40u) << "a checkout's sha";
+}
+
 TEST(ExperimentPlan, EveryShippedDescriptionPlans) {
   size_t descriptions = 0;
   for (const auto& entry : fs::directory_iterator(HIPODE_EXPERIMENTS_DIR)) {
@@ -323,6 +334,9 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
   const fs::path report = write_test_report(e, jobs, dir);
   const std::string md = text_of(report);
   EXPECT_NE(md.find("4 of 12 learner runs have a record (8 still to run)"), std::string::npos) << md;
+  EXPECT_NE(md.find("The runners' checkouts: `abc`; the programs were built from: not recorded for 4 records"),
+            std::string::npos)
+      << md;
   EXPECT_NE(md.find("| real | 2 | 17.0 ± 7.1 | 15.0 ± 7.1 | 17.0 ± 7.1 |"), std::string::npos) << md;
   // Seed by seed, the pairs: 10 and 14 (+4), 20 and 21 (+1).
   EXPECT_NE(md.find("| seed | real | hipode | hipode - real |\n|---:|---:|---:|---:|\n| 3 | 10.0 | 14.0 | +4.0 |\n"
@@ -703,6 +717,8 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   EXPECT_EQ(learn["real_transitions"], 5000);
   EXPECT_EQ(learn["synthetic_transitions"], 2500);
   EXPECT_FALSE(learn["commit"].get<std::string>().empty());
+  // Beside the runner's checkout, the commit hipode-learn was built from (this build's stamp).
+  EXPECT_EQ(learn["built_from"], json({{"hipode-learn", runtime::build_commit()}})) << learn.dump();
   // The jobs ran copies of the programs, made once the runner held its lock: a build made
   // meanwhile cannot change a running experiment.
   const fs::path copies = e.work_dir / "bin";
@@ -729,6 +745,9 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   const std::string md = text_of(e.results_dir / "report.md");
   EXPECT_NE(md.find("4 of 4 learner runs have a record"), std::string::npos) << md;
   EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 |"), std::string::npos) << md;
+  EXPECT_NE(md.find(std::string("the programs were built from: `") + runtime::build_commit() + "`.\n"),
+            std::string::npos)
+      << md;
   EXPECT_TRUE(fs::exists(e.results_dir / "plots" / "curves-hopper-random-td3bc.png"));
   const json remade_record = experiment::read_json(jobs[1].record);
   EXPECT_TRUE(remade_record.contains("machine")) << "records say which CPU and ISA made them";
