@@ -1,5 +1,6 @@
 # The Python door (common/python/hipode) against the C++ executables, as real DDS processes:
-# each test its own ctest test (python3 -m unittest), label python. Needs python3 and python3-numpy.
+# each test its own ctest test (python3 -m unittest), label python; and deploy/experiments' Python
+# scripts on folders made here (test_experiment_scripts). Needs python3 and python3-numpy.
 # Debian's python3 (where apt puts python3-numpy) before any other on the PATH (pyenv's, a venv's).
 if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
   set(Python3_EXECUTABLE /usr/bin/python3)
@@ -35,6 +36,8 @@ hipode_python_test(test_stages PythonStage.test_the_noise_generator_draws_from_t
 hipode_python_test(test_stats Stats.test_welch_t_test_is_common_stats_and_checks_its_input)
 hipode_python_test(test_stats CrossCheck.test_the_verdict_follows_the_welch_interval_of_the_last_evaluations)
 hipode_python_test(test_stats CrossCheck.test_a_missing_or_broken_learner_run_is_named)
+hipode_python_test(test_experiment_scripts CriticValues.test_the_batch_q_of_the_last_steps_is_paired_by_seed)
+hipode_python_test(test_experiment_scripts CriticValues.test_a_missing_experiment_is_named)
 hipode_python_test(test_bench_peer BenchPeer.test_the_tuned_steps_are_corls_math)
 hipode_python_test(test_tasks Tasks.test_episodes_are_bit_identical_per_seed_and_end_by_the_tasks_rules)
 hipode_python_test(test_tasks Tasks.test_scores_are_d4rls_and_evaluation_starts_where_hipode_learns_does)

@@ -1,0 +1,50 @@
+"""deploy/experiments' Python scripts on run folders made here."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+SCRIPTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy", "experiments")
+
+
+def write_run(root, dataset, condition, seed, q_by_step, finished=True):
+    """A TD3+BC run folder of experiment `x` whose train lines have q1_mean q_by_step[step]."""
+    folder = os.path.join(root, "x", "runs", dataset, "td3bc", condition, f"s{seed}")
+    os.makedirs(folder)
+    with open(os.path.join(folder, "metrics.jsonl"), "w") as f:
+        for step, q in q_by_step.items():
+            f.write(json.dumps({"kind": "train", "step": step, "q1_mean": q, "critic_loss": 1.0}) + "\n")
+        f.write(json.dumps({"kind": "eval", "step": 300, "score": 50.0}) + "\n")
+    if finished:
+        open(os.path.join(folder, "policy.ckpt"), "w").close()
+
+
+class CriticValues(unittest.TestCase):
+    def test_the_batch_q_of_the_last_steps_is_paired_by_seed(self):
+        with tempfile.TemporaryDirectory() as work:
+            # Steps 100 and 200 are before --after 200; the means are over 300 and 400 alone.
+            write_run(work, "hopper-random", "real", 0, {100: 1000.0, 300: 10.0, 400: 20.0})    # 15
+            write_run(work, "hopper-random", "real", 1, {300: 30.0, 400: 30.0})                 # 30
+            write_run(work, "hopper-random", "hipode", 0, {200: -1000.0, 300: 16.0, 400: 18.0})  # 17: +2
+            write_run(work, "hopper-random", "hipode", 1, {300: 27.0, 400: 29.0})               # 28: -2
+            write_run(work, "hopper-random", "hipode", 2, {300: 99.0}, finished=False)           # still running
+            out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
+                                  "--experiment", "x", "--after", "200"], capture_output=True, text=True, timeout=60)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            lines = out.stdout.splitlines()
+            self.assertEqual(lines[2], "| hopper-random | real | 22.5 (2 seeds) |  |  |")
+            self.assertEqual(lines[3], "| hopper-random | hipode | 22.5 (2 seeds) | +0.0 | s0 +2.0, s1 -2.0 |")
+            self.assertEqual(len(lines), 4)
+
+    def test_a_missing_experiment_is_named(self):
+        with tempfile.TemporaryDirectory() as work:
+            out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
+                                  "--experiment", "none"], capture_output=True, text=True, timeout=60)
+            self.assertEqual(out.returncode, 1)
+            self.assertIn(os.path.join(work, "none", "runs") + ": no such folder", out.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main()
