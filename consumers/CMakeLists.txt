@@ -15,14 +15,15 @@ target_link_libraries(hipode-record PRIVATE hipode_record hipode_runtime)
 target_compile_options(hipode-record PRIVATE ${HIPODE_WARNINGS})
 
 # hipode_learn: hipode-learn's parts, testable in process (mixed replay, file input, learner
-# set-up, the checkpointed training run, learning curve).
+# set-up, the checkpointed training run, learning curve), and the probe of a run's critic.
 add_library(hipode_learn STATIC
   learn/mixed_replay.cpp
   learn/file_input.cpp
   learn/learner_setup.cpp
   learn/training_run.cpp
   learn/learning_curve.cpp
-  learn/learner_stage.cpp)
+  learn/learner_stage.cpp
+  learn/critic_probe.cpp)
 target_include_directories(hipode_learn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners hipode::tasks
                       PRIVATE hipode_dataset_stream hipode_plot xxhash::xxhash)
@@ -32,6 +33,11 @@ target_compile_options(hipode_learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNI
 add_executable(hipode-learn learn_main.cpp)
 target_link_libraries(hipode-learn PRIVATE hipode_build_stamp hipode_learn hipode::tasks hipode_runtime)
 target_compile_options(hipode-learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+
+# hipode-critic-probe: how a TD3+BC run's critic values rows of datasets.
+add_executable(hipode-critic-probe critic_probe_main.cpp)
+target_link_libraries(hipode-critic-probe PRIVATE hipode_build_stamp hipode_learn hipode_runtime CLI11::CLI11)
+target_compile_options(hipode-critic-probe PRIVATE ${HIPODE_WARNINGS})
 
 # hipode_dashboard: hipode-dashboard's parts (the view of a pipeline, its bus readers, a finished
 # run's curves, the HTTP/SSE server, the stage class) with the page built in.

@@ -12,6 +12,7 @@
 #include "nn/learners/cql.hpp"
 #include "nn/learners/iql.hpp"
 #include "nn/learners/td3_bc.hpp"
+#include "nn/portable_math.hpp"
 #include "point_mass_lqr.hpp"
 
 namespace hipode::nn {
@@ -116,6 +117,53 @@ TEST_F(LearnersOnLqr, Td3BcApproachesOptimalPolicy) {
   Td3Bc learner(config, 2, 1, StateNormalizer::fit(data));
   const LqrOutcome out = train_and_evaluate(learner, lqr, data, 6000, 256, 11);
   expect_near_optimal(out);
+
+  // q_values is the critic the update sees: on a batch's raw rows, its Q1 mean is the one the
+  // next train_step reports (before it updates).
+  Rng rng(5);
+  Batch raw, normalized;
+  sample_batch(data, StateNormalizer::identity(2), 256, rng, raw);
+  normalized = raw;
+  learner.normalizer().apply(normalized.obs);
+  learner.normalizer().apply(normalized.next_obs);
+  Matrix q;
+  learner.q_values(raw.obs, raw.actions, q);
+  ASSERT_EQ(q.rows(), 2);
+  ASSERT_EQ(q.cols(), 256);
+  const Matrix q1 = q.row(0);
+  Metrics metrics = learner.train_step(normalized);
+  EXPECT_DOUBLE_EQ(double(mean(q1)), metrics["q1_mean"]);
+  // And it is the critic in the task's units at raw states. With a near-optimal policy, Q1(s, pi(s))
+  // follows the optimal value -s^T P s (Riccati) with slope 1, less what TD3's target smoothing
+  // noise costs: each bootstrapped step adds R E[clip(noise)^2] (noise 0.2 x max_action, clipped
+  // at 0.5 x max_action), gamma / (1 - gamma) of them; the states it jostles cost a little more.
+  Rng state_rng(8);
+  Matrix obs(2, 200), pi;
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector2d s = lqr.initial_state(state_rng);
+    obs(0, i) = static_cast<float>(s(0));
+    obs(1, i) = static_cast<float>(s(1));
+  }
+  learner.act(obs, pi);
+  learner.q_values(obs, pi, q);
+  Eigen::VectorXd critic(200), optimal(200);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector2d s(obs(0, i), obs(1, i));
+    critic(i) = q(0, i);
+    optimal(i) = -s.dot(lqr.P * s);
+  }
+  const Eigen::VectorXd dc = critic.array() - critic.mean(), dv = optimal.array() - optimal.mean();
+  const double slope = dc.dot(dv) / dv.dot(dv), correlation = dc.dot(dv) / std::sqrt(dc.dot(dc) * dv.dot(dv));
+  const double offset = critic.mean() - optimal.mean();
+  const double sigma = 0.2 * lqr.max_action;  // clipped at 2.5 sigma: E[noise^2] is 0.98 sigma^2
+  const double noise_cost = lqr.gamma / (1 - lqr.gamma) * lqr.R * 0.98 * sigma * sigma;
+  std::printf("[ td3_bc ] Q1(s, pi(s)) against -s'Ps: correlation %.4f, slope %.3f, offset %.4f (smoothing noise "
+              "costs %.4f)\n",
+              correlation, slope, offset, noise_cost);
+  EXPECT_GT(correlation, 0.99);
+  EXPECT_NEAR(slope, 1.0, 0.1);
+  EXPECT_LT(offset, -0.9 * noise_cost);
+  EXPECT_GT(offset, -1.5 * noise_cost);
 }
 
 TEST_F(LearnersOnLqr, IqlApproachesOptimalPolicy) {

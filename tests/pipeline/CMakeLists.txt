@@ -72,3 +72,11 @@ if(TARGET hipode-launch)
     hipode-augment hipode-learn)
   gtest_discover_tests(hipode_launch_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline;process;launch" TIMEOUT ${HIPODE_TIMEOUT_300})
 endif()
+
+# hipode-critic-probe's library on a run folder written in process.
+if(TARGET hipode_learn)
+  add_executable(hipode_critic_probe_test critic_probe_test.cpp)
+  target_link_libraries(hipode_critic_probe_test PRIVATE hipode_learn hipode_test_support GTest::gtest_main)
+  target_compile_options(hipode_critic_probe_test PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
+  gtest_discover_tests(hipode_critic_probe_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "pipeline" TIMEOUT ${HIPODE_TIMEOUT_120})
+endif()

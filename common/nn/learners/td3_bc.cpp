@@ -82,6 +82,15 @@ void Td3Bc::act(ConstMatrixRef raw_obs, Matrix& actions) {
   actions = actor_.forward(actor_net_.params, ws_act_, obs);
 }
 
+void Td3Bc::q_values(ConstMatrixRef raw_obs, ConstMatrixRef actions, Matrix& q) {
+  Matrix obs = raw_obs;
+  normalizer_.apply(obs);
+  critic_.forward(critic_net_.params, ws_probe_, obs, actions);
+  ensure_shape(q, 2, obs.cols());
+  q.row(0) = critic_.q_value(ws_probe_, 0);
+  q.row(1) = critic_.q_value(ws_probe_, 1);
+}
+
 double Td3Bc::flops_per_step(int batch_size) const {
   // FLOPs = 2 x multiply-adds; a backward pass costs two forwards (dW and dX products).
   const double b = batch_size;

@@ -36,6 +36,11 @@ class Td3Bc final : public Learner {
   const StateNormalizer& normalizer() const override { return normalizer_; }
   std::vector<StateRecord> training_state() override;
 
+  // The critics' values of raw (unnormalized) observations (obs_dim x B) and actions (act_dim x B):
+  // q (2 x B), Q1 and Q2 as the critic update sees them. For looking into a trained critic
+  // (hipode-critic-probe); training never calls it.
+  void q_values(ConstMatrixRef raw_obs, ConstMatrixRef actions, Matrix& q);
+
   const Td3BcConfig& config() const { return config_; }
   std::int64_t total_steps() const { return total_it_; }
   // Matrix-product FLOPs of one step averaged over the policy_freq cycle (for benchmarks).
@@ -56,7 +61,7 @@ class Td3Bc final : public Learner {
 
   // Per-call-site workspaces (persist across steps; no allocation after the first).
   ActorWorkspace ws_actor_, ws_actor_target_, ws_act_;
-  TwinCriticWorkspace ws_critic_, ws_critic_target_, ws_critic_pi_;
+  TwinCriticWorkspace ws_critic_, ws_critic_target_, ws_critic_pi_, ws_probe_;
   Matrix noise_, next_action_, dq1_, dq2_, dpi_, empty_;
   RowVector target_q_;
 };

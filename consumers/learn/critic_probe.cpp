@@ -1,0 +1,108 @@
+#include "learn/critic_probe.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <stdexcept>
+
+#include "data/d4rl_hdf5.hpp"
+#include "nn/checkpoint.hpp"
+#include "nn/learners/td3_bc.hpp"
+
+namespace hipode::learn {
+
+namespace fs = std::filesystem;
+
+nlohmann::json CriticProbeReport::to_json() const {
+  nlohmann::json j{{"run", run_dir}, {"algo", algo}, {"task", task}, {"step", step}, {"steps", steps}};
+  j["files"] = nlohmann::json::array();
+  for (const auto& f : files)
+    j["files"].push_back({{"file", f.file},
+                          {"rows", f.rows},
+                          {"q_data_action", f.q_data_action},
+                          {"q_policy_action", f.q_policy_action}});
+  return j;
+}
+
+namespace {
+
+nlohmann::json read_config(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot read it (is the folder a hipode-learn run folder?)");
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw std::runtime_error(path.string() + ": not JSON");
+  return j;
+}
+
+// The mean of Q1 over `rows` evenly spaced rows of `file`, with the file's and the policy's actions.
+CriticProbeFile probe_file(nn::Td3Bc& learner, const std::string& path, int obs_dim, int act_dim,
+                           std::size_t max_rows) {
+  data::ReadOptions read;
+  read.expected_observation_dim = std::size_t(obs_dim);
+  read.expected_action_dim = std::size_t(act_dim);
+  const data::Dataset d = data::read_d4rl(path, read);
+  CriticProbeFile out;
+  out.file = path;
+  out.rows = std::min(max_rows, d.size());
+  if (out.rows == 0) throw std::runtime_error(path + ": no rows to probe");
+  constexpr std::size_t kChunk = 4096;
+  nn::Matrix obs, actions, pi, q;
+  double sum_data = 0, sum_policy = 0;
+  for (std::size_t begin = 0; begin < out.rows; begin += kChunk) {
+    const std::size_t n = std::min(kChunk, out.rows - begin);
+    obs.resize(obs_dim, Eigen::Index(n));
+    actions.resize(act_dim, Eigen::Index(n));
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t row = (begin + k) * d.size() / out.rows;  // evenly spaced over the file
+      for (int i = 0; i < obs_dim; ++i) obs(i, Eigen::Index(k)) = d.observations[row * std::size_t(obs_dim) + std::size_t(i)];
+      for (int i = 0; i < act_dim; ++i) actions(i, Eigen::Index(k)) = d.actions[row * std::size_t(act_dim) + std::size_t(i)];
+    }
+    learner.q_values(obs, actions, q);
+    sum_data += q.row(0).cast<double>().sum();
+    learner.act(obs, pi);
+    learner.q_values(obs, pi, q);
+    sum_policy += q.row(0).cast<double>().sum();
+  }
+  out.q_data_action = sum_data / double(out.rows);
+  out.q_policy_action = sum_policy / double(out.rows);
+  return out;
+}
+
+}  // namespace
+
+CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions& options) {
+  const fs::path config_path = run_dir / "config.json", checkpoint_path = run_dir / "checkpoint.ckpt";
+  const nlohmann::json config = read_config(config_path);
+  CriticProbeReport report;
+  report.run_dir = run_dir.string();
+  report.algo = config.value("algo", std::string());
+  report.task = config.value("task", std::string());
+  report.steps = config.value("steps", std::int64_t(0));
+  if (report.algo != "td3bc")
+    throw std::runtime_error(config_path.string() + ": algorithm '" + report.algo +
+                             "'; the probe reads TD3+BC critics only");
+  const int obs_dim = config.value("obs_dim", 0), act_dim = config.value("action_dim", 0);
+  if (obs_dim <= 0 || act_dim <= 0) throw std::runtime_error(config_path.string() + ": no obs_dim or action_dim");
+  if (!fs::exists(checkpoint_path))
+    throw std::runtime_error(checkpoint_path.string() + ": missing (has the run trained past its first checkpoint?)");
+  nn::Td3BcConfig td3bc;  // the networks' shapes from the run; the rest only matters for training
+  const nlohmann::json algorithm = config.value("algorithm_config", nlohmann::json::object());
+  td3bc.actor_hidden = algorithm.value("actor_hidden", td3bc.actor_hidden);
+  td3bc.critic_hidden = algorithm.value("critic_hidden", td3bc.critic_hidden);
+  td3bc.max_action = algorithm.value("max_action", td3bc.max_action);
+  nn::Td3Bc learner(td3bc, obs_dim, act_dim, nn::StateNormalizer::identity(obs_dim));
+  const nn::CheckpointReader reader(checkpoint_path.string());
+  learner.load_from(reader, "learner.");  // the normalizer too
+  report.step = reader.read_int("run.step");
+
+  std::vector<std::string> files = options.files;
+  if (files.empty()) {
+    const std::string real = config.value("real_file", std::string());
+    if (real.empty()) throw std::runtime_error(config_path.string() + ": no real_file; name the files to probe");
+    files.push_back(real);
+    for (const auto& f : config.value("synthetic_files", std::vector<std::string>())) files.push_back(f);
+  }
+  for (const auto& f : files) report.files.push_back(probe_file(learner, f, obs_dim, act_dim, options.max_rows));
+  return report;
+}
+
+}  // namespace hipode::learn

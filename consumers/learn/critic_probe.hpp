@@ -1,0 +1,40 @@
+// How a trained TD3+BC critic values the rows of datasets: the critic of a hipode-learn run folder
+// (config.json, checkpoint.ckpt) on rows of D4RL files, to see what synthetic data did to a
+// learner's values (docs/evidence.md; deploy/experiments/critic-values.py runs it over an
+// experiment's runs). hipode-critic-probe only parses and prints this.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace hipode::learn {
+
+struct CriticProbeOptions {
+  std::vector<std::string> files;  // D4RL files; empty: the run's real file and synthetic files
+  std::size_t max_rows = 100000;   // rows per file, evenly spaced (all if the file has fewer)
+};
+
+struct CriticProbeFile {
+  std::string file;
+  std::size_t rows = 0;            // rows probed
+  double q_data_action = 0;        // mean Q1(s, a) over the rows, a the file's action
+  double q_policy_action = 0;      // mean Q1(s, pi(s)), pi the run's actor
+};
+
+struct CriticProbeReport {
+  std::string run_dir, algo, task;
+  std::int64_t step = 0;           // the checkpoint's step (the run's steps once it finished)
+  std::int64_t steps = 0;          // the run's planned steps
+  std::vector<CriticProbeFile> files;
+  nlohmann::json to_json() const;
+};
+
+// Throws std::runtime_error naming the file and what is wrong (not a TD3+BC run folder, no
+// checkpoint, a file of other dimensions).
+CriticProbeReport probe_critic(const std::filesystem::path& run_dir, const CriticProbeOptions& options);
+
+}  // namespace hipode::learn
