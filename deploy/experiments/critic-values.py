@@ -1,63 +1,84 @@
 #!/usr/bin/python3
-"""How high TD3+BC's critic values its training batches, per dataset and condition, paired by seed.
+"""How high TD3+BC's critic values its data, per dataset and condition, paired by seed.
 
-Reads the metrics.jsonl of every finished TD3+BC run of an experiment (work/<experiment>/runs/, the
-bulky files the records summarize: these figures are not in the records) and prints, for each
-dataset, the mean over seeds of q1_mean (the first critic's mean Q over a training batch, 230 real
-and 26 synthetic samples with synthetic data) over the last steps, and each condition's paired
-difference to real only with its value on every seed.
+From every finished TD3+BC run of an experiment (work/<experiment>/runs/, the bulky files the
+records summarize: these figures are not in the records):
+- by default, the mean over seeds of q1_mean (the first critic's mean Q over a training batch, 230
+  real and 26 synthetic samples with synthetic data) over the last steps, from metrics.jsonl;
+- with --probe, the final critic on the same real rows in every condition, Q1(s, a) and
+  Q1(s, pi(s)), and on the run's own synthetic rows (hipode-critic-probe);
+each beside its paired difference to real only and its value on every seed.
 
     deploy/experiments/critic-values.py                       # evidence, steps after 150 000
+    deploy/experiments/critic-values.py --probe               # the final critics on the data's rows
     deploy/experiments/critic-values.py --experiment diagnosis-hopper-medium --after 100000
 """
 import argparse
 import json
 import pathlib
 import statistics
+import subprocess
 import sys
 
 
-def batch_q(metrics: pathlib.Path, after: int):
-    """Mean of q1_mean over the train lines after step `after`; None if the run has none."""
+def batch_q(run: pathlib.Path, after: int):
+    """{"batch Q": mean of q1_mean over the train lines after step `after`}, or {} if none."""
     values = []
-    with metrics.open() as lines:
+    with (run / "metrics.jsonl").open() as lines:
         for line in lines:
             m = json.loads(line)
             if m.get("kind") == "train" and m["step"] > after and "q1_mean" in m:
                 values.append(m["q1_mean"])
-    return statistics.mean(values) if values else None
+    return {"batch Q": statistics.mean(values)} if values else {}
+
+
+def probed_q(run: pathlib.Path, probe: str, max_rows: int):
+    """The final critic on the run's real rows and on its synthetic rows (hipode-critic-probe)."""
+    out = subprocess.run([probe, "--run", str(run), "--max-rows", str(max_rows), "--json"], capture_output=True,
+                         text=True)
+    if out.returncode != 0:
+        sys.exit(f"{probe} --run {run}: exit {out.returncode}: {out.stderr.strip()}")
+    files = json.loads(out.stdout)["files"]
+    values = {"Q1(s, a), real rows": files[0]["q_data_action"], "Q1(s, pi(s)), real rows": files[0]["q_policy_action"]}
+    if len(files) > 1:
+        values["Q1(s, a), its synthetic rows"] = statistics.mean(f["q_data_action"] for f in files[1:])
+    return values
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--experiment", default="evidence")
     parser.add_argument("--work", default="work", help="the experiments' work folder")
-    parser.add_argument("--after", type=int, default=150000, help="average the steps after this one")
+    parser.add_argument("--after", type=int, default=150000, help="average the batch Q of the steps after this one")
+    parser.add_argument("--probe", action="store_true", help="probe the final critics (hipode-critic-probe)")
+    parser.add_argument("--probe-bin", default="build/bin/hipode-critic-probe")
+    parser.add_argument("--max-rows", type=int, default=100000, help="rows per file the probe values")
     args = parser.parse_args()
     runs = pathlib.Path(args.work) / args.experiment / "runs"
     if not runs.is_dir():
         sys.exit(f"{runs}: no such folder (run the experiment first: hipode-experiment run ...)")
-    print(f"| dataset | condition | mean Q of a batch, steps > {args.after} | - real only, paired | by seed |")
-    print("|---|---|---:|---:|---|")
+    print("| dataset | condition | figure | mean over seeds | - real only, paired | by seed |")
+    print("|---|---|---|---:|---:|---|")
     for dataset in sorted(p.name for p in runs.iterdir() if (p / "td3bc").is_dir()):
-        by_condition = {}
+        by_condition = {}  # condition -> figure -> seed -> value
         conditions = sorted((p.name for p in (runs / dataset / "td3bc").iterdir()), key=lambda c: (c != "real", c))
         for condition in conditions:
-            for seed_dir in (runs / dataset / "td3bc" / condition).iterdir():
+            for run in sorted((runs / dataset / "td3bc" / condition).iterdir()):
                 # A finished run has its policy; a running or stopped one has only a checkpoint.
-                metrics = seed_dir / "metrics.jsonl"
-                if not (seed_dir / "policy.ckpt").exists() or not metrics.exists():
+                if not (run / "policy.ckpt").exists() or not (run / "metrics.jsonl").exists():
                     continue
-                q = batch_q(metrics, args.after)
-                if q is not None:
-                    by_condition.setdefault(condition, {})[seed_dir.name] = q
+                values = probed_q(run, args.probe_bin, args.max_rows) if args.probe else batch_q(run, args.after)
+                for figure, value in values.items():
+                    by_condition.setdefault(condition, {}).setdefault(figure, {})[run.name] = value
         real = by_condition.get("real", {})
-        for condition, q in by_condition.items():
-            paired = {s: q[s] - real[s] for s in sorted(q) if s in real}
-            difference = f"{statistics.mean(paired.values()):+.1f}" if condition != "real" and paired else ""
-            seeds = ", ".join(f"{s} {d:+.1f}" for s, d in paired.items()) if condition != "real" else ""
-            print(f"| {dataset} | {condition} | {statistics.mean(q.values()):.1f} ({len(q)} seeds) | {difference} | "
-                  f"{seeds} |")
+        for condition, figures in by_condition.items():
+            for figure, q in figures.items():
+                paired = {s: q[s] - real[figure][s] for s in sorted(q) if s in real.get(figure, {})}
+                shown = condition != "real" and paired
+                difference = f"{statistics.mean(paired.values()):+.1f}" if shown else ""
+                seeds = ", ".join(f"{s} {d:+.1f}" for s, d in paired.items()) if shown else ""
+                print(f"| {dataset} | {condition} | {figure} | {statistics.mean(q.values()):.1f} ({len(q)} seeds) | "
+                      f"{difference} | {seeds} |")
 
 
 if __name__ == "__main__":

@@ -34,9 +34,38 @@ class CriticValues(unittest.TestCase):
                                   "--experiment", "x", "--after", "200"], capture_output=True, text=True, timeout=60)
             self.assertEqual(out.returncode, 0, out.stderr)
             lines = out.stdout.splitlines()
-            self.assertEqual(lines[2], "| hopper-random | real | 22.5 (2 seeds) |  |  |")
-            self.assertEqual(lines[3], "| hopper-random | hipode | 22.5 (2 seeds) | +0.0 | s0 +2.0, s1 -2.0 |")
+            self.assertEqual(lines[2], "| hopper-random | real | batch Q | 22.5 (2 seeds) |  |  |")
+            self.assertEqual(lines[3], "| hopper-random | hipode | batch Q | 22.5 (2 seeds) | +0.0 | s0 +2.0, s1 -2.0 |")
             self.assertEqual(len(lines), 4)
+
+    def test_the_probed_critics_are_paired_by_seed_on_the_real_rows(self):
+        with tempfile.TemporaryDirectory() as work:
+            for condition, seed in (("real", 0), ("real", 1), ("hipode", 0), ("hipode", 1)):
+                write_run(work, "hopper-random", condition, seed, {300: 1.0})
+            # A stand-in for hipode-critic-probe: the critic values the real rows 10 x seed, plus 1 with
+            # HIPODE (2 more with the policy's actions), and HIPODE's synthetic rows 100.
+            probe = os.path.join(work, "probe")
+            with open(probe, "w") as f:
+                f.write(f"#!{sys.executable}\n"
+                        "import json, pathlib, sys\n"
+                        "run = pathlib.Path(sys.argv[sys.argv.index('--run') + 1])\n"
+                        "hipode = run.parent.name == 'hipode'\n"
+                        "q = 10 * int(run.name[1:]) + hipode\n"
+                        "files = [{'q_data_action': q, 'q_policy_action': q + 2}]\n"
+                        "files += [{'q_data_action': 100, 'q_policy_action': 0}] if hipode else []\n"
+                        "print(json.dumps({'files': files}))\n")
+            os.chmod(probe, 0o755)
+            out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
+                                  "--experiment", "x", "--probe", "--probe-bin", probe], capture_output=True,
+                                 text=True, timeout=60)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            lines = out.stdout.splitlines()
+            self.assertIn("| hopper-random | real | Q1(s, a), real rows | 5.0 (2 seeds) |  |  |", lines)
+            self.assertIn("| hopper-random | hipode | Q1(s, a), real rows | 6.0 (2 seeds) | +1.0 | s0 +1.0, s1 +1.0 |",
+                          lines)
+            self.assertIn("| hopper-random | hipode | Q1(s, pi(s)), real rows | 8.0 (2 seeds) | +1.0 | "
+                          "s0 +1.0, s1 +1.0 |", lines)
+            self.assertIn("| hopper-random | hipode | Q1(s, a), its synthetic rows | 100.0 (2 seeds) |  |  |", lines)
 
     def test_a_missing_experiment_is_named(self):
         with tempfile.TemporaryDirectory() as work:
