@@ -151,15 +151,6 @@ nlohmann::json FidelityReport::to_json() const {
           {"seconds", seconds}};
 }
 
-int instability_warnings(const mjData& d) {
-  return d.warning[mjWARN_BADQPOS].number + d.warning[mjWARN_BADQVEL].number + d.warning[mjWARN_BADQACC].number;
-}
-
-void state_from_observation(std::span<const float> obs, std::span<double> qpos, std::span<double> qvel) {
-  qpos[0] = 0;
-  for (std::size_t i = 1; i < qpos.size(); ++i) qpos[i] = obs[i - 1];
-  for (std::size_t i = 0; i < qvel.size(); ++i) qvel[i] = obs[qpos.size() - 1 + i];
-}
 
 std::vector<float> observation_std(const data::Dataset& dataset) {
   const std::size_t dim = dataset.shape.observation_dim;
@@ -234,11 +225,11 @@ FidelityReport measure_fidelity(const std::shared_ptr<const tasks::Task>& task, 
       if (!report.nan_rows++) report.first_nan_row = row;
       continue;
     }
-    state_from_observation(s, qpos, qvel);
-    const int warnings_before = instability_warnings(*episode.data());
+    tasks::state_from_observation(s, qpos, qvel);
+    const int warnings_before = tasks::instability_warnings(*episode.data());
     episode.set_state(qpos, qvel);
     const tasks::StepResult step = episode.step(a);
-    if (instability_warnings(*episode.data()) != warnings_before) {
+    if (tasks::instability_warnings(*episode.data()) != warnings_before) {
       if (!report.unstable_rows++) report.first_unstable_row = row;
       continue;
     }
@@ -258,7 +249,7 @@ FidelityReport measure_fidelity(const std::shared_ptr<const tasks::Task>& task, 
       const double low = task->ctrl_low(int(i)), high = task->ctrl_high(int(i)), margin = 0.05 * (high - low) / 2;
       saturated += (a[i] <= low + margin || a[i] >= high - margin) ? 1 : 0;
     }
-    state_from_observation(s_next, file_next_qpos, file_next_qvel);
+    tasks::state_from_observation(s_next, file_next_qpos, file_next_qvel);
     const bool file_next_terminal =
         facts.terminate_when_unhealthy && !tasks::is_healthy(facts, file_next_qpos, file_next_qvel);
     const bool at_clip = std::any_of(qvel.begin(), qvel.end(), [&](double v) {

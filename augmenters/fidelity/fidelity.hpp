@@ -82,15 +82,6 @@ struct FidelityReport {
 FidelityReport measure_fidelity(const std::shared_ptr<const tasks::Task>& task, const data::Dataset& transitions,
                                 std::span<const float> reference_obs_std, std::size_t max_rows);
 
-// The simulator state of an observation: qpos = [x = 0, obs[0 : nq-1]], qvel = obs[nq-1 :]
-// (velocities as observed, clipped or not).
-void state_from_observation(std::span<const float> obs, std::span<double> qpos, std::span<double> qvel);
-
-// MuJoCo's checks of position, velocity and acceleration, summed: when one fires, mj_step has reset
-// the state to the model's rest pose (and printed a warning) instead of integrating, so a count
-// that grew across a step marks the step's state unstable.
-int instability_warnings(const mjData& d);
-
 // Population std of each observation dimension over the rows whose observation is finite (so a
 // NaN row does not poison it), floored at 1e-3: a constant dimension would otherwise divide by 0.
 std::vector<float> observation_std(const data::Dataset& dataset);

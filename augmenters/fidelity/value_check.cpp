@@ -66,32 +66,6 @@ double spearman(const std::vector<double>& x, const std::vector<double>& y) {
   return sxy / std::sqrt(sxx * syy);
 }
 
-std::optional<double> true_return(tasks::Episode& episode, const actors::Policy& policy, std::span<const float> obs,
-                                  int horizon, double discount) {
-  const tasks::Task& task = episode.task();
-  const tasks::TaskFacts& facts = task.facts();
-  std::vector<double> qpos(static_cast<std::size_t>(task.nq())), qvel(static_cast<std::size_t>(task.nv()));
-  state_from_observation(obs, qpos, qvel);
-  if (facts.terminate_when_unhealthy && !tasks::is_healthy(facts, qpos, qvel)) return 0.0;
-  // reset: the step count back to 0 (no truncation within a horizon <= the limit), no warm start
-  // from the previous rollout, and MuJoCo's warning counts cleared.
-  episode.reset(0);
-  const int warnings_before = instability_warnings(*episode.data());
-  episode.set_state(qpos, qvel);
-  if (instability_warnings(*episode.data()) != warnings_before) return std::nullopt;
-  std::vector<double> action(static_cast<std::size_t>(task.action_dim()));
-  double total = 0, weight = 1;
-  for (int t = 0; t < horizon && !episode.done(); ++t) {
-    policy(episode.observation(), action);
-    const tasks::StepResult step = episode.step(std::span<const double>(action));
-    if (instability_warnings(*episode.data()) != warnings_before) return std::nullopt;
-    total += weight * step.reward;
-    weight *= discount;
-    if (step.terminated) break;
-  }
-  return total;
-}
-
 nlohmann::json ValueCheckReport::to_json() const {
   return {{"states", states},
           {"unstable_states", unstable_states},
@@ -150,10 +124,10 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
   // G of x: one rollout, or the mean over x and smoothing - 1 nudged copies; nullopt if any is unstable.
   tasks::Episode episode(task);
   auto g_of = [&](std::span<const float> x) -> std::optional<double> {
-    std::optional<double> sum = true_return(episode, policy, x, config.horizon, config.discount);
+    std::optional<double> sum = actors::true_return(episode, policy, x, config.horizon, config.discount);
     for (int m = 1; m < config.smoothing; ++m) {
       nudge(x, smoothing_rng, nudged);
-      const std::optional<double> g = true_return(episode, policy, nudged, config.horizon, config.discount);
+      const std::optional<double> g = actors::true_return(episode, policy, nudged, config.horizon, config.discount);
       sum = sum && g ? std::optional<double>(*sum + *g) : std::nullopt;
     }
     return sum ? std::optional<double>(*sum / config.smoothing) : std::nullopt;
@@ -212,7 +186,7 @@ ValueCheckReport check_values(augment::Augmenter& augmenter, const std::shared_p
       }
       candidate_spread.push_back(population_std(g));
       for (int k = 0; k < K; ++k) {
-        state_from_observation({cand.col(static_cast<Eigen::Index>(i * K + k)).data(), obs_dim}, qpos, qvel);
+        tasks::state_from_observation({cand.col(static_cast<Eigen::Index>(i * K + k)).data(), obs_dim}, qpos, qvel);
         unhealthy += facts.terminate_when_unhealthy && !tasks::is_healthy(facts, qpos, qvel);
       }
       candidates_seen += static_cast<std::size_t>(K);

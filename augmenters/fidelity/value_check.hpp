@@ -1,6 +1,6 @@
 // Does HIPODE's learned value pick next states of truly higher value? For dataset states s, the
 // augmenter's K CVAE candidates s'_k (drawn as generation draws them) and the data's own s' are
-// each set as the simulator's state (fidelity.hpp's state_from_observation) and rolled out under
+// each set as the simulator's state (tasks::state_from_observation) and rolled out under
 // one fixed policy for `horizon` steps; the discounted true return G of each is set beside the
 // learned V of the same state. Argmax V is worth its cost only if, among one state's candidates,
 // a higher V means a higher G: the within-state rank correlation, how often argmax V is argmax G
@@ -74,12 +74,6 @@ struct ValueCheckReport {
 
 // Spearman's rank correlation (average ranks for ties); NaN when x or y is constant or n < 2.
 double spearman(const std::vector<double>& x, const std::vector<double>& y);
-
-// The discounted return of `policy` from the state of observation `obs` over `horizon` steps (0
-// where the state is already unhealthy, the sum up to a termination); nullopt when MuJoCo finds a
-// state unstable. `episode` is reset and then set to the state, so earlier rollouts change nothing.
-std::optional<double> true_return(tasks::Episode& episode, const actors::Policy& policy, std::span<const float> obs,
-                                  int horizon, double discount);
 
 // The check on `config.states` evenly spaced rows of the augmenter's data. The augmenter must be
 // trained (its checkpoint loaded); its RNG advances as generation's would.

@@ -69,4 +69,30 @@ data::Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task,
   return d;
 }
 
+std::optional<double> true_return(tasks::Episode& episode, const Policy& policy, std::span<const float> obs,
+                                  int horizon, double discount) {
+  const tasks::Task& task = episode.task();
+  const tasks::TaskFacts& facts = task.facts();
+  std::vector<double> qpos(static_cast<std::size_t>(task.nq())), qvel(static_cast<std::size_t>(task.nv()));
+  tasks::state_from_observation(obs, qpos, qvel);
+  if (facts.terminate_when_unhealthy && !tasks::is_healthy(facts, qpos, qvel)) return 0.0;
+  // reset: the step count back to 0 (no truncation within a horizon <= the limit), no warm start
+  // from the previous rollout, and MuJoCo's warning counts cleared.
+  episode.reset(0);
+  const int warnings_before = tasks::instability_warnings(*episode.data());
+  episode.set_state(qpos, qvel);
+  if (tasks::instability_warnings(*episode.data()) != warnings_before) return std::nullopt;
+  std::vector<double> action(static_cast<std::size_t>(task.action_dim()));
+  double total = 0, weight = 1;
+  for (int t = 0; t < horizon && !episode.done(); ++t) {
+    policy(episode.observation(), action);
+    const tasks::StepResult step = episode.step(std::span<const double>(action));
+    if (tasks::instability_warnings(*episode.data()) != warnings_before) return std::nullopt;
+    total += weight * step.reward;
+    weight *= discount;
+    if (step.terminated) break;
+  }
+  return total;
+}
+
 }  // namespace hipode::actors

@@ -6,6 +6,7 @@
 // infos/qpos[i], infos/qvel[i] = the state at observations[i].
 
 #include <functional>
+#include <optional>
 
 #include "data/dataset.hpp"
 #include "tasks/task.hpp"
@@ -36,5 +37,12 @@ EpisodeStats record_episode(tasks::Episode& episode, std::uint64_t seed, const P
 // and benchmarks that need a small real dataset.
 data::Dataset record_random_rows(const std::shared_ptr<const tasks::Task>& task, std::size_t rows, std::uint64_t seed,
                            bool with_infos = true);
+
+// The discounted return of `policy` from the state of observation `obs` over `horizon` steps (0
+// where the state is already unhealthy, the sum up to a termination); nullopt when MuJoCo finds a
+// state unstable. `episode` is reset and then set to the state, so earlier rollouts change nothing.
+// What a value function of the policy estimates (hipode-value-check, hipode-critic-probe).
+std::optional<double> true_return(tasks::Episode& episode, const Policy& policy, std::span<const float> obs,
+                                  int horizon, double discount);
 
 }  // namespace hipode::actors

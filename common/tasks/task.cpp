@@ -175,6 +175,16 @@ void Episode::set_state(std::span<const double> qpos_in, std::span<const double>
   done_ = false;
 }
 
+void state_from_observation(std::span<const float> obs, std::span<double> qpos, std::span<double> qvel) {
+  qpos[0] = 0;
+  for (std::size_t i = 1; i < qpos.size(); ++i) qpos[i] = obs[i - 1];
+  for (std::size_t i = 0; i < qvel.size(); ++i) qvel[i] = obs[qpos.size() - 1 + i];
+}
+
+int instability_warnings(const mjData& d) {
+  return d.warning[mjWARN_BADQPOS].number + d.warning[mjWARN_BADQVEL].number + d.warning[mjWARN_BADQACC].number;
+}
+
 void sample_uniform_action(const Task& task, Rng& rng, std::span<double> action) {
   for (int i = 0; i < task.action_dim(); ++i) action[i] = rng.uniform(task.ctrl_low(i), task.ctrl_high(i));
 }

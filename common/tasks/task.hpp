@@ -91,6 +91,14 @@ void compute_observation(const TaskFacts& facts, std::span<const double> qpos,
 RewardTerms compute_reward(const TaskFacts& facts, double dt, std::span<const double> qpos_before,
                            std::span<const double> action, std::span<const double> qpos_after,
                            std::span<const double> qvel_after);
+// The simulator state of an observation: qpos = [x = 0, obs[0 : nq-1]], qvel = obs[nq-1 :]
+// (velocities as observed, clipped or not). These tasks' dynamics do not depend on x.
+void state_from_observation(std::span<const float> obs, std::span<double> qpos, std::span<double> qvel);
+
+// MuJoCo's checks of position, velocity and acceleration, summed: when one fires, mj_step has reset
+// the state to the model's rest pose (and printed a warning) instead of integrating, so a count
+// that grew across a step marks the step's state unstable.
+int instability_warnings(const mjData& d);
 
 // ---------------------------------------------------------------------------------------------
 

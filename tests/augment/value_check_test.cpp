@@ -50,7 +50,7 @@ TEST(ValueCheck, TrueReturnIsTheSimulatorsDiscountedRewards) {
   tasks::Episode by_hand(task);
   by_hand.reset(9);
   std::vector<double> qpos(6), qvel(6);
-  state_from_observation(obs, qpos, qvel);
+  tasks::state_from_observation(obs, qpos, qvel);
   by_hand.set_state(qpos, qvel);
   const std::vector<double> action(3, 0.3);
   double expected = 0, weight = 1;
@@ -61,16 +61,16 @@ TEST(ValueCheck, TrueReturnIsTheSimulatorsDiscountedRewards) {
     ASSERT_FALSE(step.terminated);
   }
   tasks::Episode episode(task);
-  const std::optional<double> g = true_return(episode, policy, obs, 3, 0.5);
+  const std::optional<double> g = actors::true_return(episode, policy, obs, 3, 0.5);
   ASSERT_TRUE(g.has_value());
   EXPECT_EQ(*g, expected);
   // Another rollout in between changes nothing (each starts from a reset).
-  ASSERT_TRUE(true_return(episode, policy, d.observation(7), 50, 0.99).has_value());
-  EXPECT_EQ(true_return(episode, policy, obs, 3, 0.5), g);
+  ASSERT_TRUE(actors::true_return(episode, policy, d.observation(7), 50, 0.99).has_value());
+  EXPECT_EQ(actors::true_return(episode, policy, obs, 3, 0.5), g);
   // A state the health rule calls terminal (hopper's height below 0.7) is worth 0.
   std::vector<float> fallen(obs.begin(), obs.end());
   fallen[0] = 0.3f;
-  EXPECT_EQ(true_return(episode, policy, fallen, 10, 0.99), 0.0);
+  EXPECT_EQ(actors::true_return(episode, policy, fallen, 10, 0.99), 0.0);
 }
 
 augment::HipodeConfig tiny_config() {
@@ -119,7 +119,7 @@ TEST(ValueCheck, OneStatesFiguresRecomputedFromATwinAugmenter) {
   const nn::RowVector v = twin.value(cand);
   tasks::Episode episode(task);
   std::vector<double> g(6);
-  for (int k = 0; k < 6; ++k) g[k] = true_return(episode, policy, {cand.col(k).data(), 11}, 20, 0.99).value();
+  for (int k = 0; k < 6; ++k) g[k] = actors::true_return(episode, policy, {cand.col(k).data(), 11}, 20, 0.99).value();
   Eigen::Index selected = 0;
   v.maxCoeff(&selected);
   const double g_mean = std::accumulate(g.begin(), g.end(), 0.0) / 6, v_mean = v.cast<double>().mean();
@@ -129,7 +129,7 @@ TEST(ValueCheck, OneStatesFiguresRecomputedFromATwinAugmenter) {
   EXPECT_NEAR(r.learned_gain.estimate, double(v(selected)) - v_mean, 1e-6);
   EXPECT_EQ(r.argmax_is_best, g[selected] == best ? 1.0 : 0.0);
   EXPECT_DOUBLE_EQ(r.rank_correlation.estimate, spearman(std::vector<double>(v.data(), v.data() + 6), g));
-  EXPECT_DOUBLE_EQ(r.true_mean_real_next, true_return(episode, policy, {s_next.data(), 11}, 20, 0.99).value());
+  EXPECT_DOUBLE_EQ(r.true_mean_real_next, actors::true_return(episode, policy, {s_next.data(), 11}, 20, 0.99).value());
   EXPECT_DOUBLE_EQ(r.true_mean_selected, g[selected]);
 
   // Over many states, what holds whatever the models: a perfect ranking earns at least what argmax
