@@ -27,6 +27,11 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   app.add_option("--file", options.files, "D4RL files to probe (default: the run's real_file and synthetic_files)");
   app.add_option("--max-rows", options.max_rows, "rows per file, evenly spaced")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--true-states", options.true_states,
+                 "also roll this many evenly spaced states of the first file out in the task under the run's actor: "
+                 "the discounted true return beside Q1(s, pi(s)), which estimates it")
+      ->capture_default_str();
+  app.add_option("--horizon", options.horizon, "steps of each of those rollouts")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_flag("--json", json, "print the report as one JSON object, the only thing on stdout");
   CLI11_PARSE(app, argc, argv);
   try {
@@ -42,6 +47,13 @@ int main(int argc, char** argv) {
     for (const auto& f : report.files)
       std::cout << fmt::format("  {}: {} rows, mean Q1(s, a) {:.3f}, mean Q1(s, pi(s)) {:.3f}\n", f.file, f.rows,
                                f.q_data_action, f.q_policy_action);
+    if (report.truth) {
+      const learn::CriticTruth& t = *report.truth;
+      std::cout << fmt::format("  from {} states of {} ({} unstable), {} steps, discount {:.4g}: mean Q1(s, pi(s)) {:.3f}, "
+                               "true return {:.3f}, error {:+.3f} +- {:.3f}\n",
+                               t.states, t.file, t.unstable, t.horizon, t.discount, t.q_policy_action, t.true_return,
+                               t.error, t.error_standard_error);
+    }
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "hipode-critic-probe: " << e.what() << std::endl;

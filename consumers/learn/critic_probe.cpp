@@ -1,12 +1,15 @@
 #include "learn/critic_probe.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <stdexcept>
 
+#include "actors/rollout.hpp"
 #include "data/d4rl_hdf5.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/learners/td3_bc.hpp"
+#include "tasks/task.hpp"
 
 namespace hipode::learn {
 
@@ -20,6 +23,16 @@ nlohmann::json CriticProbeReport::to_json() const {
                           {"rows", f.rows},
                           {"q_data_action", f.q_data_action},
                           {"q_policy_action", f.q_policy_action}});
+  if (truth)
+    j["truth"] = {{"file", truth->file},
+                  {"states", truth->states},
+                  {"unstable", truth->unstable},
+                  {"discount", truth->discount},
+                  {"horizon", truth->horizon},
+                  {"q_policy_action", truth->q_policy_action},
+                  {"true_return", truth->true_return},
+                  {"error", truth->error},
+                  {"error_standard_error", truth->error_standard_error}};
   return j;
 }
 
@@ -67,6 +80,55 @@ CriticProbeFile probe_file(nn::Td3Bc& learner, const std::string& path, int obs_
   return out;
 }
 
+// Q1(s, pi(s)) and the true discounted return of pi from `states` evenly spaced rows of `path`.
+CriticTruth probe_truth(nn::Td3Bc& learner, const std::string& task_name, const std::string& path, int obs_dim,
+                        int act_dim, std::size_t states, int horizon, double discount) {
+  const data::Dataset d = data::read_d4rl(path);
+  if (d.size() == 0) throw std::runtime_error(path + ": no rows to roll out from");
+  const auto task = tasks::Task::make(task_name);
+  if (task->observation_dim() != obs_dim || task->action_dim() != act_dim)
+    throw std::runtime_error("task " + task_name + " has other dimensions than the run (" + std::to_string(obs_dim) +
+                             ", " + std::to_string(act_dim) + ")");
+  tasks::Episode episode(task);
+  nn::Matrix obs(obs_dim, 1), action, q;
+  const actors::Policy policy = [&](std::span<const double> o, std::span<double> a) {
+    for (int i = 0; i < obs_dim; ++i) obs(i, 0) = static_cast<float>(o[std::size_t(i)]);
+    learner.act(obs, action);
+    for (int i = 0; i < act_dim; ++i) a[std::size_t(i)] = action(i, 0);
+  };
+  CriticTruth t;
+  t.file = path;
+  t.discount = discount;
+  t.horizon = horizon;
+  std::vector<double> errors;
+  double sum_q = 0, sum_g = 0;
+  const std::size_t n = std::min(states, d.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t row = k * d.size() / n;
+    const std::span<const float> s = d.observation(row);
+    const std::optional<double> g = actors::true_return(episode, policy, s, horizon, discount);
+    if (!g) {
+      ++t.unstable;
+      continue;
+    }
+    for (int i = 0; i < obs_dim; ++i) obs(i, 0) = s[std::size_t(i)];
+    learner.act(obs, action);
+    learner.q_values(obs, action, q);
+    sum_q += q(0, 0);
+    sum_g += *g;
+    errors.push_back(double(q(0, 0)) - *g);
+  }
+  t.states = errors.size();
+  if (t.states == 0) throw std::runtime_error(path + ": no state could be rolled out (all unstable)");
+  t.q_policy_action = sum_q / double(t.states);
+  t.true_return = sum_g / double(t.states);
+  t.error = t.q_policy_action - t.true_return;
+  double var = 0;
+  for (double e : errors) var += (e - t.error) * (e - t.error);
+  t.error_standard_error = t.states > 1 ? std::sqrt(var / double(t.states - 1) / double(t.states)) : 0.0;
+  return t;
+}
+
 }  // namespace
 
 CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions& options) {
@@ -102,6 +164,11 @@ CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions
     for (const auto& f : config.value("synthetic_files", std::vector<std::string>())) files.push_back(f);
   }
   for (const auto& f : files) report.files.push_back(probe_file(learner, f, obs_dim, act_dim, options.max_rows));
+  if (options.true_states > 0) {
+    if (options.horizon <= 0) throw std::invalid_argument("critic probe: the horizon must be positive");
+    report.truth = probe_truth(learner, report.task, files.front(), obs_dim, act_dim, options.true_states,
+                               options.horizon, algorithm.value("discount", double(td3bc.discount)));
+  }
   return report;
 }
 

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,24 @@ namespace hipode::learn {
 struct CriticProbeOptions {
   std::vector<std::string> files;  // D4RL files; empty: the run's real file and synthetic files
   std::size_t max_rows = 100000;   // rows per file, evenly spaced (all if the file has fewer)
+  // Rows of the first file whose state is also rolled out in the task under the run's actor: the
+  // discounted true return G (the run's discount) beside Q1(s, pi(s)), which estimates it. 0: none.
+  std::size_t true_states = 0;
+  int horizon = 1000;              // steps of each rollout (0.99^1000: what is cut off is 4e-5 of G)
+};
+
+// Q1(s, pi(s)) against the true return from the same states: the critic's error of its own policy's
+// value (positive: overestimation).
+struct CriticTruth {
+  std::string file;
+  std::size_t states = 0;          // rolled out (unstable ones left out)
+  std::size_t unstable = 0;        // MuJoCo found the state unstable
+  double discount = 0;
+  int horizon = 0;
+  double q_policy_action = 0;      // mean Q1(s, pi(s)) over those states
+  double true_return = 0;          // mean G
+  double error = 0;                // mean (Q1 - G)
+  double error_standard_error = 0; // of that mean
 };
 
 struct CriticProbeFile {
@@ -30,6 +49,7 @@ struct CriticProbeReport {
   std::int64_t step = 0;           // the checkpoint's step (the run's steps once it finished)
   std::int64_t steps = 0;          // the run's planned steps
   std::vector<CriticProbeFile> files;
+  std::optional<CriticTruth> truth;  // with options.true_states > 0
   nlohmann::json to_json() const;
 };
 

@@ -6,11 +6,14 @@ records summarize: these figures are not in the records):
 - by default, the mean over seeds of q1_mean (the first critic's mean Q over a training batch, 230
   real and 26 synthetic samples with synthetic data) over the last steps, from metrics.jsonl;
 - with --probe, the final critic on the same real rows in every condition, Q1(s, a) and
-  Q1(s, pi(s)), and on the run's own synthetic rows (hipode-critic-probe);
+  Q1(s, pi(s)), and on the run's own synthetic rows (hipode-critic-probe); with --true-states N
+  also the true discounted return of the run's actor from N of those states, rolled out in the
+  task, and the critic's error on it;
 each beside its paired difference to real only and its value on every seed.
 
     deploy/experiments/critic-values.py                       # evidence, steps after 150 000
     deploy/experiments/critic-values.py --probe               # the final critics on the data's rows
+    deploy/experiments/critic-values.py --probe --true-states 200   # and against their policies' true returns
     deploy/experiments/critic-values.py --experiment diagnosis-hopper-medium --after 100000
 """
 import argparse
@@ -32,16 +35,23 @@ def batch_q(run: pathlib.Path, after: int):
     return {"batch Q": statistics.mean(values)} if values else {}
 
 
-def probed_q(run: pathlib.Path, probe: str, max_rows: int):
-    """The final critic on the run's real rows and on its synthetic rows (hipode-critic-probe)."""
-    out = subprocess.run([probe, "--run", str(run), "--max-rows", str(max_rows), "--json"], capture_output=True,
-                         text=True)
+def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int):
+    """The final critic on the run's real rows and on its synthetic rows (hipode-critic-probe), and
+    with true_states > 0 its error on its own policy's true return from real states."""
+    command = [probe, "--run", str(run), "--max-rows", str(max_rows), "--json"]
+    if true_states > 0:
+        command += ["--true-states", str(true_states)]
+    out = subprocess.run(command, capture_output=True, text=True)
     if out.returncode != 0:
         sys.exit(f"{probe} --run {run}: exit {out.returncode}: {out.stderr.strip()}")
-    files = json.loads(out.stdout)["files"]
+    report = json.loads(out.stdout)
+    files = report["files"]
     values = {"Q1(s, a), real rows": files[0]["q_data_action"], "Q1(s, pi(s)), real rows": files[0]["q_policy_action"]}
     if len(files) > 1:
         values["Q1(s, a), its synthetic rows"] = statistics.mean(f["q_data_action"] for f in files[1:])
+    if "truth" in report:
+        values["true return of pi from real states"] = report["truth"]["true_return"]
+        values["Q1(s, pi(s)) - true return"] = report["truth"]["error"]
     return values
 
 
@@ -53,6 +63,8 @@ def main():
     parser.add_argument("--probe", action="store_true", help="probe the final critics (hipode-critic-probe)")
     parser.add_argument("--probe-bin", default="build/bin/hipode-critic-probe")
     parser.add_argument("--max-rows", type=int, default=100000, help="rows per file the probe values")
+    parser.add_argument("--true-states", type=int, default=0,
+                        help="with --probe: real states each run's actor is also rolled out from (the critic's error)")
     args = parser.parse_args()
     runs = pathlib.Path(args.work) / args.experiment / "runs"
     if not runs.is_dir():
@@ -67,7 +79,8 @@ def main():
                 # A finished run has its policy; a running or stopped one has only a checkpoint.
                 if not (run / "policy.ckpt").exists() or not (run / "metrics.jsonl").exists():
                     continue
-                values = probed_q(run, args.probe_bin, args.max_rows) if args.probe else batch_q(run, args.after)
+                values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states) if args.probe else
+                          batch_q(run, args.after))
                 for figure, value in values.items():
                     by_condition.setdefault(condition, {}).setdefault(figure, {})[run.name] = value
         real = by_condition.get("real", {})

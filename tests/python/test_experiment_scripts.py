@@ -53,10 +53,12 @@ class CriticValues(unittest.TestCase):
                         "q = 10 * int(run.name[1:]) + hipode\n"
                         "files = [{'q_data_action': q, 'q_policy_action': q + 2}]\n"
                         "files += [{'q_data_action': 100, 'q_policy_action': 0}] if hipode else []\n"
-                        "print(json.dumps({'files': files}))\n")
+                        "truth = {'true_return': 50 + q, 'error': -50} if '--true-states' in sys.argv else None\n"
+                        "print(json.dumps({'files': files, **({'truth': truth} if truth else {})}))\n")
             os.chmod(probe, 0o755)
             out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
-                                  "--experiment", "x", "--probe", "--probe-bin", probe], capture_output=True,
+                                  "--experiment", "x", "--probe", "--probe-bin", probe, "--true-states", "3"],
+                                 capture_output=True,
                                  text=True, timeout=60)
             self.assertEqual(out.returncode, 0, out.stderr)
             lines = out.stdout.splitlines()
@@ -66,6 +68,10 @@ class CriticValues(unittest.TestCase):
             self.assertIn("| hopper-random | hipode | Q1(s, pi(s)), real rows | 8.0 (2 seeds) | +1.0 | "
                           "s0 +1.0, s1 +1.0 |", lines)
             self.assertIn("| hopper-random | hipode | Q1(s, a), its synthetic rows | 100.0 (2 seeds) |  |  |", lines)
+            self.assertIn("| hopper-random | hipode | true return of pi from real states | 56.0 (2 seeds) | +1.0 | "
+                          "s0 +1.0, s1 +1.0 |", lines)
+            self.assertIn("| hopper-random | hipode | Q1(s, pi(s)) - true return | -50.0 (2 seeds) | +0.0 | "
+                          "s0 +0.0, s1 +0.0 |", lines)
 
     def test_a_missing_experiment_is_named(self):
         with tempfile.TemporaryDirectory() as work:
