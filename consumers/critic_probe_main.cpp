@@ -50,9 +50,11 @@ int main(int argc, char** argv) {
     if (report.truth) {
       const learn::CriticTruth& t = *report.truth;
       std::cout << fmt::format("  from {} states of {} ({} unstable), {} steps, discount {:.4g}: mean Q1(s, pi(s)) {:.3f}, "
-                               "true return {:.3f}, error {:+.3f} +- {:.3f}\n",
+                               "true return {:.3f} (error {:+.3f} +- {:.3f}), with the target smoothing noise {:.3f} "
+                               "(error {:+.3f} +- {:.3f})\n",
                                t.states, t.file, t.unstable, t.horizon, t.discount, t.q_policy_action, t.true_return,
-                               t.error, t.error_standard_error);
+                               t.error, t.error_standard_error, t.smoothed_return, t.smoothed_error,
+                               t.smoothed_error_standard_error);
     }
     return 0;
   } catch (const std::exception& e) {

@@ -32,7 +32,10 @@ nlohmann::json CriticProbeReport::to_json() const {
                   {"q_policy_action", truth->q_policy_action},
                   {"true_return", truth->true_return},
                   {"error", truth->error},
-                  {"error_standard_error", truth->error_standard_error}};
+                  {"error_standard_error", truth->error_standard_error},
+                  {"smoothed_return", truth->smoothed_return},
+                  {"smoothed_error", truth->smoothed_error},
+                  {"smoothed_error_standard_error", truth->smoothed_error_standard_error}};
   return j;
 }
 
@@ -80,52 +83,79 @@ CriticProbeFile probe_file(nn::Td3Bc& learner, const std::string& path, int obs_
   return out;
 }
 
-// Q1(s, pi(s)) and the true discounted return of pi from `states` evenly spaced rows of `path`.
+// Mean and standard error of the mean.
+std::pair<double, double> mean_and_error(const std::vector<double>& x) {
+  double sum = 0;
+  for (double v : x) sum += v;
+  const double mean = sum / double(x.size());
+  double var = 0;
+  for (double v : x) var += (v - mean) * (v - mean);
+  return {mean, x.size() > 1 ? std::sqrt(var / double(x.size() - 1) / double(x.size())) : 0.0};
+}
+
+// Q1(s, pi(s)) and the true discounted returns of pi, plain and smoothed, from `states` evenly
+// spaced rows of `path`.
 CriticTruth probe_truth(nn::Td3Bc& learner, const std::string& task_name, const std::string& path, int obs_dim,
-                        int act_dim, std::size_t states, int horizon, double discount) {
+                        int act_dim, std::size_t states, int horizon) {
   const data::Dataset d = data::read_d4rl(path);
   if (d.size() == 0) throw std::runtime_error(path + ": no rows to roll out from");
   const auto task = tasks::Task::make(task_name);
   if (task->observation_dim() != obs_dim || task->action_dim() != act_dim)
     throw std::runtime_error("task " + task_name + " has other dimensions than the run (" + std::to_string(obs_dim) +
                              ", " + std::to_string(act_dim) + ")");
+  const nn::Td3BcConfig& c = learner.config();
+  const float noise_std = c.policy_noise * c.max_action, noise_clip = c.noise_clip * c.max_action;
   tasks::Episode episode(task);
   nn::Matrix obs(obs_dim, 1), action, q;
+  nn::Rng noise(0x70726f6265ull);  // "probe": reseeded per state below, so each state's noise is its own
+  bool smoothed = false;
+  int calls = 0;
   const actors::Policy policy = [&](std::span<const double> o, std::span<double> a) {
     for (int i = 0; i < obs_dim; ++i) obs(i, 0) = static_cast<float>(o[std::size_t(i)]);
     learner.act(obs, action);
-    for (int i = 0; i < act_dim; ++i) a[std::size_t(i)] = action(i, 0);
+    const bool noisy = smoothed && calls++ > 0;  // the first action is pi(s), as in Q1(s, pi(s))
+    for (int i = 0; i < act_dim; ++i) {
+      float x = action(i, 0);
+      if (noisy) x = std::clamp(x + std::clamp(noise_std * noise.normal(), -noise_clip, noise_clip), -c.max_action,
+                                c.max_action);
+      a[std::size_t(i)] = x;
+    }
   };
   CriticTruth t;
   t.file = path;
-  t.discount = discount;
+  t.discount = c.discount;
   t.horizon = horizon;
-  std::vector<double> errors;
-  double sum_q = 0, sum_g = 0;
+  std::vector<double> q_values, returns, smoothed_returns, plain, noisy;
   const std::size_t n = std::min(states, d.size());
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t row = k * d.size() / n;
     const std::span<const float> s = d.observation(row);
-    const std::optional<double> g = actors::true_return(episode, policy, s, horizon, discount);
-    if (!g) {
+    smoothed = false;
+    const std::optional<double> g = actors::true_return(episode, policy, s, horizon, c.discount);
+    smoothed = true;
+    calls = 0;
+    noise = nn::Rng(0x70726f6265ull + row);
+    const std::optional<double> g_smoothed = actors::true_return(episode, policy, s, horizon, c.discount);
+    if (!g || !g_smoothed) {
       ++t.unstable;
       continue;
     }
     for (int i = 0; i < obs_dim; ++i) obs(i, 0) = s[std::size_t(i)];
     learner.act(obs, action);
     learner.q_values(obs, action, q);
-    sum_q += q(0, 0);
-    sum_g += *g;
-    errors.push_back(double(q(0, 0)) - *g);
+    q_values.push_back(q(0, 0));
+    returns.push_back(*g);
+    smoothed_returns.push_back(*g_smoothed);
+    plain.push_back(double(q(0, 0)) - *g);
+    noisy.push_back(double(q(0, 0)) - *g_smoothed);
   }
-  t.states = errors.size();
+  t.states = q_values.size();
   if (t.states == 0) throw std::runtime_error(path + ": no state could be rolled out (all unstable)");
-  t.q_policy_action = sum_q / double(t.states);
-  t.true_return = sum_g / double(t.states);
-  t.error = t.q_policy_action - t.true_return;
-  double var = 0;
-  for (double e : errors) var += (e - t.error) * (e - t.error);
-  t.error_standard_error = t.states > 1 ? std::sqrt(var / double(t.states - 1) / double(t.states)) : 0.0;
+  t.q_policy_action = mean_and_error(q_values).first;
+  std::tie(t.error, t.error_standard_error) = mean_and_error(plain);
+  std::tie(t.smoothed_error, t.smoothed_error_standard_error) = mean_and_error(noisy);
+  t.true_return = mean_and_error(returns).first;
+  t.smoothed_return = mean_and_error(smoothed_returns).first;
   return t;
 }
 
@@ -151,6 +181,9 @@ CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions
   td3bc.actor_hidden = algorithm.value("actor_hidden", td3bc.actor_hidden);
   td3bc.critic_hidden = algorithm.value("critic_hidden", td3bc.critic_hidden);
   td3bc.max_action = algorithm.value("max_action", td3bc.max_action);
+  td3bc.discount = algorithm.value("discount", td3bc.discount);  // and what the truth compares with
+  td3bc.policy_noise = algorithm.value("policy_noise", td3bc.policy_noise);
+  td3bc.noise_clip = algorithm.value("noise_clip", td3bc.noise_clip);
   nn::Td3Bc learner(td3bc, obs_dim, act_dim, nn::StateNormalizer::identity(obs_dim));
   const nn::CheckpointReader reader(checkpoint_path.string());
   learner.load_from(reader, "learner.");  // the normalizer too
@@ -167,7 +200,7 @@ CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions
   if (options.true_states > 0) {
     if (options.horizon <= 0) throw std::invalid_argument("critic probe: the horizon must be positive");
     report.truth = probe_truth(learner, report.task, files.front(), obs_dim, act_dim, options.true_states,
-                               options.horizon, algorithm.value("discount", double(td3bc.discount)));
+                               options.horizon);
   }
   return report;
 }

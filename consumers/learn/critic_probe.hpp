@@ -24,7 +24,10 @@ struct CriticProbeOptions {
 };
 
 // Q1(s, pi(s)) against the true return from the same states: the critic's error of its own policy's
-// value (positive: overestimation).
+// value (positive: overestimation). Two returns: of the actor as it acts, and of the actor with
+// TD3's target smoothing noise from the second step on, which is what the critic's targets value
+// (r + gamma Q(s', pi(s') + clip(noise))): the second error is the critic's own, the first adds
+// what the noise costs.
 struct CriticTruth {
   std::string file;
   std::size_t states = 0;          // rolled out (unstable ones left out)
@@ -32,9 +35,12 @@ struct CriticTruth {
   double discount = 0;
   int horizon = 0;
   double q_policy_action = 0;      // mean Q1(s, pi(s)) over those states
-  double true_return = 0;          // mean G
+  double true_return = 0;          // mean G of the actor
   double error = 0;                // mean (Q1 - G)
   double error_standard_error = 0; // of that mean
+  double smoothed_return = 0;      // mean G of the actor with the target smoothing noise
+  double smoothed_error = 0;       // mean (Q1 - that G)
+  double smoothed_error_standard_error = 0;
 };
 
 struct CriticProbeFile {

@@ -52,6 +52,7 @@ def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int):
     if "truth" in report:
         values["true return of pi from real states"] = report["truth"]["true_return"]
         values["Q1(s, pi(s)) - true return"] = report["truth"]["error"]
+        values["Q1(s, pi(s)) - true return with the target noise"] = report["truth"]["smoothed_error"]
     return values
 
 

@@ -3,6 +3,7 @@
 // rows as the learner itself does, and name what is wrong with a folder or a file.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -207,9 +208,14 @@ TEST(CriticProbe, SetsTheTrueReturnBesideTheCriticsValue) {
   ASSERT_EQ(n, t.states);
   EXPECT_DOUBLE_EQ(t.true_return, sum_g / double(n));
   EXPECT_DOUBLE_EQ(t.q_policy_action, sum_q / double(n));
-  EXPECT_DOUBLE_EQ(t.error, t.q_policy_action - t.true_return);
+  EXPECT_NEAR(t.error, t.q_policy_action - t.true_return, 1e-9 * std::abs(t.true_return));
+  // With TD3's target smoothing noise on every action but the first, another return, and the
+  // first action (pi(s), as Q1(s, pi(s)) takes it) is the same.
+  EXPECT_NE(t.smoothed_return, t.true_return);
+  EXPECT_NEAR(t.smoothed_error, t.q_policy_action - t.smoothed_return, 1e-9 * std::abs(t.smoothed_return));
   EXPECT_GT(t.true_return, 0) << "hopper pays 1 a step for staying healthy";
-  EXPECT_TRUE(report.to_json()["truth"].contains("error_standard_error"));
+  EXPECT_TRUE(report.to_json()["truth"].contains("smoothed_error_standard_error"));
+  EXPECT_EQ(learn::probe_critic(run.dir, options).truth->smoothed_return, t.smoothed_return) << "the noise is seeded";
   // A run whose dimensions are not its task's.
   RunFolder wrong(run.dir / "wrong", rng, {}, "hopper");
   options.files = {};

@@ -53,7 +53,7 @@ class CriticValues(unittest.TestCase):
                         "q = 10 * int(run.name[1:]) + hipode\n"
                         "files = [{'q_data_action': q, 'q_policy_action': q + 2}]\n"
                         "files += [{'q_data_action': 100, 'q_policy_action': 0}] if hipode else []\n"
-                        "truth = {'true_return': 50 + q, 'error': -50} if '--true-states' in sys.argv else None\n"
+                        "truth = {'true_return': 50 + q, 'error': -50, 'smoothed_error': q} if '--true-states' in sys.argv else None\n"
                         "print(json.dumps({'files': files, **({'truth': truth} if truth else {})}))\n")
             os.chmod(probe, 0o755)
             out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
@@ -72,6 +72,8 @@ class CriticValues(unittest.TestCase):
                           "s0 +1.0, s1 +1.0 |", lines)
             self.assertIn("| hopper-random | hipode | Q1(s, pi(s)) - true return | -50.0 (2 seeds) | +0.0 | "
                           "s0 +0.0, s1 +0.0 |", lines)
+            self.assertIn("| hopper-random | hipode | Q1(s, pi(s)) - true return with the target noise | 6.0 (2 seeds) | "
+                          "+1.0 | s0 +1.0, s1 +1.0 |", lines)
 
     def test_a_missing_experiment_is_named(self):
         with tempfile.TemporaryDirectory() as work:
