@@ -430,6 +430,17 @@ AugmenterStageResult AugmenterStage::run_stages(const std::atomic<bool>& stop, c
     report_status(fmt::format("generating: {} of {} states, {} accepted", std::min(n, first + 16384), n,
                               synth.data.size()),
                   input.received, 0);
+    if (config_.on_generating) config_.on_generating(std::min(n, first + 16384), n);
+  }
+  if (stop) {
+    // Stopped part-way: what was made is a prefix of the data, not the data. Nothing is written; the
+    // trained checkpoint makes the same transitions from the start on the next run.
+    spdlog::warn("interrupted while generating; nothing written, checkpoint {} kept: run again with the same options "
+                 "to generate from the trained models",
+                 ckpt.string());
+    if (status) status->failed("interrupted while generating (checkpoint kept)");
+    if (writer) writer->finish(msg::StreamStatus::Aborted, "interrupted while generating (checkpoint kept)");
+    return {1, {}};
   }
   const double gen_seconds = std::chrono::duration<double>(Clock::now() - gen_start).count();
   nlohmann::json diag = aug.diagnostics();

@@ -50,6 +50,9 @@ struct AugmenterStageConfig {
   // synthetic rows, as a producer makes them again from its file.
   std::size_t replay_capacity = bus::StreamWriterOptions{}.replay_capacity;
   std::set<std::uint64_t> drop_first_send;  // fault injection for tests (bus::StreamWriterOptions)
+  // Called after each block of states generation has done (done of total): progress, and where a
+  // test stops the stage mid-generation.
+  std::function<void(std::size_t done, std::size_t total)> on_generating;
 
   bool offline() const { return !in_file.empty(); }
   // After resolve(): whether the stage needs a bus participant.

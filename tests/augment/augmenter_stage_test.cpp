@@ -67,6 +67,51 @@ TEST(AugmenterStageInProcess, OfflineWritesItsFileAndDiagnosticsAndAgainGivesThe
   EXPECT_EQ(data::read_d4rl(c.out_file).observations, file.observations);
 }
 
+// Stopped part-way through generation (SIGTERM in hipode-augment), the stage writes nothing and
+// exits 1, keeping the trained checkpoint; the next run makes the file an uninterrupted run makes.
+// (Once it wrote the part it had made as if it were all: 183 074 of about 690 000 transitions of
+// hopper-random, which the learners then refused.)
+TEST(AugmenterStageInProcess, StoppedWhileGeneratingItWritesNothingAndTheNextRunMakesTheWholeFile) {
+  const std::string dir = hipode::testing::make_log_dir(hipode::testing::test_name());
+  // 40 000 states: three blocks of generation.
+  data::write_d4rl(dir + "/hopper-random.hdf5", actors::record_random_rows(tasks::Task::make("hopper"), 40000, 5));
+  AugmenterStageConfig stopped = small_offline(dir);
+  std::atomic<bool> stop{false};
+  std::size_t blocks = 0;
+  stopped.on_generating = [&](std::size_t done, std::size_t total) {
+    ++blocks;
+    if (done < total) stop = true;  // after the first block
+  };
+  ASSERT_EQ(stopped.resolve(), "");
+  const AugmenterStageResult interrupted = AugmenterStage(stopped, nullptr).run(stop);
+  EXPECT_EQ(interrupted.exit_code, 1);
+  EXPECT_EQ(blocks, 1u);
+  EXPECT_FALSE(fs::exists(stopped.out_file)) << "a part of the synthetic data was written as the whole";
+  EXPECT_TRUE(fs::exists(stopped.run_dir + "/augmenter.ckpt"));
+
+  AugmenterStageConfig resumed = small_offline(dir);
+  ASSERT_EQ(resumed.resolve(), "");
+  stop = false;
+  const AugmenterStageResult after = AugmenterStage(resumed, nullptr).run(stop);
+  ASSERT_EQ(after.exit_code, 0) << after.diagnostics.dump(2);
+  EXPECT_EQ(after.diagnostics.value("resumed_from", -1), 200) << "trained no further";
+
+  AugmenterStageConfig straight = small_offline(dir);
+  straight.out_file = dir + "/straight.hdf5";
+  straight.run_dir = dir + "/straight";
+  ASSERT_EQ(straight.resolve(), "");
+  const AugmenterStageResult whole = AugmenterStage(straight, nullptr).run(stop);
+  ASSERT_EQ(whole.exit_code, 0) << whole.diagnostics.dump(2);
+  const data::Dataset a = data::read_d4rl(resumed.out_file), b = data::read_d4rl(straight.out_file);
+  ASSERT_GT(b.size(), 16384u) << "more than one block's worth";
+  EXPECT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.observations, b.observations);
+  EXPECT_EQ(a.actions, b.actions);
+  EXPECT_EQ(a.rewards, b.rewards);
+  EXPECT_EQ(a.next_observations, b.next_observations);
+  EXPECT_EQ(a.terminals, b.terminals);
+}
+
 // The synthetic stream goes out by the producers' path (streaming::publish_rows): with two batches
 // kept for repairs, batches lost on their first send are made again from the synthetic rows, and a
 // reader ends with exactly the rows of the file the stage wrote.
