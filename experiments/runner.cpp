@@ -11,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <fstream>
 #include <map>
@@ -180,6 +181,16 @@ nlohmann::json make_record(const Experiment& e, const Job& job, const std::strin
       if (diagnostics.is_discarded())
         throw ExperimentError(job.commands[0].stdout_path.string() + ": the last line is not hipode-augment's JSON");
       r["augment"] = diagnostics;  // hipode-augment --json: acceptance, value lift, held-out errors, seconds
+      // Its learners take budget.synthetic_amount per real transition and refuse a file with fewer:
+      // said once, here, rather than by each of them.
+      const std::uint64_t made = diagnostics.value("synthetic", std::uint64_t(0)),
+                          real = diagnostics.value("real_received", std::uint64_t(0));
+      const auto needed = std::uint64_t(std::llround(e.budget.synthetic_amount * double(real)));
+      if (made < needed)
+        throw ExperimentError(fmt::format(
+            "{} holds {} synthetic transitions and its learners take {} (budget.synthetic_amount {} of {} real "
+            "ones); its run folder {} says why (diagnostics.json: states, accepted, rejected)",
+            job.data_file.string(), made, needed, e.budget.synthetic_amount, real, job.run_dir.string()));
       r["fidelity"] = read_json(job.commands[1].stdout_path);
       break;
     }

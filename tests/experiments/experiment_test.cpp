@@ -644,6 +644,39 @@ TEST(ExperimentRun, AJobsComputeIsTheCpuTimeOfItsProcesses) {
   EXPECT_GT(*busy.cpu_seconds(), 0.05) << "the grandchild's loop";
 }
 
+// A synthetic file with fewer transitions than its learners take (budget.synthetic_amount per real
+// one) fails its own job, naming both numbers, and no learner of it starts. (A file cut short once
+// failed its five learners one by one.)
+TEST(ExperimentRun, ASyntheticFileTooSmallForItsLearnersFailsItsOwnJob) {
+  const std::string dir = make_log_dir(test_name());
+  // One and a half synthetic transitions per real one: generation keeps at most one per state.
+  const std::string text = "name: short\n"
+                           "datasets: [hopper-random]\n"
+                           "dataset_scale: 0.005\n"
+                           "conditions: {real: {}, hipode: {augment: []}}\n"
+                           "learners: {td3bc: {algo: td3bc}}\n"
+                           "seeds: [0]\n"
+                           "budget: {learn_steps: 300, eval_every: 100, eval_episodes: 1, augment_steps: 200,\n"
+                           "         synthetic_amount: 1.5}\n"
+                           "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n";
+  const std::string description = write_description(dir, text);
+  const auto e = experiment::load_experiment(description);
+  const auto jobs = experiment::plan(e, HIPODE_BIN_DIR);
+  ASSERT_EQ(jobs.size(), 4u);
+  Process runner(kExperiment, {"run", description, "--nice", "0", "--only", "learn/hopper-random/td3bc/hipode"}, dir,
+                 "run");
+  EXPECT_EQ(runner.wait(180s).value_or(-1), 1) << runner.stderr_text();
+  const std::string err = runner.stderr_text();
+  EXPECT_NE(err.find("job augment/hopper-random/hipode/a0 failed: " + jobs[1].data_file.string() + " holds "),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("synthetic transitions and its learners take 7500 (budget.synthetic_amount 1.5 of 5000 real ones)"),
+            std::string::npos)
+      << err;
+  EXPECT_FALSE(fs::exists(jobs[1].record)) << "no record for a file its learners cannot use";
+  EXPECT_EQ(err.find("start learn/"), std::string::npos) << "a learner of it started";
+}
+
 // The whole thing on tiny budgets: the hopper-random recipe at 1/200 size (5 000 rows), a HIPODE
 // augmenter of 200 steps, TD3+BC 300 steps; two seeds, real only and HIPODE.
 TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
