@@ -51,6 +51,8 @@ budget:
 #   walker2d-medium-replay IQL: [-26.4, +11.1], t [-34.5, +21.6]
 #   halfcheetah-medium-replay TD3+BC: [-0.6, +0.3], t [-0.9, +0.6]
 #   halfcheetah-medium-replay IQL: [-0.6, +0.4], t [-0.9, +0.6]
+#   hopper-random TD3+BC: [-3.9, +7.8], t [-6.6, +11.9] (2026-12-24, its real and HIPODE seeds in;
+#   NoV's do not enter the rule)
 more_seeds:
   seeds: [5, 6, 7, 8, 9]
   augment_seeds: [1]
@@ -60,6 +62,7 @@ more_seeds:
     - {learner: iql, dataset: walker2d-medium-replay}
     - {learner: td3bc, dataset: halfcheetah-medium-replay}
     - {learner: iql, dataset: halfcheetah-medium-replay}
+    - {learner: td3bc, dataset: hopper-random}
 
 # The issue's goal, fixed before any result; `report` checks it for every learner ("The goal,
 # checked"): the pooled paired gain of HIPODE over real only (mean of the last 5 evaluations) at
