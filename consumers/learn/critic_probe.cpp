@@ -159,9 +159,8 @@ CriticTruth probe_truth(nn::Td3Bc& learner, const std::string& task_name, const 
   return t;
 }
 
-}  // namespace
-
-CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions& options) {
+// probe_critic, but for what a config.json of the wrong types throws.
+CriticProbeReport probe_run(const fs::path& run_dir, const CriticProbeOptions& options) {
   const fs::path config_path = run_dir / "config.json", checkpoint_path = run_dir / "checkpoint.ckpt";
   const nlohmann::json config = read_config(config_path);
   CriticProbeReport report;
@@ -203,6 +202,17 @@ CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions
                                options.horizon);
   }
   return report;
+}
+
+}  // namespace
+
+CriticProbeReport probe_critic(const fs::path& run_dir, const CriticProbeOptions& options) {
+  try {
+    return probe_run(run_dir, options);
+  } catch (const nlohmann::json::exception& e) {
+    // A field of config.json of another type than hipode-learn writes.
+    throw std::runtime_error((run_dir / "config.json").string() + ": " + e.what());
+  }
 }
 
 }  // namespace hipode::learn

@@ -163,6 +163,9 @@ TEST(CriticProbe, NamesWhatIsWrongWithTheFolderOrAFile) {
   run.write_config("td3bc");
   fs::remove(run.dir / "checkpoint.ckpt");
   EXPECT_NE(error_of(run.dir).find("checkpoint.ckpt: missing"), std::string::npos) << error_of(run.dir);
+  // A field of another type than hipode-learn writes.
+  std::ofstream(run.dir / "config.json") << R"({"algo": "td3bc", "obs_dim": "three", "action_dim": 2})";
+  EXPECT_NE(error_of(run.dir).find("config.json: [json.exception.type_error"), std::string::npos) << error_of(run.dir);
   // Not a run folder at all.
   EXPECT_NE(error_of(run.dir / "nowhere").find("config.json: cannot read it"), std::string::npos);
 }
