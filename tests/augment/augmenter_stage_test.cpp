@@ -69,7 +69,7 @@ TEST(AugmenterStageInProcess, OfflineWritesItsFileAndDiagnosticsAndAgainGivesThe
 
 // Stopped part-way through generation (SIGTERM in hipode-augment), the stage writes nothing and
 // exits 1, keeping the trained checkpoint; the next run makes the file an uninterrupted run makes.
-// (Once it wrote the part it had made as if it were all: 183 074 of about 690 000 transitions of
+// (Once it wrote the part it had made as if it were all: 183 074 of 701 045 transitions of
 // hopper-random, which the learners then refused.)
 TEST(AugmenterStageInProcess, StoppedWhileGeneratingItWritesNothingAndTheNextRunMakesTheWholeFile) {
   const std::string dir = hipode::testing::make_log_dir(hipode::testing::test_name());
