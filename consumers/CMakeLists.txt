@@ -26,7 +26,7 @@ add_library(hipode_learn STATIC
   learn/critic_probe.cpp)
 target_include_directories(hipode_learn PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(hipode_learn PUBLIC hipode_bus hipode_learners hipode::tasks
-                      PRIVATE hipode_dataset_stream hipode_plot hipode::actors xxhash::xxhash)
+                      PRIVATE hipode_dataset_stream hipode_plot hipode::actors hipode_stats xxhash::xxhash)
 target_compile_options(hipode_learn PRIVATE ${HIPODE_WARNINGS} ${HIPODE_NN_WARNING_EXCEPTIONS})
 
 # hipode-learn: TD3+BC / IQL / CQL on the real + synthetic streams, evaluated in the task.

@@ -9,6 +9,7 @@
 #include "data/d4rl_hdf5.hpp"
 #include "nn/checkpoint.hpp"
 #include "nn/learners/td3_bc.hpp"
+#include "stats/statistics.hpp"
 #include "tasks/task.hpp"
 
 namespace hipode::learn {
@@ -85,12 +86,7 @@ CriticProbeFile probe_file(nn::Td3Bc& learner, const std::string& path, int obs_
 
 // Mean and standard error of the mean.
 std::pair<double, double> mean_and_error(const std::vector<double>& x) {
-  double sum = 0;
-  for (double v : x) sum += v;
-  const double mean = sum / double(x.size());
-  double var = 0;
-  for (double v : x) var += (v - mean) * (v - mean);
-  return {mean, x.size() > 1 ? std::sqrt(var / double(x.size() - 1) / double(x.size())) : 0.0};
+  return {stats::mean(x), stats::sample_std(x) / std::sqrt(double(x.size()))};
 }
 
 // Q1(s, pi(s)) and the true discounted returns of pi, plain and smoothed, from `states` evenly
