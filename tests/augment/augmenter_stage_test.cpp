@@ -37,6 +37,17 @@ AugmenterStageConfig small_offline(const std::string& dir) {
   return c;
 }
 
+// The same transitions, row for row.
+void expect_same_rows(const data::Dataset& a, const data::Dataset& b) {
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.observations, b.observations);
+  EXPECT_EQ(a.actions, b.actions);
+  EXPECT_EQ(a.rewards, b.rewards);
+  EXPECT_EQ(a.next_observations, b.next_observations);
+  EXPECT_EQ(a.terminals, b.terminals);
+  EXPECT_EQ(a.timeouts, b.timeouts);
+}
+
 TEST(AugmenterStageInProcess, OfflineWritesItsFileAndDiagnosticsAndAgainGivesTheSame) {
   const std::string dir = hipode::testing::make_log_dir(hipode::testing::test_name());
   data::write_d4rl(dir + "/hopper-random.hdf5", actors::record_random_rows(tasks::Task::make("hopper"), 2000, 3));
@@ -104,12 +115,7 @@ TEST(AugmenterStageInProcess, StoppedWhileGeneratingItWritesNothingAndTheNextRun
   ASSERT_EQ(whole.exit_code, 0) << whole.diagnostics.dump(2);
   const data::Dataset a = data::read_d4rl(resumed.out_file), b = data::read_d4rl(straight.out_file);
   ASSERT_GT(b.size(), 16384u) << "more than one block's worth";
-  EXPECT_EQ(a.size(), b.size());
-  EXPECT_EQ(a.observations, b.observations);
-  EXPECT_EQ(a.actions, b.actions);
-  EXPECT_EQ(a.rewards, b.rewards);
-  EXPECT_EQ(a.next_observations, b.next_observations);
-  EXPECT_EQ(a.terminals, b.terminals);
+  expect_same_rows(a, b);
 }
 
 // The synthetic stream goes out by the producers' path (streaming::publish_rows): with two batches
@@ -153,13 +159,7 @@ TEST(AugmenterStageInProcess, PublishesByTheProducersPathAndMakesLostBatchesAgai
   const data::Dataset file = data::read_d4rl(c.out_file);
   data::Dataset received(file.shape);
   for (const auto& [seq, b] : by_seq) streaming::append_batch(b, received);
-  ASSERT_EQ(received.size(), file.size());
-  EXPECT_EQ(received.observations, file.observations);
-  EXPECT_EQ(received.actions, file.actions);
-  EXPECT_EQ(received.rewards, file.rewards);
-  EXPECT_EQ(received.next_observations, file.next_observations);
-  EXPECT_EQ(received.terminals, file.terminals);
-  EXPECT_EQ(received.timeouts, file.timeouts);
+  expect_same_rows(received, file);
 }
 
 TEST(AugmenterStageInProcess, CabiRunsThroughTheSameStageAndResumes) {

@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -644,22 +645,29 @@ TEST(ExperimentRun, AJobsComputeIsTheCpuTimeOfItsProcesses) {
   EXPECT_GT(*busy.cpu_seconds(), 0.05) << "the grandchild's loop";
 }
 
+// A tiny experiment on the hopper-random recipe at 1/200 size (5 000 rows): real only and HIPODE,
+// a HIPODE augmenter of 200 steps, TD3+BC 300 steps; its folders under dir.
+std::string tiny_description(const std::string& dir, const std::string& name, const std::string& seeds,
+                             double synthetic_amount) {
+  return write_description(
+      dir, "name: " + name + "\n" +
+               "datasets: [hopper-random]\n"
+               "dataset_scale: 0.005\n"
+               "conditions: {real: {}, hipode: {augment: []}}\n"
+               "learners: {td3bc: {algo: td3bc}}\n"
+               "seeds: " + seeds + "\n" +
+               "budget: {learn_steps: 300, eval_every: 100, eval_episodes: 1, augment_steps: 200,\n"
+               "         synthetic_amount: " + fmt::format("{}", synthetic_amount) + "}\n" +
+               "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n");
+}
+
 // A synthetic file with fewer transitions than its learners take (budget.synthetic_amount per real
 // one) fails its own job, naming both numbers, and no learner of it starts. (A file cut short once
 // failed its five learners one by one.)
 TEST(ExperimentRun, ASyntheticFileTooSmallForItsLearnersFailsItsOwnJob) {
   const std::string dir = make_log_dir(test_name());
   // One and a half synthetic transitions per real one: generation keeps at most one per state.
-  const std::string text = "name: short\n"
-                           "datasets: [hopper-random]\n"
-                           "dataset_scale: 0.005\n"
-                           "conditions: {real: {}, hipode: {augment: []}}\n"
-                           "learners: {td3bc: {algo: td3bc}}\n"
-                           "seeds: [0]\n"
-                           "budget: {learn_steps: 300, eval_every: 100, eval_episodes: 1, augment_steps: 200,\n"
-                           "         synthetic_amount: 1.5}\n"
-                           "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n";
-  const std::string description = write_description(dir, text);
+  const std::string description = tiny_description(dir, "short", "[0]", 1.5);
   const auto e = experiment::load_experiment(description);
   const auto jobs = experiment::plan(e, HIPODE_BIN_DIR);
   ASSERT_EQ(jobs.size(), 4u);
@@ -677,20 +685,10 @@ TEST(ExperimentRun, ASyntheticFileTooSmallForItsLearnersFailsItsOwnJob) {
   EXPECT_EQ(err.find("start learn/"), std::string::npos) << "a learner of it started";
 }
 
-// The whole thing on tiny budgets: the hopper-random recipe at 1/200 size (5 000 rows), a HIPODE
-// augmenter of 200 steps, TD3+BC 300 steps; two seeds, real only and HIPODE.
+// The whole thing on tiny budgets (tiny_description), two seeds.
 TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
   const std::string dir = make_log_dir(test_name());
-  const std::string text = "name: tiny\n"
-                           "datasets: [hopper-random]\n"
-                           "dataset_scale: 0.005\n"
-                           "conditions: {real: {}, hipode: {augment: []}}\n"
-                           "learners: {td3bc: {algo: td3bc}}\n"
-                           "seeds: [0, 1]\n"
-                           "budget: {learn_steps: 300, eval_every: 100, eval_episodes: 1, augment_steps: 200,\n"
-                           "         synthetic_amount: 0.5}\n"
-                           "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n";
-  const std::string description = write_description(dir, text);
+  const std::string description = tiny_description(dir, "tiny", "[0, 1]", 0.5);
   const auto e = experiment::load_experiment(description);
   const auto jobs = experiment::plan(e, HIPODE_BIN_DIR);
   ASSERT_EQ(jobs.size(), 6u);
