@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -259,6 +260,58 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
         "(chance) | true gain | a perfect ranking's gain | its noise floor | V's promise | rank corr. across states "
         "(data's s') |\n"
         "|---|---|---|---:|---:|---|---|---|---:|---:|---:|---:|\n"
+     << rows.str() << "\n";
+}
+
+// The records of hipode-critic-probe (deploy/experiments/critic-values.py --probe writes them to
+// <results>/critic-probe/): each TD3+BC run's final critic on the data's real rows and against its
+// own policy's true return. One row per dataset and condition, paired by seed with real only;
+// nothing when there are none.
+void write_critic_probe_table(std::ostringstream& md, const Experiment& e) {
+  const fs::path dir = e.results_dir / "critic-probe";
+  if (!fs::is_directory(dir)) return;
+  // (dataset, condition) -> seed -> {Q1(s, a) on the real rows, G, the error with the target noise}
+  std::map<std::pair<std::string, std::string>, std::map<int, std::array<double, 3>>> cells;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() != ".json") continue;
+    const Json r = read_json(entry.path());
+    const Json files = r.value("files", Json::array());
+    const Json truth = r.value("truth", Json::object());
+    if (files.empty() || !truth.contains("true_return") || !truth.contains("smoothed_error"))
+      throw ExperimentError(entry.path().string() + ": not a hipode-critic-probe record with --true-states");
+    cells[{r.value("dataset", std::string()), r.value("condition", std::string())}][r.value("seed", -1)] = {
+        files[0].value("q_data_action", 0.0), truth["true_return"].get<double>(),
+        truth["smoothed_error"].get<double>()};
+  }
+  std::ostringstream rows;
+  for (const auto& dataset : e.datasets)
+    for (const auto& c : e.conditions) {
+      const auto it = cells.find({dataset, c.name});
+      if (it == cells.end()) continue;
+      const auto real = cells.find({dataset, "real"});
+      std::array<double, 3> mean{}, paired{};
+      std::size_t pairs = 0;
+      for (const auto& [seed, v] : it->second) {
+        for (std::size_t k = 0; k < 3; ++k) mean[k] += v[k] / double(it->second.size());
+        if (c.name == "real" || real == cells.end() || !real->second.count(seed)) continue;
+        ++pairs;
+        for (std::size_t k = 0; k < 3; ++k) paired[k] += v[k] - real->second.at(seed)[k];
+      }
+      auto difference = [&](std::size_t k) {
+        return pairs ? fmt::format(" ({:+.1f})", paired[k] / double(pairs)) : std::string();
+      };
+      rows << fmt::format("| {} | {} | {} | {:.1f}{} | {:.1f}{} | {:+.1f}{} |\n", dataset, c.name, it->second.size(),
+                          mean[0], difference(0), mean[1], difference(1), mean[2], difference(2));
+    }
+  if (rows.str().empty()) return;
+  md << "## TD3+BC's critic on the data and against the truth\n\n"
+        "From `" << dir.string() << "` (hipode-critic-probe): each run's final critic on the same evenly spaced real "
+        "rows, Q1(s, a) with the data's actions; the discounted true return G of the run's actor from evenly spaced "
+        "real states, rolled out in MuJoCo; and the critic's error Q1(s, pi(s)) - G with TD3's target smoothing noise "
+        "on every action after the first (what its targets value). Means over seeds; in brackets the mean paired "
+        "difference to real only over the seeds both have.\n\n"
+        "| dataset | condition | seeds | Q1(s, a), real rows | G of its actor | its critic's error |\n"
+        "|---|---|---:|---:|---:|---:|\n"
      << rows.str() << "\n";
 }
 
@@ -655,6 +708,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   }
   md << "\n";
   write_value_check_table(md, e);
+  write_critic_probe_table(md, e);
 
   const fs::path report = out_dir / "report.md";
   std::ofstream out(report);

@@ -14,6 +14,7 @@ each beside its paired difference to real only and its value on every seed.
     deploy/experiments/critic-values.py                       # evidence, steps after 150 000
     deploy/experiments/critic-values.py --probe               # the final critics on the data's rows
     deploy/experiments/critic-values.py --probe --true-states 200   # and against their policies' true returns
+                                                              # (records: results/evidence/critic-probe/)
     deploy/experiments/critic-values.py --experiment diagnosis-hopper-medium --after 100000
 """
 import argparse
@@ -35,9 +36,10 @@ def batch_q(run: pathlib.Path, after: int):
     return {"batch Q": statistics.mean(values)} if values else {}
 
 
-def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int):
+def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int, records: pathlib.Path):
     """The final critic on the run's real rows and on its synthetic rows (hipode-critic-probe), and
-    with true_states > 0 its error on its own policy's true return from real states."""
+    with true_states > 0 its error on its own policy's true return from real states. The probe's
+    JSON goes to records/<dataset>-td3bc-<condition>-<seed>.json (hipode-experiment report's table)."""
     command = [probe, "--run", str(run), "--max-rows", str(max_rows), "--json"]
     if true_states > 0:
         command += ["--true-states", str(true_states)]
@@ -45,6 +47,10 @@ def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int):
     if out.returncode != 0:
         sys.exit(f"{probe} --run {run}: exit {out.returncode}: {out.stderr.strip()}")
     report = json.loads(out.stdout)
+    seed, condition, dataset = run.name, run.parent.name, run.parent.parent.parent.name
+    records.mkdir(parents=True, exist_ok=True)
+    report.update({"dataset": dataset, "learner": "td3bc", "condition": condition, "seed": int(seed[1:])})
+    (records / f"{dataset}-td3bc-{condition}-{seed}.json").write_text(json.dumps(report, indent=1) + "\n")
     files = report["files"]
     values = {"Q1(s, a), real rows": files[0]["q_data_action"], "Q1(s, pi(s)), real rows": files[0]["q_policy_action"]}
     if len(files) > 1:
@@ -64,12 +70,15 @@ def main():
     parser.add_argument("--probe", action="store_true", help="probe the final critics (hipode-critic-probe)")
     parser.add_argument("--probe-bin", default="build/bin/hipode-critic-probe")
     parser.add_argument("--max-rows", type=int, default=100000, help="rows per file the probe values")
+    parser.add_argument("--records", default=None,
+                        help="with --probe: where each probe's JSON goes (default: results/<experiment>/critic-probe)")
     parser.add_argument("--true-states", type=int, default=0,
                         help="with --probe: real states each run's actor is also rolled out from (the critic's error)")
     args = parser.parse_args()
     runs = pathlib.Path(args.work) / args.experiment / "runs"
     if not runs.is_dir():
         sys.exit(f"{runs}: no such folder (run the experiment first: hipode-experiment run ...)")
+    records = pathlib.Path(args.records or pathlib.Path("results") / args.experiment / "critic-probe")
     print("| dataset | condition | figure | mean over seeds | - real only, paired | by seed |")
     print("|---|---|---|---:|---:|---|")
     for dataset in sorted(p.name for p in runs.iterdir() if (p / "td3bc").is_dir()):
@@ -80,7 +89,7 @@ def main():
                 # A finished run has its policy; a running or stopped one has only a checkpoint.
                 if not (run / "policy.ckpt").exists() or not (run / "metrics.jsonl").exists():
                     continue
-                values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states) if args.probe else
+                values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states, records) if args.probe else
                           batch_q(run, args.after))
                 for figure, value in values.items():
                     by_condition.setdefault(condition, {}).setdefault(figure, {})[run.name] = value

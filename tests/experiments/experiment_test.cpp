@@ -365,6 +365,44 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
 
 // hipode-value-check's records (deploy/experiments/value-check.sh) become a table of their own, by
 // dataset and yardstick policy; a record of a dataset the experiment does not have is left out.
+// hipode-critic-probe's records (critic-values.py --probe): one row per dataset and condition,
+// means over seeds and paired differences to real only over the seeds both have.
+TEST(ExperimentReport, CriticProbeRecordsMakeATable) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(
+      write_description(dir, std::string(kSmall) + "results_dir: " + dir + "/results\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  EXPECT_EQ(text_of(write_test_report(e, jobs, dir, 200)).find("against the truth"), std::string::npos)
+      << "no records, no section";
+  auto record = [&](const std::string& condition, int seed, double q, double g, double error) {
+    const json r{{"dataset", "hopper-random"}, {"learner", "td3bc"}, {"condition", condition}, {"seed", seed},
+                 {"files", {{{"q_data_action", q}, {"q_policy_action", q + 1}}}},
+                 {"truth", {{"true_return", g}, {"smoothed_error", error}}}};
+    experiment::write_json_atomically(
+        e.results_dir / "critic-probe" / fmt::format("hopper-random-td3bc-{}-s{}.json", condition, seed), r);
+  };
+  record("real", 3, 100, 150, -20);
+  record("real", 7, 110, 160, -30);
+  record("hipode", 3, 104, 149, -14);
+  record("hipode", 7, 112, 163, -27);
+  record("hipode", 9, 200, 300, 0);  // no real only of seed 9: in the mean, not in the pairs
+  const std::string md = text_of(write_test_report(e, jobs, dir, 200));
+  EXPECT_NE(md.find("## TD3+BC's critic on the data and against the truth"), std::string::npos) << md;
+  EXPECT_NE(md.find("| hopper-random | real | 2 | 105.0 | 155.0 | -25.0 |"), std::string::npos) << md;
+  // Means over 3 seeds (138.7, 204.0, -13.7); pairs over 3 and 7: +3.0, +1.0, +4.5.
+  EXPECT_NE(md.find("| hopper-random | hipode | 3 | 138.7 (+3.0) | 204.0 (+1.0) | -13.7 (+4.5) |"), std::string::npos)
+      << md;
+  // A record without the truth is refused, named.
+  std::ofstream(e.results_dir / "critic-probe" / "broken.json") << R"({"files": []})";
+  try {
+    write_test_report(e, jobs, dir, 200);
+    ADD_FAILURE() << "a broken record was read";
+  } catch (const experiment::ExperimentError& ex) {
+    EXPECT_NE(std::string(ex.what()).find("broken.json: not a hipode-critic-probe record"), std::string::npos)
+        << ex.what();
+  }
+}
+
 TEST(ExperimentReport, ValueCheckRecordsMakeATable) {
   const std::string dir = make_log_dir(test_name());
   const std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n";

@@ -57,7 +57,8 @@ class CriticValues(unittest.TestCase):
                         "print(json.dumps({'files': files, **({'truth': truth} if truth else {})}))\n")
             os.chmod(probe, 0o755)
             out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
-                                  "--experiment", "x", "--probe", "--probe-bin", probe, "--true-states", "3"],
+                                  "--experiment", "x", "--probe", "--probe-bin", probe, "--true-states", "3",
+                                  "--records", os.path.join(work, "records")],
                                  capture_output=True,
                                  text=True, timeout=60)
             self.assertEqual(out.returncode, 0, out.stderr)
@@ -74,6 +75,12 @@ class CriticValues(unittest.TestCase):
                           "s0 +0.0, s1 +0.0 |", lines)
             self.assertIn("| hopper-random | hipode | Q1(s, pi(s)) - true return with the target noise | 6.0 (2 seeds) | "
                           "+1.0 | s0 +1.0, s1 +1.0 |", lines)
+            # Each probe's JSON, named, for hipode-experiment report.
+            with open(os.path.join(work, "records", "hopper-random-td3bc-hipode-s1.json")) as f:
+                record = json.load(f)
+            self.assertEqual((record["dataset"], record["condition"], record["seed"]), ("hopper-random", "hipode", 1))
+            self.assertEqual(record["files"][0]["q_data_action"], 11)
+            self.assertEqual(len(os.listdir(os.path.join(work, "records"))), 4)
 
     def test_a_missing_experiment_is_named(self):
         with tempfile.TemporaryDirectory() as work:
