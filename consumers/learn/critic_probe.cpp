@@ -50,13 +50,18 @@ nlohmann::json read_config(const fs::path& path) {
   return j;
 }
 
-// The mean of Q1 over `rows` evenly spaced rows of `file`, with the file's and the policy's actions.
-CriticProbeFile probe_file(nn::Td3Bc& learner, const std::string& path, int obs_dim, int act_dim,
-                           std::size_t max_rows) {
+// A file of the run's dimensions, or an error naming it.
+data::Dataset read_rows(const std::string& path, int obs_dim, int act_dim) {
   data::ReadOptions read;
   read.expected_observation_dim = std::size_t(obs_dim);
   read.expected_action_dim = std::size_t(act_dim);
-  const data::Dataset d = data::read_d4rl(path, read);
+  return data::read_d4rl(path, read);
+}
+
+// The mean of Q1 over `rows` evenly spaced rows of `d` (the file `path`), with the file's and the
+// policy's actions.
+CriticProbeFile probe_file(nn::Td3Bc& learner, const data::Dataset& d, const std::string& path, int obs_dim,
+                           int act_dim, std::size_t max_rows) {
   CriticProbeFile out;
   out.file = path;
   out.rows = std::min(max_rows, d.size());
@@ -90,10 +95,9 @@ std::pair<double, double> mean_and_error(const std::vector<double>& x) {
 }
 
 // Q1(s, pi(s)) and the true discounted returns of pi, plain and smoothed, from `states` evenly
-// spaced rows of `path`.
-CriticTruth probe_truth(nn::Td3Bc& learner, const std::string& task_name, const std::string& path, int obs_dim,
-                        int act_dim, std::size_t states, int horizon) {
-  const data::Dataset d = data::read_d4rl(path);
+// spaced rows of `d` (the file `path`).
+CriticTruth probe_truth(nn::Td3Bc& learner, const std::string& task_name, const data::Dataset& d,
+                        const std::string& path, int obs_dim, int act_dim, std::size_t states, int horizon) {
   if (d.size() == 0) throw std::runtime_error(path + ": no rows to roll out from");
   const auto task = tasks::Task::make(task_name);
   if (task->observation_dim() != obs_dim || task->action_dim() != act_dim)
@@ -191,11 +195,14 @@ CriticProbeReport probe_run(const fs::path& run_dir, const CriticProbeOptions& o
     files.push_back(real);
     for (const auto& f : config.value("synthetic_files", std::vector<std::string>())) files.push_back(f);
   }
-  for (const auto& f : files) report.files.push_back(probe_file(learner, f, obs_dim, act_dim, options.max_rows));
-  if (options.true_states > 0) {
-    if (options.horizon <= 0) throw std::invalid_argument("critic probe: the horizon must be positive");
-    report.truth = probe_truth(learner, report.task, files.front(), obs_dim, act_dim, options.true_states,
-                               options.horizon);
+  if (options.true_states > 0 && options.horizon <= 0)
+    throw std::invalid_argument("critic probe: the horizon must be positive");
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    const data::Dataset d = read_rows(files[k], obs_dim, act_dim);  // each file read once
+    report.files.push_back(probe_file(learner, d, files[k], obs_dim, act_dim, options.max_rows));
+    if (k == 0 && options.true_states > 0)
+      report.truth = probe_truth(learner, report.task, d, files[k], obs_dim, act_dim, options.true_states,
+                                 options.horizon);
   }
   return report;
 }
