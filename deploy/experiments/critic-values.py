@@ -14,7 +14,8 @@ each beside its paired difference to real only and its value on every seed.
     deploy/experiments/critic-values.py                       # evidence, steps after 150 000
     deploy/experiments/critic-values.py --probe               # the final critics on the data's rows
     deploy/experiments/critic-values.py --probe --true-states 200   # and against their policies' true returns
-                                                              # (records: results/evidence/critic-probe/)
+                                                              # (records: results/evidence/critic-probe/;
+                                                              # a run's record newer than its policy is reused)
     deploy/experiments/critic-values.py --experiment diagnosis-hopper-medium --after 100000
 """
 import argparse
@@ -36,21 +37,35 @@ def batch_q(run: pathlib.Path, after: int):
     return {"batch Q": statistics.mean(values)} if values else {}
 
 
-def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int, records: pathlib.Path):
+def earlier_probe(record: pathlib.Path, command, policy: pathlib.Path):
+    """The probe's JSON in `record` if it was made by the same arguments after `policy` was written,
+    else None. The probe is deterministic, so its record of a run's final policy stands until the
+    run is made again (a remade synthetic file, a rerun)."""
+    if not record.exists() or record.stat().st_mtime < policy.stat().st_mtime:
+        return None
+    report = json.loads(record.read_text())
+    return report if report.get("command", [])[1:] == command[1:] else None
+
+
+def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int, records: pathlib.Path, reuse: bool):
     """The final critic on the run's real rows and on its synthetic rows (hipode-critic-probe), and
     with true_states > 0 its error on its own policy's true return from real states. The probe's
-    JSON goes to records/<dataset>-td3bc-<condition>-<seed>.json (hipode-experiment report's table)."""
+    JSON goes to records/<dataset>-td3bc-<condition>-<seed>.json (hipode-experiment report's table);
+    with `reuse`, a record of the same probe made after the run's policy is read instead."""
     command = [probe, "--run", str(run), "--max-rows", str(max_rows), "--json"]
     if true_states > 0:
         command += ["--true-states", str(true_states)]
-    out = subprocess.run(command, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(f"{probe} --run {run}: exit {out.returncode}: {out.stderr.strip()}")
-    report = json.loads(out.stdout)
     seed, condition, dataset = run.name, run.parent.name, run.parent.parent.parent.name
-    records.mkdir(parents=True, exist_ok=True)
-    report.update({"dataset": dataset, "learner": "td3bc", "condition": condition, "seed": int(seed[1:])})
-    (records / f"{dataset}-td3bc-{condition}-{seed}.json").write_text(json.dumps(report, indent=1) + "\n")
+    record = records / f"{dataset}-td3bc-{condition}-{seed}.json"
+    report = earlier_probe(record, command, run / "policy.ckpt") if reuse else None
+    if report is None:
+        out = subprocess.run(command, capture_output=True, text=True)
+        if out.returncode != 0:
+            sys.exit(f"{probe} --run {run}: exit {out.returncode}: {out.stderr.strip()}")
+        report = json.loads(out.stdout)
+        records.mkdir(parents=True, exist_ok=True)
+        report.update({"dataset": dataset, "learner": "td3bc", "condition": condition, "seed": int(seed[1:])})
+        record.write_text(json.dumps(report, indent=1) + "\n")
     files = report["files"]
     values = {"Q1(s, a), real rows": files[0]["q_data_action"], "Q1(s, pi(s)), real rows": files[0]["q_policy_action"]}
     if len(files) > 1:
@@ -74,6 +89,8 @@ def main():
                         help="with --probe: where each probe's JSON goes (default: results/<experiment>/critic-probe)")
     parser.add_argument("--true-states", type=int, default=0,
                         help="with --probe: real states each run's actor is also rolled out from (the critic's error)")
+    parser.add_argument("--again", action="store_true",
+                        help="with --probe: probe every run, even one whose record of the same probe is newer than its policy")
     args = parser.parse_args()
     runs = pathlib.Path(args.work) / args.experiment / "runs"
     if not runs.is_dir():
@@ -89,7 +106,7 @@ def main():
                 # A finished run has its policy; a running or stopped one has only a checkpoint.
                 if not (run / "policy.ckpt").exists() or not (run / "metrics.jsonl").exists():
                     continue
-                values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states, records) if args.probe else
+                values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states, records, not args.again) if args.probe else
                           batch_q(run, args.after))
                 for figure, value in values.items():
                     by_condition.setdefault(condition, {}).setdefault(figure, {})[run.name] = value

@@ -82,6 +82,50 @@ class CriticValues(unittest.TestCase):
             self.assertEqual(record["files"][0]["q_data_action"], 11)
             self.assertEqual(len(os.listdir(os.path.join(work, "records"))), 4)
 
+    def test_a_probe_newer_than_its_policy_is_reused_and_a_remade_run_probed_again(self):
+        with tempfile.TemporaryDirectory() as work:
+            for condition in ("real", "hipode"):
+                write_run(work, "hopper-random", condition, 0, {300: 1.0})
+            # A stand-in for hipode-critic-probe that logs each run it probes and values real 1, HIPODE 2.
+            probe, log = os.path.join(work, "probe"), os.path.join(work, "probed")
+            with open(probe, "w") as f:
+                f.write(f"#!{sys.executable}\n"
+                        "import json, pathlib, sys\n"
+                        "run = pathlib.Path(sys.argv[sys.argv.index('--run') + 1])\n"
+                        f"open({log!r}, 'a').write(run.parent.name + '\\n')\n"
+                        "q = 2 if run.parent.name == 'hipode' else 1\n"
+                        "print(json.dumps({'command': sys.argv, 'files': [{'q_data_action': q, 'q_policy_action': q}]}))\n")
+            os.chmod(probe, 0o755)
+
+            def values(*extra):
+                out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
+                                      "--experiment", "x", "--probe", "--probe-bin", probe,
+                                      "--records", os.path.join(work, "records"), *extra],
+                                     capture_output=True, text=True, timeout=60)
+                self.assertEqual(out.returncode, 0, out.stderr)
+                if not os.path.exists(log):
+                    return out.stdout, []
+                with open(log) as f:
+                    probed = f.read().split()
+                os.remove(log)
+                return out.stdout, probed
+
+            first, probed = values()
+            self.assertEqual(probed, ["real", "hipode"])
+            self.assertIn("| hopper-random | hipode | Q1(s, a), real rows | 2.0 (1 seeds) | +1.0 | s0 +1.0 |", first)
+            again, probed = values()
+            self.assertEqual((again, probed), (first, []))
+            # Other arguments, a remade run and --again each probe anew.
+            _, probed = values("--max-rows", "7")
+            self.assertEqual(probed, ["real", "hipode"])
+            policy = os.path.join(work, "x", "runs", "hopper-random", "td3bc", "hipode", "s0", "policy.ckpt")
+            later = os.stat(os.path.join(work, "records", "hopper-random-td3bc-hipode-s0.json")).st_mtime + 10
+            os.utime(policy, (later, later))
+            _, probed = values("--max-rows", "7")
+            self.assertEqual(probed, ["hipode"])
+            _, probed = values("--max-rows", "7", "--again")
+            self.assertEqual(probed, ["real", "hipode"])
+
     def test_a_missing_experiment_is_named(self):
         with tempfile.TemporaryDirectory() as work:
             out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
