@@ -2,7 +2,8 @@
 """How high TD3+BC's critic values its data, per dataset and condition, paired by seed.
 
 From every finished TD3+BC run of an experiment (work/<experiment>/runs/, the bulky files the
-records summarize: these figures are not in the records):
+records summarize: these figures are not in the records; finished: its record is in
+results/<experiment>/):
 - by default, the mean over seeds of q1_mean (the first critic's mean Q over a training batch, 230
   real and 26 synthetic samples with synthetic data) over the last steps, from metrics.jsonl;
 - with --probe, the final critic on the same real rows in every condition, Q1(s, a) and
@@ -63,6 +64,9 @@ def probed_q(run: pathlib.Path, probe: str, max_rows: int, true_states: int, rec
         if out.returncode != 0:
             sys.exit(f"{probe} --run {run}: exit {out.returncode}: {out.stderr.strip()}")
         report = json.loads(out.stdout)
+        if report.get("step") != report.get("steps"):
+            sys.exit(f"{probe} --run {run}: its checkpoint is at step {report.get('step')} of {report.get('steps')}, "
+                     "but the run has a record: was it started again? (hipode-experiment status)")
         records.mkdir(parents=True, exist_ok=True)
         report.update({"dataset": dataset, "learner": "td3bc", "condition": condition, "seed": int(seed[1:])})
         record.write_text(json.dumps(report, indent=1) + "\n")
@@ -81,6 +85,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--experiment", default="evidence")
     parser.add_argument("--work", default="work", help="the experiments' work folder")
+    parser.add_argument("--results", default="results",
+                        help="the experiments' records (a run counts once its record is there)")
     parser.add_argument("--after", type=int, default=150000, help="average the batch Q of the steps after this one")
     parser.add_argument("--probe", action="store_true", help="probe the final critics (hipode-critic-probe)")
     parser.add_argument("--probe-bin", default="build/bin/hipode-critic-probe")
@@ -95,7 +101,8 @@ def main():
     runs = pathlib.Path(args.work) / args.experiment / "runs"
     if not runs.is_dir():
         sys.exit(f"{runs}: no such folder (run the experiment first: hipode-experiment run ...)")
-    records = pathlib.Path(args.records or pathlib.Path("results") / args.experiment / "critic-probe")
+    results = pathlib.Path(args.results) / args.experiment
+    records = pathlib.Path(args.records or results / "critic-probe")
     print("| dataset | condition | figure | mean over seeds | - real only, paired | by seed |")
     print("|---|---|---|---:|---:|---|")
     for dataset in sorted(p.name for p in runs.iterdir() if (p / "td3bc").is_dir()):
@@ -103,8 +110,10 @@ def main():
         conditions = sorted((p.name for p in (runs / dataset / "td3bc").iterdir()), key=lambda c: (c != "real", c))
         for condition in conditions:
             for run in sorted((runs / dataset / "td3bc" / condition).iterdir()):
-                # A finished run has its policy; a running or stopped one has only a checkpoint.
-                if not (run / "policy.ckpt").exists() or not (run / "metrics.jsonl").exists():
+                # A run is finished once the runner wrote its record; a stopped or running one has a
+                # policy.ckpt too (where it stopped) and a checkpoint the learner is still replacing.
+                finished = results / dataset / "td3bc" / condition / f"{run.name}.json"
+                if not finished.exists() or not (run / "metrics.jsonl").exists():
                     continue
                 values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states, records, not args.again) if args.probe else
                           batch_q(run, args.after))

@@ -10,15 +10,20 @@ SCRIPTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "
 
 
 def write_run(root, dataset, condition, seed, q_by_step, finished=True):
-    """A TD3+BC run folder of experiment `x` whose train lines have q1_mean q_by_step[step]."""
+    """A TD3+BC run folder of experiment `x` whose train lines have q1_mean q_by_step[step], and
+    if finished its record under root/results."""
     folder = os.path.join(root, "x", "runs", dataset, "td3bc", condition, f"s{seed}")
     os.makedirs(folder)
     with open(os.path.join(folder, "metrics.jsonl"), "w") as f:
         for step, q in q_by_step.items():
             f.write(json.dumps({"kind": "train", "step": step, "q1_mean": q, "critic_loss": 1.0}) + "\n")
         f.write(json.dumps({"kind": "eval", "step": 300, "score": 50.0}) + "\n")
+    # A stopped or running learner has a policy.ckpt too; the runner's record says it finished.
+    open(os.path.join(folder, "policy.ckpt"), "w").close()
     if finished:
-        open(os.path.join(folder, "policy.ckpt"), "w").close()
+        record = os.path.join(root, "results", "x", dataset, "td3bc", condition)
+        os.makedirs(record, exist_ok=True)
+        open(os.path.join(record, f"s{seed}.json"), "w").close()
 
 
 class CriticValues(unittest.TestCase):
@@ -31,7 +36,8 @@ class CriticValues(unittest.TestCase):
             write_run(work, "hopper-random", "hipode", 1, {300: 27.0, 400: 29.0})               # 28: -2
             write_run(work, "hopper-random", "hipode", 2, {300: 99.0}, finished=False)           # still running
             out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
-                                  "--experiment", "x", "--after", "200"], capture_output=True, text=True, timeout=60)
+                                  "--experiment", "x", "--results", os.path.join(work, "results"), "--after", "200"],
+                                 capture_output=True, text=True, timeout=60)
             self.assertEqual(out.returncode, 0, out.stderr)
             lines = out.stdout.splitlines()
             self.assertEqual(lines[2], "| hopper-random | real | batch Q | 22.5 (2 seeds) |  |  |")
@@ -54,10 +60,11 @@ class CriticValues(unittest.TestCase):
                         "files = [{'q_data_action': q, 'q_policy_action': q + 2}]\n"
                         "files += [{'q_data_action': 100, 'q_policy_action': 0}] if hipode else []\n"
                         "truth = {'true_return': 50 + q, 'error': -50, 'smoothed_error': q} if '--true-states' in sys.argv else None\n"
-                        "print(json.dumps({'files': files, **({'truth': truth} if truth else {})}))\n")
+                        "print(json.dumps({'step': 300, 'steps': 300, 'files': files, **({'truth': truth} if truth else {})}))\n")
             os.chmod(probe, 0o755)
             out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
-                                  "--experiment", "x", "--probe", "--probe-bin", probe, "--true-states", "3",
+                                  "--experiment", "x", "--results", os.path.join(work, "results"),
+                                  "--probe", "--probe-bin", probe, "--true-states", "3",
                                   "--records", os.path.join(work, "records")],
                                  capture_output=True,
                                  text=True, timeout=60)
@@ -94,12 +101,15 @@ class CriticValues(unittest.TestCase):
                         "run = pathlib.Path(sys.argv[sys.argv.index('--run') + 1])\n"
                         f"open({log!r}, 'a').write(run.parent.name + '\\n')\n"
                         "q = 2 if run.parent.name == 'hipode' else 1\n"
-                        "print(json.dumps({'command': sys.argv, 'files': [{'q_data_action': q, 'q_policy_action': q}]}))\n")
+                        "steps = int(run.parent.parent.parent.name == 'stopped') + 300\n"
+                        "print(json.dumps({'command': sys.argv, 'step': 300, 'steps': steps,\n"
+                        "                  'files': [{'q_data_action': q, 'q_policy_action': q}]}))\n")
             os.chmod(probe, 0o755)
 
             def values(*extra):
                 out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
-                                      "--experiment", "x", "--probe", "--probe-bin", probe,
+                                      "--experiment", "x", "--results", os.path.join(work, "results"),
+                                      "--probe", "--probe-bin", probe,
                                       "--records", os.path.join(work, "records"), *extra],
                                      capture_output=True, text=True, timeout=60)
                 self.assertEqual(out.returncode, 0, out.stderr)
@@ -125,6 +135,15 @@ class CriticValues(unittest.TestCase):
             self.assertEqual(probed, ["hipode"])
             _, probed = values("--max-rows", "7", "--again")
             self.assertEqual(probed, ["real", "hipode"])
+            # A run with a record whose checkpoint is not at its last step was started again: said, not used.
+            write_run(work, "stopped", "real", 0, {300: 1.0})
+            out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "critic-values.py"), "--work", work,
+                                  "--experiment", "x", "--results", os.path.join(work, "results"),
+                                  "--probe", "--probe-bin", probe, "--records", os.path.join(work, "records")],
+                                 capture_output=True, text=True, timeout=60)
+            self.assertEqual(out.returncode, 1)
+            self.assertIn("stopped/td3bc/real/s0: its checkpoint is at step 300 of 301", out.stderr)
+            self.assertFalse(os.path.exists(os.path.join(work, "records", "stopped-td3bc-real-s0.json")))
 
     def test_a_missing_experiment_is_named(self):
         with tempfile.TemporaryDirectory() as work:
