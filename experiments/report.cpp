@@ -279,6 +279,11 @@ void write_critic_probe_table(std::ostringstream& md, const Experiment& e) {
     const Json truth = r.value("truth", Json::object());
     if (files.empty() || !truth.contains("true_return") || !truth.contains("smoothed_error"))
       throw ExperimentError(entry.path().string() + ": not a hipode-critic-probe record with --true-states");
+    // A probe of a run that was still training read a checkpoint, not the final critic.
+    if (r.value("step", std::int64_t(-1)) != r.value("steps", std::int64_t(-2)))
+      throw ExperimentError(entry.path().string() + ": a probe at step " + r.value("step", Json(nullptr)).dump() +
+                            " of " + r.value("steps", Json(nullptr)).dump() +
+                            ", not of a finished run: remove it and probe again (critic-values.py --probe)");
     cells[{r.value("dataset", std::string()), r.value("condition", std::string())}][r.value("seed", -1)] = {
         files[0].value("q_data_action", 0.0), truth["true_return"].get<double>(),
         truth["smoothed_error"].get<double>()};

@@ -376,7 +376,7 @@ TEST(ExperimentReport, CriticProbeRecordsMakeATable) {
       << "no records, no section";
   auto record = [&](const std::string& condition, int seed, double q, double g, double error) {
     const json r{{"dataset", "hopper-random"}, {"learner", "td3bc"}, {"condition", condition}, {"seed", seed},
-                 {"files", {{{"q_data_action", q}, {"q_policy_action", q + 1}}}},
+                 {"step", 300}, {"steps", 300}, {"files", {{{"q_data_action", q}, {"q_policy_action", q + 1}}}},
                  {"truth", {{"true_return", g}, {"smoothed_error", error}}}};
     experiment::write_json_atomically(
         e.results_dir / "critic-probe" / fmt::format("hopper-random-td3bc-{}-s{}.json", condition, seed), r);
@@ -399,6 +399,18 @@ TEST(ExperimentReport, CriticProbeRecordsMakeATable) {
     ADD_FAILURE() << "a broken record was read";
   } catch (const experiment::ExperimentError& ex) {
     EXPECT_NE(std::string(ex.what()).find("broken.json: not a hipode-critic-probe record"), std::string::npos)
+        << ex.what();
+  }
+  // So is a probe of a run still training: its checkpoint, not its final critic.
+  fs::remove(e.results_dir / "critic-probe" / "broken.json");
+  std::ofstream(e.results_dir / "critic-probe" / "early.json")
+      << R"({"step": 50, "steps": 300, "files": [{"q_data_action": 1}], "truth": {"true_return": 1, "smoothed_error": 0}})";
+  try {
+    write_test_report(e, jobs, dir, 200);
+    ADD_FAILURE() << "a probe of an unfinished run was read";
+  } catch (const experiment::ExperimentError& ex) {
+    EXPECT_NE(std::string(ex.what()).find("early.json: a probe at step 50 of 300, not of a finished run"),
+              std::string::npos)
         << ex.what();
   }
 }
