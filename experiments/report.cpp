@@ -320,6 +320,47 @@ void write_critic_probe_table(std::ostringstream& md, const Experiment& e) {
      << rows.str() << "\n";
 }
 
+// The rule that picks the cells for more seeds (docs/evidence.md, "Statistics"): a cell of the
+// goal's contrast whose planned seeds are all in and whose bootstrap CI or t interval contains 0.
+// Applied by hand to the description as blocks answer, so the report says where the two part.
+void write_more_seeds_rule(std::ostringstream& md, const Experiment& e, const std::vector<Comparison>& comparisons,
+                           const Goal& goal, const MoreSeeds& more) {
+  std::vector<std::string> picked, missing, unpicked, undecided;
+  auto in_description = [&](const std::string& learner, const std::string& dataset) {
+    return std::find(more.cells.begin(), more.cells.end(), std::make_pair(learner, dataset)) != more.cells.end();
+  };
+  auto contains_zero = [](const stats::Interval& i) { return i.low <= 0 && 0 <= i.high; };
+  for (const auto& l : e.learners)
+    for (const auto& dataset : e.datasets) {
+      if (!e.learner_runs_on(l, dataset)) continue;
+      const auto c = std::find_if(comparisons.begin(), comparisons.end(), [&](const Comparison& k) {
+        return k.learner == l.name && k.dataset == dataset && k.treatment == goal.treatment &&
+               k.control == goal.control;
+      });
+      const std::string cell = l.name + " on " + dataset;
+      const bool listed = in_description(l.name, dataset);
+      if (c == comparisons.end() || c->pairs < e.seeds.size()) {
+        if (!listed) undecided.push_back(cell);
+      } else if (contains_zero(c->gain) || contains_zero(c->t_interval)) {
+        picked.push_back(cell);
+        if (!listed) missing.push_back(cell);
+      } else if (listed) {
+        unpicked.push_back(cell);
+      }
+    }
+  auto list = [](const std::vector<std::string>& cells) {
+    std::string out;
+    for (const auto& c : cells) out += (out.empty() ? "" : ", ") + c;
+    return out.empty() ? std::string("none") : out;
+  };
+  md << "The rule for more seeds: a cell gets them once its " << e.seeds.size() << " seeds are in, if the bootstrap "
+     << "CI or the t interval of " << goal.treatment << " - " << goal.control << " contains 0. It picks: "
+     << list(picked) << ". Still to answer: " << list(undecided) << ".";
+  if (!missing.empty()) md << " **Picked but not in `more_seeds`: " << list(missing) << "** (add them).";
+  if (!unpicked.empty()) md << " **In `more_seeds` but not picked: " << list(unpicked) << ".**";
+  md << "\n\n";
+}
+
 }  // namespace
 
 fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const ReportOptions& options) {
@@ -664,6 +705,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
          << ", `more_seeds.augment_seeds`); the first seeds' files are those of `augment_seeds`.";
     }
     md << "\n\n";
+    if (e.goal) write_more_seeds_rule(md, e, comparisons, *e.goal, more);
     for (const auto& [learner, dataset] : more.cells) {
       const LearnerSpec& l = e.learner(learner);
       md << "### " << dataset << ", " << l.name << ", " << all_seeds << " seeds\n\n";

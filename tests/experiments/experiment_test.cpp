@@ -508,6 +508,44 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
       << md2;
 }
 
+// The rule for more seeds, checked against the description's more_seeds: a cell whose seeds are all
+// in gets more if either interval of the goal's contrast contains 0; the report names a cell the
+// rule picks and the description lacks, and one the description has and the rule does not pick.
+TEST(ExperimentReport, TheRuleForMoreSeedsIsCheckedAgainstTheDescription) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n" +
+                           "goal: {treatment: hipode, control: real, mean_gain: 3, ci_above_zero: 0.5}\n"
+                           "more_seeds: {seeds: [9], cells: [{learner: td3bc, dataset: walker2d-medium-replay}]}\n";
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  // hopper-random: gains 4 and 1, a bootstrap CI of [1, 4] but a t interval on 1 degree of freedom
+  // of 2.5 +- 12.7 x 1.5: picked. walker2d-medium-replay: gains 10 and 10.1, both intervals near 10.
+  write_learn_record(e, "hopper-random", "real", 3, 10);
+  write_learn_record(e, "hopper-random", "real", 7, 20);
+  write_learn_record(e, "hopper-random", "hipode", 3, 14);
+  write_learn_record(e, "hopper-random", "hipode", 7, 21);
+  write_learn_record(e, "walker2d-medium-replay", "real", 3, 10);
+  write_learn_record(e, "walker2d-medium-replay", "real", 7, 20);
+  write_learn_record(e, "walker2d-medium-replay", "hipode", 3, 20);
+  write_learn_record(e, "walker2d-medium-replay", "hipode", 7, 30.1);
+  const std::string md = text_of(write_test_report(e, experiment::plan(e, "/b"), dir));
+  EXPECT_NE(md.find("The rule for more seeds: a cell gets them once its 2 seeds are in, if the bootstrap CI or the "
+                    "t interval of hipode - real contains 0. It picks: td3bc on hopper-random. Still to answer: iql "
+                    "on walker2d-medium-replay. **Picked but not in `more_seeds`: td3bc on hopper-random** (add "
+                    "them). **In `more_seeds` but not picked: td3bc on walker2d-medium-replay.**"),
+            std::string::npos)
+      << md;
+  // Once the description follows the rule, the report says only what the rule picks.
+  const std::string followed = std::string(kSmall) + "results_dir: " + dir + "/results\n" +
+                               "goal: {treatment: hipode, control: real, mean_gain: 3, ci_above_zero: 0.5}\n"
+                               "more_seeds: {seeds: [9], cells: [{learner: td3bc, dataset: hopper-random}]}\n";
+  const auto e2 = experiment::load_experiment(write_description(dir, followed));
+  const std::string md2 = text_of(write_test_report(e2, experiment::plan(e2, "/b"), dir));
+  EXPECT_NE(md2.find("It picks: td3bc on hopper-random. Still to answer: iql on walker2d-medium-replay.\n"),
+            std::string::npos)
+      << md2;
+  EXPECT_EQ(md2.find("more_seeds`: "), std::string::npos) << md2;
+}
+
 // Holm corrects over every dataset the learner is planned on: one whose seeds are all in is not
 // called a gain while the others could still make it an unremarkable member of the family.
 TEST(ExperimentReport, HolmCountsTheDatasetsNotYetRunAsPValuesOfOne) {
