@@ -88,6 +88,13 @@ fs::path Experiment::dataset_file(const std::string& dataset) const {
   return data_dir / (dataset + (dataset_scale == 1 ? "" : "-x" + scale.str()) + ".hdf5");
 }
 
+double Experiment::synthetic_amount_taken_from(const std::string& file_condition) const {
+  double most = 0;
+  for (const auto& c : conditions)
+    if (c.augmented && c.file_condition() == file_condition) most = std::max(most, synthetic_amount_of(c));
+  return most;
+}
+
 bool Experiment::is_more_seed(std::uint64_t seed) const {
   return more_seeds && std::find(more_seeds->seeds.begin(), more_seeds->seeds.end(), seed) != more_seeds->seeds.end();
 }
@@ -151,15 +158,35 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     const YAML::Node body = kv.second;
     if (!body.IsMap() && !body.IsNull()) fail(path, "condition '" + c.name + "' must be a mapping ({} for real only)");
     if (body.IsMap()) {
-      for (const auto& field : body)
-        if (field.first.as<std::string>() != "augment")
-          fail(path, "condition '" + c.name + "': unknown key '" + field.first.as<std::string>() + "'");
-      if (body["augment"]) {
-        c.augmented = true;
-        c.augment_args = read_strings(path, body["augment"], "conditions." + c.name + ".augment");
+      const std::string where = "conditions." + c.name + ".";
+      for (const auto& field : body) {
+        const auto key = field.first.as<std::string>();
+        if (key == "augment") c.augment_args = read_strings(path, field.second, where + key);
+        else if (key == "synthetic_from") c.synthetic_from = read_scalar<std::string>(path, field.second, where + key);
+        else if (key == "synthetic_share") c.synthetic_share = read_scalar<double>(path, field.second, where + key);
+        else if (key == "synthetic_amount") c.synthetic_amount = read_scalar<double>(path, field.second, where + key);
+        else if (key == "augment_steps") c.augment_steps = read_scalar<std::int64_t>(path, field.second, where + key);
+        else fail(path, "condition '" + c.name + "': unknown key '" + key + "'");
       }
+      if (body["augment"] && body["synthetic_from"])
+        fail(path, "condition '" + c.name + "': 'augment' makes a file of its own, 'synthetic_from' reads another's: "
+                   "one of the two");
+      c.augmented = body["augment"] || body["synthetic_from"];
+      if (!c.augmented && (c.synthetic_share || c.synthetic_amount || c.augment_steps))
+        fail(path, "condition '" + c.name + "': synthetic_share, synthetic_amount and augment_steps need synthetic "
+                   "data ('augment' or 'synthetic_from')");
+      if (c.augment_steps && !body["augment"])
+        fail(path, "condition '" + c.name + "': augment_steps needs 'augment' (a file of its own)");
     }
     e.conditions.push_back(std::move(c));
+  }
+  for (const auto& c : e.conditions) {
+    if (c.synthetic_from.empty()) continue;
+    const auto source = std::find_if(e.conditions.begin(), e.conditions.end(),
+                                     [&](const Condition& x) { return x.name == c.synthetic_from; });
+    if (source == e.conditions.end() || !source->makes_file())
+      fail(path, "condition '" + c.name + "': synthetic_from '" + c.synthetic_from +
+                     "' is not a condition with 'augment' (one that makes a file)");
   }
 
   const YAML::Node learners = root["learners"];
@@ -207,6 +234,13 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     fail(path, "budget: steps, eval_every, eval_episodes and augment_steps must be positive");
   if (!(b.synthetic_share > 0 && b.synthetic_share < 1)) fail(path, "budget.synthetic_share must lie in (0, 1)");
   if (!(b.synthetic_amount > 0)) fail(path, "budget.synthetic_amount must be positive");
+  for (const auto& c : e.conditions) {
+    const std::string where = "conditions." + c.name + ".";
+    if (c.augment_steps && *c.augment_steps < 1) fail(path, where + "augment_steps must be positive");
+    if (c.synthetic_share && !(*c.synthetic_share > 0 && *c.synthetic_share < 1))
+      fail(path, where + "synthetic_share must lie in (0, 1)");
+    if (c.synthetic_amount && !(*c.synthetic_amount > 0)) fail(path, where + "synthetic_amount must be positive");
+  }
   if (const YAML::Node g = root["goal"]) {
     if (!g.IsMap()) fail(path, "'goal' must be a mapping");
     Goal goal;
@@ -326,13 +360,12 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
                                   "--run-dir", learn.run_dir.string(), "--progress-every", "60", "--json"};
     if (c.augmented) {
       learn.augment_seed = e.augment_seed_for(seed, seed_index);
-      const std::string aug_id = "augment/" + dataset + "/" + c.name + "/" + seed_tag('a', learn.augment_seed);
-      learn.needs.push_back(aug_id);
-      const fs::path synthetic =
-          e.work_dir / "synthetic" / dataset / (c.name + "-" + seed_tag('a', learn.augment_seed) + ".hdf5");
+      const std::string file = c.file_condition() + "-" + seed_tag('a', learn.augment_seed);
+      learn.needs.push_back("augment/" + dataset + "/" + c.file_condition() + "/" + seed_tag('a', learn.augment_seed));
+      const fs::path synthetic = e.work_dir / "synthetic" / dataset / (file + ".hdf5");
       argv.insert(argv.end(), {"--synthetic-file", synthetic.string(), "--synthetic-share",
-                               fmt_number(e.budget.synthetic_share), "--synthetic-amount",
-                               fmt_number(e.budget.synthetic_amount)});
+                               fmt_number(e.synthetic_share_of(c)), "--synthetic-amount",
+                               fmt_number(e.synthetic_amount_of(c))});
     }
     argv.insert(argv.end(), l.args.begin(), l.args.end());
     learn.commands.push_back({argv, learn.run_dir / "learn.out", learn.run_dir / "learn.err"});
@@ -353,7 +386,7 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
     aug.needs = {"dataset/" + dataset};
     std::vector<std::string> argv{exe("hipode-augment"), "--in", real_file.string(), "--out-file",
                                   aug.data_file.string(), "--run-dir", aug.run_dir.string(), "--train-steps",
-                                  std::to_string(e.budget.augment_steps), "--seed", std::to_string(a), "--json"};
+                                  std::to_string(e.augment_steps_of(c)), "--seed", std::to_string(a), "--json"};
     argv.insert(argv.end(), c.augment_args.begin(), c.augment_args.end());
     aug.commands.push_back({argv, aug.run_dir / "augment.out", aug.run_dir / "augment.err"});
     aug.commands.push_back({{exe("hipode-fidelity"), "--in", aug.data_file.string(), "--reference",
@@ -382,7 +415,7 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
     jobs.push_back(data);
 
     for (const auto& c : e.conditions) {
-      if (!c.augmented) continue;
+      if (!c.makes_file()) continue;
       for (const auto a : e.augment_seeds) jobs.push_back(augment_job(dataset, c, a));
     }
 
@@ -398,7 +431,7 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
     for (const auto& j : jobs) planned.insert(j.id);
     for (const auto& cell : e.more_seeds->cells)
       for (const auto& c : e.conditions) {
-        if (!c.augmented) continue;
+        if (!c.makes_file()) continue;
         for (const auto a : e.more_seeds->augment_seeds) {
           Job aug = augment_job(cell.second, c, a);
           aug.more_seed = true;

@@ -30,7 +30,16 @@ struct ExperimentError : std::runtime_error {
 struct Condition {
   std::string name;                       // e.g. real, hipode, nov
   bool augmented = false;                 // false: real data only
-  std::vector<std::string> augment_args;  // hipode-augment options that make this condition
+  std::vector<std::string> augment_args;  // hipode-augment options that make this condition's file
+  // Learn from another condition's synthetic file instead of making one: a lever of the learner
+  // alone (its share or amount) needs no file of its own.
+  std::string synthetic_from;
+  // This condition's own budget settings (none: the experiment's budget).
+  std::optional<double> synthetic_share, synthetic_amount;
+  std::optional<std::int64_t> augment_steps;
+
+  bool makes_file() const { return augmented && synthetic_from.empty(); }
+  const std::string& file_condition() const { return synthetic_from.empty() ? name : synthetic_from; }
 };
 
 struct LearnerSpec {
@@ -97,6 +106,13 @@ struct Experiment {
   const Condition& condition(const std::string& name) const;
   const LearnerSpec& learner(const std::string& name) const;
   bool learner_runs_on(const LearnerSpec& learner, const std::string& dataset) const;
+  // A condition's budget: its own setting, else the experiment's.
+  double synthetic_share_of(const Condition& c) const { return c.synthetic_share.value_or(budget.synthetic_share); }
+  double synthetic_amount_of(const Condition& c) const { return c.synthetic_amount.value_or(budget.synthetic_amount); }
+  std::int64_t augment_steps_of(const Condition& c) const { return c.augment_steps.value_or(budget.augment_steps); }
+  // The most synthetic transitions per real one that any condition learning from `file_condition`'s
+  // file takes (what its file must hold).
+  double synthetic_amount_taken_from(const std::string& file_condition) const;
   std::uint64_t augment_seed_for(std::uint64_t learner_seed, std::size_t seed_index) const;
 };
 

@@ -320,6 +320,24 @@ void write_critic_probe_table(std::ostringstream& md, const Experiment& e) {
      << rows.str() << "\n";
 }
 
+// The conditions that depart from the budget or learn from another's file, one clause each; empty
+// when none does.
+std::string own_settings(const Experiment& e) {
+  std::string out;
+  for (const auto& c : e.conditions) {
+    std::vector<std::string> parts;
+    if (!c.synthetic_from.empty()) parts.push_back("learns from " + c.synthetic_from + "'s synthetic file");
+    if (c.synthetic_share) parts.push_back(fmt::format("synthetic share {}", *c.synthetic_share));
+    if (c.synthetic_amount) parts.push_back(fmt::format("{} synthetic per real", *c.synthetic_amount));
+    if (c.augment_steps) parts.push_back(fmt::format("augmenter models {} steps", *c.augment_steps));
+    if (parts.empty()) continue;
+    out += (out.empty() ? " Conditions with settings of their own: " : "; ") + c.name + " (";
+    for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? ", " : "") + parts[i];
+    out += ")";
+  }
+  return out.empty() ? out : out + ".";
+}
+
 // The rule that picks the cells for more seeds (docs/evidence.md, "Statistics"): a cell of the
 // goal's contrast whose planned seeds are all in and whose bootstrap CI or t interval contains 0.
 // Applied by hand to the description as blocks answer, so the report says where the two part.
@@ -441,7 +459,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << e.budget.learn_steps << " gradient steps, evaluation every " << e.budget.eval_every << " steps over "
      << e.budget.eval_episodes << " episodes; synthetic share " << e.budget.synthetic_share << " of every batch, "
      << e.budget.synthetic_amount << " synthetic transitions per real one; augmenter models "
-     << e.budget.augment_steps << " steps each.\n\n"
+     << e.budget.augment_steps << " steps each." << own_settings(e) << "\n\n"
      << "Scores are D4RL normalized. **last** = the final evaluation, **last-5** = the mean of the last 5 "
         "evaluations, **best** = the best evaluation (optimistic). Spreads are the standard deviation over seeds. "
         "The tests and aggregates use **"

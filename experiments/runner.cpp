@@ -181,16 +181,17 @@ nlohmann::json make_record(const Experiment& e, const Job& job, const std::strin
       if (diagnostics.is_discarded())
         throw ExperimentError(job.commands[0].stdout_path.string() + ": the last line is not hipode-augment's JSON");
       r["augment"] = diagnostics;  // hipode-augment --json: acceptance, value lift, held-out errors, seconds
-      // Its learners take budget.synthetic_amount per real transition and refuse a file with fewer:
+      // Its learners take their synthetic_amount per real transition and refuse a file with fewer:
       // said once, here, rather than by each of them.
       const std::uint64_t made = diagnostics.value("synthetic", std::uint64_t(0)),
                           real = diagnostics.value("real_received", std::uint64_t(0));
-      const auto needed = std::uint64_t(std::llround(e.budget.synthetic_amount * double(real)));
+      const double amount = e.synthetic_amount_taken_from(job.condition);
+      const auto needed = std::uint64_t(std::llround(amount * double(real)));
       if (made < needed)
         throw ExperimentError(fmt::format(
-            "{} holds {} synthetic transitions and its learners take {} (budget.synthetic_amount {} of {} real "
+            "{} holds {} synthetic transitions and its learners take {} (synthetic_amount {} of {} real "
             "ones); its run folder {} says why (diagnostics.json: states, accepted, rejected)",
-            job.data_file.string(), made, needed, e.budget.synthetic_amount, real, job.run_dir.string()));
+            job.data_file.string(), made, needed, amount, real, job.run_dir.string()));
       r["fidelity"] = read_json(job.commands[1].stdout_path);
       break;
     }
@@ -728,7 +729,7 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
   auto guess = [&](const Job& j) {
     switch (j.kind) {
       case JobKind::kDataset: return 180.0;
-      case JobKind::kAugment: return double(e.budget.augment_steps) / 90 + 60;
+      case JobKind::kAugment: return double(e.augment_steps_of(e.condition(j.condition))) / 90 + 60;
       case JobKind::kLearn: {
         const double rate = j.algo == "iql" ? 300 : j.algo == "cql" ? 11 : 380;
         const double evals = double(e.budget.learn_steps / e.budget.eval_every) * e.budget.eval_episodes * 0.2;

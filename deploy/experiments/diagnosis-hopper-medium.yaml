@@ -4,13 +4,13 @@
 # answers; nothing here is picked from its scores, and a setting this finds is tried on evidence's
 # datasets only as a new condition, reported apart from the fixed protocol's answer.
 # Run:  build/bin/hipode-experiment run deploy/experiments/diagnosis-hopper-medium.yaml --jobs 2
-# The synthetic share and amount are budget settings, one value per experiment: sweep them as
-# experiments of their own names, e.g.
-#       ... --set name=diagnosis-share-0.3 --set budget.synthetic_share=0.3
-#       ... --set name=diagnosis-amount-1 --set budget.synthetic_amount=1.0
-#       ... --set name=diagnosis-steps-40k --set budget.augment_steps=40000
-# (share 0.05, 0.1, 0.3, 0.5; amount 0.25, 0.5, 1; model steps 20k, 40k). The report's fidelity
-# table (state error against MuJoCo, false and missed terminals) and value lift sit beside the scores.
+# The synthetic share, the amount and the models' steps (share 0.05, 0.1, 0.3, 0.5; amount 0.25,
+# 0.5, 1; model steps 20k, 40k) were planned as experiments of their own names, each with its own
+# real-only runs. On 2026-12-24, before any of them ran, they became conditions here (a condition's
+# own budget, experiments/README.md): the same runs with one real-only control, 30 learner runs
+# and 4 synthetic files less. The levers of the learner alone learn from hipode's file.
+# The report's fidelity table (state error against MuJoCo, false and missed terminals) and value
+# lift sit beside the scores.
 name: diagnosis-hopper-medium
 
 datasets:
@@ -28,6 +28,12 @@ conditions:
   horizon3: {augment: [--horizon, "3"]}                      # three-step rollouts from data states
   repeat: {augment: [--method, repeat]}                      # baselines: the data's own transitions
   state-noise: {augment: [--method, state-noise]}            #   and noisy copies of them
+  share0.05: {synthetic_from: hipode, synthetic_share: 0.05}  # the share of every batch (default 0.1)
+  share0.3: {synthetic_from: hipode, synthetic_share: 0.3}
+  share0.5: {synthetic_from: hipode, synthetic_share: 0.5}
+  amount0.25: {synthetic_from: hipode, synthetic_amount: 0.25}   # synthetic per real (default 0.5)
+  amount1: {augment: [--per-state, "2"], synthetic_amount: 1.0}  #   (one per state keeps about 0.89)
+  steps40k: {augment: [], augment_steps: 40000}                # the models' steps (default 20000)
 
 learners:
   td3bc: {algo: td3bc}

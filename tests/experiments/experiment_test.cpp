@@ -211,6 +211,62 @@ TEST(ExperimentPlan, MoreSeedsCanHaveSyntheticFilesOfTheirOwn) {
   EXPECT_EQ(s.blocks[2].total, 13u) << "the file counts with the more seeds";
 }
 
+// A condition can learn from another's file with settings of its own (a learner lever: the share,
+// the amount), or make its own file with its own model steps; the rest take the budget's.
+TEST(ExperimentPlan, AConditionCanShareAnothersFileAndHaveItsOwnBudget) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(write_description(dir, R"(name: levers
+datasets: [hopper-medium]
+conditions:
+  real: {}
+  hipode: {augment: []}
+  share3: {synthetic_from: hipode, synthetic_share: 0.3}
+  less: {synthetic_from: hipode, synthetic_amount: 0.25}
+  steps: {augment: [], augment_steps: 40, synthetic_amount: 1.0}
+learners: {td3bc: {algo: td3bc}}
+seeds: [0]
+budget: {learn_steps: 100, eval_every: 50, synthetic_share: 0.1, synthetic_amount: 0.5, augment_steps: 20}
+)" + std::string("work_dir: ") + dir + "/work\nresults_dir: " + dir + "/results\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  auto job = [&](const std::string& id) -> const experiment::Job& {
+    const auto it = std::find_if(jobs.begin(), jobs.end(), [&](const experiment::Job& j) { return j.id == id; });
+    if (it == jobs.end()) throw std::runtime_error("no job " + id);
+    return *it;
+  };
+  auto value_after = [](const experiment::Job& j, const std::string& option) {
+    const auto& argv = j.commands.at(0).argv;
+    const auto it = std::find(argv.begin(), argv.end(), option);
+    return it == argv.end() || it + 1 == argv.end() ? std::string("(none)") : *(it + 1);
+  };
+  // Files for hipode and steps only: 1 dataset + 2 files + 5 learners.
+  ASSERT_EQ(jobs.size(), 8u);
+  EXPECT_EQ(std::count_if(jobs.begin(), jobs.end(),
+                          [](const experiment::Job& j) { return j.kind == experiment::JobKind::kAugment; }),
+            2);
+  EXPECT_EQ(value_after(job("augment/hopper-medium/hipode/a0"), "--train-steps"), "20");
+  EXPECT_EQ(value_after(job("augment/hopper-medium/steps/a0"), "--train-steps"), "40");
+  const auto& share3 = job("learn/hopper-medium/td3bc/share3/s0");
+  EXPECT_EQ(share3.needs.back(), "augment/hopper-medium/hipode/a0");
+  EXPECT_EQ(value_after(share3, "--synthetic-file"), job("augment/hopper-medium/hipode/a0").data_file.string());
+  EXPECT_EQ(value_after(share3, "--synthetic-share"), "0.3");
+  EXPECT_EQ(value_after(share3, "--synthetic-amount"), "0.5");
+  EXPECT_EQ(share3.run_dir.filename(), "s0");
+  EXPECT_EQ(share3.run_dir.parent_path().filename(), "share3") << "its own run folder and record";
+  EXPECT_EQ(value_after(job("learn/hopper-medium/td3bc/less/s0"), "--synthetic-amount"), "0.25");
+  EXPECT_EQ(value_after(job("learn/hopper-medium/td3bc/hipode/s0"), "--synthetic-share"), "0.1");
+  EXPECT_EQ(value_after(job("learn/hopper-medium/td3bc/steps/s0"), "--synthetic-amount"), "1");
+  // What each file must hold: the most any of its learners takes.
+  EXPECT_DOUBLE_EQ(e.synthetic_amount_taken_from("hipode"), 0.5);
+  EXPECT_DOUBLE_EQ(e.synthetic_amount_taken_from("steps"), 1.0);
+  // The report says which conditions depart from the budget.
+  const std::string md = text_of(write_test_report(e, jobs, dir));
+  EXPECT_NE(md.find("steps each. Conditions with settings of their own: share3 (learns from hipode's synthetic file, "
+                    "synthetic share 0.3); less (learns from hipode's synthetic file, 0.25 synthetic per real); steps "
+                    "(1 synthetic per real, augmenter models 40 steps).\n"),
+            std::string::npos)
+      << md;
+}
+
 // `run --skip-more-seeds` does the required grid alone (another experiment can run before the
 // second look); `--only` narrows either.
 TEST(ExperimentRun, SkipMoreSeedsLeavesTheSecondLookForLater) {
@@ -298,6 +354,17 @@ TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
   refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: []}\n", "more_seeds.cells");
   refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: [{learner: td3bc}]}\n", "{learner: L, dataset: D}");
   refused(base + "seeds: [0]\nmore_seeds: {seed: [1]}\n", "more_seeds.seed");
+  const std::string with = "name: x\ndatasets: [hopper-random]\nlearners: {td3bc: {algo: td3bc}}\nseeds: [0]\n"
+                           "conditions: {real: {}, hipode: {augment: []}, ";
+  refused(with + "b: {synthetic_from: nov}}\n", "synthetic_from 'nov' is not a condition with 'augment'");
+  refused(with + "b: {synthetic_from: real}}\n", "synthetic_from 'real' is not a condition with 'augment'");
+  refused(with + "b: {synthetic_from: hipode}, c: {synthetic_from: b}}\n", "synthetic_from 'b' is not a condition");
+  refused(with + "b: {augment: [], synthetic_from: hipode}}\n", "one of the two");
+  refused(with + "b: {synthetic_from: hipode, augment_steps: 5}}\n", "augment_steps needs 'augment'");
+  refused(with + "b: {synthetic_share: 0.3}}\n", "need synthetic data");
+  refused(with + "b: {synthetic_from: hipode, synthetic_share: 1}}\n", "conditions.b.synthetic_share must lie in");
+  refused(with + "b: {augment: [], augment_steps: 0}}\n", "conditions.b.augment_steps must be positive");
+  refused(with + "b: {augment: [], colour: red}}\n", "condition 'b': unknown key 'colour'");
 }
 
 TEST(ExperimentSummary, LastMeanOfTheLastFiveAndBest) {
@@ -749,8 +816,8 @@ std::string tiny_description(const std::string& dir, const std::string& name, co
                "data_dir: " + dir + "/data\nwork_dir: " + dir + "/work\nresults_dir: " + dir + "/results\n");
 }
 
-// A synthetic file with fewer transitions than its learners take (budget.synthetic_amount per real
-// one) fails its own job, naming both numbers, and no learner of it starts. (A file cut short once
+// A synthetic file with fewer transitions than its learners take (synthetic_amount per real one,
+// the most of any condition that reads it) fails its own job, naming both numbers, and no learner of it starts. (A file cut short once
 // failed its five learners one by one.)
 TEST(ExperimentRun, ASyntheticFileTooSmallForItsLearnersFailsItsOwnJob) {
   const std::string dir = make_log_dir(test_name());
@@ -766,7 +833,7 @@ TEST(ExperimentRun, ASyntheticFileTooSmallForItsLearnersFailsItsOwnJob) {
   EXPECT_NE(err.find("job augment/hopper-random/hipode/a0 failed: " + jobs[1].data_file.string() + " holds "),
             std::string::npos)
       << err;
-  EXPECT_NE(err.find("synthetic transitions and its learners take 7500 (budget.synthetic_amount 1.5 of 5000 real ones)"),
+  EXPECT_NE(err.find("synthetic transitions and its learners take 7500 (synthetic_amount 1.5 of 5000 real ones)"),
             std::string::npos)
       << err;
   EXPECT_FALSE(fs::exists(jobs[1].record)) << "no record for a file its learners cannot use";
