@@ -53,6 +53,7 @@ budget:
 #   halfcheetah-medium-replay IQL: [-0.6, +0.4], t [-0.9, +0.6]
 #   hopper-random TD3+BC: [-3.9, +7.8], t [-6.6, +11.9] (2026-12-24, its real and HIPODE seeds in;
 #   NoV's do not enter the rule)
+#   walker2d-random TD3+BC: [-1.6, +1.6], t [-2.4, +2.9] (2026-12-24, 21:50, its block whole)
 more_seeds:
   seeds: [5, 6, 7, 8, 9]
   augment_seeds: [1]
@@ -63,6 +64,7 @@ more_seeds:
     - {learner: td3bc, dataset: halfcheetah-medium-replay}
     - {learner: iql, dataset: halfcheetah-medium-replay}
     - {learner: td3bc, dataset: hopper-random}
+    - {learner: td3bc, dataset: walker2d-random}
 
 # The issue's goal, fixed before any result; `report` checks it for every learner ("The goal,
 # checked"): the pooled paired gain of HIPODE over real only (mean of the last 5 evaluations) at
