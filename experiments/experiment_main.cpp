@@ -54,7 +54,8 @@ int main(int argc, char** argv) {
       "datasets x conditions (real only, + synthetic data of an augmenter) x learners x seeds. Synthetic data is\n"
       "made once per dataset, condition and augmenter seed and reused by every learner and seed. Finished runs\n"
       "leave small JSON records under results/<name>/ (commit them); bulky files go to work/<name>/.\n"
-      "Exit code: 0 done, 1 some job failed (its log is named), 2 a bad description or option."};
+      "Exit code: 0 done, 1 some job failed (its log is named), 2 a bad description or option, 3 `run` stopped\n"
+      "before the end (by `stop` or a signal; `run` again resumes), so `run a && run b` ends there."};
   app.set_version_flag("--version", hipode::runtime::version_text("hipode-experiment"));
   app.require_subcommand(1);
   std::string description;
@@ -124,7 +125,9 @@ int main(int argc, char** argv) {
       runtime::stop_on_signals();
       run_options.stop = &runtime::stop_requested();
       run_options.binaries_from = bin_dir;
-      return experiment::run_plan(e, jobs, run_options) == 0 ? 0 : 1;
+      const int failed = experiment::run_plan(e, jobs, run_options);
+      if (failed > 0) return 1;
+      return runtime::stop_requested() ? 3 : 0;
     }
     if (*status_cmd) {
       print_status(e, experiment::experiment_status(e, jobs), status_all);

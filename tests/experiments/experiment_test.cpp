@@ -859,7 +859,7 @@ TEST(ExperimentRun, RunsStopsResumesNeverRedoesAndReports) {
     EXPECT_EQ(status.wait(30s).value_or(-1), 0);
     EXPECT_NE(status.stdout_text().find("runner pid"), std::string::npos) << status.stdout_text();
     runner.kill(SIGTERM);
-    EXPECT_TRUE(runner.wait(60s).has_value()) << "the runner did not stop";
+    EXPECT_EQ(runner.wait(60s).value_or(-1), 3) << "stopped before the end: exit 3, so a chain with && ends there";
   }
   std::map<fs::path, fs::file_time_type> written;
   for (const auto& j : jobs)
