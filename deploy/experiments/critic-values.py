@@ -115,8 +115,10 @@ def main():
                 finished = results / dataset / "td3bc" / condition / f"{run.name}.json"
                 if not finished.exists() or not (run / "metrics.jsonl").exists():
                     continue
-                values = (probed_q(run, args.probe_bin, args.max_rows, args.true_states, records, not args.again) if args.probe else
-                          batch_q(run, args.after))
+                if args.probe:
+                    values = probed_q(run, args.probe_bin, args.max_rows, args.true_states, records, not args.again)
+                else:
+                    values = batch_q(run, args.after)
                 for figure, value in values.items():
                     by_condition.setdefault(condition, {}).setdefault(figure, {})[run.name] = value
         real = by_condition.get("real", {})
