@@ -153,5 +153,34 @@ class CriticValues(unittest.TestCase):
             self.assertIn(os.path.join(work, "none", "runs") + ": no such folder", out.stderr)
 
 
+class EpisodeLengths(unittest.TestCase):
+    def test_evaluations_lasting_the_time_limit_are_counted_overall_and_in_the_last_ones(self):
+        with tempfile.TemporaryDirectory() as work:
+            # (length_mean, normalized) of each evaluation, in step order.
+            runs = {("real", 0): [(1000, 31), (300, 8), (1000, 31.5)],
+                    ("real", 1): [(120, 6), (999.5, 30), (1000, 32)],
+                    ("hipode", 0): [(1000, 31), (1000, 31), (200, 7)]}
+            for (condition, seed), evaluations in runs.items():
+                write_run(work, "hopper-random", condition, seed, {300: 1.0})
+                metrics = os.path.join(work, "x", "runs", "hopper-random", "td3bc", condition, f"s{seed}",
+                                       "metrics.jsonl")
+                with open(metrics, "w") as f:
+                    for step, (length, score) in enumerate(evaluations, 1):
+                        f.write(json.dumps({"kind": "eval", "step": step * 100, "length_mean": length,
+                                            "normalized": score}) + "\n")
+                        f.write(json.dumps({"kind": "train", "step": step * 100, "q1_mean": 1.0}) + "\n")
+            write_run(work, "hopper-random", "hipode", 1, {300: 1.0}, finished=False)  # no record: left out
+            out = subprocess.run([sys.executable, os.path.join(SCRIPTS, "episode-lengths.py"), "--work", work,
+                                  "--experiment", "x", "--results", os.path.join(work, "results"), "--last", "2"],
+                                 capture_output=True, text=True, timeout=60)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            lines = out.stdout.splitlines()
+            self.assertEqual(lines[2], "| hopper-random | td3bc | real | 2 | 3 of 6 | 2 of 4 | 31.0 to 32.0 | "
+                                       "6.0 to 30.0 | 120.0 to 999.5 |")
+            self.assertEqual(lines[3], "| hopper-random | td3bc | hipode | 1 | 2 of 3 | 1 of 2 | 31.0 to 31.0 | "
+                                       "7.0 to 7.0 | 200.0 to 200.0 |")
+            self.assertEqual(len(lines), 4)
+
+
 if __name__ == "__main__":
     unittest.main()
