@@ -15,6 +15,7 @@ packages=(
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libxxhash-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-torch iproute2                     # the Python door (common/python) and its PyTorch learner; iproute2: network namespaces
+  python3-h5py                                                     # deploy/experiments' scripts that read D4RL files
   openssl libssl-dev                                               # DDS Security: make-security.sh, the files' check
   libboost-dev                                                     # Boost.Beast: hipode-dashboard's HTTP server
   chromium fonts-dejavu-core                                       # the dashboard's tests, in a real (headless) browser

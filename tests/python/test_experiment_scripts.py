@@ -182,5 +182,39 @@ class EpisodeLengths(unittest.TestCase):
             self.assertEqual(len(lines), 4)
 
 
+class Acceptance(unittest.TestCase):
+    def test_the_states_a_file_kept_are_split_by_whether_their_transition_falls(self):
+        import h5py
+        import numpy as np
+        with tempfile.TemporaryDirectory() as work:
+            real = os.path.join(work, "real.hdf5")
+            states = np.arange(18, dtype=np.float32).reshape(6, 3)
+            with h5py.File(real, "w") as f:
+                f["observations"] = states
+                f["terminals"] = np.array([1, 1, 0, 0, 0, 0], dtype=np.float32)
+            synthetic = os.path.join(work, "synthetic.hdf5")
+            with h5py.File(synthetic, "w") as f:
+                # States 0 (a fall), 2, 3 and 4 kept, 3 twice; one row from no dataset state.
+                f["observations"] = np.concatenate([states[[0, 2, 3, 3, 4]], [[0.5, 0.5, 0.5]]]).astype(np.float32)
+            wrong = os.path.join(work, "wrong.hdf5")
+            with h5py.File(wrong, "w") as f:
+                f["observations"] = np.zeros((2, 4), dtype=np.float32)
+            script = os.path.join(SCRIPTS, "acceptance.py")
+            out = subprocess.run([sys.executable, script, "--real", real, synthetic], capture_output=True, text=True,
+                                 timeout=60)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            lines = out.stdout.splitlines()
+            self.assertEqual(lines[0], f"{real}: 6 states, 2 of whose transitions end the episode (33.33%)")
+            self.assertEqual(lines[3], f"| {synthetic} | 6 | 1 | 0.667 | 0.500 | 0.750 |")
+            out = subprocess.run([sys.executable, script, "--real", real, wrong], capture_output=True, text=True,
+                                 timeout=60)
+            self.assertEqual(out.returncode, 1)
+            self.assertIn(f"{wrong}: observations of shape (2, 4), the dataset's have 3 dimensions", out.stderr)
+            out = subprocess.run([sys.executable, script, "--real", os.path.join(work, "none.hdf5"), synthetic],
+                                 capture_output=True, text=True, timeout=60)
+            self.assertEqual(out.returncode, 1)
+            self.assertIn("none.hdf5: not a readable HDF5 file", out.stderr)
+
+
 if __name__ == "__main__":
     unittest.main()
