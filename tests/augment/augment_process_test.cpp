@@ -77,12 +77,7 @@ TEST(AugmentProcess, KilledShardResumesFromItsCheckpoint) {
   const data::Dataset a = data::read_d4rl(logs + "/straight.hdf5");
   const data::Dataset b = data::read_d4rl(logs + "/resumed.hdf5");
   ASSERT_GT(a.size(), 0u);
-  EXPECT_EQ(a.size(), b.size());
-  EXPECT_EQ(a.observations, b.observations);
-  EXPECT_EQ(a.actions, b.actions);
-  EXPECT_EQ(a.rewards, b.rewards);
-  EXPECT_EQ(a.next_observations, b.next_observations);
-  EXPECT_EQ(a.terminals, b.terminals);
+  expect_same_rows(a, b);
   // The loss history covers the whole run once, not the killed part twice.
   std::ifstream losses(logs + "/resumed/losses.jsonl");
   int lines = 0;

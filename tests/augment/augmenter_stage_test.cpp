@@ -24,6 +24,7 @@ namespace hipode::augment {
 namespace {
 
 namespace fs = std::filesystem;
+using hipode::testing::expect_same_rows;
 
 AugmenterStageConfig small_offline(const std::string& dir) {
   AugmenterStageConfig c;
@@ -35,17 +36,6 @@ AugmenterStageConfig small_offline(const std::string& dir) {
   c.options.train_steps = 200;
   c.checkpoint_every = 100;
   return c;
-}
-
-// The same transitions, row for row.
-void expect_same_rows(const data::Dataset& a, const data::Dataset& b) {
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ(a.observations, b.observations);
-  EXPECT_EQ(a.actions, b.actions);
-  EXPECT_EQ(a.rewards, b.rewards);
-  EXPECT_EQ(a.next_observations, b.next_observations);
-  EXPECT_EQ(a.terminals, b.terminals);
-  EXPECT_EQ(a.timeouts, b.timeouts);
 }
 
 TEST(AugmenterStageInProcess, OfflineWritesItsFileAndDiagnosticsAndAgainGivesTheSame) {

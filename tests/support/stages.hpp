@@ -1,5 +1,5 @@
 // Helpers shared by the whole-process tests of the stages: executable paths, bus arguments,
-// the JSON a stage prints last, the current test's name, small hopper datasets.
+// the JSON a stage prints last, the current test's name, small hopper datasets and their comparison.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -48,6 +48,17 @@ inline nlohmann::json last_json(const Process& p) {
 // `rows` hopper transitions of random-policy episodes (actors::record_random_rows).
 inline data::Dataset random_hopper(size_t rows, uint64_t seed, bool with_infos = true) {
   return actors::record_random_rows(tasks::Task::make("hopper"), rows, seed, with_infos);
+}
+
+// The same transitions, row for row (a stage made again, a run resumed).
+inline void expect_same_rows(const data::Dataset& a, const data::Dataset& b) {
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.observations, b.observations);
+  EXPECT_EQ(a.actions, b.actions);
+  EXPECT_EQ(a.rewards, b.rewards);
+  EXPECT_EQ(a.next_observations, b.next_observations);
+  EXPECT_EQ(a.terminals, b.terminals);
+  EXPECT_EQ(a.timeouts, b.timeouts);
 }
 
 }  // namespace hipode::testing
