@@ -57,9 +57,9 @@ budget:
 more_seeds:
   seeds: [5, 6, 7, 8, 9]
   augment_seeds: [1]
-  cells:
-    - {learner: iql, dataset: hopper-medium-replay}
+  cells:                        # in run order: walker2d's HIPODE - NoV loss first (one file or the method?)
     - {learner: td3bc, dataset: walker2d-medium-replay}
+    - {learner: iql, dataset: hopper-medium-replay}
     - {learner: iql, dataset: walker2d-medium-replay}
     - {learner: td3bc, dataset: halfcheetah-medium-replay}
     - {learner: iql, dataset: halfcheetah-medium-replay}
