@@ -133,7 +133,7 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
   }
   static const std::set<std::string> known{"name",   "datasets",      "conditions", "learners",    "seeds",
                                            "augment_seeds", "budget", "goal", "more_seeds", "dataset_scale",
-                                           "data_dir", "work_dir", "results_dir"};
+                                           "data_dir", "work_dir", "results_dir", "holm_family"};
   for (const auto& kv : root)
     if (!known.count(kv.first.as<std::string>())) fail(path, "unknown key '" + kv.first.as<std::string>() + "'");
 
@@ -299,6 +299,13 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
       more.cells.emplace_back(learner, dataset);
     }
     e.more_seeds = std::move(more);
+  }
+  if (root["holm_family"]) {
+    const auto family = read_scalar<std::string>(path, root["holm_family"], "holm_family");
+    if (family != "datasets" && family != "contrasts")
+      fail(path, "holm_family: '" + family + "' is not datasets (each learner and contrast over its datasets) or "
+                 "contrasts (each learner over all its contrasts and datasets)");
+    e.holm_over_contrasts = family == "contrasts";
   }
   if (root["dataset_scale"]) {
     e.dataset_scale = read_scalar<double>(path, root["dataset_scale"], "dataset_scale");

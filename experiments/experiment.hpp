@@ -94,6 +94,10 @@ struct Experiment {
   Budget budget;
   std::optional<Goal> goal;               // none: the report checks no goal
   std::optional<MoreSeeds> more_seeds;    // none: every cell has `seeds` alone
+  // Holm's family in the report: each learner and contrast over its datasets (false, the default:
+  // a method against its controls on many datasets), or each learner over all its contrasts and
+  // datasets (true: many levers on one dataset, each corrected for the others).
+  bool holm_over_contrasts = false;
   double dataset_scale = 1;               // hipode-make-datasets --scale (1: D4RL sizes; tests use less)
   // Where things go; relative to the working directory (the repository root).
   fs::path data_dir = "data";

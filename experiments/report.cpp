@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <optional>
@@ -128,6 +129,25 @@ std::vector<Comparison> compare(const Experiment& e, const RunsByCell& runs, con
   const auto adjusted = stats::holm_adjust(ps);
   for (std::size_t k = 0; k < family.size(); ++k) out[family[k]].p_holm = adjusted[k];
   return out;
+}
+
+// Holm's correction again with each learner as one family: every contrast on every planned
+// dataset (`planned` tests per learner), a test not made yet counting as p = 1 (holm_family:
+// contrasts, for a sweep of levers on one dataset).
+void holm_over_contrasts(const Experiment& e, std::vector<Comparison>& comparisons,
+                         const std::function<std::size_t(const LearnerSpec&)>& planned) {
+  for (const auto& l : e.learners) {
+    std::vector<std::size_t> family;
+    std::vector<double> ps;
+    for (std::size_t i = 0; i < comparisons.size(); ++i)
+      if (comparisons[i].learner == l.name && comparisons[i].tested) {
+        family.push_back(i);
+        ps.push_back(comparisons[i].p);
+      }
+    ps.resize(std::max(ps.size(), planned(l)), 1.0);
+    const auto adjusted = stats::holm_adjust(ps);
+    for (std::size_t k = 0; k < family.size(); ++k) comparisons[family[k]].p_holm = adjusted[k];
+  }
 }
 
 // The scores of (dataset, learner), a row per condition: seeds, last, last-5, best.
@@ -536,6 +556,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     for (const auto& [treatment, control] : contrasts)
       for (auto& c : compare(e, runs, l, treatment, control, primary, options, planned_datasets(e, l)))
         comparisons.push_back(std::move(c));
+  if (e.holm_over_contrasts)
+    holm_over_contrasts(e, comparisons, [&](const LearnerSpec& l) { return contrasts.size() * planned_datasets(e, l); });
   // How much wider the t interval is than a percentile bootstrap at the planned number of pairs n:
   // the bootstrap of a mean spreads like a normal of sd s sqrt((n - 1) / n) / sqrt(n).
   std::string t_width_note;
@@ -550,9 +572,11 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
      << ", same seed)\n\nGain = treatment - control per seed, averaged; CI = "
      << fmt::format("{:.0f}", options.confidence * 100)
      << "% percentile bootstrap of the mean difference; t CI = the paired t-test's interval"
-     << t_width_note << "; p = two-sided paired t-test; Holm = p "
-        "corrected over the planned datasets of one learner and contrast, a dataset not tested yet counting as p = 1 "
-        "(until every dataset is in, an upper bound: what it calls significant stays so). **gain** / **loss**: Holm "
+     << t_width_note << "; p = two-sided paired t-test; Holm = p corrected over "
+     << (e.holm_over_contrasts ? "every contrast on every planned dataset of one learner (`holm_family: contrasts`)"
+                               : "the planned datasets of one learner and contrast")
+     << ", a test not made yet counting as p = 1 "
+        "(until every one is in, an upper bound: what it calls significant stays so). **gain** / **loss**: Holm "
         "p < 0.05, said only once every planned seed of the row is in (before that a row is interim: a t-test on two "
         "or three pairs means little).\n\n";
   write_comparisons_table(md, comparisons, e.seeds.size());
@@ -714,8 +738,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
        << e.seeds.size()
        << " seeds alone; this section does not replace it. Because the seeds were added after a look at the "
           "data, the p-values below are not those of a test of fixed size (they are optimistic): read the CIs, "
-          "and the p-values as a second look. Holm corrects over the cells of one learner and contrast listed "
-          "here.";
+          "and the p-values as a second look. Holm corrects over the cells of one learner "
+       << (e.holm_over_contrasts ? "listed here, every contrast in one family." : "and contrast listed here.");
     if (!more.augment_seeds.empty()) {
       std::string list;
       for (const auto a : more.augment_seeds) list += (list.empty() ? "" : ", ") + std::to_string(a);
@@ -731,12 +755,16 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
       write_per_seed_table(md, e, more_runs, dataset, l, primary, real);
     }
     std::vector<Comparison> second_look;
+    auto cells_of = [&](const LearnerSpec& l) {
+      return std::size_t(std::count_if(more.cells.begin(), more.cells.end(),
+                                       [&](const auto& cell) { return cell.first == l.name; }));
+    };
     for (const auto& l : e.learners)
       for (const auto& [treatment, control] : contrasts)
-        for (auto& c : compare(e, more_runs, l, treatment, control, primary, options,
-                               std::size_t(std::count_if(more.cells.begin(), more.cells.end(),
-                                                         [&](const auto& cell) { return cell.first == l.name; }))))
+        for (auto& c : compare(e, more_runs, l, treatment, control, primary, options, cells_of(l)))
           second_look.push_back(std::move(c));
+    if (e.holm_over_contrasts)
+      holm_over_contrasts(e, second_look, [&](const LearnerSpec& l) { return contrasts.size() * cells_of(l); });
     md << "Paired differences over every seed (" << metric_names.at(primary) << "):\n\n";
     write_comparisons_table(md, second_look, all_seeds);
   }

@@ -38,6 +38,11 @@ conditions:
 learners:
   td3bc: {algo: td3bc}
 
+# Sixteen levers against real only and fifteen against hipode, on one dataset: one family, so a
+# lever is called a gain or a loss only after Holm's correction for all the others. Added
+# 2026-12-24, before any lever's learner had run (only real only's seed 0 had).
+holm_family: contrasts
+
 seeds: [0, 1, 2, 3, 4]
 augment_seeds: [0]
 

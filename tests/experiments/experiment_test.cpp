@@ -365,6 +365,7 @@ TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
   refused(with + "b: {synthetic_from: hipode, synthetic_share: 1}}\n", "conditions.b.synthetic_share must lie in");
   refused(with + "b: {augment: [], augment_steps: 0}}\n", "conditions.b.augment_steps must be positive");
   refused(with + "b: {augment: [], colour: red}}\n", "condition 'b': unknown key 'colour'");
+  refused(base + "seeds: [0]\nholm_family: seeds\n", "holm_family: 'seeds' is not datasets");
 }
 
 TEST(ExperimentSummary, LastMeanOfTheLastFiveAndBest) {
@@ -611,6 +612,38 @@ TEST(ExperimentReport, TheRuleForMoreSeedsIsCheckedAgainstTheDescription) {
             std::string::npos)
       << md2;
   EXPECT_EQ(md2.find("more_seeds`: "), std::string::npos) << md2;
+}
+
+// holm_family: contrasts makes each learner one family over all its contrasts and datasets (a sweep
+// of levers on one dataset); the default corrects each contrast over its datasets alone.
+TEST(ExperimentReport, HolmsFamilyCanBeEveryContrastOfALearner) {
+  const std::string dir = make_log_dir(test_name());
+  // kSmall with a third condition: hipode - real, nov - real and hipode - nov on 2 datasets.
+  std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n";
+  text.insert(text.find("learners:"), "  nov: {augment: [--selection, random]}\n");
+  auto report_of = [&](const std::string& description) {
+    const auto e = experiment::load_experiment(write_description(dir, description));
+    write_learn_record(e, "hopper-random", "real", 3, 10);
+    write_learn_record(e, "hopper-random", "real", 7, 20);
+    write_learn_record(e, "hopper-random", "hipode", 3, 14);  // gains 4, 1: p 0.344
+    write_learn_record(e, "hopper-random", "hipode", 7, 21);
+    write_learn_record(e, "hopper-random", "nov", 3, 12);     // gains 2, 3: t 5 on 1 df, p 0.126
+    write_learn_record(e, "hopper-random", "nov", 7, 23);
+    return text_of(write_test_report(e, experiment::plan(e, "/b"), dir));
+  };
+  // Each contrast over its 2 planned datasets: Holm p = 2 p.
+  const std::string md = report_of(text);
+  EXPECT_NE(md.find("| td3bc | hipode - real | hopper-random | 2 | +2.5 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.344 | 0.688 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.126 | 0.251 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("over the planned datasets of one learner and contrast"), std::string::npos) << md;
+  // One family of 3 contrasts x 2 datasets: 0.126 x 6 = 0.754, and 0.344 x 5 above 1.
+  const std::string md2 = report_of(text + "holm_family: contrasts\n");
+  EXPECT_NE(md2.find("| 0.126 | 0.754 |"), std::string::npos) << md2;
+  EXPECT_NE(md2.find("| 0.344 | 1.000 |"), std::string::npos) << md2;
+  EXPECT_NE(md2.find("every contrast on every planned dataset of one learner (`holm_family: contrasts`)"),
+            std::string::npos)
+      << md2;
 }
 
 // Holm corrects over every dataset the learner is planned on: one whose seeds are all in is not
