@@ -1,6 +1,7 @@
 # The Python door (common/python/hipode) against the C++ executables, as real DDS processes:
 # each test its own ctest test (python3 -m unittest), label python; and deploy/experiments' Python
-# scripts on folders made here (test_experiment_scripts). Needs python3 and python3-numpy.
+# scripts on folders made here (test_experiment_scripts); test_registered checks that every test is
+# named here. Needs python3, python3-numpy and python3-h5py.
 # Debian's python3 (where apt puts python3-numpy) before any other on the PATH (pyenv's, a venv's).
 if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
   set(Python3_EXECUTABLE /usr/bin/python3)
@@ -45,6 +46,7 @@ hipode_python_test(test_experiment_scripts
   EpisodeLengths.test_evaluations_lasting_the_time_limit_are_counted_overall_and_in_the_last_ones)
 hipode_python_test(test_experiment_scripts
   Acceptance.test_the_states_a_file_kept_are_split_by_whether_their_transition_falls)
+hipode_python_test(test_registered Registered.test_every_python_test_is_registered_with_ctest)
 hipode_python_test(test_bench_peer BenchPeer.test_the_tuned_steps_are_corls_math)
 hipode_python_test(test_tasks Tasks.test_episodes_are_bit_identical_per_seed_and_end_by_the_tasks_rules)
 hipode_python_test(test_tasks Tasks.test_scores_are_d4rls_and_evaluation_starts_where_hipode_learns_does)
