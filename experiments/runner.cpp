@@ -740,13 +740,19 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
   };
   for (const auto& dataset : e.datasets) s.blocks.push_back({dataset, 0, 0});
   if (e.more_seeds) s.blocks.push_back({"more-seeds", 0, 0});
+  // On a new machine a dataset or synthetic file whose record is in, but which a job still to run
+  // reads, is made again first: that job is not done (its record alone once showed "0 running"
+  // while the runner remade thirteen files).
+  const std::set<std::string> to_do = jobs_to_do(jobs, RunOptions{});
   for (const auto& j : jobs) {
     StatusLine line{j.id, "left", ""};
     const std::string block_name = j.more_seed ? "more-seeds" : j.dataset;
     const auto block = std::find_if(s.blocks.begin(), s.blocks.end(),
                                     [&](const BlockStatus& b) { return b.name == block_name; });
     if (block != s.blocks.end()) ++block->total;
-    if (fs::exists(j.record)) {
+    const bool remake = to_do.count(j.id) && fs::exists(j.record);
+    if (remake) line.detail = "made again: its record is in, its file is not here";
+    if (fs::exists(j.record) && !remake) {
       line.state = "done";
       ++s.done;
       if (block != s.blocks.end()) ++block->done;

@@ -755,6 +755,8 @@ budget: {learn_steps: 1000, eval_every: 500}
   };
   const auto& dataset = job("dataset/hopper-random");
   experiment::write_json_atomically(dataset.record, json{{"kind", "dataset"}, {"wall_seconds", 5.0}});
+  fs::create_directories(dataset.data_file.parent_path());
+  std::ofstream(dataset.data_file) << "the dataset";
   const json here = experiment::machine_description();
   const auto record_of = [](const std::string& finished, double train_seconds, const json& machine = json::object()) {
     return json{{"kind", "learn"}, {"finished", finished}, {"train_seconds", train_seconds}, {"eval_seconds", 10.0},
@@ -814,6 +816,65 @@ budget: {learn_steps: 1000, eval_every: 500}
   fs::remove(s3.record);
   s = experiment::experiment_status(e, jobs);
   EXPECT_DOUBLE_EQ(s.eta_seconds, (0.5 * (1000.0 / 50 + 10) + (1000.0 / 50 + 10)) / 2);
+}
+
+// On a new machine the records are in but the files are not: a dataset or synthetic file that a
+// run still to do reads is made again, so until then its job is not done, and it counts in the ETA.
+// A file no run needs any more stays done without its file.
+TEST(ExperimentStatus, AFileStillNeededIsNotDoneUntilItIsMadeAgain) {
+  const std::string dir = make_log_dir(test_name());
+  const auto e = experiment::load_experiment(write_description(dir, R"(name: remake
+datasets: [hopper-random, walker2d-random]
+conditions: {real: {}}
+learners: {td3bc: {algo: td3bc}}
+seeds: [0]
+budget: {learn_steps: 1000, eval_every: 500}
+)" + std::string("results_dir: ") + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir + "/data\n"));
+  const auto jobs = experiment::plan(e, "/b");
+  const auto job = [&](const std::string& id) -> const experiment::Job& {
+    for (const auto& j : jobs)
+      if (j.id == id) return j;
+    throw std::runtime_error("no job " + id);
+  };
+  const auto line_of = [](const experiment::Status& s, const std::string& id) {
+    for (const auto& l : s.lines)
+      if (l.id == id) return l;
+    throw std::runtime_error("no line " + id);
+  };
+  const json learn_record{{"kind", "learn"}, {"finished", "2026-01-01T00:00:00Z"}, {"train_seconds", 100.0},
+                          {"eval_seconds", 10.0}, {"summary", {{"last", 1.0}, {"last_k_mean", 1.0}, {"best", 1.0}}}};
+  // hopper-random's run is in: its dataset, whose file is gone, is needed by nothing.
+  experiment::write_json_atomically(job("dataset/hopper-random").record, json{{"kind", "dataset"}, {"wall_seconds", 40.0}});
+  experiment::write_json_atomically(job("learn/hopper-random/td3bc/real/s0").record, learn_record);
+  // walker2d-random's dataset is recorded, its run is not.
+  const auto& walker = job("dataset/walker2d-random");
+  experiment::write_json_atomically(walker.record, json{{"kind", "dataset"}, {"wall_seconds", 40.0}});
+  experiment::Status s = experiment::experiment_status(e, jobs);
+  EXPECT_EQ(s.done, 2u) << "hopper-random's dataset and run";
+  EXPECT_EQ(s.left, 2u) << "walker2d-random's dataset, to make again, and its run";
+  EXPECT_EQ(line_of(s, walker.id).state, "left");
+  EXPECT_NE(line_of(s, walker.id).detail.find("made again"), std::string::npos) << line_of(s, walker.id).detail;
+  EXPECT_EQ(line_of(s, "dataset/hopper-random").state, "done");
+  EXPECT_DOUBLE_EQ(s.eta_seconds, 40 + 110) << "the dataset at its records' time, the run at its record's";
+  ASSERT_EQ(s.blocks.size(), 2u);
+  EXPECT_EQ(s.blocks[1].done, 0u);
+
+  // The runner remaking it: running, not done.
+  experiment::write_json_atomically(e.work_dir / "runner.json",
+      json{{"pid", static_cast<int>(getpid())}, {"started", "2026-03-01T00:00:00Z"}, {"jobs", 1},
+           {"running", json::array({{{"id", walker.id}, {"started", "2026-03-01T00:00:01Z"}}})}});
+  s = experiment::experiment_status(e, jobs);
+  EXPECT_EQ(s.running, 1u);
+  EXPECT_EQ(line_of(s, walker.id).state, "running");
+  EXPECT_NE(line_of(s, walker.id).detail.find("made again"), std::string::npos) << line_of(s, walker.id).detail;
+
+  // Made again (the runner checks it against its record): done.
+  fs::create_directories(walker.data_file.parent_path());
+  std::ofstream(walker.data_file) << "the dataset";
+  fs::remove(e.work_dir / "runner.json");
+  s = experiment::experiment_status(e, jobs);
+  EXPECT_EQ(s.done, 3u);
+  EXPECT_EQ(s.left, 1u);
 }
 
 // A job's compute in its record is CPU time: a child that waits uses next to none, whatever its
