@@ -34,6 +34,13 @@ namespace {
 
 const std::string kExperiment = bin("hipode-experiment");
 
+// The job of a plan by its id.
+const experiment::Job& job_of(const std::vector<experiment::Job>& jobs, const std::string& id) {
+  const auto it = std::find_if(jobs.begin(), jobs.end(), [&](const experiment::Job& j) { return j.id == id; });
+  if (it == jobs.end()) throw std::runtime_error("no job " + id);
+  return *it;
+}
+
 std::string write_description(const std::string& dir, const std::string& text) {
   fs::create_directories(dir);
   const std::string path = dir + "/experiment.yaml";
@@ -228,11 +235,7 @@ seeds: [0]
 budget: {learn_steps: 100, eval_every: 50, synthetic_share: 0.1, synthetic_amount: 0.5, augment_steps: 20}
 )" + std::string("work_dir: ") + dir + "/work\nresults_dir: " + dir + "/results\n"));
   const auto jobs = experiment::plan(e, "/b");
-  auto job = [&](const std::string& id) -> const experiment::Job& {
-    const auto it = std::find_if(jobs.begin(), jobs.end(), [&](const experiment::Job& j) { return j.id == id; });
-    if (it == jobs.end()) throw std::runtime_error("no job " + id);
-    return *it;
-  };
+  const auto job = [&](const std::string& id) -> const experiment::Job& { return job_of(jobs, id); };
   auto value_after = [](const experiment::Job& j, const std::string& option) {
     const auto& argv = j.commands.at(0).argv;
     const auto it = std::find(argv.begin(), argv.end(), option);
@@ -748,11 +751,7 @@ seeds: [0, 1, 2, 3]
 budget: {learn_steps: 1000, eval_every: 500}
 )" + std::string("results_dir: ") + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir + "/data\n"));
   const auto jobs = experiment::plan(e, "/b");
-  const auto job = [&](const std::string& id) -> const experiment::Job& {
-    for (const auto& j : jobs)
-      if (j.id == id) return j;
-    throw std::runtime_error("no job " + id);
-  };
+  const auto job = [&](const std::string& id) -> const experiment::Job& { return job_of(jobs, id); };
   const auto& dataset = job("dataset/hopper-random");
   experiment::write_json_atomically(dataset.record, json{{"kind", "dataset"}, {"wall_seconds", 5.0}});
   fs::create_directories(dataset.data_file.parent_path());
@@ -831,11 +830,7 @@ seeds: [0]
 budget: {learn_steps: 1000, eval_every: 500}
 )" + std::string("results_dir: ") + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir + "/data\n"));
   const auto jobs = experiment::plan(e, "/b");
-  const auto job = [&](const std::string& id) -> const experiment::Job& {
-    for (const auto& j : jobs)
-      if (j.id == id) return j;
-    throw std::runtime_error("no job " + id);
-  };
+  const auto job = [&](const std::string& id) -> const experiment::Job& { return job_of(jobs, id); };
   const auto line_of = [](const experiment::Status& s, const std::string& id) {
     for (const auto& l : s.lines)
       if (l.id == id) return l;
