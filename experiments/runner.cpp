@@ -752,10 +752,11 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     if (block != s.blocks.end()) ++block->total;
     const bool remake = to_do.count(j.id) && fs::exists(j.record);
     if (remake) line.detail = "made again: its record is in, its file is not here";
+    // A block answers by its records: remaking a file for later runs does not reopen it.
+    if (fs::exists(j.record) && block != s.blocks.end()) ++block->done;
     if (fs::exists(j.record) && !remake) {
       line.state = "done";
       ++s.done;
-      if (block != s.blocks.end()) ++block->done;
       if (j.kind == JobKind::kLearn) {
         try {
           const auto r = read_json(j.record);

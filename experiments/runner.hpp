@@ -55,7 +55,7 @@ struct StatusLine {
 // runs of `more_seeds` form a last block of their own, "more-seeds".
 struct BlockStatus {
   std::string name;  // the dataset, or more-seeds
-  std::size_t done = 0, total = 0;
+  std::size_t done = 0, total = 0;  // done: its jobs with a record (a file made again for later runs counts)
   double eta_seconds = 0;  // until it is whole, the blocks before it done first (0 once whole)
 };
 struct Status {

@@ -852,7 +852,8 @@ budget: {learn_steps: 1000, eval_every: 500}
   EXPECT_EQ(line_of(s, "dataset/hopper-random").state, "done");
   EXPECT_DOUBLE_EQ(s.eta_seconds, 40 + 110) << "the dataset at its records' time, the run at its record's";
   ASSERT_EQ(s.blocks.size(), 2u);
-  EXPECT_EQ(s.blocks[1].done, 0u);
+  EXPECT_EQ(s.blocks[0].done, s.blocks[0].total) << "hopper-random's block is answered";
+  EXPECT_EQ(s.blocks[1].done, 1u) << "walker2d-random's block answers by its records: the dataset's is in";
 
   // The runner remaking it: running, not done.
   experiment::write_json_atomically(e.work_dir / "runner.json",
