@@ -133,7 +133,7 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
   }
   static const std::set<std::string> known{"name",   "datasets",      "conditions", "learners",    "seeds",
                                            "augment_seeds", "budget", "goal", "more_seeds", "dataset_scale",
-                                           "data_dir", "work_dir", "results_dir", "holm_family"};
+                                           "data_dir", "work_dir", "results_dir", "holm_family", "order"};
   for (const auto& kv : root)
     if (!known.count(kv.first.as<std::string>())) fail(path, "unknown key '" + kv.first.as<std::string>() + "'");
 
@@ -307,6 +307,13 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
                  "contrasts (each learner over all its contrasts and datasets)");
     e.holm_over_contrasts = family == "contrasts";
   }
+  if (root["order"]) {
+    const auto order = read_scalar<std::string>(path, root["order"], "order");
+    if (order != "seeds" && order != "conditions")
+      fail(path, "order: '" + order + "' is not seeds (every condition of a seed, seed by seed) or conditions "
+                 "(every seed of a condition, condition by condition)");
+    e.condition_major = order == "conditions";
+  }
   if (root["dataset_scale"]) {
     e.dataset_scale = read_scalar<double>(path, root["dataset_scale"], "dataset_scale");
     if (!(e.dataset_scale > 0)) fail(path, "'dataset_scale' must be positive");
@@ -421,11 +428,20 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
                              data.run_dir / "fidelity.json", data.run_dir / "fidelity.err"});
     jobs.push_back(data);
 
-    for (const auto& c : e.conditions) {
-      if (!c.makes_file()) continue;
-      for (const auto a : e.augment_seeds) jobs.push_back(augment_job(dataset, c, a));
+    auto files_of = [&](const Condition& c) {
+      if (c.makes_file())
+        for (const auto a : e.augment_seeds) jobs.push_back(augment_job(dataset, c, a));
+    };
+    if (e.condition_major) {
+      for (const auto& c : e.conditions) {
+        files_of(c);
+        for (const auto& l : e.learners)
+          if (e.learner_runs_on(l, dataset))
+            for (std::size_t si = 0; si < e.seeds.size(); ++si) jobs.push_back(learn_job(dataset, l, c, e.seeds[si], si));
+      }
+      continue;
     }
-
+    for (const auto& c : e.conditions) files_of(c);
     for (std::size_t si = 0; si < e.seeds.size(); ++si)
       for (const auto& l : e.learners) {
         if (!e.learner_runs_on(l, dataset)) continue;

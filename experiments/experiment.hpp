@@ -98,6 +98,11 @@ struct Experiment {
   // a method against its controls on many datasets), or each learner over all its contrasts and
   // datasets (true: many levers on one dataset, each corrected for the others).
   bool holm_over_contrasts = false;
+  // The order of a dataset's learner runs: seed by seed (false, the default: a finished seed pairs
+  // every condition), or condition by condition (true: all seeds of one condition, its files made
+  // just before; for many conditions on one dataset, where each finished condition is a whole
+  // contrast and a new machine remakes only the files its runs reach). No record depends on it.
+  bool condition_major = false;
   double dataset_scale = 1;               // hipode-make-datasets --scale (1: D4RL sizes; tests use less)
   // Where things go; relative to the working directory (the repository root).
   fs::path data_dir = "data";

@@ -43,6 +43,12 @@ learners:
 # 2026-12-24, before any lever's learner had run (only real only's seed 0 had).
 holm_family: contrasts
 
+# Condition by condition from 2026-12-25 (seed 0 of real, hipode, nov, task-rt, no-forward and k4
+# was in): each finished condition is then a whole contrast, and a new machine remakes only the
+# synthetic files of the conditions it reaches (seed by seed, every one of the twelve before any run).
+# No record depends on the order.
+order: conditions
+
 seeds: [0, 1, 2, 3, 4]
 augment_seeds: [0]
 

@@ -136,6 +136,42 @@ TEST(ExperimentPlan, EveryJobInDatasetOrderWithItsNeedsAndCommand) {
   EXPECT_EQ(experiment::plan(quick, "/b").size(), 2u + 2u + 2u + 4u);
 }
 
+// `order: conditions`: every seed of one condition before the next, each synthetic file just before
+// the first run that reads it; the same jobs, with the same ids and commands, as seed by seed.
+TEST(ExperimentPlan, ConditionByConditionRunsEverySeedOfOneConditionAfterItsFile) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string text = R"(name: sweep
+datasets: [hopper-random]
+conditions:
+  real: {}
+  hipode: {augment: []}
+  share: {synthetic_from: hipode, synthetic_share: 0.3}
+  nov: {augment: [--selection, random]}
+learners: {td3bc: {algo: td3bc}}
+seeds: [0, 1]
+)";
+  const auto seed_major = experiment::plan(experiment::load_experiment(write_description(dir, text)), "/b");
+  const auto by_condition =
+      experiment::plan(experiment::load_experiment(write_description(dir, text + "order: conditions\n")), "/b");
+  std::vector<std::string> ids;
+  for (const auto& j : by_condition) ids.push_back(j.id);
+  EXPECT_EQ(ids, (std::vector<std::string>{
+                     "dataset/hopper-random", "learn/hopper-random/td3bc/real/s0", "learn/hopper-random/td3bc/real/s1",
+                     "augment/hopper-random/hipode/a0", "learn/hopper-random/td3bc/hipode/s0",
+                     "learn/hopper-random/td3bc/hipode/s1", "learn/hopper-random/td3bc/share/s0",
+                     "learn/hopper-random/td3bc/share/s1", "augment/hopper-random/nov/a0",
+                     "learn/hopper-random/td3bc/nov/s0", "learn/hopper-random/td3bc/nov/s1"}));
+  ASSERT_EQ(seed_major.size(), by_condition.size());
+  EXPECT_EQ(seed_major[2].id, "augment/hopper-random/nov/a0") << "seed by seed: every file first";
+  EXPECT_EQ(seed_major[3].id, "learn/hopper-random/td3bc/real/s0");
+  for (const auto& j : by_condition) {
+    const auto& same = job_of(seed_major, j.id);
+    EXPECT_EQ(j.needs, same.needs) << j.id;
+    ASSERT_EQ(j.commands.size(), same.commands.size()) << j.id;
+    for (std::size_t k = 0; k < j.commands.size(); ++k) EXPECT_EQ(j.commands[k].argv, same.commands[k].argv) << j.id;
+  }
+}
+
 // Seeds added to one cell after the answer: their runs come after every other job, cell by cell
 // and seed-major, marked as more seeds; the rest of the plan is as without them.
 TEST(ExperimentPlan, MoreSeedsRunLastAndAreMarked) {
@@ -369,6 +405,7 @@ TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
   refused(with + "b: {augment: [], augment_steps: 0}}\n", "conditions.b.augment_steps must be positive");
   refused(with + "b: {augment: [], colour: red}}\n", "condition 'b': unknown key 'colour'");
   refused(base + "seeds: [0]\nholm_family: seeds\n", "holm_family: 'seeds' is not datasets");
+  refused(base + "seeds: [0]\norder: learners\n", "order: 'learners' is not seeds");
 }
 
 TEST(ExperimentSummary, LastMeanOfTheLastFiveAndBest) {
