@@ -449,24 +449,25 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
       }
   }
   if (e.more_seeds) {
-    // The more seeds' own synthetic files first, once per dataset and condition.
+    // Cell by cell: the cell's own synthetic files not planned yet (once per dataset and condition),
+    // then its runs seed by seed; so a new machine remakes only the files of the cells it reaches.
     std::set<std::string> planned;
     for (const auto& j : jobs) planned.insert(j.id);
-    for (const auto& cell : e.more_seeds->cells)
+    for (const auto& cell : e.more_seeds->cells) {
+      const std::string& dataset = cell.second;
       for (const auto& c : e.conditions) {
         if (!c.makes_file()) continue;
         for (const auto a : e.more_seeds->augment_seeds) {
-          Job aug = augment_job(cell.second, c, a);
+          Job aug = augment_job(dataset, c, a);
           aug.more_seed = true;
           if (planned.insert(aug.id).second) jobs.push_back(aug);
         }
       }
-  }
-  if (e.more_seeds)
-    for (const auto& [learner, dataset] : e.more_seeds->cells)
       for (std::size_t k = 0; k < e.more_seeds->seeds.size(); ++k)
         for (const auto& c : e.conditions)
-          jobs.push_back(learn_job(dataset, e.learner(learner), c, e.more_seeds->seeds[k], e.seeds.size() + k));
+          jobs.push_back(learn_job(dataset, e.learner(cell.first), c, e.more_seeds->seeds[k], e.seeds.size() + k));
+    }
+  }
   return jobs;
 }
 

@@ -218,7 +218,8 @@ TEST(ExperimentPlan, MoreSeedsRunLastAndAreMarked) {
 }
 
 // More seeds on synthetic files of their own (more_seeds.augment_seeds): those files are made once
-// per dataset and condition after the required grid, and only the more seeds use them.
+// per dataset and condition after the required grid, each just before the first cell that reads it,
+// and only the more seeds use them.
 TEST(ExperimentPlan, MoreSeedsCanHaveSyntheticFilesOfTheirOwn) {
   const std::string dir = make_log_dir(test_name());
   const auto plain = experiment::plan(experiment::load_experiment(write_description(dir, kSmall)), "/b");
@@ -252,6 +253,19 @@ TEST(ExperimentPlan, MoreSeedsCanHaveSyntheticFilesOfTheirOwn) {
   const auto s = experiment::experiment_status(e, jobs);
   ASSERT_EQ(s.blocks.size(), 3u);
   EXPECT_EQ(s.blocks[2].total, 13u) << "the file counts with the more seeds";
+
+  // Cells of two datasets: each cell's new files just before its own runs.
+  const auto two = experiment::plan(
+      experiment::load_experiment(write_description(
+          dir, std::string(kSmall) + "more_seeds: {seeds: [9], augment_seeds: [1], cells: [{learner: td3bc, dataset: "
+                                     "hopper-random}, {learner: iql, dataset: walker2d-medium-replay}]}\n")),
+      "/b");
+  std::vector<std::string> added;
+  for (std::size_t i = plain.size(); i < two.size(); ++i) added.push_back(two[i].id);
+  EXPECT_EQ(added, (std::vector<std::string>{
+                       "augment/hopper-random/hipode/a1", "learn/hopper-random/td3bc/real/s9",
+                       "learn/hopper-random/td3bc/hipode/s9", "augment/walker2d-medium-replay/hipode/a1",
+                       "learn/walker2d-medium-replay/iql/real/s9", "learn/walker2d-medium-replay/iql/hipode/s9"}));
 }
 
 // A condition can learn from another's file with settings of its own (a learner lever: the share,
