@@ -5,7 +5,8 @@
 # (augmenters/README.md, "Value check") with yardstick policies TD3+BC real only seed 0 and TD3+BC
 # HIPODE seed 1; records land in results/<experiment>/value-check/ (commit them).
 # Usage: deploy/experiments/value-check.sh [DATASET...]   (default: every dataset that has both)
-# Env: EXPERIMENT (evidence), HIPODE_BIN (default build/bin), STATES (1000), HORIZON (100), SMOOTHING (1: G from one rollout;
+# Env: EXPERIMENT (evidence), WORK (work: the folder of work/<experiment>/), HIPODE_BIN (default
+# build/bin), STATES (1000), HORIZON (100), SMOOTHING (1: G from one rollout;
 # N: the mean of N, records named ...-smoothedN.json), POLICIES ("real/s0 hipode/s1"), CANDIDATES (the
 # run's K; else records named ...-kK.json), CONDITION (hipode: the augmenter of another HIPODE-method
 # condition, e.g. clip1, records named ...-<condition>.json). Skips a record that exists.
@@ -13,17 +14,18 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=${HIPODE_BIN:-build/bin}
 experiment=${EXPERIMENT:-evidence}
+work=${WORK:-work}
 out_dir=results/$experiment/value-check
 mkdir -p "$out_dir"
 datasets=("$@")
 if [ ${#datasets[@]} -eq 0 ]; then
-  for run in work/$experiment/augment/*/"${CONDITION:-hipode}"-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
+  for run in $work/$experiment/augment/*/"${CONDITION:-hipode}"-a0; do datasets+=("$(basename "$(dirname "$run")")"); done
 fi
 for ds in "${datasets[@]}"; do
   condition=${CONDITION:-hipode}
-  run=work/$experiment/augment/$ds/$condition-a0
+  run=$work/$experiment/augment/$ds/$condition-a0
   for policy in ${POLICIES:-real/s0 hipode/s1}; do
-    ckpt=work/$experiment/runs/$ds/td3bc/$policy/policy.ckpt
+    ckpt=$work/$experiment/runs/$ds/td3bc/$policy/policy.ckpt
     smoothing=${SMOOTHING:-1}
     suffix=""
     [ "$condition" != hipode ] && suffix="-$condition"
