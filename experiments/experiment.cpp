@@ -437,7 +437,8 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
         files_of(c);
         for (const auto& l : e.learners)
           if (e.learner_runs_on(l, dataset))
-            for (std::size_t si = 0; si < e.seeds.size(); ++si) jobs.push_back(learn_job(dataset, l, c, e.seeds[si], si));
+            for (std::size_t si = 0; si < e.seeds.size(); ++si)
+              jobs.push_back(learn_job(dataset, l, c, e.seeds[si], si));
       }
       continue;
     }
