@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -283,6 +284,21 @@ void write_value_check_table(std::ostringstream& md, const Experiment& e) {
      << rows.str() << "\n";
 }
 
+// The curve charts an earlier report drew for one dataset and learner (`stem`.png, or one
+// `stem`-<k>.png per group of conditions), so a chart the conditions no longer make does not stay.
+void remove_curve_charts(const fs::path& plots_dir, const std::string& stem) {
+  std::vector<fs::path> drawn;
+  for (const auto& entry : fs::directory_iterator(plots_dir)) {
+    const std::string name = entry.path().filename().string();
+    const bool group = name.size() > stem.size() + 5 && name.rfind(stem + "-", 0) == 0 &&
+                       name.compare(name.size() - 4, 4, ".png") == 0 &&
+                       std::all_of(name.begin() + std::ptrdiff_t(stem.size() + 1), name.end() - 4,
+                                   [](unsigned char ch) { return std::isdigit(ch) != 0; });
+    if (name == stem + ".png" || group) drawn.push_back(entry.path());
+  }
+  for (const auto& path : drawn) fs::remove(path);
+}
+
 // The records of hipode-critic-probe (deploy/experiments/critic-values.py --probe writes them to
 // <results>/critic-probe/): each TD3+BC run's final critic on the data's real rows and against its
 // own policy's true return. One row per dataset and condition, paired by seed with real only;
@@ -510,6 +526,7 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
       write_per_seed_table(md, e, runs, dataset, l, primary, real);
       // Learning curves: every condition's mean over seeds, band = 95% t interval of the mean.
       std::vector<plot::Band> bands;
+      std::vector<const Condition*> of_band;  // the condition of each band
       for (const auto& c : e.conditions) {
         const auto it = runs.find({dataset, l.name, c.name});
         if (it == runs.end()) continue;
@@ -530,15 +547,42 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
           band.high.push_back(m + half);
         }
         bands.push_back(std::move(band));
+        of_band.push_back(&c);
       }
-      if (!bands.empty()) {
-        const std::string png = "curves-" + dataset + "-" + l.name + ".png";
+      // Up to kCurvesPerChart conditions on one chart; a sweep of more gets a chart per group of
+      // levers, each beside real only and hipode (the bands of seventeen would hide each other).
+      remove_curve_charts(plots_dir, "curves-" + dataset + "-" + l.name);
+      constexpr std::size_t kCurvesPerChart = 5;
+      std::vector<std::vector<std::size_t>> charts;  // band indices per chart
+      if (!bands.empty() && bands.size() <= kCurvesPerChart) {
+        charts.emplace_back();
+        for (std::size_t b = 0; b < bands.size(); ++b) charts.back().push_back(b);
+      } else if (bands.size() > kCurvesPerChart) {
+        std::vector<std::size_t> beside, levers;
+        for (std::size_t b = 0; b < bands.size(); ++b)
+          (!of_band[b]->augmented || of_band[b]->name == "hipode" ? beside : levers).push_back(b);
+        const std::size_t per_chart = beside.size() < kCurvesPerChart ? kCurvesPerChart - beside.size() : 1;
+        for (std::size_t k = 0; k < levers.size(); k += per_chart) {
+          charts.push_back(beside);
+          for (std::size_t b = k; b < std::min(levers.size(), k + per_chart); ++b) charts.back().push_back(levers[b]);
+        }
+      }
+      for (std::size_t k = 0; k < charts.size(); ++k) {
+        std::vector<plot::Band> drawn;
+        std::string names;
+        for (const auto b : charts[k]) {
+          drawn.push_back(bands[b]);
+          names += (names.empty() ? "" : ", ") + of_band[b]->name;
+        }
+        const bool one = charts.size() == 1;
+        const std::string png =
+            "curves-" + dataset + "-" + l.name + (one ? std::string() : "-" + std::to_string(k + 1)) + ".png";
         plot::ChartOptions chart;
         chart.title = fmt::format("{} on {}: normalized score, mean over seeds and 95% CI", l.name, dataset);
         chart.x_label = "gradient step";
         chart.y_label = "D4RL normalized score";
-        plot::band_chart((plots_dir / png).string(), bands, chart);
-        md << "![" << dataset << " " << l.name << "](plots/" << png << ")\n\n";
+        plot::band_chart((plots_dir / png).string(), drawn, chart);
+        md << "![" << dataset << " " << l.name << (one ? std::string() : ": " + names) << "](plots/" << png << ")\n\n";
       }
     }
 

@@ -489,6 +489,38 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
 // dataset and yardstick policy; a record of a dataset the experiment does not have is left out.
 // hipode-critic-probe's records (critic-values.py --probe): one row per dataset and condition,
 // means over seeds and paired differences to real only over the seeds both have.
+// A sweep of many conditions draws its learning curves in groups, each beside real only and
+// hipode; a chart an earlier report drew that the conditions no longer make is removed.
+TEST(ExperimentReport, ASweepsCurvesComeInGroupsBesideRealAndHipode) {
+  const std::string dir = make_log_dir(test_name());
+  std::string text = "name: sweep\ndatasets: [hopper-random]\nlearners: {td3bc: {algo: td3bc}}\nseeds: [0, 1]\n"
+                     "conditions: {real: {}, hipode: {augment: []}";
+  for (int k = 1; k <= 7; ++k) text += ", lever" + std::to_string(k) + ": {augment: [--candidates, \"" + std::to_string(k + 1) + "\"]}";
+  text += "}\nresults_dir: " + dir + "/results\n";
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  const auto jobs = experiment::plan(e, "/b");
+  for (const auto& c : e.conditions)
+    for (int seed : {0, 1}) write_learn_record(e, "hopper-random", c.name, seed, 10.0 + seed);
+  const fs::path plots = fs::path(dir) / "report" / "plots";
+  fs::create_directories(plots);
+  std::ofstream(plots / "curves-hopper-random-td3bc.png") << "an earlier report's one chart";
+  std::ofstream(plots / "curves-hopper-random-td3bc-9.png") << "an earlier report's ninth group";
+  std::ofstream(plots / "curves-hopper-random-td3bc-extra.png") << "not a chart of the report's";
+  const std::string md = text_of(write_test_report(e, jobs, dir, 200));
+  // Seven levers, three to a chart beside real and hipode: 3, 3 and 1.
+  for (const std::string group : {"real, hipode, lever1, lever2, lever3", "real, hipode, lever4, lever5, lever6",
+                                  "real, hipode, lever7"})
+    EXPECT_NE(md.find("![hopper-random td3bc: " + group + "]"), std::string::npos) << group << "\n" << md;
+  for (int k = 1; k <= 3; ++k) {
+    const std::string png = "curves-hopper-random-td3bc-" + std::to_string(k) + ".png";
+    EXPECT_FALSE(cv::imread((plots / png).string()).empty()) << png;
+    EXPECT_NE(md.find("(plots/" + png + ")"), std::string::npos) << png;
+  }
+  EXPECT_FALSE(fs::exists(plots / "curves-hopper-random-td3bc.png")) << "the one chart of fewer conditions";
+  EXPECT_FALSE(fs::exists(plots / "curves-hopper-random-td3bc-9.png"));
+  EXPECT_TRUE(fs::exists(plots / "curves-hopper-random-td3bc-extra.png")) << "only the report's own charts go";
+}
+
 TEST(ExperimentReport, CriticProbeRecordsMakeATable) {
   const std::string dir = make_log_dir(test_name());
   const auto e = experiment::load_experiment(
