@@ -626,19 +626,22 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   write_comparisons_table(md, comparisons, e.seeds.size());
   for (const auto& l : e.learners) {
     std::vector<plot::IntervalRow> rows;
-    std::vector<std::string> groups;
-    for (const auto& [treatment, control] : contrasts) groups.push_back(treatment + " - " + control);
+    std::vector<std::string> groups;  // the contrasts that have a row, a colour each
     for (const auto& c : comparisons) {
       if (c.learner != l.name) continue;
-      const int group = int(std::find(groups.begin(), groups.end(), c.treatment + " - " + c.control) - groups.begin());
-      rows.push_back({c.dataset + "  " + c.treatment + " - " + c.control, c.gain.estimate, c.gain.low, c.gain.high, group});
+      const std::string contrast = c.treatment + " - " + c.control;
+      auto group = std::find(groups.begin(), groups.end(), contrast);
+      if (group == groups.end()) group = groups.insert(groups.end(), contrast);
+      rows.push_back({c.dataset + "  " + contrast, c.gain.estimate, c.gain.low, c.gain.high, int(group - groups.begin())});
     }
     if (rows.empty()) continue;
     plot::IntervalChartOptions chart;
     chart.chart.title = fmt::format("{}: paired gain in {} (normalized points), {:.0f}% bootstrap CI", l.name,
                                     metric_names.at(primary), options.confidence * 100);
     chart.chart.x_label = "gain over the control (same seed)";
-    chart.group_names = groups;
+    // A legend only while each contrast has a colour of its own (a sweep's 31 would repeat them);
+    // every row's label names its contrast anyway.
+    if (int(groups.size()) <= plot::kDistinctColours) chart.group_names = groups;
     const std::string png = "forest-" + l.name + ".png";
     plot::interval_chart((plots_dir / png).string(), rows, chart);
     md << "![gains of " << l.name << "](plots/" << png << ")\n\n";

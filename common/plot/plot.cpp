@@ -31,7 +31,8 @@ namespace {
 
 const cv::Scalar kPalette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
                                {189, 103, 148}, {75, 86, 140}, {194, 119, 227}, {127, 127, 127}};
-cv::Scalar colour(size_t i) { return kPalette[i % (sizeof(kPalette) / sizeof(kPalette[0]))]; }
+static_assert(sizeof(kPalette) / sizeof(kPalette[0]) == kDistinctColours);
+cv::Scalar colour(size_t i) { return kPalette[i % kDistinctColours]; }
 
 std::string format_tick(double v, double step) {
   char buf[32];

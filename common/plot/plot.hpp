@@ -11,6 +11,9 @@
 
 namespace hipode::plot {
 
+// Series, bands and groups take these many colours in turn, then the colours repeat.
+constexpr int kDistinctColours = 8;
+
 // Tick values for [low, high]: about `count` round numbers (1, 2 or 5 times a power of ten).
 std::vector<double> nice_ticks(double low, double high, int count);
 
