@@ -549,9 +549,9 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
         bands.push_back(std::move(band));
         of_band.push_back(&c);
       }
+      remove_curve_charts(plots_dir, "curves-" + dataset + "-" + l.name);
       // Up to kCurvesPerChart conditions on one chart; a sweep of more gets a chart per group of
       // levers, each beside real only and hipode (the bands of seventeen would hide each other).
-      remove_curve_charts(plots_dir, "curves-" + dataset + "-" + l.name);
       constexpr std::size_t kCurvesPerChart = 5;
       std::vector<std::vector<std::size_t>> charts;  // band indices per chart
       if (!bands.empty() && bands.size() <= kCurvesPerChart) {
