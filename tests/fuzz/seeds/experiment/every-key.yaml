@@ -7,6 +7,8 @@ conditions:
   real: {}
   hipode: {augment: []}
   nov: {augment: [--selection, random]}
+  share: {synthetic_from: hipode, synthetic_share: 0.3, synthetic_amount: 0.25}
+  steps: {augment: [], augment_steps: 200}
 learners:
   td3bc: {algo: td3bc}
   iql: {algo: iql, args: [--iql-beta, "3"], datasets: [hopper-medium-replay]}
@@ -18,6 +20,9 @@ goal: {treatment: hipode, control: real, mean_gain: 3, ci_above_zero: 0.5, no_si
 more_seeds:
   seeds: [5, 6]
   cells: [{learner: iql, dataset: hopper-medium-replay}, {learner: td3bc, dataset: walker2d-random}]
+  augment_seeds: [2]
+holm_family: contrasts
+order: conditions
 data_dir: data
 work_dir: work
 results_dir: results
