@@ -495,7 +495,8 @@ TEST(ExperimentReport, ASweepsCurvesComeInGroupsBesideRealAndHipode) {
   const std::string dir = make_log_dir(test_name());
   std::string text = "name: sweep\ndatasets: [hopper-random]\nlearners: {td3bc: {algo: td3bc}}\nseeds: [0, 1]\n"
                      "conditions: {real: {}, hipode: {augment: []}";
-  for (int k = 1; k <= 7; ++k) text += ", lever" + std::to_string(k) + ": {augment: [--candidates, \"" + std::to_string(k + 1) + "\"]}";
+  for (int k = 1; k <= 7; ++k)
+    text += ", lever" + std::to_string(k) + ": {augment: [--candidates, \"" + std::to_string(k + 1) + "\"]}";
   text += "}\nresults_dir: " + dir + "/results\n";
   const auto e = experiment::load_experiment(write_description(dir, text));
   const auto jobs = experiment::plan(e, "/b");
