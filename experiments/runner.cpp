@@ -750,11 +750,11 @@ Status experiment_status(const Experiment& e, const std::vector<Job>& jobs) {
     const auto block = std::find_if(s.blocks.begin(), s.blocks.end(),
                                     [&](const BlockStatus& b) { return b.name == block_name; });
     if (block != s.blocks.end()) ++block->total;
-    const bool remake = to_do.count(j.id) && fs::exists(j.record);
+    const bool recorded = fs::exists(j.record), remake = recorded && to_do.count(j.id);
     if (remake) line.detail = "made again: its record is in, its file is not here";
     // A block answers by its records: remaking a file for later runs does not reopen it.
-    if (fs::exists(j.record) && block != s.blocks.end()) ++block->done;
-    if (fs::exists(j.record) && !remake) {
+    if (recorded && block != s.blocks.end()) ++block->done;
+    if (recorded && !remake) {
       line.state = "done";
       ++s.done;
       if (j.kind == JobKind::kLearn) {
