@@ -167,8 +167,9 @@ void write_scores_table(std::ostringstream& md, const Experiment& e, const RunsB
   md << "\n";
 }
 
-// The primary metric of every seed of (dataset, learner), a row per seed and a column per
-// condition, then each augmented condition minus real only (the pairs the comparisons average).
+// The primary metric of every seed of (dataset, learner): a row per condition and a column per
+// seed, then a row for each augmented condition minus real only (the pairs the comparisons
+// average). Seeds go across because a sweep has many more conditions than seeds.
 void write_per_seed_table(std::ostringstream& md, const Experiment& e, const RunsByCell& runs,
                           const std::string& dataset, const LearnerSpec& l, const std::string& metric,
                           const Condition* real) {
@@ -182,28 +183,29 @@ void write_per_seed_table(std::ostringstream& md, const Experiment& e, const Run
     if (it == runs.end() || !it->second.count(seed)) return std::nullopt;
     return it->second.at(seed)["summary"][metric].get<double>();
   };
-  md << "| seed |";
-  for (const auto& c : e.conditions) md << " " << c.name << " |";
-  if (real)
-    for (const auto& c : e.conditions)
-      if (c.augmented) md << " " << c.name << " - " << real->name << " |";
-  md << "\n|---:|";
-  for (const auto& c : e.conditions) md << "---:|" << (real && c.augmented ? "---:|" : "");
+  md << "| condition |";
+  for (const auto seed : seeds) md << " seed " << seed << " |";
+  md << "\n|---|";
+  for (std::size_t k = 0; k < seeds.size(); ++k) md << "---:|";
   md << "\n";
-  for (const auto seed : seeds) {
-    md << "| " << seed << " |";
-    for (const auto& c : e.conditions) {
+  for (const auto& c : e.conditions) {
+    md << "| " << c.name << " |";
+    for (const auto seed : seeds) {
       const auto v = value(c.name, seed);
       md << " " << (v ? fmt::format("{:.1f}", *v) : "-") << " |";
     }
-    if (real)
-      for (const auto& c : e.conditions) {
-        if (!c.augmented) continue;
+    md << "\n";
+  }
+  if (real)
+    for (const auto& c : e.conditions) {
+      if (!c.augmented) continue;
+      md << "| " << c.name << " - " << real->name << " |";
+      for (const auto seed : seeds) {
         const auto t = value(c.name, seed), r = value(real->name, seed);
         md << " " << (t && r ? fmt::format("{:+.1f}", *t - *r) : "-") << " |";
       }
-    md << "\n";
-  }
+      md << "\n";
+    }
   md << "\n";
 }
 

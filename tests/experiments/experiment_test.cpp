@@ -462,8 +462,8 @@ TEST(ExperimentReport, TablesAndPlotsFromHandMadeRecords) {
       << md;
   EXPECT_NE(md.find("| real | 2 | 17.0 ± 7.1 | 15.0 ± 7.1 | 17.0 ± 7.1 |"), std::string::npos) << md;
   // Seed by seed, the pairs: 10 and 14 (+4), 20 and 21 (+1).
-  EXPECT_NE(md.find("| seed | real | hipode | hipode - real |\n|---:|---:|---:|---:|\n| 3 | 10.0 | 14.0 | +4.0 |\n"
-                    "| 7 | 20.0 | 21.0 | +1.0 |\n"),
+  EXPECT_NE(md.find("| condition | seed 3 | seed 7 |\n|---|---:|---:|\n| real | 10.0 | 20.0 |\n| hipode | 14.0 | 21.0 |\n"
+                    "| hipode - real | +4.0 | +1.0 |\n"),
             std::string::npos) << md;
   // Gains 4 and 1: mean +2.5; bootstrap of two values lies in [1, 4]; t = 2.5 / (2.121 / sqrt 2) = 1.667, p = 0.344.
   // Holm over td3bc's two planned datasets, walker2d's test not made yet counting as p = 1: 2 x 0.344.
@@ -645,8 +645,9 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
   EXPECT_NE(more.find("### hopper-random, td3bc, 3 seeds"), std::string::npos) << more;
   // Last = score + 2: 12, 22, 32; last-5 (both evaluations) = score: 10, 20, 30.
   EXPECT_NE(more.find("| real | 3 | 22.0 ± 10.0 | 20.0 ± 10.0 | 22.0 ± 10.0 |"), std::string::npos) << more;
-  EXPECT_NE(more.find("| 9 | 30.0 | 33.0 | +3.0 |"), std::string::npos) << more;
-  EXPECT_EQ(answer.find("| 9 | 30.0 |"), std::string::npos) << answer;
+  EXPECT_NE(more.find("| real | 10.0 | 20.0 | 30.0 |\n| hipode | 14.0 | 21.0 | 33.0 |\n| hipode - real | +4.0 | +1.0 | +3.0 |"),
+            std::string::npos) << more;
+  EXPECT_EQ(answer.find("seed 9"), std::string::npos) << answer;
   // Gains 4, 1, 3: mean 2.667, sd 1.528, t = 2.667 / (1.528 / sqrt 3) = 3.024 on 2 degrees of
   // freedom: p = 1 - t / sqrt(2 + t^2) = 0.094.
   EXPECT_NE(more.find("| td3bc | hipode - real | hopper-random | 3 | +2.7 |"), std::string::npos) << more;
