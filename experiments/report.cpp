@@ -178,9 +178,10 @@ void write_per_seed_table(std::ostringstream& md, const Experiment& e, const Run
     if (const auto it = runs.find({dataset, l.name, c.name}); it != runs.end())
       for (const auto& [seed, r] : it->second) seeds.insert(seed);
   if (seeds.empty()) return;
-  auto value = [&](const std::string& condition, std::uint64_t seed) -> std::optional<double> {
+  // NaN where a run is missing, so a difference with it is missing too (printed "-").
+  auto value = [&](const std::string& condition, std::uint64_t seed) {
     const auto it = runs.find({dataset, l.name, condition});
-    if (it == runs.end() || !it->second.count(seed)) return std::nullopt;
+    if (it == runs.end() || !it->second.count(seed)) return std::nan("");
     return it->second.at(seed)["summary"][metric].get<double>();
   };
   md << "| condition |";
@@ -188,24 +189,18 @@ void write_per_seed_table(std::ostringstream& md, const Experiment& e, const Run
   md << "\n|---|";
   for (std::size_t k = 0; k < seeds.size(); ++k) md << "---:|";
   md << "\n";
-  for (const auto& c : e.conditions) {
-    md << "| " << c.name << " |";
-    for (const auto seed : seeds) {
-      const auto v = value(c.name, seed);
-      md << " " << (v ? fmt::format("{:.1f}", *v) : "-") << " |";
-    }
+  auto write_row = [&](const std::string& label, const char* format, auto cell) {
+    md << "| " << label << " |";
+    for (const auto seed : seeds) md << " " << number_text(cell(seed), format) << " |";
     md << "\n";
-  }
+  };
+  for (const auto& c : e.conditions)
+    write_row(c.name, "{:.1f}", [&](std::uint64_t seed) { return value(c.name, seed); });
   if (real)
-    for (const auto& c : e.conditions) {
-      if (!c.augmented) continue;
-      md << "| " << c.name << " - " << real->name << " |";
-      for (const auto seed : seeds) {
-        const auto t = value(c.name, seed), r = value(real->name, seed);
-        md << " " << (t && r ? fmt::format("{:+.1f}", *t - *r) : "-") << " |";
-      }
-      md << "\n";
-    }
+    for (const auto& c : e.conditions)
+      if (c.augmented)
+        write_row(c.name + " - " + real->name, "{:+.1f}",
+                  [&](std::uint64_t seed) { return value(c.name, seed) - value(real->name, seed); });
   md << "\n";
 }
 
