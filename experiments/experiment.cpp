@@ -95,6 +95,10 @@ double Experiment::synthetic_amount_taken_from(const std::string& file_condition
   return most;
 }
 
+bool MoreSeeds::runs(const std::string& condition) const {
+  return std::find(conditions.begin(), conditions.end(), condition) != conditions.end();
+}
+
 bool Experiment::is_more_seed(std::uint64_t seed) const {
   return more_seeds && std::find(more_seeds->seeds.begin(), more_seeds->seeds.end(), seed) != more_seeds->seeds.end();
 }
@@ -271,7 +275,7 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
     if (!m.IsMap()) fail(path, "'more_seeds' must be a mapping of 'seeds' and 'cells'");
     for (const auto& kv : m) {
       const auto key = kv.first.as<std::string>();
-      if (key != "seeds" && key != "cells" && key != "augment_seeds")
+      if (key != "seeds" && key != "cells" && key != "augment_seeds" && key != "conditions")
         fail(path, "unknown key 'more_seeds." + key + "'");
     }
     MoreSeeds more;
@@ -297,6 +301,26 @@ Experiment read_experiment(const fs::path& path, const std::vector<std::string>&
       if (std::find(more.cells.begin(), more.cells.end(), std::make_pair(learner, dataset)) != more.cells.end())
         fail(path, "more_seeds.cells: " + learner + " on " + dataset + " is listed twice");
       more.cells.emplace_back(learner, dataset);
+    }
+    if (const YAML::Node listed = m["conditions"]) {
+      if (!listed.IsSequence() || listed.size() == 0)
+        fail(path, "'more_seeds.conditions' must list at least one of the conditions");
+      std::set<std::string> names;
+      for (const auto& item : listed) {
+        const auto name = read_scalar<std::string>(path, item, "more_seeds.conditions");
+        if (std::none_of(e.conditions.begin(), e.conditions.end(), [&](const Condition& c) { return c.name == name; }))
+          fail(path, "more_seeds.conditions: no condition '" + name + "'");
+        if (!names.insert(name).second) fail(path, "more_seeds.conditions: '" + name + "' is listed twice");
+      }
+      for (const auto& c : e.conditions)  // the description's order, whatever the list's
+        if (names.count(c.name)) more.conditions.push_back(c.name);
+      if (e.goal)
+        for (const auto& name : {e.goal->treatment, e.goal->control})
+          if (!names.count(name))
+            fail(path, "more_seeds.conditions: the goal's '" + name + "' is missing (the rule for more seeds compares " +
+                           e.goal->treatment + " with " + e.goal->control + ")");
+    } else {
+      for (const auto& c : e.conditions) more.conditions.push_back(c.name);
     }
     e.more_seeds = std::move(more);
   }
@@ -457,7 +481,11 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
     for (const auto& cell : e.more_seeds->cells) {
       const std::string& dataset = cell.second;
       for (const auto& c : e.conditions) {
-        if (!c.makes_file()) continue;
+        // A file of its own for each condition that makes one and that a condition they run reads.
+        const bool read = std::any_of(e.conditions.begin(), e.conditions.end(), [&](const Condition& x) {
+          return x.augmented && e.more_seeds->runs(x.name) && x.file_condition() == c.name;
+        });
+        if (!c.makes_file() || !read) continue;
         for (const auto a : e.more_seeds->augment_seeds) {
           Job aug = augment_job(dataset, c, a);
           aug.more_seed = true;
@@ -466,7 +494,8 @@ std::vector<Job> plan(const Experiment& e, const fs::path& bin_dir) {
       }
       for (std::size_t k = 0; k < e.more_seeds->seeds.size(); ++k)
         for (const auto& c : e.conditions)
-          jobs.push_back(learn_job(dataset, e.learner(cell.first), c, e.more_seeds->seeds[k], e.seeds.size() + k));
+          if (e.more_seeds->runs(c.name))
+            jobs.push_back(learn_job(dataset, e.learner(cell.first), c, e.more_seeds->seeds[k], e.seeds.size() + k));
     }
   }
   return jobs;

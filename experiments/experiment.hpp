@@ -76,11 +76,16 @@ struct Goal {
 // and the report gives them apart, as a second look beside the answer, never in place of it.
 struct MoreSeeds {
   std::vector<std::uint64_t> seeds;                         // none of the experiment's own seeds
-  std::vector<std::pair<std::string, std::string>> cells;  // (learner, dataset), every condition
+  std::vector<std::pair<std::string, std::string>> cells;  // (learner, dataset)
+  // The conditions they run, in the description's order (every condition unless listed): a
+  // baseline added to the grid later need not run at every more seed.
+  std::vector<std::string> conditions;
   // The augmenter seeds of their synthetic files, the k-th more seed taking augment_seeds[k % count]
   // (files of seeds not among the experiment's own are made for them); none: the experiment's rule.
   // Fresh files make the second look test the method, not one file per condition.
   std::vector<std::uint64_t> augment_seeds;
+
+  bool runs(const std::string& condition) const;
 };
 
 struct Experiment {

@@ -152,10 +152,10 @@ void holm_over_contrasts(const Experiment& e, std::vector<Comparison>& compariso
 }
 
 // The scores of (dataset, learner), a row per condition: seeds, last, last-5, best.
-void write_scores_table(std::ostringstream& md, const Experiment& e, const RunsByCell& runs,
+void write_scores_table(std::ostringstream& md, const std::vector<Condition>& conditions, const RunsByCell& runs,
                         const std::string& dataset, const LearnerSpec& l) {
   md << "| condition | seeds | last | last-5 | best |\n|---|---:|---:|---:|---:|\n";
-  for (const auto& c : e.conditions) {
+  for (const auto& c : conditions) {
     const auto it = runs.find({dataset, l.name, c.name});
     if (it == runs.end()) {
       md << "| " << c.name << " | 0 | | | |\n";
@@ -170,11 +170,11 @@ void write_scores_table(std::ostringstream& md, const Experiment& e, const RunsB
 // The primary metric of every seed of (dataset, learner): a row per condition and a column per
 // seed, then a row for each augmented condition minus real only (the pairs the comparisons
 // average). Seeds go across because a sweep has many more conditions than seeds.
-void write_per_seed_table(std::ostringstream& md, const Experiment& e, const RunsByCell& runs,
+void write_per_seed_table(std::ostringstream& md, const std::vector<Condition>& conditions, const RunsByCell& runs,
                           const std::string& dataset, const LearnerSpec& l, const std::string& metric,
                           const Condition* real) {
   std::set<std::uint64_t> seeds;
-  for (const auto& c : e.conditions)
+  for (const auto& c : conditions)
     if (const auto it = runs.find({dataset, l.name, c.name}); it != runs.end())
       for (const auto& [seed, r] : it->second) seeds.insert(seed);
   if (seeds.empty()) return;
@@ -194,10 +194,10 @@ void write_per_seed_table(std::ostringstream& md, const Experiment& e, const Run
     for (const auto seed : seeds) md << " " << number_text(cell(seed), format) << " |";
     md << "\n";
   };
-  for (const auto& c : e.conditions)
+  for (const auto& c : conditions)
     write_row(c.name, "{:.1f}", [&](std::uint64_t seed) { return value(c.name, seed); });
   if (real)
-    for (const auto& c : e.conditions)
+    for (const auto& c : conditions)
       if (c.augmented)
         write_row(c.name + " - " + real->name, "{:+.1f}",
                   [&](std::uint64_t seed) { return value(c.name, seed) - value(real->name, seed); });
@@ -470,8 +470,9 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
         if (!r.contains("summary") || !r["summary"].contains(primary))
           throw ExperimentError(j.record.string() + ": no summary." + primary);
         if (!j.more_seed) runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
-        if (e.more_seeds && std::find(e.more_seeds->cells.begin(), e.more_seeds->cells.end(),
-                                      std::make_pair(j.learner, j.dataset)) != e.more_seeds->cells.end())
+        if (e.more_seeds && e.more_seeds->runs(j.condition) &&
+            std::find(e.more_seeds->cells.begin(), e.more_seeds->cells.end(), std::make_pair(j.learner, j.dataset)) !=
+                e.more_seeds->cells.end())
           more_runs[{j.dataset, j.learner, j.condition}][j.seed] = r;
         learn_seconds += compute_of(r, r.value("train_seconds", 0.0) + r.value("eval_seconds", 0.0));
         break;
@@ -519,8 +520,8 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     for (const auto& l : e.learners) {
       if (!e.learner_runs_on(l, dataset)) continue;
       md << "### " << dataset << ", " << l.name << "\n\n";
-      write_scores_table(md, e, runs, dataset, l);
-      write_per_seed_table(md, e, runs, dataset, l, primary, real);
+      write_scores_table(md, e.conditions, runs, dataset, l);
+      write_per_seed_table(md, e.conditions, runs, dataset, l, primary, real);
       // Learning curves: every condition's mean over seeds, band = 95% t interval of the mean.
       std::vector<plot::Band> bands;
       std::vector<const Condition*> of_band;  // the condition of each band
@@ -646,21 +647,41 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
 
   // ---- Aggregates over datasets (rliable) --------------------------------------------------
   md << "## Aggregates over datasets (" << metric_names.at(primary)
-     << ")\n\nIQM and mean of all runs pooled over the datasets where every condition has runs, with stratified "
-        "bootstrap CIs (runs resampled within each dataset); P(> " << (real ? real->name : "real")
+     << ")\n\nIQM and mean of all runs pooled over the datasets where every condition shown has runs, with stratified "
+        "bootstrap CIs (runs resampled within each dataset); a condition with runs on fewer of the learner's datasets "
+        "than the others is left out until it catches up, so that every row pools the same datasets. P(> "
+     << (real ? real->name : "real")
      << ") = probability that a run of the condition beats a run of real only on the same dataset, averaged over "
         "datasets (rliable).\n\n| learner | condition | datasets | runs | IQM | mean | P(> "
      << (real ? real->name : "real") << ") |\n|---|---|---:|---:|---|---|---|\n";
+  std::vector<std::string> left_out;  // "learner: condition", behind the others
   for (const auto& l : e.learners) {
-    std::vector<std::string> common;  // datasets with runs of every condition
+    // The conditions with runs on the most datasets (a baseline added later is behind until it
+    // catches up), and the datasets where all of those have runs.
+    auto datasets_with_runs = [&](const Condition& c) {
+      std::size_t n = 0;
+      for (const auto& dataset : e.datasets) n += e.learner_runs_on(l, dataset) && runs.count({dataset, l.name, c.name});
+      return n;
+    };
+    std::size_t most = 0;
+    for (const auto& c : e.conditions) most = std::max(most, datasets_with_runs(c));
+    std::vector<const Condition*> shown;
+    for (const auto& c : e.conditions)
+      if (datasets_with_runs(c) == most)
+        shown.push_back(&c);
+      else
+        left_out.push_back(l.name + ": " + c.name);
+    std::vector<std::string> common;  // datasets with runs of every condition shown
     for (const auto& dataset : e.datasets) {
       if (!e.learner_runs_on(l, dataset)) continue;
       bool all = true;
-      for (const auto& c : e.conditions) all &= runs.count({dataset, l.name, c.name}) > 0;
+      for (const auto* c : shown) all &= runs.count({dataset, l.name, c->name}) > 0;
+      if (real) all &= runs.count({dataset, l.name, real->name}) > 0;
       if (all) common.push_back(dataset);
     }
     if (common.empty()) continue;
-    for (const auto& c : e.conditions) {
+    for (const auto* shown_condition : shown) {
+      const Condition& c = *shown_condition;
       std::vector<std::vector<double>> x, y;
       std::size_t n = 0;
       for (const auto& dataset : common) {
@@ -682,6 +703,11 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     }
   }
   md << "\n";
+  if (!left_out.empty()) {
+    std::string list;
+    for (const auto& name : left_out) list += (list.empty() ? "" : ", ") + name;
+    md << "Left out, with runs on fewer datasets than the others so far: " << list << ".\n\n";
+  }
 
   // ---- The goal ----------------------------------------------------------------------------
   if (e.goal) {
@@ -775,6 +801,12 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
     std::string seed_list;
     for (const auto s : more.seeds) seed_list += (seed_list.empty() ? "" : ", ") + std::to_string(s);
     const std::size_t all_seeds = e.seeds.size() + more.seeds.size();
+    std::vector<Condition> more_conditions;  // the conditions they run, and the contrasts among them
+    for (const auto& c : e.conditions)
+      if (more.runs(c.name)) more_conditions.push_back(c);
+    std::vector<std::pair<std::string, std::string>> more_contrasts;
+    for (const auto& [treatment, control] : contrasts)
+      if (more.runs(treatment) && more.runs(control)) more_contrasts.emplace_back(treatment, control);
     md << "## More seeds: a second look\n\nSeeds " << seed_list << " (`more_seeds` in `" << e.description.string()
        << "`), added to the cells below after their first " << e.seeds.size()
        << " seeds had answered, and counted here with them. Everything above, the goal included, is the answer of "
@@ -790,13 +822,18 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
       md << " The added seeds learn from synthetic files of their own (augmenter seed " << list
          << ", `more_seeds.augment_seeds`); the first seeds' files are those of `augment_seeds`.";
     }
+    if (more_conditions.size() < e.conditions.size()) {
+      std::string list;
+      for (const auto& c : more_conditions) list += (list.empty() ? "`" : ", `") + c.name + "`";
+      md << " They run " << list << " alone (`more_seeds.conditions`), and compare them among themselves.";
+    }
     md << "\n\n";
     if (e.goal) write_more_seeds_rule(md, e, comparisons, *e.goal, more);
     for (const auto& [learner, dataset] : more.cells) {
       const LearnerSpec& l = e.learner(learner);
       md << "### " << dataset << ", " << l.name << ", " << all_seeds << " seeds\n\n";
-      write_scores_table(md, e, more_runs, dataset, l);
-      write_per_seed_table(md, e, more_runs, dataset, l, primary, real);
+      write_scores_table(md, more_conditions, more_runs, dataset, l);
+      write_per_seed_table(md, more_conditions, more_runs, dataset, l, primary, real);
     }
     std::vector<Comparison> second_look;
     auto cells_of = [&](const LearnerSpec& l) {
@@ -804,11 +841,11 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
                                        [&](const auto& cell) { return cell.first == l.name; }));
     };
     for (const auto& l : e.learners)
-      for (const auto& [treatment, control] : contrasts)
+      for (const auto& [treatment, control] : more_contrasts)
         for (auto& c : compare(e, more_runs, l, treatment, control, primary, options, cells_of(l)))
           second_look.push_back(std::move(c));
     if (e.holm_over_contrasts)
-      holm_over_contrasts(e, second_look, [&](const LearnerSpec& l) { return contrasts.size() * cells_of(l); });
+      holm_over_contrasts(e, second_look, [&](const LearnerSpec& l) { return more_contrasts.size() * cells_of(l); });
     md << "Paired differences over every seed (" << metric_names.at(primary) << "):\n\n";
     write_comparisons_table(md, second_look, all_seeds);
   }

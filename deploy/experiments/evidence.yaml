@@ -23,6 +23,12 @@ conditions:
   real: {}                                       # real data only
   hipode: {augment: []}                          # HIPODE, augmenter defaults
   nov: {augment: [--selection, random]}          # a random candidate instead of argmax V
+  # The issue's data-only baselines, pre-registered to run after the required grid (docs/evidence.md,
+  # "The question"), added 2026-12-25 once it was whole, before the more seeds: the held-out Repeat
+  # gained as much as HIPODE, so these say whether the grid's gains need synthetic rows at all.
+  # They change no record and no contrast of the answer (each contrast is Holm-corrected on its own).
+  repeat: {augment: [--method, repeat]}          # the data's own transitions in the synthetic slots
+  state-noise: {augment: [--method, state-noise]}  # the same rows, Gaussian noise on s and s'
 
 learners:
   td3bc: {algo: td3bc}                           # all datasets
@@ -54,9 +60,12 @@ budget:
 #   hopper-random TD3+BC: [-3.9, +7.8], t [-6.6, +11.9] (2026-12-24, its real and HIPODE seeds in;
 #   NoV's do not enter the rule)
 #   walker2d-random TD3+BC: [-1.6, +1.6], t [-2.4, +2.9] (2026-12-24, 21:50, its block whole)
+# The more seeds were decided for the answer's three conditions, before the baselines were added:
+# they run those alone (`conditions`, 2026-12-25, before any more seed ran).
 more_seeds:
   seeds: [5, 6, 7, 8, 9]
   augment_seeds: [1]
+  conditions: [real, hipode, nov]
   cells:                        # in run order: walker2d's HIPODE - NoV loss first (one file or the method?)
     - {learner: td3bc, dataset: walker2d-medium-replay}
     - {learner: iql, dataset: hopper-medium-replay}

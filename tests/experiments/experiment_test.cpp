@@ -217,6 +217,40 @@ TEST(ExperimentPlan, MoreSeedsRunLastAndAreMarked) {
   EXPECT_DOUBLE_EQ(s.blocks[2].eta_seconds, s.eta_seconds);
 }
 
+// More seeds of some conditions alone (more_seeds.conditions): the others get no more seed and
+// no file of their own; a condition that reads another's file brings that file.
+TEST(ExperimentPlan, MoreSeedsCanRunSomeConditionsAlone) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string three = std::string(kSmall) +
+                            "more_seeds: {seeds: [9], augment_seeds: [1], conditions: [share, real], cells: "
+                            "[{learner: td3bc, dataset: hopper-random}]}\n";
+  std::string text = three;
+  text.replace(text.find("learners:\n"), 10,
+               "  nov: {augment: [--selection, random]}\n  share: {synthetic_from: nov, synthetic_share: 0.3}\nlearners:\n");
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  ASSERT_TRUE(e.more_seeds);
+  EXPECT_EQ(e.more_seeds->conditions, (std::vector<std::string>{"real", "share"})) << "the description's order";
+  const auto jobs = experiment::plan(e, "/b");
+  std::vector<std::string> more;
+  for (const auto& j : jobs)
+    if (j.more_seed) more.push_back(j.id);
+  EXPECT_EQ(more, (std::vector<std::string>{"augment/hopper-random/nov/a1", "learn/hopper-random/td3bc/real/s9",
+                                            "learn/hopper-random/td3bc/share/s9"}));
+  const auto& share = job_of(jobs, "learn/hopper-random/td3bc/share/s9");
+  EXPECT_EQ(share.needs.back(), "augment/hopper-random/nov/a1");
+  // The rule for more seeds needs the goal's two conditions among them.
+  const std::string with_goal = std::string(kSmall) + "goal: {treatment: hipode, control: real}\n" +
+                                "more_seeds: {seeds: [9], conditions: [hipode], cells: [{learner: td3bc, dataset: "
+                                "hopper-random}]}\n";
+  try {
+    experiment::load_experiment(write_description(dir, with_goal));
+    ADD_FAILURE() << "a goal without its control was accepted";
+  } catch (const experiment::ExperimentError& ex) {
+    EXPECT_NE(std::string(ex.what()).find("more_seeds.conditions: the goal's 'real' is missing"), std::string::npos)
+        << ex.what();
+  }
+}
+
 // More seeds on synthetic files of their own (more_seeds.augment_seeds): those files are made once
 // per dataset and condition after the required grid, each just before the first cell that reads it,
 // and only the more seeds use them.
@@ -407,6 +441,10 @@ TEST(ExperimentPlan, BadDescriptionsAreRefusedNamingTheKey) {
   refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: []}\n", "more_seeds.cells");
   refused(base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: [{learner: td3bc}]}\n", "{learner: L, dataset: D}");
   refused(base + "seeds: [0]\nmore_seeds: {seed: [1]}\n", "more_seeds.seed");
+  const std::string more = base + "seeds: [0]\nmore_seeds: {seeds: [1], cells: [{learner: td3bc, dataset: hopper-random}], ";
+  refused(more + "conditions: [nov]}\n", "more_seeds.conditions: no condition 'nov'");
+  refused(more + "conditions: [real, real]}\n", "'real' is listed twice");
+  refused(more + "conditions: []}\n", "'more_seeds.conditions' must list");
   const std::string with = "name: x\ndatasets: [hopper-random]\nlearners: {td3bc: {algo: td3bc}}\nseeds: [0]\n"
                            "conditions: {real: {}, hipode: {augment: []}, ";
   refused(with + "b: {synthetic_from: nov}}\n", "synthetic_from 'nov' is not a condition with 'augment'");
@@ -662,6 +700,59 @@ TEST(ExperimentReport, MoreSeedsAreASecondLookBesideTheAnswer) {
   const std::string md2 = text_of(write_test_report(e2, experiment::plan(e2, "/b"), dir));
   EXPECT_NE(md2.find("The added seeds learn from synthetic files of their own (augmenter seed 2, "), std::string::npos)
       << md2;
+}
+
+// More seeds of some conditions alone: the second look shows and compares those; the answer keeps
+// every condition.
+TEST(ExperimentReport, MoreSeedsOfSomeConditionsCompareThemAlone) {
+  const std::string dir = make_log_dir(test_name());
+  std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n" +
+                     "more_seeds: {seeds: [9], conditions: [real, hipode], cells: [{learner: td3bc, dataset: "
+                     "hopper-random}]}\n";
+  text.replace(text.find("learners:\n"), 10, "  nov: {augment: [--selection, random]}\nlearners:\n");
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  for (const auto& [condition, seed, score] : std::vector<std::tuple<std::string, int, double>>{
+           {"real", 3, 10}, {"real", 7, 20}, {"hipode", 3, 14}, {"hipode", 7, 21}, {"nov", 3, 12}, {"nov", 7, 22},
+           {"real", 9, 30}, {"hipode", 9, 33}})
+    write_learn_record(e, "hopper-random", condition, seed, score);
+  const std::string md = text_of(write_test_report(e, experiment::plan(e, "/b"), dir));
+  const auto second_look = md.find("## More seeds: a second look");
+  ASSERT_NE(second_look, std::string::npos) << md;
+  const std::string answer = md.substr(0, second_look);
+  const std::string more = md.substr(second_look, md.find("## The synthetic data") - second_look);
+  EXPECT_NE(answer.find("| td3bc | hipode - nov | hopper-random | 2 |"), std::string::npos) << answer;
+  EXPECT_NE(answer.find("| nov | 2 |"), std::string::npos) << answer;
+  EXPECT_NE(more.find("They run `real`, `hipode` alone (`more_seeds.conditions`)"), std::string::npos) << more;
+  EXPECT_NE(more.find("| td3bc | hipode - real | hopper-random | 3 | +2.7 |"), std::string::npos) << more;
+  EXPECT_EQ(more.find("nov"), std::string::npos) << "no row, no contrast of a condition they do not run: " << more;
+  EXPECT_NE(more.find("| hipode - real | +4.0 | +1.0 | +3.0 |"), std::string::npos) << more;
+}
+
+// A condition added after the others (a baseline) is left out of the aggregates until it has runs
+// on as many datasets, so that every row pools the same datasets.
+TEST(ExperimentReport, AggregatesLeaveOutAConditionBehindTheOthers) {
+  const std::string dir = make_log_dir(test_name());
+  std::string text = std::string(kSmall) + "results_dir: " + dir + "/results\n";
+  text.replace(text.find("learners:\n"), 10, "  nov: {augment: [--selection, random]}\nlearners:\n");
+  const auto e = experiment::load_experiment(write_description(dir, text));
+  for (const std::string dataset : {"hopper-random", "walker2d-medium-replay"})
+    for (const auto& [condition, seed, score] : std::vector<std::tuple<std::string, int, double>>{
+             {"real", 3, 10}, {"real", 7, 20}, {"hipode", 3, 14}, {"hipode", 7, 21}})
+      write_learn_record(e, dataset, condition, seed, score);
+  write_learn_record(e, "hopper-random", "nov", 3, 12);
+  const std::string md = text_of(write_test_report(e, experiment::plan(e, "/b"), dir));
+  const auto aggregates = md.substr(md.find("## Aggregates"));
+  EXPECT_NE(aggregates.find("| td3bc | real | 2 | 4 |"), std::string::npos) << aggregates;
+  EXPECT_NE(aggregates.find("| td3bc | hipode | 2 | 4 |"), std::string::npos) << aggregates;
+  EXPECT_EQ(aggregates.find("| td3bc | nov |"), std::string::npos) << aggregates;
+  EXPECT_NE(aggregates.find("Left out, with runs on fewer datasets than the others so far: td3bc: nov."),
+            std::string::npos)
+      << aggregates;
+  // Once it has caught up, it is back, over the same datasets.
+  write_learn_record(e, "walker2d-medium-replay", "nov", 3, 12);
+  const std::string caught_up = text_of(write_test_report(e, experiment::plan(e, "/b"), dir));
+  EXPECT_NE(caught_up.find("| td3bc | nov | 2 | 2 |"), std::string::npos) << caught_up;
+  EXPECT_EQ(caught_up.find("Left out"), std::string::npos) << caught_up;
 }
 
 // The rule for more seeds, checked against the description's more_seeds: a cell whose seeds are all
