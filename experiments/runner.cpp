@@ -45,23 +45,27 @@ std::string now_utc() {
   return buffer;
 }
 
+// A git command's output, trailing blanks removed; empty if it failed.
+std::string git_output(const char* command) {
+  std::string out;
+  if (FILE* p = popen(command, "r")) {
+    char buffer[256];
+    while (fgets(buffer, sizeof buffer, p)) out += buffer;
+    if (pclose(p) != 0) return std::string();
+  }
+  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+  return out;
+}
+
+// The tracked files that differ from the commit checked out, one per line (`git status` short form).
+std::string checkout_changes() { return git_output("git status --porcelain --untracked-files=no 2>/dev/null"); }
+
 // The commit checked out where the runner runs (whose description it reads), "-dirty" if the work
 // tree differs ("unknown" outside git). Not necessarily the one its binaries were built from.
 std::string current_commit() {
-  auto run = [](const char* command) {
-    std::string out;
-    if (FILE* p = popen(command, "r")) {
-      char buffer[256];
-      while (fgets(buffer, sizeof buffer, p)) out += buffer;
-      if (pclose(p) != 0) return std::string();
-    }
-    while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-    return out;
-  };
-  const std::string head = run("git rev-parse HEAD 2>/dev/null");
+  const std::string head = git_output("git rev-parse HEAD 2>/dev/null");
   if (head.empty()) return "unknown";
-  const std::string changes = run("git status --porcelain --untracked-files=no 2>/dev/null");
-  return changes.empty() ? head : head + "-dirty";
+  return checkout_changes().empty() ? head : head + "-dirty";
 }
 
 }  // namespace
@@ -448,6 +452,11 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   if (options.nice > getpriority(PRIO_PROCESS, 0)) setpriority(PRIO_PROCESS, 0, options.nice);
   fs::remove(e.work_dir / "paused");
   const std::string commit = current_commit();
+  // Said at once, since every record this runner writes carries it (a report rebuilt and not yet
+  // committed is enough): stop, commit, and run again, and no record says -dirty.
+  if (commit.ends_with("-dirty"))
+    spdlog::warn("the checkout differs from its commit, so this runner's records will say {}:\n{}", commit,
+                 checkout_changes());
   // A data file already at hand must be the one its record describes: jobs that read it would
   // otherwise mix results of two different files (made on another machine, or by other code).
   for (const auto& j : jobs) {

@@ -381,6 +381,35 @@ TEST(ExperimentRun, SkipMoreSeedsLeavesTheSecondLookForLater) {
   EXPECT_FALSE(some.count("augment/walker2d-medium-replay/hipode/a1")) << "the more seeds' own file";
 }
 
+// A runner started in a checkout that differs from its commit says so at once, naming the files,
+// since every record it writes will carry "-dirty"; in a clean one it says nothing of the kind.
+TEST(ExperimentRun, ADirtyCheckoutIsSaidAtTheStart) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string repo = dir + "/repo";
+  fs::create_directories(repo);
+  std::ofstream(repo + "/notes.txt") << "first\n";
+  const std::string git = "git -C " + repo + " -c user.email=test@hipode -c user.name=test ";
+  ASSERT_EQ(std::system((git + "init -q && " + git + "add notes.txt && " + git + "commit -q -m first").c_str()), 0);
+  const std::string description = write_description(
+      dir, std::string(kSmall) + "results_dir: " + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir +
+               "/data\n");
+  auto runner_says = [&](const std::string& label) {
+    Process runner(kExperiment, {"run", description, "--nice", "0", "--only", "no-such-job/"}, dir, label,
+                   {"GIT_DIR=" + repo + "/.git", "GIT_WORK_TREE=" + repo});
+    DumpOnFailure dump({&runner});
+    EXPECT_EQ(runner.wait(60s), 0);
+    return text_of(dir + "/" + label + ".out") + text_of(dir + "/" + label + ".err");
+  };
+  const std::string clean = runner_says("clean");
+  EXPECT_NE(clean.find("jobs to do of"), std::string::npos) << clean;
+  EXPECT_EQ(clean.find("differs from its commit"), std::string::npos) << clean;
+  std::ofstream(repo + "/notes.txt") << "changed\n";
+  const std::string dirty = runner_says("dirty");
+  EXPECT_NE(dirty.find("the checkout differs from its commit, so this runner's records will say "), std::string::npos)
+      << dirty;
+  EXPECT_NE(dirty.find(" M notes.txt"), std::string::npos) << dirty;
+}
+
 // Each program says what it was built from; one that cannot (an older build) is "unknown".
 TEST(ExperimentRun, ProgramsSayWhatTheyWereBuiltFrom) {
   experiment::Job learn, other;
