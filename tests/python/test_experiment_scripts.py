@@ -218,3 +218,42 @@ class Acceptance(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class PairedPower(unittest.TestCase):
+    def write_records(self, root, condition, scores):
+        folder = os.path.join(root, "x", "hopper-medium", "td3bc", condition)
+        os.makedirs(folder)
+        for seed, score in enumerate(scores):
+            with open(os.path.join(folder, f"s{seed}.json"), "w") as f:
+                json.dump({"seed": seed, "summary": {"last_k_mean": score}}, f)
+
+    def run_script(self, results, *extra):
+        return subprocess.run([sys.executable, os.path.join(SCRIPTS, "paired-power.py"), "--results", results,
+                               "--experiment", "x", "--dataset", "hopper-medium", "--trials", "1000", *extra],
+                              capture_output=True, text=True)
+
+    def test_the_spread_of_the_paired_differences_sets_the_power(self):
+        with tempfile.TemporaryDirectory() as results:
+            self.write_records(results, "real", [10, 20, 30, 40, 50])
+            self.write_records(results, "a", [11, 22, 33, 44, 55])  # +1..+5: mean +3, sd 1.58
+            self.write_records(results, "b", [10, 20, 30, 40, 60])  # 0, 0, 0, 0, +10: mean +2, sd 4.47
+            out = self.run_script(results)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            self.assertIn("| a | 5 | +3.0 | 1.6 |", out.stdout)
+            self.assertIn("| b | 5 | +2.0 | 4.5 |", out.stdout)
+            self.assertIn("median sd 3.03 over 2 conditions", out.stdout)
+            power = {int(line.split()[0]): float(line.split(": ")[1]) for line in out.stdout.splitlines()
+                     if line.startswith("  ") and " seeds find a gain of 3: " in line}
+            self.assertEqual(sorted(power), [5, 10, 20, 30, 40])
+            # A gain of 3 at an sd of 3.03: about 0.40 at 5 seeds (t-test, normal differences), near 1 at 40.
+            self.assertGreater(power[5], 0.3)
+            self.assertLess(power[5], 0.5)
+            self.assertGreater(power[40], 0.99)
+            self.assertEqual(out.stdout, self.run_script(results).stdout, "the same records, the same figures")
+
+    def test_missing_records_are_named(self):
+        with tempfile.TemporaryDirectory() as results:
+            out = self.run_script(results)
+            self.assertEqual(out.returncode, 2)
+            self.assertIn("no records in", out.stderr)
