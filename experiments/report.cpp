@@ -658,19 +658,19 @@ fs::path write_report(const Experiment& e, const std::vector<Job>& jobs, const R
   for (const auto& l : e.learners) {
     // The conditions with runs on the most datasets (a baseline added later is behind until it
     // catches up), and the datasets where all of those have runs.
-    auto datasets_with_runs = [&](const Condition& c) {
+    std::vector<std::size_t> datasets_with_runs;  // per condition
+    for (const auto& c : e.conditions) {
       std::size_t n = 0;
       for (const auto& dataset : e.datasets) n += e.learner_runs_on(l, dataset) && runs.count({dataset, l.name, c.name});
-      return n;
-    };
-    std::size_t most = 0;
-    for (const auto& c : e.conditions) most = std::max(most, datasets_with_runs(c));
+      datasets_with_runs.push_back(n);
+    }
+    const std::size_t most = *std::max_element(datasets_with_runs.begin(), datasets_with_runs.end());
     std::vector<const Condition*> shown;
-    for (const auto& c : e.conditions)
-      if (datasets_with_runs(c) == most)
-        shown.push_back(&c);
+    for (std::size_t k = 0; k < e.conditions.size(); ++k)
+      if (datasets_with_runs[k] == most)
+        shown.push_back(&e.conditions[k]);
       else
-        left_out.push_back(l.name + ": " + c.name);
+        left_out.push_back(l.name + ": " + e.conditions[k].name);
     std::vector<std::string> common;  // datasets with runs of every condition shown
     for (const auto& dataset : e.datasets) {
       if (!e.learner_runs_on(l, dataset)) continue;

@@ -61,7 +61,7 @@ def main() -> int:
         return 2
     control = scores(cell / args.control)
     spreads = []
-    print(f"| condition | pairs | mean difference | sd of the differences |\n|---|---:|---:|---:|")
+    print("| condition | pairs | mean difference | sd of the differences |\n|---|---:|---:|---:|")
     for folder in sorted(p for p in cell.iterdir() if p.is_dir() and p.name != args.control):
         treated = scores(folder)
         differences = [treated[s] - control[s] for s in sorted(treated) if s in control]
