@@ -1,11 +1,13 @@
 #include "dashboard/http_server.hpp"
 
+#include <algorithm>
 #include <deque>
 #include <utility>  // before Boost 1.74's asio, which uses std::exchange without it
 #include <optional>
 #include <set>
 #include <stdexcept>
 #include <thread>
+#include <vector>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -35,6 +37,15 @@ const char* reason_of(int status) {
   }
   return "";
 }
+
+// The Fetch Standard's port blocking list (https://fetch.spec.whatwg.org/#port-blocking, as of
+// 2024: 4190 and 6679 were the last added); chromium's and Firefox's follow it.
+constexpr uint16_t kBadPorts[] = {0,    1,    7,    9,    11,   13,   15,   17,   19,   20,   21,   22,   23,   25,
+                                  37,   42,   43,   53,   69,   77,   79,   87,   95,   101,  102,  103,  104,  109,
+                                  110,  111,  113,  115,  117,  119,  123,  135,  137,  139,  143,  161,  179,  389,
+                                  427,  465,  512,  513,  514,  515,  526,  530,  531,  532,  540,  548,  554,  556,
+                                  563,  587,  601,  636,  989,  990,  993,  995,  1719, 1720, 1723, 2049, 3659, 4045,
+                                  4190, 5060, 5061, 6000, 6566, 6665, 6666, 6667, 6668, 6669, 6679, 6697, 10080};
 
 std::string event_text(const std::string& event, const std::string& data) {
   // One data line: the JSON the dashboard sends has no raw newline (strings escape it).
@@ -261,6 +272,10 @@ struct HttpServer::Impl {
   }
 };
 
+bool browsers_refuse_port(uint16_t port) {
+  return std::find(std::begin(kBadPorts), std::end(kBadPorts), port) != std::end(kBadPorts);
+}
+
 HttpServer::HttpServer(HttpServerOptions options, Handler handler, std::function<std::string()> first_event)
     : impl_(std::make_unique<Impl>()) {
   impl_->options = std::move(options);
@@ -275,15 +290,28 @@ void HttpServer::start() {
   error_code ec;
   const auto address = asio::ip::make_address(s.options.bind, ec);
   if (ec) throw std::runtime_error("--bind " + s.options.bind + ": not an IP address (" + ec.message() + ")");
+  const std::string where = s.options.bind + ":" + std::to_string(s.options.port);
+  if (s.options.port != 0 && browsers_refuse_port(s.options.port))
+    throw std::runtime_error("cannot serve on " + where + ": browsers refuse to load pages from port " +
+                             std::to_string(s.options.port) + " (the Fetch Standard's bad ports); choose another --port");
   const tcp::endpoint endpoint(address, s.options.port);
-  s.acceptor.open(endpoint.protocol(), ec);
-  if (!ec) s.acceptor.set_option(asio::socket_base::reuse_address(true), ec);
-  if (!ec) s.acceptor.bind(endpoint, ec);
-  if (!ec) s.acceptor.listen(asio::socket_base::max_listen_connections, ec);
-  if (ec)
-    throw std::runtime_error("cannot listen on " + s.options.bind + ":" + std::to_string(s.options.port) + ": " +
-                             ec.message() + (ec == asio::error::address_in_use ? " (choose another --port)" : ""));
-  s.port = s.acceptor.local_endpoint().port();
+  // Any port: one the kernel gives that browsers refuse stays bound here while it is asked again,
+  // so it cannot give the same one twice; they are let go once a good one listens.
+  std::vector<tcp::acceptor> refused_by_browsers;
+  for (;;) {
+    s.acceptor.open(endpoint.protocol(), ec);
+    if (!ec) s.acceptor.set_option(asio::socket_base::reuse_address(true), ec);
+    if (!ec) s.acceptor.bind(endpoint, ec);
+    if (!ec) s.acceptor.listen(asio::socket_base::max_listen_connections, ec);
+    if (ec)
+      throw std::runtime_error("cannot listen on " + where + ": " + ec.message() +
+                               (ec == asio::error::address_in_use ? " (choose another --port)" : ""));
+    s.port = s.acceptor.local_endpoint().port();
+    if (!browsers_refuse_port(s.port)) break;
+    refused_by_browsers.push_back(std::move(s.acceptor));
+    s.acceptor = tcp::acceptor(s.io);
+  }
+  for (auto& a : refused_by_browsers) a.close(ec);
   s.accept();
   s.thread = std::thread([&s] { s.io.run(); });
 }

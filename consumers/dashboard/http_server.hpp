@@ -25,7 +25,7 @@ struct HttpResponse {
 
 struct HttpServerOptions {
   std::string bind = "127.0.0.1";
-  uint16_t port = 0;                 // 0: any free port (port() says which)
+  uint16_t port = 0;                 // 0: any free port browsers load pages from (port() says which)
   std::string events_path = "/events";
   size_t max_connections = 4096;
   size_t max_header_bytes = 8192;
@@ -40,6 +40,11 @@ struct HttpServerCounts {
   size_t open = 0, subscribers = 0;
 };
 
+// Whether browsers refuse to load pages from this port: the Fetch Standard's "bad ports"
+// (https://fetch.spec.whatwg.org/#port-blocking; chromium says ERR_UNSAFE_PORT). The kernel
+// hands out several of them as ephemeral ports (3659, 4045, 5060, 6000, 6665-6669, ...).
+bool browsers_refuse_port(uint16_t port);
+
 class HttpServer {
  public:
   // handler(target) answers a GET of any path but the events path; it runs on the server's thread.
@@ -50,8 +55,9 @@ class HttpServer {
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
 
-  // Binds and listens (throws std::runtime_error naming the address if it cannot), then serves
-  // on its own thread.
+  // Binds and listens (throws std::runtime_error naming the address if it cannot, or if the port
+  // asked for is one browsers refuse), then serves on its own thread. Asked for any port, it
+  // never keeps one browsers refuse: it asks the kernel again.
   void start();
   void stop();
   uint16_t port() const;

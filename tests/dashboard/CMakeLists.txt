@@ -12,6 +12,6 @@ target_link_libraries(hipode_dashboard_test PRIVATE hipode_test_browser hipode_b
 target_compile_options(hipode_dashboard_test PRIVATE ${HIPODE_WARNINGS})
 target_compile_definitions(hipode_dashboard_test PRIVATE HIPODE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(hipode_dashboard_test hipode-dashboard hipode-launch hipode-make-datasets hipode-produce hipode-augment
-                 hipode-learn hipode-collect)
+                 hipode-learn hipode-collect hipode-record)
 gtest_discover_tests(hipode_dashboard_test DISCOVERY_TIMEOUT 30
                      PROPERTIES LABELS "dashboard;process;browser" TIMEOUT ${HIPODE_TIMEOUT_300} SKIP_RETURN_CODE 77)

@@ -1,12 +1,15 @@
 // hipode-dashboard as a whole process, looked at in a real browser (headless chromium driven over
 // its DevTools protocol, tests/support/browser.hpp): a running tiny pipeline (every stage on the
 // page, a learner's new score on the page within 2 s of its report, a screenshot kept in the
-// test's logs), requests it must refuse, a thousand connections at once, finished runs.
+// test's logs), requests it must refuse, a thousand connections at once, finished runs, ports
+// browsers refuse.
 // DDS domains 126..129, one per test.
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <boost/asio.hpp>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -95,6 +98,28 @@ bus::BusConfig bus_config(int domain) {
 }
 
 std::string js_string(const std::string& s) { return json(s).dump(); }
+
+// An experiment's learner record (experiments/README.md) with 5 evaluations scoring scale x k + seed.
+void write_learn_record(const std::string& results, const std::string& dataset, const std::string& condition, int seed,
+                        double scale) {
+  json evaluations = json::array();
+  for (int k = 1; k <= 5; ++k) evaluations.push_back({{"step", 1000 * k}, {"score", scale * k + seed}, {"return_mean", 1}});
+  const fs::path p = fs::path(results) / dataset / "td3bc" / condition / ("s" + std::to_string(seed) + ".json");
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << json{{"kind", "learn"}, {"dataset", dataset}, {"learner", "td3bc"},
+                           {"condition", condition}, {"seed", seed}, {"evaluations", evaluations}}.dump();
+}
+
+// A network namespace of the test's own, its loopback up; removed with the object.
+struct NetworkNamespace {
+  explicit NetworkNamespace(const std::string& ns) : name(ns) {
+    if (std::system(("ip netns add " + name + " && ip netns exec " + name + " ip link set lo up").c_str()) != 0)
+      throw std::runtime_error("cannot make the network namespace " + name);
+  }
+  ~NetworkNamespace() { std::system(("ip netns del " + name + " 2>/dev/null").c_str()); }
+  int exec(const std::string& command) const { return std::system(("ip netns exec " + name + " " + command).c_str()); }
+  std::string name;
+};
 
 }  // namespace
 
@@ -240,19 +265,11 @@ TEST(Dashboard, RefusesWhatIsNotAPageRequestAndOutlivesAThousandConnections) {
 TEST(Dashboard, ShowsFinishedRunsWithSeedsAggregatedAndRefusesAFolderWithoutRuns) {
   if (hipode::testing::chromium_path().empty()) GTEST_SKIP() << "chromium is not installed";
   const std::string logs = make_log_dir(test_name()), results = logs + "/results";
-  auto write_record = [&](const std::string& condition, int seed, double scale, const std::string& dataset = "hopper-medium-replay") {
-    json evaluations = json::array();
-    for (int k = 1; k <= 5; ++k) evaluations.push_back({{"step", 1000 * k}, {"score", scale * k + seed}, {"return_mean", 1}});
-    const fs::path p = fs::path(results) / dataset / "td3bc" / condition / ("s" + std::to_string(seed) + ".json");
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << json{{"kind", "learn"}, {"dataset", dataset}, {"learner", "td3bc"},
-                             {"condition", condition}, {"seed", seed}, {"evaluations", evaluations}}.dump();
-  };
   for (int seed = 0; seed < 3; ++seed) {
-    write_record("real", seed, 4.0);
-    write_record("hipode", seed, 5.0);
+    write_learn_record(results, "hopper-medium-replay", "real", seed, 4.0);
+    write_learn_record(results, "hopper-medium-replay", "hipode", seed, 5.0);
   }
-  write_record("real", 0, 3.0, "walker2d-medium-replay");
+  write_learn_record(results, "walker2d-medium-replay", "real", 0, 3.0);
   Process board(kDashboard, {"--run", results, "--port", "0"}, logs, "dashboard");
   DumpOnFailure dump{&board};
   const std::string url = start_dashboard(board);
@@ -277,6 +294,40 @@ TEST(Dashboard, ShowsFinishedRunsWithSeedsAggregatedAndRefusesAFolderWithoutRuns
   Process refused(kDashboard, {"--run", logs + "/empty", "--port", "0"}, logs, "refused");
   EXPECT_EQ(refused.wait(20s).value_or(-1), 2);
   EXPECT_NE(refused.stderr_text().find("no run in it"), std::string::npos) << refused.stderr_text();
+}
+
+// Browsers refuse to load pages from some ports (the Fetch Standard's bad ports; chromium's
+// ERR_UNSAFE_PORT), and the kernel gives some of them as ephemeral ports: a dashboard on port
+// 3659 showed chromium an empty page (a CI failure of the test above). In a namespace whose
+// ephemeral ports are 6665..6670, five of them refused by browsers, any port must be 6670; one
+// asked for by name that browsers refuse is an error saying so.
+TEST(Dashboard, NeverServesOnAPortBrowsersRefuse) {
+  if (geteuid() != 0) GTEST_SKIP() << "a network namespace needs root";
+  const std::string logs = make_log_dir(test_name()), results = logs + "/results";
+  write_learn_record(results, "hopper-medium-replay", "real", 0, 4.0);
+  const NetworkNamespace ns("hipode-badport-" + std::to_string(getpid()));
+  ASSERT_EQ(ns.exec("sysctl -q -w net.ipv4.ip_local_port_range='6665 6670'"), 0);
+  for (int i = 0; i < 4; ++i) {
+    Process board("/usr/sbin/ip", {"netns", "exec", ns.name, kDashboard, "--run", results, "--port", "0"}, logs,
+                  "dashboard-" + std::to_string(i));
+    DumpOnFailure dump{&board};
+    EXPECT_EQ(start_dashboard(board), "http://127.0.0.1:6670/");
+    board.kill(SIGTERM);
+    EXPECT_EQ(board.wait(20s).value_or(-1), 0);
+  }
+  Process named("/usr/sbin/ip", {"netns", "exec", ns.name, kDashboard, "--run", results, "--port", "6666"}, logs, "named");
+  EXPECT_EQ(named.wait(20s).value_or(-1), 2);
+  EXPECT_NE(named.stderr_text().find("browsers refuse to load pages from port 6666"), std::string::npos)
+      << named.stderr_text();
+  // The premise, in chromium: it will not even try such a port.
+  if (hipode::testing::chromium_path().empty()) return;
+  Browser browser(logs);
+  try {
+    browser.navigate("http://127.0.0.1:6666/");
+    ADD_FAILURE() << "chromium loaded a page from port 6666";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("ERR_UNSAFE_PORT"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Dashboard, StartedByTheLauncherBesideItsPipelineAndNeverItsReasonToFail) {

@@ -1,6 +1,7 @@
 #include "support/browser.hpp"
 
 #include <csignal>
+#include <cstdio>
 #include <utility>  // before Boost 1.74's asio, which uses std::exchange without it
 #include <filesystem>
 #include <fstream>
@@ -142,8 +143,14 @@ json Browser::call(const std::string& method, const json& params) {
 }
 
 void Browser::navigate(const std::string& url) {
-  call("Page.navigate", {{"url", url}});
-  wait_until("document.readyState === 'complete'", std::chrono::seconds(30));
+  // chromium answers a page it will not load (a refused port: ERR_UNSAFE_PORT; nothing
+  // listening) with an error text and an empty page, not a failure.
+  const json r = call("Page.navigate", {{"url", url}});
+  if (const std::string error = r.value("errorText", std::string()); !error.empty())
+    throw std::runtime_error("chromium could not load " + url + ": " + error);
+  if (!wait_until("location.href === new URL(" + json(url).dump() + ").href && document.readyState === 'complete'",
+                  std::chrono::seconds(30)))
+    throw std::runtime_error("chromium did not finish loading " + url);
 }
 
 json Browser::evaluate(const std::string& expression) {
@@ -158,9 +165,20 @@ bool Browser::wait_until(const std::string& expression, std::chrono::millisecond
   const auto deadline = std::chrono::steady_clock::now() + timeout * time_scale();
   for (;;) {
     if (evaluate("!!(" + expression + ")") == json(true)) return true;
-    if (std::chrono::steady_clock::now() > deadline) return false;
+    if (std::chrono::steady_clock::now() > deadline) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+  // What the page showed instead, for the test's log.
+  std::string shown;
+  try {
+    shown = evaluate("location.href + ' (' + document.readyState + '): ' + (document.body ? document.body.innerText : '')"
+                     ".slice(0, 2000)").get<std::string>();
+  } catch (const std::exception& e) {
+    shown = std::string("(unreadable: ") + e.what() + ")";
+  }
+  std::fprintf(stderr, "browser: `%s` still false after %lld ms; the page: %s\n", expression.c_str(),
+               static_cast<long long>((timeout * time_scale()).count()), shown.c_str());
+  return false;
 }
 
 void Browser::screenshot(const std::string& png_path) {
