@@ -496,6 +496,15 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   const nlohmann::json built_from = programs_built_from(jobs);
   spdlog::info("experiment {}: {} jobs to do of {} planned, {} at a time, commit {}, programs built from {}", e.name,
                total, jobs.size(), options.jobs, commit, built_from.dump());
+  // A program built from a work tree that differed from its commit is code no commit holds: its
+  // records cannot be remade. Said at once, as the checkout is: stop, commit, rebuild, run again.
+  std::vector<std::string> built_dirty;
+  for (const auto& [name, from] : built_from.items())
+    if (from.get<std::string>().ends_with("-dirty")) built_dirty.push_back(name + " (" + from.get<std::string>() + ")");
+  if (!built_dirty.empty())
+    spdlog::warn("programs built from a work tree that differed from its commit, so this runner's records will say "
+                 "so: {}",
+                 fmt::join(built_dirty, ", "));
 
   const std::string runner_started = now_utc();
   auto write_state = [&] {

@@ -410,6 +410,33 @@ TEST(ExperimentRun, ADirtyCheckoutIsSaidAtTheStart) {
   EXPECT_NE(dirty.find(" M notes.txt"), std::string::npos) << dirty;
 }
 
+// Programs built from a dirty work tree are said at the start too: here stand-ins that answer
+// --version as a dirty build does.
+TEST(ExperimentRun, ProgramsBuiltFromADirtyTreeAreSaidAtTheStart) {
+  const std::string dir = make_log_dir(test_name());
+  const std::string bin = dir + "/bin";
+  fs::create_directories(bin);
+  for (const char* program : {"hipode-make-datasets", "hipode-fidelity", "hipode-augment", "hipode-learn"}) {
+    const std::string path = bin + "/" + program;
+    std::ofstream(path) << "#!/bin/sh\necho \"$(basename \"$0\") commit 0123456789abcdef0123456789abcdef01234567-dirty, "
+                           "portable-fma 3\"\n";
+    fs::permissions(path, fs::perms::owner_all);
+  }
+  const std::string description = write_description(
+      dir, std::string(kSmall) + "results_dir: " + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir +
+               "/data\n");
+  Process runner(kExperiment, {"run", description, "--nice", "0", "--only", "no-such-job/", "--bin-dir", bin}, dir,
+                 "runner");
+  DumpOnFailure dump({&runner});
+  EXPECT_EQ(runner.wait(60s), 0);
+  const std::string said = text_of(dir + "/runner.err");
+  EXPECT_NE(said.find("programs built from a work tree that differed from its commit, so this runner's records will "
+                      "say so: hipode-augment (0123456789abcdef0123456789abcdef01234567-dirty)"),
+            std::string::npos)
+      << said;
+  EXPECT_NE(said.find("hipode-learn (0123456789abcdef0123456789abcdef01234567-dirty)"), std::string::npos) << said;
+}
+
 // Each program says what it was built from; one that cannot (an older build) is "unknown".
 TEST(ExperimentRun, ProgramsSayWhatTheyWereBuiltFrom) {
   experiment::Job learn, other;
