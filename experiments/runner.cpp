@@ -57,15 +57,36 @@ std::string git_output(const char* command) {
   return out;
 }
 
-// The tracked files that differ from the commit checked out, one per line (`git status` short form).
-std::string checkout_changes() { return git_output("git status --porcelain --untracked-files=no 2>/dev/null"); }
+// The tracked files that differ from the commit checked out, one per line (`git status` short form),
+// but for those under `results_root` (every experiment's records and reports: what runners and
+// `report` write is no code, and a report rebuilt and not yet committed made a runner's records say
+// -dirty), when that folder lies inside the work tree and is not all of it.
+std::string checkout_changes(const fs::path& results_root) {
+  std::string command = "git status --porcelain --untracked-files=no";
+  const std::string top = git_output("git rev-parse --show-toplevel 2>/dev/null");
+  if (!top.empty()) {
+    const fs::path root = fs::weakly_canonical(fs::absolute(results_root));
+    const fs::path inside = root.lexically_relative(fs::weakly_canonical(top));
+    if (!inside.empty() && inside != "." && *inside.begin() != ".." && root.string().find('\'') == std::string::npos) {
+      // A failed git (an unusual path) must not pass for a clean checkout: then without the exclusion.
+      const std::string changes = git_output((command + " -- ':/' ':(exclude)" + root.string() + "' 2>/dev/null && echo .").c_str());
+      if (!changes.empty() && changes.back() == '.') {
+        std::string listed = changes.substr(0, changes.size() - 1);
+        while (!listed.empty() && listed.back() == '\n') listed.pop_back();
+        return listed;
+      }
+    }
+  }
+  return git_output((command + " 2>/dev/null").c_str());
+}
 
 // The commit checked out where the runner runs (whose description it reads), "-dirty" if the work
-// tree differs ("unknown" outside git). Not necessarily the one its binaries were built from.
-std::string current_commit() {
+// tree differs outside the results ("unknown" outside git). Not necessarily the one its binaries
+// were built from.
+std::string current_commit(const fs::path& results_root) {
   const std::string head = git_output("git rev-parse HEAD 2>/dev/null");
   if (head.empty()) return "unknown";
-  return checkout_changes().empty() ? head : head + "-dirty";
+  return checkout_changes(results_root).empty() ? head : head + "-dirty";
 }
 
 }  // namespace
@@ -451,12 +472,12 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   }
   if (options.nice > getpriority(PRIO_PROCESS, 0)) setpriority(PRIO_PROCESS, 0, options.nice);
   fs::remove(e.work_dir / "paused");
-  const std::string commit = current_commit();
-  // Said at once, since every record this runner writes carries it (a report rebuilt and not yet
-  // committed is enough): stop, commit, and run again, and no record says -dirty.
+  const std::string commit = current_commit(e.results_dir.parent_path());
+  // Said at once, since every record this runner writes carries it: stop, commit, and run again,
+  // and no record says -dirty.
   if (commit.ends_with("-dirty"))
     spdlog::warn("the checkout differs from its commit, so this runner's records will say {}:\n{}", commit,
-                 checkout_changes());
+                 checkout_changes(e.results_dir.parent_path()));
   // A data file already at hand must be the one its record describes: jobs that read it would
   // otherwise mix results of two different files (made on another machine, or by other code).
   for (const auto& j : jobs) {

@@ -386,12 +386,14 @@ TEST(ExperimentRun, SkipMoreSeedsLeavesTheSecondLookForLater) {
 TEST(ExperimentRun, ADirtyCheckoutIsSaidAtTheStart) {
   const std::string dir = make_log_dir(test_name());
   const std::string repo = dir + "/repo";
-  fs::create_directories(repo);
+  // The results folder is in the checkout, as results/ is in hipode's: its report is tracked.
+  fs::create_directories(repo + "/results/small");
   std::ofstream(repo + "/notes.txt") << "first\n";
+  std::ofstream(repo + "/results/small/report.md") << "first\n";
   const std::string git = "git -C " + repo + " -c user.email=test@hipode -c user.name=test ";
-  ASSERT_EQ(std::system((git + "init -q && " + git + "add notes.txt && " + git + "commit -q -m first").c_str()), 0);
+  ASSERT_EQ(std::system((git + "init -q && " + git + "add notes.txt results && " + git + "commit -q -m first").c_str()), 0);
   const std::string description = write_description(
-      dir, std::string(kSmall) + "results_dir: " + dir + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir +
+      dir, std::string(kSmall) + "results_dir: " + repo + "/results\nwork_dir: " + dir + "/work\ndata_dir: " + dir +
                "/data\n");
   auto runner_says = [&](const std::string& label) {
     Process runner(kExperiment, {"run", description, "--nice", "0", "--only", "no-such-job/"}, dir, label,
@@ -403,11 +405,16 @@ TEST(ExperimentRun, ADirtyCheckoutIsSaidAtTheStart) {
   const std::string clean = runner_says("clean");
   EXPECT_NE(clean.find("jobs to do of"), std::string::npos) << clean;
   EXPECT_EQ(clean.find("differs from its commit"), std::string::npos) << clean;
+  // A report rebuilt and not yet committed is no code: the records still name the commit.
+  std::ofstream(repo + "/results/small/report.md") << "rebuilt\n";
+  const std::string report_only = runner_says("report-only");
+  EXPECT_EQ(report_only.find("differs from its commit"), std::string::npos) << report_only;
   std::ofstream(repo + "/notes.txt") << "changed\n";
   const std::string dirty = runner_says("dirty");
   EXPECT_NE(dirty.find("the checkout differs from its commit, so this runner's records will say "), std::string::npos)
       << dirty;
   EXPECT_NE(dirty.find(" M notes.txt"), std::string::npos) << dirty;
+  EXPECT_EQ(dirty.find("report.md"), std::string::npos) << dirty;
 }
 
 // Programs built from a dirty work tree are said at the start too: here stand-ins that answer
