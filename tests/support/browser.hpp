@@ -29,11 +29,13 @@ class Browser {
   Browser(const Browser&) = delete;
   Browser& operator=(const Browser&) = delete;
 
+  // Loads `url` and waits for it; throws saying why if chromium will not load it.
   void navigate(const std::string& url);
   // The value of a JavaScript expression (awaited if a promise); throws with the page's
   // exception text if it threw.
   nlohmann::json evaluate(const std::string& expression);
-  // Polls `expression` until it is true (JavaScript truthiness) or `timeout`; returns whether it became true.
+  // Polls `expression` until it is true (JavaScript truthiness) or `timeout`; returns whether it
+  // became true, and if not prints what the page shows to stderr.
   bool wait_until(const std::string& expression, std::chrono::milliseconds timeout);
   void screenshot(const std::string& png_path);
 
