@@ -302,7 +302,7 @@ TEST(Dashboard, ShowsFinishedRunsWithSeedsAggregatedAndRefusesAFolderWithoutRuns
 // ephemeral ports are 6665..6670, five of them refused by browsers, any port must be 6670; one
 // asked for by name that browsers refuse is an error saying so.
 TEST(Dashboard, NeverServesOnAPortBrowsersRefuse) {
-  if (geteuid() != 0) GTEST_SKIP() << "a network namespace needs root";
+  if (geteuid() != 0 || !fs::exists("/usr/sbin/ip")) GTEST_SKIP() << "a network namespace needs root and iproute2";
   const std::string logs = make_log_dir(test_name()), results = logs + "/results";
   write_learn_record(results, "hopper-medium-replay", "real", 0, 4.0);
   const NetworkNamespace ns("hipode-badport-" + std::to_string(getpid()));
