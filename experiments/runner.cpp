@@ -45,14 +45,14 @@ std::string now_utc() {
   return buffer;
 }
 
-// A git command's output, trailing blanks removed; empty if it failed.
-std::string git_output(const char* command) {
+// A git command's output, trailing blanks removed; nullopt if it failed.
+std::optional<std::string> git_output(const std::string& command) {
   std::string out;
-  if (FILE* p = popen(command, "r")) {
-    char buffer[256];
-    while (fgets(buffer, sizeof buffer, p)) out += buffer;
-    if (pclose(p) != 0) return std::string();
-  }
+  FILE* p = popen((command + " 2>/dev/null").c_str(), "r");
+  if (!p) return std::nullopt;
+  char buffer[256];
+  while (fgets(buffer, sizeof buffer, p)) out += buffer;
+  if (pclose(p) != 0) return std::nullopt;
   while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
   return out;
 }
@@ -62,31 +62,16 @@ std::string git_output(const char* command) {
 // `report` write is no code, and a report rebuilt and not yet committed made a runner's records say
 // -dirty), when that folder lies inside the work tree and is not all of it.
 std::string checkout_changes(const fs::path& results_root) {
-  std::string command = "git status --porcelain --untracked-files=no";
-  const std::string top = git_output("git rev-parse --show-toplevel 2>/dev/null");
-  if (!top.empty()) {
+  const std::string command = "git status --porcelain --untracked-files=no";
+  if (const auto top = git_output("git rev-parse --show-toplevel")) {
     const fs::path root = fs::weakly_canonical(fs::absolute(results_root));
-    const fs::path inside = root.lexically_relative(fs::weakly_canonical(top));
+    const fs::path inside = root.lexically_relative(fs::weakly_canonical(*top));
     if (!inside.empty() && inside != "." && *inside.begin() != ".." && root.string().find('\'') == std::string::npos) {
       // A failed git (an unusual path) must not pass for a clean checkout: then without the exclusion.
-      const std::string changes = git_output((command + " -- ':/' ':(exclude)" + root.string() + "' 2>/dev/null && echo .").c_str());
-      if (!changes.empty() && changes.back() == '.') {
-        std::string listed = changes.substr(0, changes.size() - 1);
-        while (!listed.empty() && listed.back() == '\n') listed.pop_back();
-        return listed;
-      }
+      if (const auto changes = git_output(command + " -- ':/' ':(exclude)" + root.string() + "'")) return *changes;
     }
   }
-  return git_output((command + " 2>/dev/null").c_str());
-}
-
-// The commit checked out where the runner runs (whose description it reads), "-dirty" if the work
-// tree differs outside the results ("unknown" outside git). Not necessarily the one its binaries
-// were built from.
-std::string current_commit(const fs::path& results_root) {
-  const std::string head = git_output("git rev-parse HEAD 2>/dev/null");
-  if (head.empty()) return "unknown";
-  return checkout_changes(results_root).empty() ? head : head + "-dirty";
+  return git_output(command).value_or("");
 }
 
 }  // namespace
@@ -472,12 +457,16 @@ int run_plan(const Experiment& e, const std::vector<Job>& planned, const RunOpti
   }
   if (options.nice > getpriority(PRIO_PROCESS, 0)) setpriority(PRIO_PROCESS, 0, options.nice);
   fs::remove(e.work_dir / "paused");
-  const std::string commit = current_commit(e.results_dir.parent_path());
+  // The commit checked out where the runner runs (whose description it reads), "-dirty" if the work
+  // tree differs outside the results ("unknown" outside git). Not necessarily the one its binaries
+  // were built from.
+  const std::string head = git_output("git rev-parse HEAD").value_or("");
+  const std::string changes = head.empty() ? std::string() : checkout_changes(e.results_dir.parent_path());
+  const std::string commit = head.empty() ? "unknown" : changes.empty() ? head : head + "-dirty";
   // Said at once, since every record this runner writes carries it: stop, commit, and run again,
   // and no record says -dirty.
-  if (commit.ends_with("-dirty"))
-    spdlog::warn("the checkout differs from its commit, so this runner's records will say {}:\n{}", commit,
-                 checkout_changes(e.results_dir.parent_path()));
+  if (!changes.empty())
+    spdlog::warn("the checkout differs from its commit, so this runner's records will say {}:\n{}", commit, changes);
   // A data file already at hand must be the one its record describes: jobs that read it would
   // otherwise mix results of two different files (made on another machine, or by other code).
   for (const auto& j : jobs) {

@@ -216,8 +216,6 @@ class Acceptance(unittest.TestCase):
             self.assertIn("none.hdf5: not a readable HDF5 file", out.stderr)
 
 
-if __name__ == "__main__":
-    unittest.main()
 
 
 class PairedPower(unittest.TestCase):
@@ -257,3 +255,7 @@ class PairedPower(unittest.TestCase):
             out = self.run_script(results)
             self.assertEqual(out.returncode, 2)
             self.assertIn("no records in", out.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main()
