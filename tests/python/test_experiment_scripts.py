@@ -1,12 +1,16 @@
-"""deploy/experiments' Python scripts on run folders made here."""
+"""deploy/experiments' Python scripts on run folders made here (and recheck-report.py on the
+committed results too)."""
 import json
 import os
+import random
 import subprocess
 import sys
 import tempfile
 import unittest
 
-SCRIPTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy", "experiments")
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+SCRIPTS = os.path.join(ROOT, "deploy", "experiments")
+BIN = os.environ.get("HIPODE_BIN_DIR", os.path.join(ROOT, "build", "bin"))
 
 
 def write_run(root, dataset, condition, seed, q_by_step, finished=True):
@@ -255,6 +259,163 @@ class PairedPower(unittest.TestCase):
             out = self.run_script(results)
             self.assertEqual(out.returncode, 2)
             self.assertIn("no records in", out.stderr)
+
+
+class RecheckReport(unittest.TestCase):
+    """recheck-report.py recomputes hipode-experiment report's figures: both must agree on every
+    report, and it must name a figure or record that was changed."""
+    DESCRIPTION = """name: x
+datasets: [hopper-random, walker2d-medium-replay, halfcheetah-random]
+conditions:
+  real: {}
+  hipode: {augment: []}
+  nov: {augment: [--selection, random]}
+  repeat: {augment: [--method, repeat]}
+learners:
+  td3bc: {algo: td3bc}
+  iql: {algo: iql, datasets: [walker2d-medium-replay]}
+seeds: [0, 1, 2, 3, 4]
+budget: {learn_steps: 1000, eval_every: 100, augment_steps: 100}
+more_seeds:
+  seeds: [5, 6, 7, 8, 9]
+  augment_seeds: [1]
+  conditions: [real, hipode, nov]
+  cells:
+    - {learner: td3bc, dataset: hopper-random}
+    - {learner: iql, dataset: walker2d-medium-replay}
+goal: {treatment: hipode, control: real, mean_gain: 3, ci_above_zero: 0.5, no_significant_loss: true, above: [nov]}
+"""
+
+    def write_record(self, results, dataset, learner, condition, seed, scores):
+        folder = os.path.join(results, dataset, learner, condition)
+        os.makedirs(folder, exist_ok=True)
+        evaluations = [{"step": 100 * (k + 1), "score": v} for k, v in enumerate(scores)]
+        summary = {"last": scores[-1], "last_k_mean": sum(scores[-5:]) / 5, "best": max(scores), "k": 5}
+        with open(os.path.join(folder, f"s{seed}.json"), "w") as f:
+            json.dump({"experiment": "x", "kind": "learn", "dataset": dataset, "learner": learner,
+                       "condition": condition, "seed": seed, "commit": "abc", "train_seconds": 1.0,
+                       "eval_seconds": 1.0, "evaluations": evaluations, "summary": summary}, f)
+
+    def make_experiment(self, root):
+        """Cells of every kind the report has: whole ones with more seeds, an interim one (3 of 5
+        pairs), an untested one (1 pair), a condition on fewer datasets, and paired differences that
+        are all equal (a zero sd: p = 0)."""
+        description = os.path.join(root, "x.yaml")
+        with open(description, "w") as f:
+            f.write(self.DESCRIPTION + f"results_dir: {root}/results\nwork_dir: {root}/work\n")
+        results = os.path.join(root, "results", "x")
+        rng = random.Random(0)
+        curve = lambda level: [level + rng.gauss(0, 3) for _ in range(10)]
+        for seed in range(10):
+            for condition, level in (("real", 20), ("hipode", 23), ("nov", 21)):
+                self.write_record(results, "hopper-random", "td3bc", condition, seed, curve(level))
+            whole = [float(rng.randrange(40, 60)) for _ in range(10)]
+            self.write_record(results, "walker2d-medium-replay", "iql", "real", seed, whole)
+            self.write_record(results, "walker2d-medium-replay", "iql", "hipode", seed, [v + 2 for v in whole])
+            self.write_record(results, "walker2d-medium-replay", "iql", "nov", seed, curve(50))
+        for seed in range(5):
+            self.write_record(results, "hopper-random", "td3bc", "repeat", seed, curve(20))
+            for condition, level in (("real", 60), ("hipode", 55)):
+                self.write_record(results, "walker2d-medium-replay", "td3bc", condition, seed, curve(level))
+                self.write_record(results, "halfcheetah-random", "td3bc", condition, seed, curve(level / 5))
+        for seed in range(3):
+            self.write_record(results, "walker2d-medium-replay", "td3bc", "nov", seed, curve(62))
+        self.write_record(results, "walker2d-medium-replay", "td3bc", "repeat", 0, curve(60))
+        return description, results
+
+    def report(self, description, out=None, cwd=None):
+        command = [os.path.join(BIN, "hipode-experiment"), "report", description] + (["--out", out] if out else [])
+        made = subprocess.run(command, capture_output=True, text=True, cwd=cwd, timeout=120)
+        self.assertEqual(made.returncode, 0, made.stderr)
+
+    def recheck(self, description, *extra, cwd=None):
+        return subprocess.run([sys.executable, os.path.join(SCRIPTS, "recheck-report.py"), description, *extra],
+                              capture_output=True, text=True, cwd=cwd, timeout=120)
+
+    def test_a_report_agrees_with_its_records_in_every_kind_of_cell(self):
+        with tempfile.TemporaryDirectory() as root:
+            description, results = self.make_experiment(root)
+            self.report(description)
+            out = self.recheck(description)
+            self.assertEqual(out.returncode, 0, out.stdout + out.stderr)
+            checked = int(out.stdout.split(": ")[-1].split(" figures")[0])
+            self.assertGreater(checked, 500, out.stdout)
+            with open(os.path.join(results, "report.md")) as f:
+                report = f.read()
+            # The cells the test means to have are in the report it agreed with.
+            self.assertIn("| iql | hipode - real | walker2d-medium-replay | 10 | +2.0 | [+2.0, +2.0] | [+2.0, +2.0] | "
+                          "<0.001 | <0.001 | **gain** |", report)
+            self.assertIn("| td3bc | nov - real | walker2d-medium-replay | 3 |", report)
+            self.assertIn("| td3bc | repeat - real | walker2d-medium-replay | 1 | ", report)
+            self.assertIn("Left out, with runs on fewer datasets than the others so far: td3bc: nov, td3bc: repeat",
+                          report)
+
+    def test_a_changed_figure_or_record_is_named(self):
+        with tempfile.TemporaryDirectory() as root:
+            description, results = self.make_experiment(root)
+            self.report(description)
+            report = os.path.join(results, "report.md")
+            with open(report) as f:
+                text = f.read()
+            # The row of the first 5 seeds, then the one of the more seeds' 10.
+            first, more = [line for line in text.splitlines() if line.startswith("| td3bc | hipode - real | hopper-random |")]
+            cells = first.split(" | ")
+            cells[5] = "[+0.1, +9.9]"  # the bootstrap CI
+            more_cells = more.split(" | ")
+            more_cells[7] = "0.040"  # the p
+            changed = os.path.join(root, "changed.md")
+            with open(changed, "w") as f:
+                f.write(text.replace(first, " | ".join(cells)).replace(more, " | ".join(more_cells)))
+            out = self.recheck(description, "--report", changed)
+            self.assertEqual(out.returncode, 1, out.stdout)
+            self.assertIn("Paired differences, td3bc hipode - real hopper-random: CI: printed +0.1 as the 0.025 "
+                          "percentile of the bootstrap", out.stdout)
+            self.assertIn("Paired differences, td3bc hipode - real hopper-random: CI: printed +9.9 as the 0.975 "
+                          "percentile", out.stdout)
+            self.assertIn("More seeds, paired differences, td3bc hipode - real hopper-random: p: printed 0.040, "
+                          "recomputed", out.stdout)
+            self.assertIn("3 disagree", out.stdout)
+
+            # A record changed after the report: its evaluations and summary moved together.
+            record = os.path.join(results, "halfcheetah-random", "td3bc", "hipode", "s3.json")
+            with open(record) as f:
+                r = json.load(f)
+            for e in r["evaluations"]:
+                e["score"] += 1.0
+            for k in ("last", "last_k_mean", "best"):
+                r["summary"][k] += 1.0
+            with open(record, "w") as f:
+                json.dump(r, f)
+            out = self.recheck(description)
+            self.assertEqual(out.returncode, 1, out.stdout)
+            self.assertIn("Scores, halfcheetah-random, td3bc, hipode, seed 3: printed", out.stdout)
+            self.assertIn("Paired differences, td3bc hipode - real halfcheetah-random: gain: printed", out.stdout)
+            # And a summary that its own evaluations do not give.
+            r["summary"]["best"] += 5.0
+            with open(record, "w") as f:
+                json.dump(r, f)
+            out = self.recheck(description)
+            self.assertIn(f"{record}: summary.best is", out.stdout)
+
+    def test_an_unreadable_record_is_named(self):
+        with tempfile.TemporaryDirectory() as root:
+            description, results = self.make_experiment(root)
+            self.report(description)
+            record = os.path.join(results, "hopper-random", "td3bc", "nov", "s7.json")
+            with open(record, "w") as f:
+                f.write('{"seed": 7, "evaluations": [')
+            out = self.recheck(description)
+            self.assertEqual(out.returncode, 2, out.stdout)
+            self.assertIn(f"{record}: not a learner record", out.stderr)
+
+    def test_the_committed_reports_agree_with_their_records(self):
+        for name in ("evidence", "diagnosis-hopper-medium"):
+            description = os.path.join("deploy", "experiments", f"{name}.yaml")
+            with tempfile.TemporaryDirectory() as out_dir, self.subTest(experiment=name):
+                self.report(description, out=out_dir, cwd=ROOT)
+                out = self.recheck(description, "--report", os.path.join(out_dir, "report.md"), cwd=ROOT)
+                self.assertEqual(out.returncode, 0, out.stdout + out.stderr)
+                self.assertIn("all agree", out.stdout)
 
 
 if __name__ == "__main__":
