@@ -770,6 +770,11 @@ bool StreamReader::settle(std::chrono::milliseconds timeout) {
       if (w.report.state == WriterState::Complete && !w.completion_acknowledged && alive) all = false;
     }
     if (all) return true;
+    // A writer that has left can neither be waiting for this reader's notice nor acknowledge it: its
+    // acknowledging heartbeats are best-effort, and a late joiner can have the whole stream (kept for
+    // it) before its heartbeat subscription matched. Once no writer of the stream is matched, the
+    // wait would last until writer_timeout for nothing.
+    if (data_.matched_writers() == 0) return true;
     if (std::chrono::steady_clock::now() > deadline) return false;
     poll(late, 50ms);
   }

@@ -256,7 +256,8 @@ class StreamReader {
   bool done() const;
   // After done(): keeps polling until every writer acknowledged that this
   // reader has its stream (so the writer can stop), the writer went silent,
-  // or the timeout passed. Returns whether all acknowledged.
+  // every writer of the stream left (none matched), or the timeout passed.
+  // Returns whether all acknowledged or left.
   bool settle(std::chrono::milliseconds timeout);
   StreamReport report() const;
   std::optional<msg::DatasetDescription> description() const { return description_; }
@@ -330,7 +331,7 @@ class StreamReader {
 };
 
 // settle() on every done reader of one process until all writers acknowledged, each writer not
-// acknowledging has been silent for its reader's writer_timeout, or `stop` is set. A cut link
+// acknowledging has been silent for its reader's writer_timeout or left, or `stop` is set. A cut link
 // can hold a notice for seconds, so the bound is the readers' longest writer_timeout (plus the
 // 5 s a live writer takes to answer), not a few seconds. Returns whether all acknowledged.
 bool settle_all(const std::vector<std::unique_ptr<StreamReader>>& readers, const std::atomic<bool>* stop = nullptr);

@@ -855,6 +855,47 @@ TEST(StreamInProcess, ARestartableWriterThatDoesNotComeBackIsAbortedAfterTheTime
   EXPECT_EQ(report.writers[0].state, bus::WriterState::Aborted);
 }
 
+// A reader that never heard its writer acknowledge its completion (the acknowledging heartbeats are
+// best-effort, and a late joiner can have the whole stream before its heartbeat subscription
+// matched) settles as soon as the writer has left, not writer_timeout later. Seen in CI
+// (results/flakes/2026-12-25-8e14cbb-shardrestart.txt): a restarted augmenter shard waited the 10 s
+// of its writer_timeout for hipode-produce, which had exited, and its learners gave its stream up.
+TEST(StreamInProcess, AReaderSettlesAtOnceWithAWriterThatHasLeft) {
+  for (const bus::Vendor vendor : {bus::Vendor::FastDDS, bus::Vendor::Cyclone}) {
+    SCOPED_TRACE(bus::to_string(vendor));
+    auto writer_side = bus::make_participant(config_for(vendor, 85));
+    auto reader_side = bus::make_participant(config_for(vendor, 85));
+    bus::StreamReaderOptions ro = one_writer_reader();
+    ro.writer_timeout = 30s;
+    bus::StreamReader reader(*reader_side, ro);
+    {
+      bus::StreamWriterOptions wo;
+      wo.writer_name = "produce";
+      wo.obs_dim = 11;
+      wo.action_dim = 3;
+      bus::StreamWriter writer(*writer_side, wo);
+      ASSERT_TRUE(writer.wait_for_matched_readers(1, 20s));
+      for (uint64_t seq = 0; seq < 6; ++seq) {
+        msg::TransitionBatch b = writer.recycled_batch();
+        bus::fill_pattern(b, 3, seq * 8, 8, 11, 3);
+        writer.publish(std::move(b));
+      }
+      writer.finish();
+      ASSERT_TRUE(writer.wait_for_delivery(10s)) << "the stream is in the reader's queue before the writer goes";
+    }  // the writer goes without having heard the reader, whose notice will find no one
+    writer_side.reset();
+    std::vector<msg::TransitionBatch> got;
+    const auto deadline = std::chrono::steady_clock::now() + 20s;
+    while (!reader.done() && std::chrono::steady_clock::now() < deadline) reader.poll(got, 20ms);
+    ASSERT_TRUE(reader.complete()) << reader.report().summary();
+    EXPECT_EQ(got.size(), 6u);
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_TRUE(reader.settle(ro.writer_timeout + 5s));
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_LT(waited, 10.0) << "waited for a writer that had left (writer_timeout 30 s)";
+  }
+}
+
 // Incarnations that make different batches under one seq cannot be one stream: said, never completed.
 TEST(StreamInProcess, IncarnationsThatDifferAreAConflictNotAStream) {
   auto participant = bus::make_participant(config_for(bus::Vendor::FastDDS, 116));
