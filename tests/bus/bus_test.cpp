@@ -857,7 +857,7 @@ TEST(StreamInProcess, ARestartableWriterThatDoesNotComeBackIsAbortedAfterTheTime
 
 // A reader that never heard its writer acknowledge its completion (the acknowledging heartbeats are
 // best-effort, and a late joiner can have the whole stream before its heartbeat subscription
-// matched) settles as soon as the writer has left, not writer_timeout later. Seen in CI
+// matched) settles as soon as the writer has left, not writer_timeout later. Seen in a .ci/run
 // (results/flakes/2026-12-25-8e14cbb-shardrestart.txt): a restarted augmenter shard waited the 10 s
 // of its writer_timeout for hipode-produce, which had exited, and its learners gave its stream up.
 TEST(StreamInProcess, AReaderSettlesAtOnceWithAWriterThatHasLeft) {
