@@ -177,10 +177,10 @@ def bootstrap_distribution(differences):
     return means[order], weight[order]
 
 
-def percentile_agrees(printed, decimals, differences, q, resamples):
+def percentile_agrees(printed, decimals, means, weight, q, resamples):
     """Whether a Monte Carlo percentile at q of `resamples` bootstrap means, printed rounded to
-    `decimals`, can be the exact distribution's (5 standard errors of the empirical CDF)."""
-    means, weight = bootstrap_distribution(differences)
+    `decimals`, can be the exact distribution's (`means`, `weight`: bootstrap_distribution's), to
+    5 standard errors of the empirical CDF."""
     cdf = np.cumsum(weight)
     slack = 5 * math.sqrt(q * (1 - q) / resamples) + 1 / resamples
     half = 0.5 * 10 ** -decimals + 1e-9
@@ -278,10 +278,10 @@ class Checker:
         if not m:
             self.text(where, printed, "[low, high]")
             return
+        means, weight = bootstrap_distribution(differences)
         for text, q in ((m.group(1), (1 - self.confidence) / 2), (m.group(2), (1 + self.confidence) / 2)):
             self.checked += 1
-            if not percentile_agrees(float(text), decimals_of(text), differences, q, self.resamples):
-                means, weight = bootstrap_distribution(differences)
+            if not percentile_agrees(float(text), decimals_of(text), means, weight, q, self.resamples):
                 exact = float(means[np.searchsorted(np.cumsum(weight), q)])
                 self.problems.append(f"{where}: printed {text} as the {q:.3f} percentile of the bootstrap, "
                                      f"the exact one is {exact:+.3f}")
